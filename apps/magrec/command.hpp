@@ -1,0 +1,39 @@
+// How the subcommands of the `magrec` program plug into it.
+//
+// Each subcommand lives in its own apps/magrec/cmd_<name>.cpp and registers a setup function with
+// MAGREC_COMMAND; main() calls the setups in `order` to build the CLI11 application. A setup adds
+// one subcommand with its options and a callback that does the work and may throw:
+// InputError -> exit 2, NumericalError -> exit 3, FitNotConverged -> exit 1 (see main.cpp).
+#pragma once
+
+#include <stdexcept>
+
+#include <CLI/CLI.hpp>
+
+namespace magrec::cli {
+
+using CommandSetup = void (*)(CLI::App& app);
+
+int register_command(int order, CommandSetup setup);
+
+// Exit codes of the program (documented in docs/cli.md).
+enum ExitCode : int { kExitOk = 0, kExitNotConverged = 1, kExitBadInput = 2, kExitInternal = 3 };
+
+// Thrown by a command that finished its work (outputs written) but whose fit did not converge.
+class FitNotConverged : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Global flags shared by every command.
+struct GlobalOptions {
+  bool quiet = false;
+};
+GlobalOptions& global_options();
+
+}  // namespace magrec::cli
+
+#define MAGREC_CLI_CONCAT_INNER(a, b) a##b
+#define MAGREC_CLI_CONCAT(a, b) MAGREC_CLI_CONCAT_INNER(a, b)
+#define MAGREC_COMMAND(order, setup) \
+  static const int MAGREC_CLI_CONCAT(magrec_command_registered_, __LINE__) = ::magrec::cli::register_command(order, setup)
