@@ -18,9 +18,21 @@ double gmst_iau82_rad(double jd_ut1) {
   return temp;
 }
 
+double gmst_iau82_rad(const JulianDate& jd_ut1) {
+  // (876600 h * 3600 s/h) * T equals 86400 s times the days since J2000.0, whose fractional part
+  // is the fraction of the day shifted by the half day between midnight and noon.
+  const double days = (jd_ut1.whole - 2451545.0) + jd_ut1.fraction;
+  const double tut1 = days / 36525.0;
+  const double day_fraction = std::fmod(jd_ut1.fraction + 0.5, 1.0);
+  double seconds = 86400.0 * day_fraction + 67310.54841 +
+                   ((-6.2e-6 * tut1 + 0.093104) * tut1 + 8640184.812866) * tut1;
+  seconds = std::fmod(seconds, 86400.0);
+  if (seconds < 0.0) seconds += 86400.0;
+  return seconds * (2.0 * std::numbers::pi / 86400.0);
+}
+
 double gmst_iau82_rad(const UtcInstant& t, double dut1_s) {
-  const JulianDate jd = t.plus_seconds(dut1_s).julian_date();
-  return gmst_iau82_rad(jd.whole + jd.fraction);
+  return gmst_iau82_rad(t.plus_seconds(dut1_s).julian_date());
 }
 
 }  // namespace magrec
