@@ -1,0 +1,16 @@
+// Finding the data files magrec ships (e.g. the IGRF coefficient table) at run time.
+//
+// data_file("igrf14coeffs.txt") returns the path of the first existing regular file among:
+//   1. $MAGREC_DATA_DIR/<name>                      (environment override)
+//   2. <directory of the running executable>/../share/magrec/<name>   (installed layout)
+//   3. <source tree>/data/<name>                    (compile-time MAGREC_SOURCE_DATA_DIR)
+// and throws InputError listing every place tried when none exists.
+#pragma once
+
+#include <string>
+
+namespace magrec {
+
+std::string data_file(const std::string& name);
+
+}  // namespace magrec
