@@ -28,6 +28,10 @@ find_package(Threads REQUIRED)
 
 set(MAGREC_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wold-style-cast
                     -Wcast-align -Woverloaded-virtual -Wnull-dereference -Wdouble-promotion -Wformat=2)
+# GCC 12 reports false -Wrestrict positives inside std::string concatenation (GCC bug 105651).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  list(APPEND MAGREC_WARNINGS -Wno-restrict)
+endif()
 if(MAGREC_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
@@ -62,3 +66,4 @@ endif()
 
 install(TARGETS magrec_cli RUNTIME DESTINATION bin)
 install(DIRECTORY data/ DESTINATION share/magrec)
+install(DIRECTORY python/ DESTINATION share/magrec/python)

@@ -1,0 +1,46 @@
+// Drawing the figures of a fit result (fit.png, fit.pdf, correlation.png) with the Python script
+// python/magrec_plot.py, run by the system interpreter /usr/bin/python3 with Debian's
+// python3-matplotlib.
+//
+// The script reads DIR/report.json and DIR/motion.csv (DESIGN.md §4) and writes the figures next
+// to them (or under an output prefix). Figures are optional: when python3 or matplotlib is missing,
+// render_figures() returns false with a message saying how to get them, and the caller (`magrec
+// fit`) still succeeds. The script is looked up, first found wins, in:
+//   1. $MAGREC_PYTHON_DIR/magrec_plot.py                          (environment override)
+//   2. <directory of the running executable>/../share/magrec/python/magrec_plot.py  (installed)
+//   3. <source tree>/python/magrec_plot.py                         (next to MAGREC_SOURCE_DATA_DIR)
+// No units here: the figures' units are those of report.json and motion.csv.
+#pragma once
+
+#include <string>
+
+namespace magrec {
+
+// Where the plotting script is, or an empty string when none of the places above has it.
+std::string plot_script_path();
+
+// The interpreter used: /usr/bin/python3 (Debian's, which sees python3-matplotlib).
+inline constexpr const char* kPlotPython = "/usr/bin/python3";
+
+struct PlotRun {
+  bool ok = false;       // figures written
+  int exit_code = -1;    // of the script (0 ok, 2 bad input, 3 write failure, 4 no matplotlib); -1 not run
+  std::string message;   // what happened, with the script's diagnostics; how to get the figure on failure
+  std::string output;    // the script's standard output and error, merged
+};
+
+// Runs the script on `result_dir`. `out_prefix` (may be empty: "<result_dir>/") is put before
+// "fit.png", "fit.pdf" and "correlation.png"; `dump_series_json` (may be empty) makes the script
+// also write the plotted arrays there. Never throws for a missing python3/matplotlib/script.
+PlotRun run_plot_script(const std::string& result_dir, const std::string& out_prefix = "",
+                        const std::string& dump_series_json = "");
+
+// For `magrec fit`: draws the figures of `out_dir`. Returns true when they were written; false
+// with `*message` (if non-null) saying why not and how to get them (`apt-get install
+// python3-matplotlib`, then `magrec plot DIR`). On success `*message` lists the files written.
+bool render_figures(const std::string& out_dir, std::string* message);
+
+// True when /usr/bin/python3 exists and can import matplotlib (the check render_figures() makes).
+bool matplotlib_available();
+
+}  // namespace magrec
