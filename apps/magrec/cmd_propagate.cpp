@@ -18,7 +18,9 @@
 
 #include "command.hpp"
 #include "magrec/core/error.hpp"
+#include "magrec/field/igrf.hpp"
 #include "magrec/frames/geodetic.hpp"
+#include "magrec/io/fit_config.hpp"
 #include "magrec/frames/teme_greenwich.hpp"
 #include "magrec/orbit/sgp4.hpp"
 #include "magrec/orbit/tle.hpp"
@@ -38,6 +40,7 @@ struct PropagateArgs {
   std::string gravity = "wgs72";
   std::string opsmode = "i";
   std::string out;
+  bool no_field = false;
 };
 
 UtcInstant parse_time_option(const std::string& text, const char* option) {
@@ -106,12 +109,6 @@ class CsvSink {
   std::FILE* file_ = nullptr;
 };
 
-GravityModel gravity_of(const std::string& name) {
-  if (name == "wgs72") return GravityModel::kWgs72;
-  if (name == "wgs84") return GravityModel::kWgs84;
-  return GravityModel::kWgs72Old;
-}
-
 void run_propagate(const PropagateArgs& args) {
   const UtcInstant start = parse_time_option(args.start, "--start");
   const UtcInstant stop = parse_time_option(args.stop, "--stop");
@@ -148,8 +145,9 @@ void run_propagate(const PropagateArgs& args) {
                          "(more than {:.0f}); SGP4 accuracy degrades with age\n",
                  epoch_gap_days, kEpochWarnDays);
   }
-  const OpsMode mode = args.opsmode == "a" ? OpsMode::kAfspc : OpsMode::kImproved;
-  const Sgp4 sgp4(tle, gravity_of(args.gravity), mode);
+  const Sgp4 sgp4(tle, parse_gravity_model(args.gravity, InputLocation{"", 0, "--gravity"}),
+                  parse_opsmode(args.opsmode, InputLocation{"", 0, "--opsmode"}));
+  const IgrfModel* field = args.no_field ? nullptr : &IgrfModel::igrf14();
 
   // Times with 3 decimals unless the grid has sub-millisecond parts.
   const auto sub = [](std::int64_t ns, std::int64_t unit) { return ((ns % unit) + unit) % unit != 0; };
@@ -161,7 +159,8 @@ void run_propagate(const PropagateArgs& args) {
   constexpr double kDegPerRad = 180.0 / std::numbers::pi;
   CsvSink sink(args.out);
   fmt::memory_buffer buffer;
-  fmt::format_to(std::back_inserter(buffer), "time,x,y,z,vx,vy,vz,lat,lon,alt\n");
+  fmt::format_to(std::back_inserter(buffer), "time,x,y,z,vx,vy,vz,lat,lon,alt{}\n",
+                 field != nullptr ? ",bx,by,bz,bn,be,bd" : "");
   for (std::int64_t k = 0; k < rows; ++k) {
     const UtcInstant t = UtcInstant::from_ns_since_2000(start.ns_since_2000() + k * step_ns);
     TemeState s;
@@ -174,11 +173,21 @@ void run_propagate(const PropagateArgs& args) {
                       fmt::format("propagation stopped at {} (SGP4 error code {}): {}", t.iso8601(time_decimals),
                                   e.code(), e.what()));
     }
-    const Eigen::Vector3d r_greenwich_km = greenwich_to_teme(t).transpose() * s.r_km;
+    const Eigen::Matrix3d greenwich_to_teme_matrix = greenwich_to_teme(t);
+    const Eigen::Vector3d r_greenwich_km = greenwich_to_teme_matrix.transpose() * s.r_km;
     const GeodeticPoint g = greenwich_to_geodetic(r_greenwich_km);
-    fmt::format_to(std::back_inserter(buffer), "{},{:.6f},{:.6f},{:.6f},{:.9f},{:.9f},{:.9f},{:.6f},{:.6f},{:.6f}\n",
+    fmt::format_to(std::back_inserter(buffer), "{},{:.6f},{:.6f},{:.6f},{:.9f},{:.9f},{:.9f},{:.6f},{:.6f},{:.6f}",
                    t.iso8601(time_decimals), s.r_km.x(), s.r_km.y(), s.r_km.z(), s.v_km_s.x(), s.v_km_s.y(),
                    s.v_km_s.z(), g.latitude_rad * kDegPerRad, g.longitude_rad * kDegPerRad, g.height_km);
+    if (field != nullptr) {
+      // IGRF in TEME (Greenwich components rotated by GMST) and in geodetic north/east/down.
+      const IgrfSnapshot snapshot = field->at(t.decimal_year());
+      const Eigen::Vector3d b_teme_nT = greenwich_to_teme_matrix * snapshot.field_greenwich_nT(r_greenwich_km);
+      const LocalField ned = snapshot.field_geodetic(g);
+      fmt::format_to(std::back_inserter(buffer), ",{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f}", b_teme_nT.x(), b_teme_nT.y(),
+                     b_teme_nT.z(), ned.x_nT, ned.y_nT, ned.z_nT);
+    }
+    buffer.push_back('\n');
     if (buffer.size() > (1u << 20)) {
       sink.write(buffer);
       buffer.clear();
@@ -205,8 +214,10 @@ void setup_propagate(CLI::App& app) {
       ->check(CLI::IsMember({"i", "a"}))
       ->capture_default_str();
   cmd->add_option("--out", args->out, "Output CSV file (default: standard output)");
+  cmd->add_flag("--no-field", args->no_field, "Omit the IGRF-14 field columns (e.g. for dates outside 1900-2030)");
   cmd->footer(
-      "Columns: time,x,y,z,vx,vy,vz (TEME, km, km/s),lat,lon,alt (WGS-84 geodetic, deg, deg, km).\n"
+      "Columns: time,x,y,z,vx,vy,vz (TEME, km, km/s),lat,lon,alt (WGS-84 geodetic, deg, deg, km),\n"
+      "bx,by,bz (IGRF-14 field, TEME, nT),bn,be,bd (the same field in geodetic north/east/down, nT).\n"
       "Example:\n  magrec propagate --tle examples/aist-2013-05-16/satellite-synthetic.tle --start 2013-05-16T12:00:00Z "
       "--stop 2013-05-16T13:36:00Z --step 60");
   cmd->callback([args] { run_propagate(*args); });

@@ -17,6 +17,8 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Core>
+
 #include "common/python_runner.hpp"
 
 namespace {
@@ -128,12 +130,23 @@ void compare_with_python(const std::string& csv, const std::vector<double>& tsin
   ASSERT_EQ(ref.size(), tsince_min.size() * 9) << output;
   const auto rows = csv_rows(csv);
   ASSERT_EQ(rows.size(), tsince_min.size() + 1);
-  EXPECT_EQ(rows[0], (std::vector<std::string>{"time", "x", "y", "z", "vx", "vy", "vz", "lat", "lon", "alt"}));
+  EXPECT_EQ(rows[0], (std::vector<std::string>{"time", "x", "y", "z", "vx", "vy", "vz", "lat", "lon", "alt", "bx", "by",
+                                               "bz", "bn", "be", "bd"}));
   double max_dr = 0, max_dv = 0, max_dangle = 0, max_dalt = 0;
   for (std::size_t k = 0; k < tsince_min.size(); ++k) {
     const auto& row = rows[k + 1];
-    ASSERT_EQ(row.size(), 10u);
+    ASSERT_EQ(row.size(), 16u);
     const double* p = &ref[9 * k];
+    // The field in TEME and in north/east/down is one vector in two frames: equal norms, and
+    // "down" is close to minus the radial component (geodetic and geocentric verticals differ
+    // by < 0.2 deg).
+    const Eigen::Vector3d b_teme(std::stod(row[10]), std::stod(row[11]), std::stod(row[12]));
+    const Eigen::Vector3d b_ned(std::stod(row[13]), std::stod(row[14]), std::stod(row[15]));
+    const Eigen::Vector3d r(std::stod(row[1]), std::stod(row[2]), std::stod(row[3]));
+    EXPECT_NEAR(b_teme.norm(), b_ned.norm(), 0.01) << "row " << k;
+    EXPECT_NEAR(-b_teme.dot(r.normalized()), b_ned[2], 0.004 * b_teme.norm()) << "row " << k;
+    EXPECT_GT(b_teme.norm(), 15000.0);
+    EXPECT_LT(b_teme.norm(), 65000.0);
     for (int i = 0; i < 3; ++i) {
       const double dr = std::abs(std::stod(row[1 + static_cast<std::size_t>(i)]) - p[i]);
       const double dv = std::abs(std::stod(row[4 + static_cast<std::size_t>(i)]) - p[3 + i]);

@@ -1,0 +1,49 @@
+// FIT.toml: the options of `magrec fit` in a file (command-line options override it).
+//
+//   [fit]
+//   max_iterations = 200
+//   threads = 2
+//   seed = 1
+//   fix = "lambda=1.2,alpha=0"      # or a table: [fit.fix] lambda = 1.2, alpha = 0
+//   from = "2013-05-16T20:30:00Z"   # optional sub-interval
+//   to = "2013-05-16T23:00:00Z"
+//   robust_loss = "none"            # "none" | "huber" | "cauchy"
+//   robust_scale_nT = 2000.0
+//   [integrator]
+//   relative_tolerance = 1e-11
+//   absolute_tolerance = 1e-13
+//   [environment]
+//   dut1_s = 0.0                    # UT1 - UTC [s]
+//   gravity = "wgs72"               # SGP4 constants: "wgs72" | "wgs72old" | "wgs84"
+//   opsmode = "i"                   # SGP4 mode: "i" | "a"
+//   igrf_coefficients = "path"      # another IAGA coefficient table
+// Unknown keys are errors naming the key and line.
+#pragma once
+
+#include <optional>
+#include <string>
+
+#include "magrec/estimate/fit.hpp"
+#include "magrec/orbit/sgp4.hpp"
+
+namespace magrec {
+
+struct FitConfig {
+  FitOptions options;
+  std::optional<UtcInstant> from, to;
+  IntegratorOptions integrator;
+  double dut1_s = 0.0;
+  GravityModel gravity = GravityModel::kWgs72;
+  OpsMode opsmode = OpsMode::kImproved;
+  std::string igrf_coefficients;  // empty: the bundled IGRF-14
+};
+
+FitConfig parse_fit_config(const std::string& toml_text, const std::string& source);
+FitConfig read_fit_config(const std::string& path);
+
+// Names used on the command line and in FIT.toml.
+RobustLoss parse_robust_loss(const std::string& name, const InputLocation& where);
+GravityModel parse_gravity_model(const std::string& name, const InputLocation& where);
+OpsMode parse_opsmode(const std::string& name, const InputLocation& where);
+
+}  // namespace magrec

@@ -1,0 +1,150 @@
+// FIT.toml reader (toml++), every error naming file, line and key.
+#include "magrec/io/fit_config.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <sstream>
+#include <vector>
+
+#include <fmt/format.h>
+#include <toml++/toml.h>
+
+#include "magrec/core/error.hpp"
+
+namespace magrec {
+namespace {
+
+int line_of(const toml::node& node) { return static_cast<int>(node.source().begin.line); }
+
+[[noreturn]] void fail(const std::string& source, const toml::node& node, const std::string& key, const std::string& what) {
+  throw InputError(InputLocation{source, line_of(node), key}, what);
+}
+
+double finite_number(const std::string& source, const toml::node& node, const std::string& key) {
+  const std::optional<double> v = node.value<double>();
+  if (!v || !std::isfinite(*v)) fail(source, node, key, "must be a finite number");
+  return *v;
+}
+
+long long integer(const std::string& source, const toml::node& node, const std::string& key, long long lo, long long hi) {
+  const std::optional<long long> v = node.value_exact<long long>();
+  if (!v) fail(source, node, key, "must be an integer");
+  if (*v < lo || *v > hi) fail(source, node, key, fmt::format("must be in {} .. {}", lo, hi));
+  return *v;
+}
+
+std::string string(const std::string& source, const toml::node& node, const std::string& key) {
+  const std::optional<std::string> v = node.value<std::string>();
+  if (!v) fail(source, node, key, "must be a string");
+  return *v;
+}
+
+UtcInstant instant(const std::string& source, const toml::node& node, const std::string& key) {
+  try {
+    return UtcInstant::parse(string(source, node, key));
+  } catch (const InputError& e) {
+    fail(source, node, key, e.description());
+  }
+}
+
+}  // namespace
+
+RobustLoss parse_robust_loss(const std::string& name, const InputLocation& where) {
+  if (name == "none") return RobustLoss::kNone;
+  if (name == "huber") return RobustLoss::kHuber;
+  if (name == "cauchy") return RobustLoss::kCauchy;
+  throw InputError(where, fmt::format("unknown robust loss '{}' (none, huber, cauchy)", name));
+}
+
+GravityModel parse_gravity_model(const std::string& name, const InputLocation& where) {
+  if (name == "wgs72") return GravityModel::kWgs72;
+  if (name == "wgs72old") return GravityModel::kWgs72Old;
+  if (name == "wgs84") return GravityModel::kWgs84;
+  throw InputError(where, fmt::format("unknown gravity model '{}' (wgs72, wgs72old, wgs84)", name));
+}
+
+OpsMode parse_opsmode(const std::string& name, const InputLocation& where) {
+  if (name == "i") return OpsMode::kImproved;
+  if (name == "a") return OpsMode::kAfspc;
+  throw InputError(where, fmt::format("unknown SGP4 opsmode '{}' (i, a)", name));
+}
+
+FitConfig parse_fit_config(const std::string& toml_text, const std::string& source) {
+  toml::table root;
+  try {
+    root = toml::parse(toml_text, source);
+  } catch (const toml::parse_error& e) {
+    throw InputError(InputLocation{source, static_cast<int>(e.source().begin.line), ""}, std::string(e.description()));
+  }
+  FitConfig c;
+  for (const auto& [section_key, section_node] : root) {
+    const std::string section(section_key.str());
+    const toml::table* table = section_node.as_table();
+    if (table == nullptr) fail(source, section_node, section, "must be a table ([fit], [integrator], [environment])");
+    for (const auto& [k, node] : *table) {
+      const std::string key = section + "." + std::string(k.str());
+      const InputLocation where{source, line_of(node), key};
+      if (key == "fit.max_iterations") {
+        c.options.max_iterations = static_cast<int>(integer(source, node, key, 0, 100000));
+      } else if (key == "fit.threads") {
+        c.options.threads = static_cast<int>(integer(source, node, key, 1, 256));
+      } else if (key == "fit.seed") {
+        c.options.seed = static_cast<std::uint64_t>(integer(source, node, key, 0, std::numeric_limits<long long>::max()));
+      } else if (key == "fit.fix") {
+        if (const toml::table* fix = node.as_table()) {
+          for (const auto& [name, value] : *fix) {
+            const std::string n(name.str());
+            if (value.is_boolean()) {
+              if (value.value<bool>().value_or(false)) c.options.fixed.by_name[n] = std::nullopt;
+            } else {
+              c.options.fixed.by_name[n] = finite_number(source, value, key + "." + n);
+            }
+          }
+        } else {
+          const FixedParameters parsed = FixedParameters::parse(string(source, node, key), source + " [fit.fix]");
+          for (const auto& [n, v] : parsed.by_name) c.options.fixed.by_name[n] = v;
+        }
+        c.options.fixed.mask();  // validates the names now, with this file in the message
+      } else if (key == "fit.from") {
+        c.from = instant(source, node, key);
+      } else if (key == "fit.to") {
+        c.to = instant(source, node, key);
+      } else if (key == "fit.robust_loss") {
+        c.options.robust_loss = parse_robust_loss(string(source, node, key), where);
+      } else if (key == "fit.robust_scale_nT") {
+        c.options.robust_scale_nT = finite_number(source, node, key);
+        if (c.options.robust_scale_nT <= 0) fail(source, node, key, "must be > 0");
+      } else if (key == "integrator.relative_tolerance" || key == "integrator.absolute_tolerance") {
+        const double v = finite_number(source, node, key);
+        if (!(v > 0 && v < 1e-3)) fail(source, node, key, "must be in (0, 1e-3)");
+        (key == "integrator.relative_tolerance" ? c.integrator.relative_tolerance : c.integrator.absolute_tolerance) = v;
+      } else if (key == "environment.dut1_s") {
+        c.dut1_s = finite_number(source, node, key);
+        if (std::abs(c.dut1_s) > 1.0) fail(source, node, key, "|UT1 - UTC| is below 0.9 s by definition");
+      } else if (key == "environment.gravity") {
+        c.gravity = parse_gravity_model(string(source, node, key), where);
+      } else if (key == "environment.opsmode") {
+        c.opsmode = parse_opsmode(string(source, node, key), where);
+      } else if (key == "environment.igrf_coefficients") {
+        c.igrf_coefficients = string(source, node, key);
+      } else {
+        fail(source, node, key, "unknown key");
+      }
+    }
+  }
+  if (c.options.robust_loss != RobustLoss::kNone && c.options.robust_scale_nT <= 0)
+    throw InputError(InputLocation{source, 0, "fit.robust_scale_nT"}, "a robust loss needs robust_scale_nT > 0");
+  return c;
+}
+
+FitConfig read_fit_config(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(InputLocation{path, 0, ""}, "cannot read the fit configuration");
+  std::ostringstream s;
+  s << in.rdbuf();
+  return parse_fit_config(s.str(), path);
+}
+
+}  // namespace magrec
