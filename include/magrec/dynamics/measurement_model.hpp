@@ -12,11 +12,13 @@
 // quaternion: Q(t1) = Q_ref ∘ exp(δθ), so the Jacobian columns kTheta1..3 are at δθ = 0.
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <vector>
 
 #include <Eigen/Core>
 
+#include "magrec/dynamics/device_matrix.hpp"
 #include "magrec/environment/environment.hpp"
 #include "magrec/frames/rotations.hpp"
 
@@ -27,6 +29,8 @@ struct ModelParameters {
   double mu = 0.0;      // (I2 - I3) / I1
   Eigen::Vector3d p_seed = Eigen::Vector3d::Zero();  // dipole / I1, seed units
   double gamma_rad = 0.0, alpha_rad = 0.0, beta_rad = 0.0;  // device matrix A = Ry(α) Rz(β) Rx(γ)
+  // Model switch, not a fitted parameter: false drops the gravity-gradient torque (tests, studies).
+  bool gravity_gradient_torque = true;
 };
 
 struct RotationalState {
@@ -44,10 +48,18 @@ enum ModelParameterIndex : int {
   kNumModelParameters
 };
 
+// DOP853 (integrate/dop853.hpp) on the state (ω in 1e-3 rad/s, Q) in seed units. Error control is
+// on the 7 state components only, weighted by the vector norms: sk = atol + rtol |ω| for the ω
+// components and atol + rtol |Q| for the quaternion. The model error scales linearly with rtol.
+// The defaults give ≤ 1e-4 nT on 3.6-h sessions at a few deg/s and ≤ 0.05 nT on 12-h sessions at
+// 0.01..100 deg/s against a 100x tighter run (tests/dynamics/test_integration_accuracy.cpp); the
+// worst 12-h case is a slow (1 deg/s) dipole-driven tumble that amplifies any error ~1e3-fold in
+// its last hours, which is what sets rtol (1e-11 would give 0.2 nT there, 1e-4 nT elsewhere).
 struct IntegratorOptions {
-  double relative_tolerance = 1e-11;
-  double absolute_tolerance = 1e-13;  // in the integrator's scaled (seed) units
+  double relative_tolerance = 2e-12;
+  double absolute_tolerance = 2e-14;  // in the integrator's scaled (seed) units
   double max_step_s = 0.0;            // 0: no limit beyond the integrator's own control
+  std::int64_t max_steps = 20'000'000;  // beyond this the integration is a NumericalError
 };
 
 class MeasurementModel {
@@ -62,13 +74,17 @@ class MeasurementModel {
   const std::vector<double>& times_s() const;
   const Environment& environment() const;
 
-  // State at every measurement time (no sensitivities). Throws NumericalError if the integration
-  // diverges (non-finite state or step size underflow).
+  // State at every measurement time (no sensitivities). The initial quaternion is normalised on
+  // entry (InputError if it is zero); nothing is renormalised afterwards (|Q| drifts by
+  // ≲ 1e-9 over 12 h at the defaults).
+  // Throws NumericalError if the integration diverges (non-finite values, step-size underflow,
+  // more than IntegratorOptions::max_steps steps). Thread-safe: const calls share no mutable state.
   std::vector<RotationalState> propagate(const RotationalState& initial, const ModelParameters& params) const;
 
   // ĥ in D [nT], column n for time n; if `jacobian` is non-null it is resized to 3N x 14 with row
   // 3n+i holding ∂ĥ_i(t_n)/∂(parameter) for the columns of ModelParameterIndex.
-  // If `states` is non-null it receives the states as propagate() would.
+  // If `states` is non-null it receives the states as propagate() would. The states and ĥ are
+  // bit-identical with and without the Jacobian (error control is on the state only).
   void predict(const RotationalState& initial, const ModelParameters& params, Eigen::Matrix3Xd& h_device_nT,
                Eigen::MatrixXd* jacobian = nullptr, std::vector<RotationalState>* states = nullptr) const;
 
@@ -77,7 +93,6 @@ class MeasurementModel {
   std::unique_ptr<Impl> impl_;
 };
 
-// A = Ry(α) Rz(β) Rx(γ), h_D = A h_B.
-Eigen::Matrix3d device_matrix(double gamma_rad, double alpha_rad, double beta_rad);
+// device_matrix(γ, α, β): declared in dynamics/device_matrix.hpp (included above).
 
 }  // namespace magrec

@@ -1,0 +1,175 @@
+// MeasurementModel sensitivities over a 30-minute session in the analytic environment: every one
+// of the 14 Jacobian columns of predict() against central finite differences of predict(), both at
+// tight tolerances (this checks the variational equations themselves), and the Jacobian at the
+// default options against the tight one (their integration accuracy); plus the consistency
+// guarantees of the interface (same states with and without Jacobian, concurrent const calls,
+// errors).
+#include <cmath>
+#include <iostream>
+#include <memory>
+#include <numbers>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "analytic_environment.hpp"
+#include "magrec/core/error.hpp"
+#include "magrec/dynamics/measurement_model.hpp"
+#include "magrec/frames/rotations.hpp"
+
+namespace magrec {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180;
+
+ModelParameters seed_like_parameters() {
+  ModelParameters p;
+  p.lambda = 1.226;
+  p.mu = 0.306;
+  p.p_seed = Eigen::Vector3d(3e-5, -2e-5, 4e-5);
+  p.gamma_rad = 0.024;
+  p.alpha_rad = 0.160;
+  p.beta_rad = -0.191;
+  return p;
+}
+
+RotationalState initial_state() {
+  return {Eigen::Vector3d(2.0, -3.0, 1.5) * kDeg, Eigen::Vector4d(0.3, -0.5, 0.7, 0.2).normalized()};
+}
+
+// Applies +delta to parameter `k` of (state, params) in the sense of ModelParameterIndex.
+void perturb(int k, double delta, RotationalState& s, ModelParameters& p) {
+  if (k <= kTheta3) {
+    s.q_body_to_teme =
+        quaternion_multiply(s.q_body_to_teme, quaternion_from_rotation_vector(delta * Eigen::Vector3d::Unit(k)));
+  } else if (k <= kOmega3) {
+    s.omega_body_rad_s[k - kOmega1] += delta;
+  } else if (k <= kP3) {
+    p.p_seed[k - kP1] += delta;
+  } else if (k == kLambda) {
+    p.lambda += delta;
+  } else if (k == kMu) {
+    p.mu += delta;
+  } else if (k == kGamma) {
+    p.gamma_rad += delta;
+  } else if (k == kAlpha) {
+    p.alpha_rad += delta;
+  } else {
+    p.beta_rad += delta;
+  }
+}
+
+TEST(Sensitivities, AllFourteenColumnsMatchCentralDifferences) {
+  auto env = std::make_shared<testing::AnalyticEnvironment>();
+  const std::vector<double> times = testing::uniform_times(1800.0, 10.0);
+  const MeasurementModel model(env, times);
+  IntegratorOptions tight;
+  tight.relative_tolerance = 1e-14;
+  tight.absolute_tolerance = 1e-16;
+  const MeasurementModel fd_model(env, times, tight);
+
+  const RotationalState s0 = initial_state();
+  const ModelParameters p0 = seed_like_parameters();
+  Eigen::Matrix3Xd h;
+  Eigen::MatrixXd jac, jac_default;
+  fd_model.predict(s0, p0, h, &jac);
+  model.predict(s0, p0, h, &jac_default);
+  ASSERT_EQ(jac.rows(), 3 * static_cast<Eigen::Index>(times.size()));
+  ASSERT_EQ(jac.cols(), kNumModelParameters);
+  ASSERT_EQ(jac_default.rows(), jac.rows());
+
+  // Steps balancing truncation (∝ δ²) against the integration noise of the tight runs (∝ 1/δ);
+  // scanned: the differences are flat to ~1e-8 of the column maximum around these values.
+  const double step[kNumModelParameters] = {1e-5, 1e-5, 1e-5, 3e-8, 3e-8, 3e-8, 1e-8, 1e-8, 1e-8,
+                                            1e-6, 1e-6, 1e-5, 1e-5, 1e-5};
+  for (int k = 0; k < kNumModelParameters; ++k) {
+    RotationalState sp = s0, sm = s0;
+    ModelParameters pp = p0, pm = p0;
+    perturb(k, step[k], sp, pp);
+    perturb(k, -step[k], sm, pm);
+    Eigen::Matrix3Xd hp, hm;
+    fd_model.predict(sp, pp, hp);
+    fd_model.predict(sm, pm, hm);
+    const Eigen::VectorXd fd = (hp - hm).reshaped() / (2 * step[k]);
+    const double col_max = fd.cwiseAbs().maxCoeff();
+    ASSERT_GT(col_max, 0.0) << "column " << k;
+    double worst_rel = 0;
+    for (Eigen::Index r = 0; r < fd.size(); ++r) {
+      // Relative where the derivative is not tiny (>= 1 % of the column's largest entry).
+      const double denom = std::max(std::abs(fd[r]), 1e-2 * col_max);
+      const double rel = std::abs(jac(r, k) - fd[r]) / denom;
+      worst_rel = std::max(worst_rel, rel);
+      EXPECT_LE(rel, 1e-6) << "column " << k << " row " << r << " exact " << jac(r, k) << " fd " << fd[r];
+    }
+    // Default options: the Jacobian's integration error, relative to the column's largest entry.
+    const double default_err = (jac_default.col(k) - jac.col(k)).cwiseAbs().maxCoeff() / col_max;
+    EXPECT_LE(default_err, 2e-7) << "column " << k;
+    std::cout << "[ info ] column " << k << ": max |dh/dq| " << col_max << ", worst rel. error vs FD " << worst_rel
+              << ", default-options error / column max " << default_err << "\n";
+  }
+}
+
+TEST(Sensitivities, StatesAndModelDoNotDependOnJacobianRequest) {
+  auto env = std::make_shared<testing::AnalyticEnvironment>();
+  const MeasurementModel model(env, testing::uniform_times(3600.0, 7.0));
+  const auto states = model.propagate(initial_state(), seed_like_parameters());
+  Eigen::Matrix3Xd h1, h2;
+  Eigen::MatrixXd jac;
+  std::vector<RotationalState> s1, s2;
+  model.predict(initial_state(), seed_like_parameters(), h1, nullptr, &s1);
+  model.predict(initial_state(), seed_like_parameters(), h2, &jac, &s2);
+  ASSERT_EQ(states.size(), s1.size());
+  for (std::size_t n = 0; n < states.size(); ++n) {
+    EXPECT_EQ(states[n].omega_body_rad_s, s1[n].omega_body_rad_s);
+    EXPECT_EQ(states[n].q_body_to_teme, s1[n].q_body_to_teme);
+    EXPECT_EQ(states[n].omega_body_rad_s, s2[n].omega_body_rad_s);
+    EXPECT_EQ(states[n].q_body_to_teme, s2[n].q_body_to_teme);
+  }
+  EXPECT_EQ(h1, h2);
+}
+
+TEST(Sensitivities, ConcurrentPredictsAgreeWithSerial) {
+  auto env = std::make_shared<testing::AnalyticEnvironment>();
+  const MeasurementModel model(env, testing::uniform_times(1800.0, 5.0));
+  Eigen::Matrix3Xd h_ref;
+  Eigen::MatrixXd j_ref;
+  model.predict(initial_state(), seed_like_parameters(), h_ref, &j_ref);
+  Eigen::Matrix3Xd h[2];
+  Eigen::MatrixXd j[2];
+  std::thread a([&] { model.predict(initial_state(), seed_like_parameters(), h[0], &j[0]); });
+  std::thread b([&] { model.predict(initial_state(), seed_like_parameters(), h[1], &j[1]); });
+  a.join();
+  b.join();
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_EQ(h[i], h_ref);
+    EXPECT_EQ(j[i], j_ref);
+  }
+}
+
+TEST(MeasurementModel, BadInputsAndDivergenceAreReported) {
+  auto env = std::make_shared<testing::AnalyticEnvironment>();
+  EXPECT_THROW(MeasurementModel(env, {0.0, 10.0, 10.0}), InputError);
+  EXPECT_THROW(MeasurementModel(env, {-1.0, 10.0}), InputError);
+  EXPECT_THROW(MeasurementModel(nullptr, {0.0}), InputError);
+  const MeasurementModel model(env, testing::uniform_times(3600.0, 10.0));
+  RotationalState zero_q = initial_state();
+  zero_q.q_body_to_teme.setZero();
+  EXPECT_THROW(model.propagate(zero_q, seed_like_parameters()), InputError);
+  ModelParameters singular = seed_like_parameters();
+  singular.lambda = 2.0;
+  singular.mu = -0.5;  // 1 + λμ = 0: I2 = 0, the equations blow up
+  EXPECT_THROW(model.propagate(initial_state(), singular), NumericalError);
+  IntegratorOptions few;
+  few.max_steps = 20;
+  const MeasurementModel limited(env, testing::uniform_times(3600.0, 10.0), few);
+  EXPECT_THROW(limited.propagate(initial_state(), seed_like_parameters()), NumericalError);
+  // Initial quaternion not exactly unit: normalised on entry.
+  RotationalState scaled = initial_state();
+  scaled.q_body_to_teme *= 3.0;
+  const auto a = model.propagate(scaled, seed_like_parameters());
+  const auto b = model.propagate(initial_state(), seed_like_parameters());
+  EXPECT_LT((a.back().q_body_to_teme - b.back().q_body_to_teme).norm(), 1e-12);
+}
+
+}  // namespace
+}  // namespace magrec
