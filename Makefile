@@ -32,3 +32,11 @@ sanitize: deps
 
 clean:
 	rm -rf $(BUILD) build-asan
+
+# libFuzzer harnesses of fuzz/ (clang, ASan + UBSan, build-fuzz): every parser 10 minutes / 30 s.
+.PHONY: fuzz fuzz-ci
+fuzz: deps
+	bash scripts/ci-fuzz.sh 600
+
+fuzz-ci: deps
+	bash scripts/ci-fuzz.sh 30

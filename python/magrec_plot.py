@@ -257,7 +257,9 @@ def title_text(report, series):
             text = _format_value_sigma(report["parameters"][name])
             if text is not None:
                 parts.append("%s = %s" % (PARAMETER_LABELS.get(name, name), text))
-    return line1 + ("\n" + ",   ".join(parts) if parts else "")
+    # Five parameters a line keeps the caption inside the figure's width.
+    lines = [",   ".join(parts[i:i + 5]) for i in range(0, len(parts), 5)]
+    return "\n".join([line1] + lines)
 
 
 # ----------------------------------------------------------------------------- drawing
@@ -300,7 +302,7 @@ def draw_fit(plt, series):
     from matplotlib.gridspec import GridSpec
     fig = plt.figure(figsize=FIGURE_SIZE_IN, dpi=FIGURE_DPI)
     outer = GridSpec(2, 1, figure=fig, height_ratios=[1.0, 1.55], hspace=0.22,
-                     left=0.055, right=0.985, top=0.90, bottom=0.06)
+                     left=0.055, right=0.985, top=0.875, bottom=0.06)
     top = outer[0].subgridspec(1, 3, wspace=0.2)
     bottom = outer[1].subgridspec(3, 2, wspace=0.16, hspace=0.12)
     t = series["t_min"]

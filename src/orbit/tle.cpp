@@ -256,7 +256,8 @@ void parse_epoch(const ElementLine& line, Tle& tle) {
   const std::size_t point = s.find('.');
   const std::string_view whole = s.substr(0, point);
   const std::string_view fraction = point == std::string_view::npos ? std::string_view{} : s.substr(point + 1);
-  bool ok = !whole.empty() && !s.empty() && trim_right(raw).size() == raw.size();
+  // At most 3 digits of day (also keeps the integer below from overflowing on "13136050000000").
+  bool ok = !whole.empty() && whole.size() <= 3 && !s.empty() && trim_right(raw).size() == raw.size();
   for (const char c : whole) ok = ok && is_digit(c);
   for (const char c : fraction) ok = ok && is_digit(c);
   if (!ok) line.fail(day_field, fmt::format("expected a day of year such as '136.50000000', found {}", quoted(raw)));

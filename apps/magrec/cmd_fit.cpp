@@ -1,0 +1,262 @@
+// `magrec fit`: reconstruct the motion of one session — read the TLE and the measurements, find
+// the global minimum of the seed's functional (or start from --initial), fit, and write
+// report.json, motion.csv, the figures and optionally a CCSDS AEM.
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <numbers>
+
+#include <unistd.h>
+
+#include <fmt/format.h>
+
+#include "command.hpp"
+#include "magrec/core/atomic_file.hpp"
+#include "magrec/core/error.hpp"
+#include "magrec/environment/session_environment.hpp"
+#include "magrec/estimate/fit.hpp"
+#include "magrec/estimate/global_search.hpp"
+#include "magrec/estimate/report_json.hpp"
+#include "magrec/io/aem.hpp"
+#include "magrec/io/fit_config.hpp"
+#include "magrec/io/measurements_csv.hpp"
+#include "magrec/io/motion_csv.hpp"
+#include "magrec/io/plot_runner.hpp"
+#include "magrec/orbit/tle.hpp"
+
+namespace magrec::cli {
+namespace {
+
+constexpr double kDeg = 180.0 / std::numbers::pi;
+
+struct FitArgs {
+  std::string tle, measurements, config, initial, out = "magrec-out", fix, from, to, robust, aem;
+  std::optional<int> max_iterations, threads;
+  std::optional<std::uint64_t> seed;
+  std::optional<double> robust_scale_nT;
+  bool no_plot = false;
+};
+
+void info(const std::string& text) {
+  if (!global_options().quiet) fmt::print("{}", text);
+}
+
+void warn(std::vector<std::string>& warnings, const std::string& text) {
+  warnings.push_back(text);
+  fmt::print(stderr, "magrec: warning: {}\n", text);
+}
+
+// The measured magnitude against IGRF's: a factor of ~1e-9, 1e-5 or 1e-3 is a unit error.
+void check_field_units(const MeasurementSeries& m, const SessionEnvironment& env, const std::vector<double>& t_s) {
+  std::vector<double> measured, model;
+  for (std::size_t n = 0; n < t_s.size(); ++n) {
+    Eigen::Vector3d r, h;
+    env.evaluate(t_s[n], r, h);
+    measured.push_back(m.h_device_nT.col(static_cast<Eigen::Index>(n)).norm());
+    model.push_back(h.norm());
+  }
+  const auto median = [](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+    return v[v.size() / 2];
+  };
+  const double ratio = median(measured) / median(model);
+  if (ratio > 0.1 && ratio < 10.0) return;
+  std::string guess;
+  if (ratio > 3e-10 && ratio < 3e-9) guess = " — the values look like tesla; give nT";
+  else if (ratio > 3e-6 && ratio < 3e-5) guess = " — the values look like gauss; give nT (1 G = 1e5 nT)";
+  else if (ratio > 3e-4 && ratio < 3e-3) guess = " — the values look like microtesla; give nT (1 uT = 1000 nT)";
+  else if (ratio > 3e-3 && ratio < 3e-2) guess = " — the values look like milligauss; give nT (1 mG = 100 nT)";
+  else if (ratio > 300 && ratio < 3000) guess = " — the values look like picotesla; give nT";
+  throw InputError(InputLocation{m.source, 0, "h1,h2,h3"},
+                   fmt::format("the measured field magnitude (median {:.4g}) is {:.3g} times IGRF's along the orbit "
+                               "(median {:.0f} nT){}",
+                               median(measured), ratio, median(model), guess));
+}
+
+void print_summary(const FitResult& r) {
+  if (global_options().quiet) return;
+  fmt::print("\n  N = {}   t1 = {}   span = {:.1f} min   sigma = {:.1f} nT   {} after {} iterations\n", r.N,
+             r.t1.iso8601(3), r.tN.seconds_since(r.t1) / 60.0, r.sigma_nT, r.converged ? "converged" : "NOT CONVERGED",
+             r.iterations);
+  fmt::print("  {:<8} {:>16} {:>14}  {}\n", "param", "value", "sigma", "unit");
+  const auto row = [](const std::string& name, int i, const FitResult& res) {
+    const double v = res.value[static_cast<std::size_t>(i)], s = res.sigma[static_cast<std::size_t>(i)];
+    fmt::print("  {:<8} {:>16.6g} {:>14}  {}\n", name, v, res.free[static_cast<std::size_t>(i)] && std::isfinite(s) ? fmt::format("{:.3g}", s) : "fixed",
+               fit_parameter_units()[static_cast<std::size_t>(i)]);
+  };
+  for (int i : report_parameter_indices()) row(fit_parameter_names()[static_cast<std::size_t>(i)], i, r);
+  const Eigen::Vector3d w = r.initial_state.omega_body_rad_s * kDeg;
+  fmt::print("  omega(t1) = ({:.4f}, {:.4f}, {:.4f}) deg/s   bias = ({:.1f}, {:.1f}, {:.1f}) nT\n", w[0], w[1], w[2],
+             r.bias_nT[0], r.bias_nT[1], r.bias_nT[2]);
+  for (const std::string& w_text : r.warnings) fmt::print("  warning: {}\n", w_text);
+}
+
+void run_fit(const FitArgs& a) {
+  FitConfig config = a.config.empty() ? FitConfig{} : read_fit_config(a.config);
+  FitOptions& options = config.options;
+  if (a.max_iterations) options.max_iterations = *a.max_iterations;
+  if (a.threads) options.threads = *a.threads;
+  if (a.seed) options.seed = *a.seed;
+  if (!a.fix.empty())
+    for (const auto& [name, value] : FixedParameters::parse(a.fix).by_name) options.fixed.by_name[name] = value;
+  options.fixed.mask();
+  if (!a.robust.empty()) options.robust_loss = parse_robust_loss(a.robust, InputLocation{"", 0, "--robust"});
+  if (a.robust_scale_nT) options.robust_scale_nT = *a.robust_scale_nT;
+  if (options.robust_loss != RobustLoss::kNone && !(options.robust_scale_nT > 0))
+    throw InputError(InputLocation{"", 0, "--robust-scale"}, "a robust loss needs a scale in nT > 0");
+  if (!a.from.empty()) config.from = UtcInstant::parse(a.from);
+  if (!a.to.empty()) config.to = UtcInstant::parse(a.to);
+  std::vector<std::string> warnings;
+
+  // Measurements, restricted to [from, to].
+  MeasurementSeries all = read_measurements_csv(a.measurements);
+  for (const std::string& w : all.warnings) warn(warnings, w);
+  const IndexRange range = select_interval(all.time, config.from ? &*config.from : nullptr, config.to ? &*config.to : nullptr);
+  MeasurementSeries m;
+  m.source = all.source;
+  m.time.assign(all.time.begin() + static_cast<std::ptrdiff_t>(range.begin), all.time.begin() + static_cast<std::ptrdiff_t>(range.end));
+  m.h_device_nT = all.h_device_nT.middleCols(static_cast<Eigen::Index>(range.begin), static_cast<Eigen::Index>(range.end - range.begin));
+  if (m.size() < 2) throw InputError(InputLocation{a.measurements, 0, "--from/--to"}, fmt::format("only {} measurements in the interval", m.size()));
+  // A gap of days inside one session is a clock jump, not telemetry: refuse it before it is
+  // mistaken for an orbit problem.
+  for (std::size_t k = 1; k < m.size(); ++k) {
+    const double gap_s = m.time[k].seconds_since(m.time[k - 1]);
+    if (gap_s > 86400.0) {
+      const std::size_t row = range.begin + k;
+      throw InputError(InputLocation{a.measurements, all.line.empty() ? 0 : all.line[row], "time"},
+                       fmt::format("the times jump by {:.1f} days (a gap of {} to {}): a clock jump, or two sessions "
+                                   "in one file; fit them separately with --from/--to",
+                                   gap_s / 86400.0, m.time[k - 1].iso8601(3), m.time[k].iso8601(3)));
+    }
+  }
+  const UtcInstant t1 = m.time.front();
+  std::vector<double> t_s;
+  for (const UtcInstant& t : m.time) t_s.push_back(t.seconds_since(t1));
+
+  // The orbit: the element set nearest the middle of the session.
+  const std::vector<Tle> sets = read_tle_file(a.tle);
+  const Tle& tle = nearest_tle(sets, t1.plus_seconds(0.5 * t_s.back()));
+  const double age_days = std::abs(t1.plus_seconds(0.5 * t_s.back()).seconds_since(tle.epoch)) / 86400.0;
+  if (age_days > 30.0)
+    throw InputError(InputLocation{a.tle, tle.line_number, "epoch"},
+                     fmt::format("the nearest element set (epoch {}) is {:.1f} days from the session; SGP4 is not "
+                                 "meaningful that far (get elements within a few days)",
+                                 tle.epoch.iso8601(3), age_days));
+  if (age_days > 3.0)
+    warn(warnings, fmt::format("TLE epoch {} is {:.1f} days from the middle of the session (more than 3 days)",
+                               tle.epoch.iso8601(0), age_days));
+  const IgrfModel field_owned =
+      config.igrf_coefficients.empty() ? IgrfModel{} : IgrfModel::from_file(config.igrf_coefficients);
+  const IgrfModel& field = config.igrf_coefficients.empty() ? IgrfModel::igrf14() : field_owned;
+  SessionEnvironmentOptions env_options;
+  env_options.dut1_s = config.dut1_s;
+  auto environment = std::make_shared<SessionEnvironment>(Sgp4(tle, config.gravity, config.opsmode), field, t1,
+                                                          std::max(t_s.back(), 1.0), env_options);
+  check_field_units(m, *environment, t_s);
+  info(fmt::format("magrec fit: {} measurements over {:.1f} min from {}; TLE {} (epoch {}, {:.2f} d away)\n", m.size(),
+                   t_s.back() / 60.0, t1.iso8601(3), tle.name.empty() ? tle.catalog_number : tle.name,
+                   tle.epoch.iso8601(0), age_days));
+
+  const MeasurementModel model(environment, t_s, config.integrator);
+  InitialGuess guess;
+  if (!a.initial.empty()) {
+    const InitialValues init = read_initial_json(a.initial);
+    guess = init.guess;
+    if (!inertia_ratios_physical(guess.parameters.lambda, guess.parameters.mu))
+      throw InputError(InputLocation{a.initial, 0, "parameters.lambda"},
+                       fmt::format("lambda = {}, mu = {} are not physical inertia ratios (I1 = lambda, I2 = 1 + "
+                                   "lambda mu, I3 = 1 must be positive and obey the triangle inequalities)",
+                                   guess.parameters.lambda, guess.parameters.mu));
+    if (!init.has_initial_state)
+      throw InputError(InputLocation{a.initial, 0, "initial_state"},
+                       "needs omega_rad_s and quaternion to start a fit from it (or omit --initial for the global search)");
+    if (init.t1 && std::abs(init.t1->seconds_since(t1)) > 1e-3)
+      throw InputError(InputLocation{a.initial, 0, "initial_state.t1"},
+                       fmt::format("is {}, but the first measurement in the interval is at {}; start the fit where "
+                                   "the initial state is given",
+                                   init.t1->iso8601(3), t1.iso8601(3)));
+  } else {
+    GlobalSearchOptions search;
+    search.fit = options;
+    search.threads = options.threads;
+    search.seed = options.seed;
+    if (!global_options().quiet) {
+      // On a terminal one line is rewritten in place; in a log, one line per stage.
+      const bool terminal = isatty(STDERR_FILENO) != 0;
+      search.progress = [terminal, last = std::string()](const std::string& stage, double fraction) mutable {
+        if (terminal) {
+          fmt::print(stderr, "\r  global search: {:<44} {:5.1f} %", stage, 100.0 * fraction);
+          if (fraction >= 1.0) fmt::print(stderr, "\n");
+        } else if (stage != last) {
+          fmt::print(stderr, "  global search: {} ({:.0f} %)\n", stage, 100.0 * fraction);
+        }
+        last = stage;
+      };
+    }
+    guess = global_search(*environment, t_s, m.h_device_nT, measurement_model_factory(environment, config.integrator), search).guess;
+  }
+  const FitResult result = fit(model, m.h_device_nT, guess, options);
+
+  // Outputs.
+  std::filesystem::create_directories(a.out);
+  const auto out = [&](const char* name) { return (std::filesystem::path(a.out) / name).string(); };
+  ReportContext context;
+  context.tle = &tle;
+  context.extra_warnings = warnings;
+  write_report_json(out("report.json"), result, context);
+  const std::vector<MotionRecord> motion = reconstruct_motion(*environment, model, result);
+  write_file_atomically(out("motion.csv"), format_motion_csv(motion));
+  if (!a.aem.empty()) {
+    AemExport aem;
+    aem.object_name = tle.name.empty() ? tle.catalog_number : tle.name;
+    aem.object_id = aem_object_id_from_tle(tle.international_designator);
+    for (const MotionRecord& r : motion) {
+      aem.time.push_back(r.time);
+      aem.q_body_to_teme.push_back(r.q_body_to_teme);
+      aem.omega_body_rad_s.push_back(r.omega_body_rad_s);
+    }
+    write_aem(a.aem, aem);
+  }
+  print_summary(result);
+  if (!a.no_plot) {
+    std::string message;
+    if (render_figures(a.out, &message)) info(fmt::format("  figures: {}/fit.png, fit.pdf, correlation.png\n", a.out));
+    else fmt::print(stderr, "magrec: note: {}\n", message);
+  }
+  info(fmt::format("  wrote {}/report.json and motion.csv\n", a.out));
+  if (!result.converged)
+    throw FitNotConverged(fmt::format("the fit did not converge ({}); results written with \"converged\": false",
+                                      result.termination));
+}
+
+void setup_fit(CLI::App& app) {
+  auto a = std::make_shared<FitArgs>();
+  CLI::App* cmd = app.add_subcommand("fit", "Reconstruct the rotation of one session and estimate its parameters with sigmas");
+  cmd->add_option("--tle", a->tle, "TLE file (2- or 3-line sets; the set nearest the session's middle is used)")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--measurements", a->measurements, "Measurements CSV: time,h1,h2,h3 (ISO-8601 UTC, nT in the device frame)")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--config", a->config, "FIT.toml with the options below and more (docs/cli.md)")->check(CLI::ExistingFile);
+  cmd->add_option("--initial", a->initial, "Start from a report.json or truth.json instead of the global search")->check(CLI::ExistingFile);
+  cmd->add_option("--out", a->out, "Output directory")->capture_default_str();
+  cmd->add_option("--fix", a->fix, "Hold parameters fixed: 'lambda=1.2,alpha=0' or bare names (at the initial value)");
+  cmd->add_option("--from", a->from, "Use measurements from this UTC time on");
+  cmd->add_option("--to", a->to, "Use measurements up to this UTC time");
+  cmd->add_option("--max-iterations", a->max_iterations, "Trust-region iterations (0: evaluate at the initial values)");
+  cmd->add_option("--threads", a->threads, "Worker threads of the global search")->check(CLI::Range(1, 256));
+  cmd->add_option("--seed", a->seed, "Seed of the global search's choices (results are reproducible)");
+  cmd->add_option("--robust", a->robust, "Robust loss for outliers: none, huber, cauchy")->check(CLI::IsMember({"none", "huber", "cauchy"}));
+  cmd->add_option("--robust-scale", a->robust_scale_nT, "Scale of the robust loss [nT]");
+  cmd->add_option("--aem", a->aem, "Also write the attitude as a CCSDS AEM 2.0 file");
+  cmd->add_flag("--no-plot", a->no_plot, "Do not draw fit.png / fit.pdf / correlation.png");
+  cmd->footer(
+      "Examples:\n"
+      "  magrec fit --tle sat.tle --measurements session.csv --out result\n"
+      "  magrec fit --tle sat.tle --measurements session.csv --initial result/report.json --fix lambda,mu\n"
+      "Exit codes: 0 converged, 1 not converged (results still written), 2 bad input, 3 internal error.");
+  cmd->callback([a] { run_fit(*a); });
+}
+
+}  // namespace
+
+MAGREC_COMMAND(40, setup_fit);
+
+}  // namespace magrec::cli

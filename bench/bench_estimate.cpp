@@ -1,0 +1,72 @@
+// Benchmarks of the estimation layer on the example geometry (synthetic Aist-like TLE, t1
+// 2013-05-16T20:25:29Z, 214.4 min at 5-10 s, σ 817 nT, |ω| 3.7 deg/s; tests/estimate/
+// example_session.hpp): the local fit from a truth-perturbed start (every free parameter moved
+// by 2 formal σ, alternating signs; target ≤ 50 ms) and the global search from no prior on 2
+// threads (target ≤ 5 s). Times are wall-clock.
+#include <benchmark/benchmark.h>
+
+#include <memory>
+
+#include "../tests/estimate/example_session.hpp"
+#include "magrec/estimate/fit.hpp"
+#include "magrec/estimate/global_search.hpp"
+#include "magrec/frames/rotations.hpp"
+
+namespace {
+
+using magrec::test::ExampleSession;
+
+const ExampleSession& example() {
+  static const ExampleSession session = magrec::test::make_example_session();
+  return session;
+}
+
+// The truth moved by ±2 formal σ per free parameter (σ from the fit started at the truth).
+magrec::InitialGuess perturbed_start(const ExampleSession& s) {
+  const magrec::FitResult at_truth = magrec::fit(*s.model, s.h_nT, s.truth);
+  auto x = magrec::pack_parameters(s.truth.state, s.truth.parameters);
+  magrec::InitialGuess g = s.truth;
+  Eigen::Vector3d dtheta;
+  for (int j = 0; j < magrec::kNumFitParameters; ++j) {
+    const double shift = (j % 2 == 0 ? 2.0 : -2.0) * at_truth.sigma[static_cast<std::size_t>(j)];
+    if (j < 3)
+      dtheta[j] = shift;
+    else
+      x[j] += shift;
+  }
+  magrec::unpack_parameters(x, g.state, g.parameters);
+  g.state.q_body_to_teme =
+      magrec::quaternion_multiply(s.truth.state.q_body_to_teme, magrec::quaternion_from_rotation_vector(dtheta));
+  return g;
+}
+
+void BM_LocalFitExample(benchmark::State& state) {
+  const ExampleSession& s = example();
+  const magrec::InitialGuess start = perturbed_start(s);
+  int iterations = 0;
+  for (auto _ : state) {
+    const magrec::FitResult r = magrec::fit(*s.model, s.h_nT, start);
+    iterations = r.iterations;
+    benchmark::DoNotOptimize(r.phi_nT2);
+  }
+  state.counters["N"] = static_cast<double>(s.times_s.size());
+  state.counters["solver_iterations"] = iterations;
+}
+BENCHMARK(BM_LocalFitExample)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_GlobalSearchExample(benchmark::State& state) {
+  const ExampleSession& s = example();
+  magrec::GlobalSearchOptions options;
+  options.threads = static_cast<int>(state.range(0));
+  double phi = 0.0;
+  for (auto _ : state) {
+    const magrec::GlobalSearchResult r = magrec::global_search(
+        *s.environment, s.times_s, s.h_nT, magrec::measurement_model_factory(s.environment), options);
+    phi = r.phi_nT2;
+  }
+  const double phi_truth_fit = magrec::fit(*s.model, s.h_nT, s.truth).phi_nT2;
+  state.counters["phi_over_truth_fit"] = phi / phi_truth_fit;
+}
+BENCHMARK(BM_GlobalSearchExample)->Arg(2)->Arg(1)->Unit(benchmark::kSecond)->UseRealTime()->Iterations(1);
+
+}  // namespace

@@ -1,0 +1,12 @@
+// libFuzzer harness: magrec::parse_tle_text (2- and 3-line TLE sets).
+// Accepts success or magrec::InputError; any other exception or crash is a finding.
+#include <cstddef>
+#include <cstdint>
+#include <string>
+
+#include "fuzz_common.hpp"
+#include "magrec/orbit/tle.hpp"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  return magrec::fuzz::run_parser(data, size, [](std::string_view text) { (void)magrec::parse_tle_text(text, "<fuzz>"); });
+}

@@ -1,0 +1,106 @@
+// fit(): the local least-squares fit of DESIGN.md §3 from a given initial guess, and its formal
+// errors.
+//
+// Minimises the seed's functional Φ (bias eliminated exactly, bias_projection.hpp) over the free
+// subset of the 14 degrees of freedom with Ceres' trust-region Levenberg–Marquardt (dense QR),
+// using the model's analytic Jacobian. The attitude is a unit 4-vector on a manifold whose
+// increment is a body-frame rotation vector applied on the right, Q ⊕ δθ = Q ∘ exp(δθ) (the
+// convention of the Jacobian's θ columns), so |Q| = 1 exactly and the θ columns are always taken
+// at δθ = 0 about the current Q. λ and μ stay physical (parameters.hpp): μ ∈ [−1, 1] and λ ≥ 1e-3
+// are box bounds, λ(1 − μ) ≤ 2 is enforced by rejecting any trial step that leaves the domain.
+//
+// A robust loss (off by default) is applied per measurement time to s_n = |r_n|²/scale² by
+// iteratively reweighted least squares: each pass is the weighted least-squares problem with the
+// bias eliminated in the weighted sense; weights w_n = ρ'(s_n) (Huber: min(1, 1/√s), Cauchy:
+// 1/(1+s)) are updated until they settle.
+//
+// Formal errors at the minimum (covariance.hpp): σ² = Φ/(3N − k), k = free parameters + 3 biases,
+// covariance σ²(JᵀJ)⁻¹ of the bias-projected Jacobian of the free parameters, the bias estimate
+// Δ = mean residual with Cov Δ = σ²/N I + J̄ Cov J̄ᵀ (J̄ = per-component mean Jacobian rows).
+//
+// Units: h in nT (device frame D), times in s since t1, the 14 parameters as in parameters.hpp.
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "magrec/estimate/forward_model.hpp"
+#include "magrec/estimate/parameters.hpp"
+
+namespace magrec {
+
+enum class RobustLoss { kNone, kHuber, kCauchy };
+
+struct FitOptions {
+  FixedParameters fixed;     // held constant (at the given value, or at the initial value)
+  int max_iterations = 200;  // trust-region iterations; 0: evaluate at the initial values only
+  int threads = 2;           // worker threads of the global search (a local fit uses one)
+  std::uint64_t seed = 1;    // global search: seeds its deterministic choices
+  RobustLoss robust_loss = RobustLoss::kNone;
+  double robust_scale_nT = 0.0;            // > 0 when robust_loss != kNone
+  int max_reweightings = 30;               // robust loss: IRLS passes at most
+  double function_tolerance = 1e-10;       // Ceres: relative decrease of Φ
+  double parameter_tolerance = 1e-10;      // Ceres: relative step size
+  double gradient_tolerance = 1e-16;       // Ceres: max-norm of the projected gradient
+  double rank_tolerance = 1e-9;            // covariance: relative singular value taken as zero
+  double correlation_warning = 0.99;       // |correlation| above this gives a warning
+  bool compute_covariance = true;          // false: skip the statistics (global search internals)
+  bool solver_progress_to_stdout = false;  // Ceres' per-iteration table (debugging)
+};
+
+struct InitialGuess {
+  RotationalState state;  // at t1: ω [rad/s, B], Q (B -> TEME, scalar first; normalised here)
+  ModelParameters parameters;
+};
+
+struct FitResult {
+  UtcInstant t1, tN;              // first and last measurement
+  int N = 0;                      // number of measurement times
+  RotationalState initial_state;  // at t1
+  ModelParameters parameters;
+  std::array<bool, kNumFitParameters> free{};         // in ModelParameterIndex order
+  std::array<double, kNumFitParameters> value{};      // θ entries 0 (the attitude is in the quaternion)
+  std::array<double, kNumFitParameters> sigma{};      // NaN when fixed or not determined
+  Eigen::Vector3d bias_nT = Eigen::Vector3d::Zero();  // Δ, device frame
+  Eigen::Vector3d bias_sigma_nT = Eigen::Vector3d::Zero();
+  double phi_nT2 = 0.0;             // Φ at the solution (weighted Φ with a robust loss)
+  double sigma_nT = 0.0;            // √(Φ / degrees_of_freedom)
+  int num_free = 0;                 // free model parameters (without the 3 biases)
+  double degrees_of_freedom = 0.0;  // 3N − num_free − 3 (3 Σw − ... with a robust loss)
+  bool converged = false;
+  int iterations = 0;
+  std::string termination;                   // the solver's message
+  std::vector<int> free_indices;             // ModelParameterIndex of each covariance row
+  std::vector<std::string> parameter_order;  // their names
+  Eigen::MatrixXd covariance;                // num_free x num_free, units of the parameters
+  Eigen::MatrixXd correlation;
+  Eigen::VectorXd singular_values;  // of the column-scaled projected Jacobian
+  double condition_number = 0.0;
+  std::vector<std::string> warnings;
+  Eigen::Matrix3Xd h_model_nT;   // ĥ = A h° at every time (no bias), D
+  Eigen::Matrix3Xd residual_nT;  // h − ĥ − Δ
+  Eigen::VectorXd weights;       // robust-loss weights per time (all 1 without)
+};
+
+// Fits from `initial`. `h_measured_nT` is 3 x N for the model's N times. Throws InputError for
+// non-finite data, a size mismatch, too few points for the free parameters or bad options;
+// NumericalError if the model cannot be evaluated at the initial values. A fit stopped by the
+// iteration limit returns with converged = false.
+FitResult fit(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT, const InitialGuess& initial,
+              const FitOptions& options = {});
+FitResult fit(const MeasurementModel& model, const Eigen::Matrix3Xd& h_measured_nT, const InitialGuess& initial,
+              const FitOptions& options = {});
+
+// Φ (bias eliminated, unit weights) at given values, without fitting.
+double functional_phi(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT, const InitialGuess& at);
+
+// Index range [begin, end) of the times inside [from, to] (either may be omitted).
+struct IndexRange {
+  std::size_t begin = 0, end = 0;
+};
+IndexRange select_interval(const std::vector<UtcInstant>& times, const UtcInstant* from, const UtcInstant* to);
+
+}  // namespace magrec

@@ -1,0 +1,75 @@
+// global_search(): an initial guess for fit() from the data alone (no prior), DESIGN.md §3.
+//
+// Stages (the design and its limits are explained in docs/estimation.md):
+//  1. Rate scale: a periodogram of the measured components (bias-free: the mean is removed)
+//     over rotation rates from ~1/span to the Nyquist rate; its strongest peaks, and the
+//     "no rotation" case, give candidate rate magnitudes |ω|.
+//  2. Kinematic stage on a short first window [t1, t1 + T0] (rigid rotation at a constant body
+//     rate, A = I, bias eliminated; kinematic_model.hpp): for every candidate ω (each magnitude
+//     × a deterministic set of directions covering the sphere) the attitude and bias follow in
+//     closed form (linear least squares for the 9 entries of the attitude matrix, projected on
+//     SO(3), refined by alternating Wahba/bias steps); the best few are polished by the local fit.
+//  3. Continuation: each kinematic candidate × a small grid of physically plausible (λ, μ) is
+//     fitted with the full dynamic model over windows growing geometrically to the whole
+//     session, freeing λ, μ, then p and the device angles as the window grows; the best
+//     candidates are kept at every step, duplicates removed, and the best Φ on the full session
+//     wins.
+// Deterministic: every choice follows from `seed`; work is assigned to `threads` workers by
+// candidate index and reduced in index order, so the result is bit-identical whatever the
+// number of threads. Units: times s since t1, h nT (device frame D), ω rad/s.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "magrec/environment/environment.hpp"
+#include "magrec/estimate/fit.hpp"
+#include "magrec/estimate/forward_model.hpp"
+
+namespace magrec {
+
+struct GlobalSearchOptions {
+  FitOptions fit;          // fixed parameters and tolerances of the fits (max_iterations per stage is own)
+  int threads = 2;         // worker threads (>= 1)
+  std::uint64_t seed = 1;  // seeds the direction set's random rotation and tie-breaks
+  // Called from the calling thread with a stage description and the fraction done (0..1).
+  std::function<void(const std::string& stage, double fraction)> progress;
+
+  // Tuning (defaults suit 0.01-100 deg/s, 0.1-60 s sampling, 10 min-12 h sessions).
+  std::vector<std::pair<double, double>> lambda_mu_grid;  // empty: the built-in 7-point grid
+  int rate_peaks = 3;                                     // spectral peaks used as rate magnitudes
+  int directions = 400;                                   // directions of ω per magnitude
+  int kinematic_keep = 6;                                 // kinematic candidates carried into the dynamic stage
+  int dynamic_keep = 4;                                   // candidates kept at every continuation step
+  double window_growth = 2.0;                             // continuation: a window grows by this factor at most
+  double first_window_turns = 1.0;                        // T0 ≈ this many turns at the dominant rate (clamped)
+  int max_iterations_per_stage = 50;
+};
+
+struct GlobalSearchCandidate {
+  InitialGuess guess;
+  double phi_nT2 = 0.0;  // on the full session
+  double sigma_nT = 0.0;
+  bool converged = false;
+};
+
+struct GlobalSearchResult {
+  InitialGuess guess;                            // the best candidate: start fit() from it
+  double phi_nT2 = 0.0;                          // its Φ on the full session
+  std::vector<GlobalSearchCandidate> finalists;  // sorted by Φ, best first
+  std::vector<double> rate_candidates_rad_s;     // stage 1's magnitudes
+  std::vector<std::string> log;                  // one line per stage, for verbose output
+};
+
+// `times_s` (s since environment.t1(), increasing) and `h_measured_nT` (3 x N, D) are the whole
+// session; `factory` builds the dynamic model on any prefix of `times_s`. Throws InputError for
+// too few data, NumericalError if no candidate could be evaluated.
+GlobalSearchResult global_search(const Environment& environment, const std::vector<double>& times_s,
+                                 const Eigen::Matrix3Xd& h_measured_nT, const ForwardModelFactory& factory,
+                                 const GlobalSearchOptions& options = {});
+
+}  // namespace magrec

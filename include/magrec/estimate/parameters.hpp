@@ -1,0 +1,72 @@
+// The 14 degrees of freedom of a fit: names, units, packing, fixing, and the physical domain of
+// the inertia ratios.
+//
+// Order and units are those of `ModelParameterIndex` (measurement_model.hpp): θ1..3 (rad, a
+// body-frame rotation vector about a reference quaternion, Q = Q_ref ∘ exp(θ)), ω1..3 (rad/s,
+// body frame B), p1..3 (seed units 0.1 g^-1/2 cm^1/2 s^-1), λ = I1/I3, μ = (I2 − I3)/I1
+// (dimensionless), γ, α, β (rad, device matrix A = Ry(α) Rz(β) Rx(γ)).
+//
+// Inertia domain: with I3 = 1, I1 = λ, I2 = 1 + λμ, the moments are physical when all are
+// positive and each is at most the sum of the other two. That is exactly
+//   λ > 0,  −1 ≤ μ ≤ 1,  λ (1 − μ) ≤ 2   (1 + λμ ≥ 0 then follows),
+// a box in μ plus one curved edge (a flat plate whose normal is x1).
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <map>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "magrec/dynamics/measurement_model.hpp"
+
+namespace magrec {
+
+inline constexpr int kNumFitParameters = kNumModelParameters;  // 14
+
+// Names used in reports, `--fix` and the covariance's `parameter_order`:
+// theta1..3, omega1..3, p1..3, lambda, mu, gamma, alpha, beta.
+const std::array<std::string, kNumFitParameters>& fit_parameter_names();
+// Units for reports: "rad", "rad/s", "0.1 g^-1/2 cm^1/2 s^-1" (seed units of p), "1".
+const std::array<std::string, kNumFitParameters>& fit_parameter_units();
+// Index of a name (exact, lower case), or -1.
+int fit_parameter_index(std::string_view name);
+
+// The 8 "model parameters" of the report's `parameters` object, in report order:
+// lambda, mu, gamma, alpha, beta, p1, p2, p3.
+const std::array<int, 8>& report_parameter_indices();
+
+// Values of the 11 non-attitude degrees of freedom (θ entries are 0: the attitude lives in the
+// quaternion) and back.
+Eigen::Matrix<double, kNumFitParameters, 1> pack_parameters(const RotationalState& state,
+                                                            const ModelParameters& params);
+void unpack_parameters(const Eigen::Matrix<double, kNumFitParameters, 1>& x, RotationalState& state,
+                       ModelParameters& params);  // θ entries ignored
+
+// Which degrees of freedom are held fixed, and at what value (nullopt: at the initial value).
+// Names accepted: any of fit_parameter_names() except theta*, and the groups
+// "omega" (ω1..3), "p" (p1..3), "attitude" / "quaternion" (θ1..3, always at the initial value),
+// "device" (γ, α, β), "inertia" (λ, μ). A value given for a group applies to every member.
+struct FixedParameters {
+  std::map<std::string, std::optional<double>> by_name;
+
+  // Which of the 14 are fixed; throws InputError (field "fix") for an unknown name or a value
+  // given for the attitude.
+  std::array<bool, kNumFitParameters> mask() const;
+  // Writes the fixed values into `state`/`params` (entries with a value only).
+  void apply(RotationalState& state, ModelParameters& params) const;
+  // Parses "lambda=1.2,alpha=0,omega" (comma separated; a bare name means "at the initial
+  // value"). Throws InputError naming `source` and the bad item.
+  static FixedParameters parse(std::string_view text, std::string_view source = "--fix");
+};
+
+// The inertia domain described above.
+bool inertia_ratios_physical(double lambda, double mu);
+// The nearest point (in a simple clamp sense) strictly inside the domain, for initial values.
+void clamp_inertia_ratios(double& lambda, double& mu);
+// Principal moments (I1, I2, I3) with I3 = 1.
+Eigen::Vector3d principal_moments(double lambda, double mu);
+
+}  // namespace magrec

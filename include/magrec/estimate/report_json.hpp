@@ -1,0 +1,49 @@
+// report.json (DESIGN.md §4) from a FitResult, and the `--initial` reader.
+//
+// The report's schema: {"N", "t1", "tN", "sigma_nT", "bias_nT":[3], "converged", "iterations",
+// "parameters": {"lambda"|"mu"|"gamma"|"alpha"|"beta"|"p1"|"p2"|"p3": {"value", "sigma", "unit"}},
+// "initial_state": {"t1", "omega_rad_s":[3], "quaternion":[4], "omega_sigma_rad_s":[3]},
+// "parameter_order":[...], "covariance":[[...]], "correlation":[[...]], "tle": {...},
+// "warnings":[...]}. Angles in rad, ω in rad/s (B frame), p in seed units, h in nT (D frame), the
+// quaternion B -> TEME scalar first. A fixed (or undetermined) parameter has "sigma": null;
+// `parameter_order` names the free degrees of freedom (theta1..3 = attitude rotation vector at t1,
+// omega1..3, p1..3, lambda, mu, gamma, alpha, beta), the rows of `covariance`/`correlation`.
+//
+// The `--initial` reader accepts a report or a `truth.json`: `parameters` with each entry a
+// number or {"value": number}, and optionally `initial_state` with `omega_rad_s` and
+// `quaternion` (and `t1`). Errors are InputError naming file, line and field.
+#pragma once
+
+#include <array>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "magrec/estimate/fit.hpp"
+#include "magrec/orbit/tle.hpp"
+
+namespace magrec {
+
+// What the report needs beyond the fit itself.
+struct ReportContext {
+  const Tle* tle = nullptr;                 // the set used; written as "tle": {...} (null if absent)
+  std::vector<std::string> extra_warnings;  // e.g. the TLE age warning, appended to the fit's
+};
+
+nlohmann::json report_to_json(const FitResult& result, const ReportContext& context = {});
+// Writes report_to_json() with 1-space indentation; throws InputError if the file cannot be written.
+void write_report_json(const std::string& path, const FitResult& result, const ReportContext& context = {});
+
+struct InitialValues {
+  InitialGuess guess;                           // defaults where the file says nothing
+  bool has_initial_state = false;               // omega_rad_s and quaternion were both given
+  std::array<bool, kNumFitParameters> given{};  // which degrees of freedom the file set (θ: with the state)
+  std::optional<UtcInstant> t1;                 // initial_state.t1 if present
+};
+
+InitialValues parse_initial_json(std::string_view text, std::string_view source = "<string>");
+InitialValues read_initial_json(const std::string& path);
+
+}  // namespace magrec

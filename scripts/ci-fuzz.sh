@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# Builds the libFuzzer harnesses of fuzz/ with clang (ASan + UBSan, build dir build-fuzz) and runs
+# each for a bounded time: scripts/ci-fuzz.sh [SECONDS_PER_HARNESS] [HARNESS...] (default 30 s, all).
+# Each harness starts from its seed corpus fuzz/corpus/<name>/ (read only) plus the inputs it found
+# before (build-fuzz/corpus/<name>/). Crashes go to build-fuzz/artifacts/<name>/; the script then
+# fails. Turn a crash into a regression test: copy it to tests/data/fuzz-regressions/<name>/.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+SECONDS_EACH=${1:-30}
+shift || true
+HARNESSES=("$@")
+if [ ${#HARNESSES[@]} -eq 0 ]; then
+  HARNESSES=(tle measurements_csv session_case fit_config initial_json aem)
+fi
+BUILD=${FUZZ_BUILD:-build-fuzz}
+JOBS=${JOBS:-$(nproc)}
+
+cmake -S . -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
+  -DMAGREC_BUILD_FUZZ=ON -DMAGREC_BUILD_TESTS=OFF -DMAGREC_BUILD_BENCH=OFF >/dev/null
+cmake --build "$BUILD" -j "$JOBS" --target magrec_fuzz
+
+export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1}
+export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
+failed=()
+for name in "${HARNESSES[@]}"; do
+  work="$BUILD/corpus/$name" artifacts="$BUILD/artifacts/$name/"
+  mkdir -p "$work" "$artifacts"
+  log="$BUILD/fuzz_$name.log"
+  echo "== fuzz_$name: ${SECONDS_EACH} s (log $log)"
+  # -rss_limit_mb / -timeout: a parser that needs > 2 GB or > 10 s on one input is a finding too.
+  if ! "$BUILD/bin/fuzz_$name" "$work" "fuzz/corpus/$name" -max_total_time="$SECONDS_EACH" \
+       -timeout=10 -rss_limit_mb=2048 -max_len=16384 -print_final_stats=1 \
+       -artifact_prefix="$artifacts" >"$log" 2>&1; then
+    failed+=("$name")
+    grep -E "ERROR|SUMMARY|Test unit written|terminate called" "$log" | head -20 || true
+  fi
+  grep -E "stat::number_of_executed_units|stat::average_exec_per_sec|stat::new_units_added" "$log" | sort -u | tr -s ' ' | tr '\n' ' ' || true
+  echo
+done
+if [ ${#failed[@]} -ne 0 ]; then
+  echo "fuzzing found crashes in: ${failed[*]} (inputs under $BUILD/artifacts/)" >&2
+  exit 1
+fi
+echo "fuzzing: no crashes in ${HARNESSES[*]}"

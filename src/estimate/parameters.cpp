@@ -1,0 +1,172 @@
+// Names, units, packing and fixing of the 14 fit degrees of freedom; the inertia-ratio domain.
+// Units as in parameters.hpp (rad, rad/s, seed units of p, dimensionless λ and μ).
+#include "magrec/estimate/parameters.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <charconv>
+#include <cmath>
+#include <string>
+
+#include "magrec/core/error.hpp"
+
+namespace magrec {
+
+const std::array<std::string, kNumFitParameters>& fit_parameter_names() {
+  static const std::array<std::string, kNumFitParameters> names = {"theta1", "theta2", "theta3", "omega1", "omega2",
+                                                                   "omega3", "p1",     "p2",     "p3",     "lambda",
+                                                                   "mu",     "gamma",  "alpha",  "beta"};
+  return names;
+}
+
+const std::array<std::string, kNumFitParameters>& fit_parameter_units() {
+  static const std::string p_unit = "0.1 g^-1/2 cm^1/2 s^-1";
+  static const std::array<std::string, kNumFitParameters> units = {
+      "rad", "rad", "rad", "rad/s", "rad/s", "rad/s", p_unit, p_unit, p_unit, "1", "1", "rad", "rad", "rad"};
+  return units;
+}
+
+int fit_parameter_index(std::string_view name) {
+  const auto& names = fit_parameter_names();
+  for (int i = 0; i < kNumFitParameters; ++i) {
+    if (names[static_cast<std::size_t>(i)] == name) return i;
+  }
+  return -1;
+}
+
+const std::array<int, 8>& report_parameter_indices() {
+  static const std::array<int, 8> order = {kLambda, kMu, kGamma, kAlpha, kBeta, kP1, kP2, kP3};
+  return order;
+}
+
+Eigen::Matrix<double, kNumFitParameters, 1> pack_parameters(const RotationalState& state,
+                                                            const ModelParameters& params) {
+  Eigen::Matrix<double, kNumFitParameters, 1> x;
+  x.setZero();
+  x.segment<3>(kOmega1) = state.omega_body_rad_s;
+  x.segment<3>(kP1) = params.p_seed;
+  x[kLambda] = params.lambda;
+  x[kMu] = params.mu;
+  x[kGamma] = params.gamma_rad;
+  x[kAlpha] = params.alpha_rad;
+  x[kBeta] = params.beta_rad;
+  return x;
+}
+
+void unpack_parameters(const Eigen::Matrix<double, kNumFitParameters, 1>& x, RotationalState& state,
+                       ModelParameters& params) {
+  state.omega_body_rad_s = x.segment<3>(kOmega1);
+  params.p_seed = x.segment<3>(kP1);
+  params.lambda = x[kLambda];
+  params.mu = x[kMu];
+  params.gamma_rad = x[kGamma];
+  params.alpha_rad = x[kAlpha];
+  params.beta_rad = x[kBeta];
+}
+
+namespace {
+
+// The member indices of a name or group; empty if unknown.
+std::vector<int> members_of(const std::string& name) {
+  if (name == "omega") return {kOmega1, kOmega2, kOmega3};
+  if (name == "p") return {kP1, kP2, kP3};
+  if (name == "attitude" || name == "quaternion") return {kTheta1, kTheta2, kTheta3};
+  if (name == "device") return {kGamma, kAlpha, kBeta};
+  if (name == "inertia") return {kLambda, kMu};
+  const int index = fit_parameter_index(name);
+  if (index < 0 || index <= kTheta3) return {};
+  return {index};
+}
+
+std::string trim(std::string_view s) {
+  std::size_t b = 0, e = s.size();
+  while (b < e && std::isspace(static_cast<unsigned char>(s[b]))) ++b;
+  while (e > b && std::isspace(static_cast<unsigned char>(s[e - 1]))) --e;
+  return std::string(s.substr(b, e - b));
+}
+
+}  // namespace
+
+std::array<bool, kNumFitParameters> FixedParameters::mask() const {
+  std::array<bool, kNumFitParameters> fixed{};
+  for (const auto& [name, value] : by_name) {
+    const auto members = members_of(name);
+    if (members.empty()) {
+      throw InputError(InputLocation{"", 0, "fix"},
+                       "unknown parameter '" + name +
+                           "' (expected lambda, mu, gamma, alpha, beta, p1, p2, p3, p, omega1, omega2, omega3, "
+                           "omega, device, inertia or attitude)");
+    }
+    if (members.front() == kTheta1 && value.has_value()) {
+      throw InputError(InputLocation{"", 0, "fix"},
+                       "the attitude can only be fixed at its initial value (write 'attitude' without '=')");
+    }
+    for (int m : members) fixed[static_cast<std::size_t>(m)] = true;
+  }
+  return fixed;
+}
+
+void FixedParameters::apply(RotationalState& state, ModelParameters& params) const {
+  (void)mask();  // validates
+  auto x = pack_parameters(state, params);
+  for (const auto& [name, value] : by_name) {
+    if (!value.has_value()) continue;
+    for (int m : members_of(name)) x[m] = *value;
+  }
+  unpack_parameters(x, state, params);
+}
+
+FixedParameters FixedParameters::parse(std::string_view text, std::string_view source) {
+  FixedParameters result;
+  std::size_t start = 0;
+  while (start <= text.size()) {
+    std::size_t comma = text.find(',', start);
+    if (comma == std::string_view::npos) comma = text.size();
+    const std::string item = trim(text.substr(start, comma - start));
+    start = comma + 1;
+    if (item.empty()) {
+      if (comma == text.size()) break;
+      continue;
+    }
+    const std::size_t eq = item.find('=');
+    std::string name = trim(std::string_view(item).substr(0, eq));
+    std::transform(name.begin(), name.end(), name.begin(),
+                   [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    std::optional<double> value;
+    if (eq != std::string::npos) {
+      const std::string number = trim(std::string_view(item).substr(eq + 1));
+      double v = 0.0;
+      const auto [end, ec] = std::from_chars(number.data(), number.data() + number.size(), v);
+      if (number.empty() || ec != std::errc() || end != number.data() + number.size() || !std::isfinite(v)) {
+        throw InputError(InputLocation{std::string(source), 0, name}, "not a finite number: '" + number + "'");
+      }
+      value = v;
+    }
+    if (members_of(name).empty()) {
+      throw InputError(InputLocation{std::string(source), 0, "fix"}, "unknown parameter '" + name + "'");
+    }
+    result.by_name[name] = value;
+    if (comma == text.size()) break;
+  }
+  (void)result.mask();
+  return result;
+}
+
+bool inertia_ratios_physical(double lambda, double mu) {
+  return std::isfinite(lambda) && std::isfinite(mu) && lambda > 0.0 && mu >= -1.0 && mu <= 1.0 &&
+         lambda * (1.0 - mu) <= 2.0 && 1.0 + lambda * mu > 0.0;
+}
+
+void clamp_inertia_ratios(double& lambda, double& mu) {
+  constexpr double margin = 1e-6;
+  if (!std::isfinite(lambda)) lambda = 1.0;
+  if (!std::isfinite(mu)) mu = 0.0;
+  lambda = std::max(lambda, 1e-3);
+  mu = std::clamp(mu, -1.0 + margin, 1.0 - margin);
+  if (lambda * (1.0 - mu) > 2.0 * (1.0 - margin)) lambda = 2.0 * (1.0 - margin) / (1.0 - mu);
+  if (1.0 + lambda * mu <= margin) mu = (margin - 1.0) / lambda;
+}
+
+Eigen::Vector3d principal_moments(double lambda, double mu) { return {lambda, 1.0 + lambda * mu, 1.0}; }
+
+}  // namespace magrec

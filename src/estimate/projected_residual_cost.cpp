@@ -1,0 +1,66 @@
+// Bias-projected weighted residuals and their Jacobian for Ceres (nT, device frame D); see
+// projected_residual_cost.hpp.
+#include "projected_residual_cost.hpp"
+
+#include "attitude_manifold.hpp"
+#include "magrec/core/error.hpp"
+#include "magrec/estimate/bias_projection.hpp"
+
+namespace magrec::detail {
+
+bool ProjectedResidualCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
+  const Eigen::Vector4d q(parameters[0][0], parameters[0][1], parameters[0][2], parameters[0][3]);
+  Eigen::Matrix<double, kNumScalarBlocks, 1> x;
+  for (int b = 0; b < kNumScalarBlocks; ++b) x[b] = parameters[1 + b][0];
+  RotationalState state;
+  ModelParameters params;
+  to_state(q, x, state, params);
+  if (!inertia_ratios_physical(params.lambda, params.mu) || !x.allFinite() || !q.allFinite()) return false;
+
+  // Ceres evaluates a trial point without the Jacobian and, when it accepts the step, asks again
+  // with it: computing the Jacobian always (and caching it) saves the second integration.
+  Eigen::Matrix3Xd h_model;
+  Eigen::MatrixXd jac;
+  bool cached = false;
+  {
+    std::lock_guard<std::mutex> lock(cache_.mutex);
+    if (cache_.valid && cache_.q == q && cache_.x == x) {
+      h_model = cache_.h;
+      if (jacobians != nullptr) jac = cache_.jacobian;
+      cached = true;
+    }
+  }
+  if (!cached) {
+    try {
+      model_.predict(state, params, h_model, always_jacobian_ || jacobians != nullptr ? &jac : nullptr);
+    } catch (const NumericalError&) {
+      return false;
+    }
+    if (!h_model.allFinite() || (jac.size() > 0 && !jac.allFinite())) return false;
+    if (jac.size() > 0) {
+      std::lock_guard<std::mutex> lock(cache_.mutex);
+      cache_.valid = true;
+      cache_.q = q;
+      cache_.x = x;
+      cache_.h = h_model;
+      cache_.jacobian = jac;
+    }
+  }
+  Eigen::Matrix3Xd e = h_ - h_model;
+  project_out_bias(e, &weights_);
+  const Eigen::Index n = e.cols();
+  for (Eigen::Index k = 0; k < n; ++k) {
+    for (int i = 0; i < 3; ++i) residuals[3 * k + i] = sqrt_w_[k] * e(i, k);
+  }
+  if (jacobians == nullptr) return true;
+  project_out_bias_jacobian(jac, &weights_);
+  for (Eigen::Index k = 0; k < n; ++k) jac.middleRows(3 * k, 3) *= -sqrt_w_[k];
+  if (jacobians[0] != nullptr) detail::ambient_from_tangent(jac.leftCols<3>(), q, jacobians[0]);
+  for (int b = 0; b < kNumScalarBlocks; ++b) {
+    if (jacobians[1 + b] == nullptr) continue;
+    Eigen::Map<Eigen::VectorXd>(jacobians[1 + b], 3 * n) = jac.col(3 + b);
+  }
+  return true;
+}
+
+}  // namespace magrec::detail

@@ -1,0 +1,70 @@
+// The Ceres cost function of a fit: the bias-projected, weighted residual vector of all 3N
+// measurement components (one residual block) and its Jacobian from the model's analytic one.
+//
+// Parameter blocks: [0] the attitude quaternion (4, on BodyRotationManifold), then one scalar
+// block for each of ω1, ω2, ω3, p1, p2, p3, λ, μ, γ, α, β (ModelParameterIndex 3..13).
+// Residual r_{3n+i} = √w_n (h − ĥ − Δ_w)_i [nT], Δ_w the weighted mean (bias_projection.hpp).
+// Evaluate returns false (a rejected trial step) outside the physical inertia domain or when the
+// model cannot be evaluated.
+#pragma once
+
+#include <ceres/cost_function.h>
+
+#include <Eigen/Core>
+#include <mutex>
+
+#include "magrec/estimate/forward_model.hpp"
+#include "magrec/estimate/parameters.hpp"
+
+namespace magrec::detail {
+
+constexpr int kNumScalarBlocks = kNumFitParameters - 3;  // ω1..β, one Ceres block each
+
+// The last full evaluation (values, ĥ, Jacobian), so that the solution's Jacobian is not
+// recomputed when Ceres already asked for it there.
+struct EvaluationCache {
+  std::mutex mutex;
+  bool valid = false;
+  Eigen::Vector4d q = Eigen::Vector4d::Zero();
+  Eigen::Matrix<double, kNumScalarBlocks, 1> x = Eigen::Matrix<double, kNumScalarBlocks, 1>::Zero();
+  Eigen::Matrix3Xd h;
+  Eigen::MatrixXd jacobian;
+};
+
+inline void to_state(const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumScalarBlocks, 1>& x,
+                     RotationalState& state, ModelParameters& params) {
+  Eigen::Matrix<double, kNumFitParameters, 1> full;
+  full.head<3>().setZero();
+  full.tail<kNumScalarBlocks>() = x;
+  unpack_parameters(full, state, params);
+  state.q_body_to_teme = q / q.norm();
+}
+
+// Residual r_{3n+i} = √w_n (h − ĥ − Δ_w)_i and its Jacobian, one Ceres residual block of 3N.
+class ProjectedResidualCost final : public ceres::CostFunction {
+ public:
+  ProjectedResidualCost(const ForwardModel& model, const Eigen::Matrix3Xd& h, const Eigen::VectorXd& weights,
+                        EvaluationCache& cache, bool always_jacobian = true)
+      : model_(model),
+        h_(h),
+        weights_(weights),
+        sqrt_w_(weights.cwiseSqrt()),
+        cache_(cache),
+        always_jacobian_(always_jacobian) {
+    set_num_residuals(static_cast<int>(3 * h.cols()));
+    mutable_parameter_block_sizes()->push_back(4);
+    for (int b = 0; b < kNumScalarBlocks; ++b) mutable_parameter_block_sizes()->push_back(1);
+  }
+
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
+
+ private:
+  const ForwardModel& model_;
+  const Eigen::Matrix3Xd& h_;
+  const Eigen::VectorXd& weights_;
+  Eigen::VectorXd sqrt_w_;
+  EvaluationCache& cache_;
+  bool always_jacobian_;  // compute (and cache) the Jacobian even when Ceres asks for residuals only
+};
+
+}  // namespace magrec::detail

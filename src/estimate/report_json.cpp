@@ -1,0 +1,191 @@
+// report.json writer and `--initial` reader (schema in report_json.hpp; rad, rad/s, seed units, nT).
+#include "magrec/estimate/report_json.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "magrec/core/atomic_file.hpp"
+#include "magrec/core/error.hpp"
+
+namespace magrec {
+
+namespace {
+
+nlohmann::json number_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+nlohmann::json matrix_json(const Eigen::MatrixXd& m) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (Eigen::Index i = 0; i < m.rows(); ++i) {
+    nlohmann::json row = nlohmann::json::array();
+    for (Eigen::Index j = 0; j < m.cols(); ++j) row.push_back(number_or_null(m(i, j)));
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+int line_of_offset(std::string_view text, std::size_t offset) {
+  int line = 1;
+  for (std::size_t i = 0; i < offset && i < text.size(); ++i) {
+    if (text[i] == '\n') ++line;
+  }
+  return line;
+}
+
+// The line where `"key"` first appears after `from` (best effort, for messages).
+int line_of_key(std::string_view text, std::string_view key) {
+  const std::string quoted = "\"" + std::string(key) + "\"";
+  const std::size_t pos = text.find(quoted);
+  return pos == std::string_view::npos ? 0 : line_of_offset(text, pos);
+}
+
+}  // namespace
+
+nlohmann::json report_to_json(const FitResult& r, const ReportContext& context) {
+  nlohmann::json j;
+  j["N"] = r.N;
+  j["t1"] = r.t1.iso8601(3);
+  j["tN"] = r.tN.iso8601(3);
+  j["sigma_nT"] = number_or_null(r.sigma_nT);
+  j["bias_nT"] = {r.bias_nT[0], r.bias_nT[1], r.bias_nT[2]};
+  j["converged"] = r.converged;
+  j["iterations"] = r.iterations;
+  nlohmann::json params = nlohmann::json::object();
+  const auto& names = fit_parameter_names();
+  const auto& units = fit_parameter_units();
+  for (int index : report_parameter_indices()) {
+    const auto k = static_cast<std::size_t>(index);
+    params[names[k]] = {{"value", r.value[k]},
+                        {"sigma", r.free[k] ? number_or_null(r.sigma[k]) : nlohmann::json(nullptr)},
+                        {"unit", units[k]}};
+  }
+  j["parameters"] = params;
+  nlohmann::json omega_sigma = nlohmann::json::array();
+  for (int i = 0; i < 3; ++i) {
+    const auto k = static_cast<std::size_t>(kOmega1 + i);
+    omega_sigma.push_back(r.free[k] ? number_or_null(r.sigma[k]) : nlohmann::json(nullptr));
+  }
+  const Eigen::Vector3d& w = r.initial_state.omega_body_rad_s;
+  const Quaternion4& q = r.initial_state.q_body_to_teme;
+  j["initial_state"] = {{"t1", r.t1.iso8601(3)},
+                        {"omega_rad_s", {w[0], w[1], w[2]}},
+                        {"quaternion", {q[0], q[1], q[2], q[3]}},
+                        {"omega_sigma_rad_s", omega_sigma}};
+  j["parameter_order"] = r.parameter_order;
+  j["covariance"] = matrix_json(r.covariance);
+  j["correlation"] = matrix_json(r.correlation);
+  if (context.tle != nullptr) {
+    const Tle& t = *context.tle;
+    const UtcInstant middle = r.t1.plus_seconds(0.5 * r.tN.seconds_since(r.t1));
+    j["tle"] = {{"name", t.name},
+                {"catalog_number", t.catalog_number},
+                {"epoch", t.epoch.iso8601(3)},
+                {"age_days", middle.seconds_since(t.epoch) / 86400.0},
+                {"line1", t.line1},
+                {"line2", t.line2}};
+  } else {
+    j["tle"] = nullptr;
+  }
+  nlohmann::json warnings = r.warnings;
+  for (const auto& w_text : context.extra_warnings) warnings.push_back(w_text);
+  j["warnings"] = warnings;
+  return j;
+}
+
+void write_report_json(const std::string& path, const FitResult& result, const ReportContext& context) {
+  write_file_atomically(path, report_to_json(result, context).dump(1) + "\n");
+}
+
+InitialValues parse_initial_json(std::string_view text, std::string_view source) {
+  const std::string file(source);
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw InputError(InputLocation{file, line_of_offset(text, e.byte > 0 ? e.byte - 1 : 0), ""},
+                     std::string("not valid JSON: ") + e.what());
+  } catch (const nlohmann::json::exception& e) {  // e.g. out_of_range 406: a number such as 1e400
+    throw InputError(InputLocation{file, 0, ""}, std::string("not usable JSON: ") + e.what());
+  }
+  if (!j.is_object()) throw InputError(InputLocation{file, 1, ""}, "expected a JSON object");
+  InitialValues out;
+  auto number = [&](const nlohmann::json& v, const std::string& field) {
+    const nlohmann::json* p = &v;
+    if (v.is_object()) {
+      if (!v.contains("value")) throw InputError(InputLocation{file, line_of_key(text, field), field}, "no \"value\"");
+      p = &v.at("value");
+    }
+    if (!p->is_number()) throw InputError(InputLocation{file, line_of_key(text, field), field}, "not a number");
+    const double d = p->get<double>();
+    if (!std::isfinite(d)) throw InputError(InputLocation{file, line_of_key(text, field), field}, "not finite");
+    return d;
+  };
+  auto vector = [&](const nlohmann::json& parent, const std::string& key, std::size_t size) {
+    const std::string field = "initial_state." + key;
+    if (!parent.contains(key))
+      throw InputError(InputLocation{file, line_of_key(text, "initial_state"), field}, "missing");
+    const auto& v = parent.at(key);
+    if (!v.is_array() || v.size() != size) {
+      throw InputError(InputLocation{file, line_of_key(text, key), field}, fmt::format("expected {} numbers", size));
+    }
+    Eigen::VectorXd x(static_cast<Eigen::Index>(size));
+    for (std::size_t i = 0; i < size; ++i) x[static_cast<Eigen::Index>(i)] = number(v[i], key);
+    return x;
+  };
+
+  auto packed = pack_parameters(out.guess.state, out.guess.parameters);
+  if (j.contains("parameters")) {
+    const auto& p = j.at("parameters");
+    if (!p.is_object())
+      throw InputError(InputLocation{file, line_of_key(text, "parameters"), "parameters"}, "expected an object");
+    for (const auto& [key, value] : p.items()) {
+      const int index = fit_parameter_index(key);
+      if (index < kP1) {
+        throw InputError(InputLocation{file, line_of_key(text, key), "parameters." + key},
+                         "unknown parameter (expected lambda, mu, gamma, alpha, beta, p1, p2, p3)");
+      }
+      packed[index] = number(value, key);
+      out.given[static_cast<std::size_t>(index)] = true;
+    }
+  }
+  if (j.contains("initial_state")) {
+    const auto& s = j.at("initial_state");
+    if (!s.is_object()) {
+      throw InputError(InputLocation{file, line_of_key(text, "initial_state"), "initial_state"}, "expected an object");
+    }
+    const Eigen::VectorXd omega = vector(s, "omega_rad_s", 3);
+    const Eigen::VectorXd q = vector(s, "quaternion", 4);
+    if (!(q.norm() > 0.5 && q.norm() < 2.0)) {
+      throw InputError(InputLocation{file, line_of_key(text, "quaternion"), "initial_state.quaternion"},
+                       fmt::format("not a unit quaternion (norm {})", q.norm()));
+    }
+    packed.segment<3>(kOmega1) = omega;
+    out.guess.state.q_body_to_teme = q / q.norm();
+    out.has_initial_state = true;
+    for (int i = 0; i < 6; ++i) out.given[static_cast<std::size_t>(i)] = true;
+    if (s.contains("t1")) {
+      if (!s.at("t1").is_string()) {
+        throw InputError(InputLocation{file, line_of_key(text, "t1"), "initial_state.t1"}, "expected a time string");
+      }
+      try {
+        out.t1 = UtcInstant::parse(s.at("t1").get<std::string>());
+      } catch (const InputError& e) {
+        throw InputError(InputLocation{file, line_of_key(text, "t1"), "initial_state.t1"}, e.description());
+      }
+    }
+  }
+  unpack_parameters(packed, out.guess.state, out.guess.parameters);
+  return out;
+}
+
+InitialValues read_initial_json(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(InputLocation{path, 0, ""}, "cannot open the file");
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  return parse_initial_json(buffer.str(), path);
+}
+
+}  // namespace magrec

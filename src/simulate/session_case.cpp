@@ -1,0 +1,208 @@
+// CASE.toml reader for `magrec simulate` (toml++), with every value checked and every error
+// naming the file, the line and the key.
+#include "magrec/simulate/session_case.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <toml++/toml.h>
+
+#include "magrec/core/error.hpp"
+#include "magrec/estimate/parameters.hpp"
+
+namespace magrec {
+namespace {
+
+class CaseReader {
+ public:
+  CaseReader(const toml::table& root, std::string source) : root_(root), source_(std::move(source)) {}
+
+  [[noreturn]] void fail(const toml::node* node, const std::string& key, const std::string& what) const {
+    const int line = node != nullptr ? static_cast<int>(node->source().begin.line) : 0;
+    throw InputError(InputLocation{source_, line, key}, what);
+  }
+
+  const toml::node* find(const std::string& key) const { return root_.at_path(key).node(); }
+
+  double number(const std::string& key, std::optional<double> fallback = std::nullopt) const {
+    const toml::node* node = find(key);
+    if (node == nullptr) {
+      if (fallback) return *fallback;
+      fail(nullptr, key, "missing (required)");
+    }
+    const std::optional<double> v = node->value<double>();
+    if (!v) fail(node, key, "must be a number");
+    if (!std::isfinite(*v)) fail(node, key, fmt::format("must be finite, got {}", *v));
+    return *v;
+  }
+
+  std::vector<double> numbers(const std::string& key, std::optional<std::size_t> size, bool required) const {
+    const toml::node* node = find(key);
+    if (node == nullptr) {
+      if (required) fail(nullptr, key, "missing (required)");
+      return {};
+    }
+    const toml::array* array = node->as_array();
+    if (array == nullptr) fail(node, key, "must be an array of numbers");
+    std::vector<double> out;
+    for (const toml::node& item : *array) {
+      const std::optional<double> v = item.value<double>();
+      if (!v || !std::isfinite(*v)) fail(&item, key, "every element must be a finite number");
+      out.push_back(*v);
+    }
+    if (size && out.size() != *size) fail(node, key, fmt::format("must have {} elements, has {}", *size, out.size()));
+    return out;
+  }
+
+  std::optional<std::string> string(const std::string& key) const {
+    const toml::node* node = find(key);
+    if (node == nullptr) return std::nullopt;
+    const std::optional<std::string> v = node->value<std::string>();
+    if (!v) fail(node, key, "must be a string");
+    return v;
+  }
+
+  std::optional<long long> integer(const std::string& key) const {
+    const toml::node* node = find(key);
+    if (node == nullptr) return std::nullopt;
+    const std::optional<long long> v = node->value_exact<long long>();
+    if (!v) fail(node, key, "must be an integer");
+    return v;
+  }
+
+  const toml::node* node(const std::string& key) const { return find(key); }
+
+ private:
+  const toml::table& root_;
+  std::string source_;
+};
+
+std::string read_text_file(const std::string& path, const std::string& what) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(InputLocation{path, 0, ""}, fmt::format("cannot read the {}", what));
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+}  // namespace
+
+SessionCase parse_session_case(const std::string& toml_text, const std::string& source, const std::string& base_dir) {
+  toml::table root;
+  try {
+    root = toml::parse(toml_text, source);
+  } catch (const toml::parse_error& e) {
+    throw InputError(InputLocation{source, static_cast<int>(e.source().begin.line), ""},
+                     std::string(e.description()));
+  }
+  const CaseReader r(root, source);
+  SessionCase c;
+
+  const auto tle_inline = r.string("satellite.tle");
+  const auto tle_file = r.string("satellite.tle_file");
+  if (tle_inline && tle_file) r.fail(r.node("satellite.tle_file"), "satellite", "give either tle or tle_file, not both");
+  if (tle_inline) {
+    c.tle_text = *tle_inline;
+    c.tle_source = source + " [satellite.tle]";
+  } else if (tle_file) {
+    const std::filesystem::path p(*tle_file);
+    const std::string path = p.is_absolute() ? p.string() : (std::filesystem::path(base_dir) / p).string();
+    c.tle_text = read_text_file(path, "TLE file named by satellite.tle_file");
+    c.tle_source = path;
+  } else {
+    r.fail(nullptr, "satellite.tle", "missing: give satellite.tle (inline) or satellite.tle_file");
+  }
+
+  const auto t1 = r.string("session.t1");
+  if (!t1) r.fail(nullptr, "session.t1", "missing (required)");
+  try {
+    c.t1 = UtcInstant::parse(*t1);
+  } catch (const InputError& e) {
+    r.fail(r.node("session.t1"), "session.t1", e.description());
+  }
+  const double span_min = r.number("session.span_min");
+  if (!(span_min > 0.0)) r.fail(r.node("session.span_min"), "session.span_min", "must be > 0");
+  if (span_min > 14.0 * 24 * 60) r.fail(r.node("session.span_min"), "session.span_min", "longer than 14 days");
+  c.span_s = span_min * 60.0;
+  c.steps_s = r.numbers("session.steps_s", std::nullopt, true);
+  if (c.steps_s.empty()) r.fail(r.node("session.steps_s"), "session.steps_s", "must not be empty");
+  for (double s : c.steps_s)
+    if (!(s >= 0.01 && s <= c.span_s))
+      r.fail(r.node("session.steps_s"), "session.steps_s", fmt::format("step {} s is not in [0.01 s, span]", s));
+  if (const auto n = r.integer("session.N")) {
+    if (*n < 2 || *n > 50'000'000) r.fail(r.node("session.N"), "session.N", "must be in 2 .. 50 000 000");
+    c.n_samples = static_cast<int>(*n);
+  }
+  if (const auto g = r.integer("session.gaps")) {
+    if (*g < 0 || *g > 20) r.fail(r.node("session.gaps"), "session.gaps", "must be in 0 .. 20");
+    c.gaps = static_cast<int>(*g);
+  }
+  if (const auto s = r.integer("session.seed")) {
+    if (*s < 0) r.fail(r.node("session.seed"), "session.seed", "must be >= 0");
+    c.seed = static_cast<unsigned long long>(*s);
+  }
+
+  ModelParameters& t = c.truth;
+  t.lambda = r.number("truth.lambda");
+  t.mu = r.number("truth.mu");
+  if (!inertia_ratios_physical(t.lambda, t.mu))
+    r.fail(r.node("truth.lambda"), "truth.lambda",
+           fmt::format("lambda = {}, mu = {} are not physical (moments I1 = lambda, I2 = 1 + lambda mu, I3 = 1 must "
+                       "be positive and obey the triangle inequalities)",
+                       t.lambda, t.mu));
+  t.gamma_rad = r.number("truth.gamma", 0.0);
+  t.alpha_rad = r.number("truth.alpha", 0.0);
+  t.beta_rad = r.number("truth.beta", 0.0);
+  t.p_seed = Eigen::Vector3d(r.number("truth.p1", 0.0), r.number("truth.p2", 0.0), r.number("truth.p3", 0.0));
+  const std::vector<double> omega = r.numbers("truth.omega_rad_s", 3, true);
+  c.initial.omega_body_rad_s = Eigen::Vector3d(omega[0], omega[1], omega[2]);
+  if (c.initial.omega_body_rad_s.norm() > 20.0)
+    r.fail(r.node("truth.omega_rad_s"), "truth.omega_rad_s", "rate above 20 rad/s; omega is in rad/s");
+  const std::vector<double> q = r.numbers("truth.quaternion", 4, true);
+  const Quaternion4 quat(q[0], q[1], q[2], q[3]);
+  if (!(quat.norm() > 1e-6)) r.fail(r.node("truth.quaternion"), "truth.quaternion", "is zero");
+  if (std::abs(quat.norm() - 1.0) > 1e-3)
+    r.fail(r.node("truth.quaternion"), "truth.quaternion",
+           fmt::format("must be a unit quaternion (norm {}), scalar first", quat.norm()));
+  c.initial.q_body_to_teme = quat.normalized();
+
+  c.sigma_nT = r.number("noise.sigma_nT", 0.0);
+  if (c.sigma_nT < 0.0) r.fail(r.node("noise.sigma_nT"), "noise.sigma_nT", "must be >= 0");
+  const std::vector<double> bias = r.numbers("noise.bias_nT", 3, false);
+  if (!bias.empty()) c.bias_nT = Eigen::Vector3d(bias[0], bias[1], bias[2]);
+  c.outlier_fraction = r.number("noise.outlier_fraction", 0.0);
+  if (!(c.outlier_fraction >= 0.0 && c.outlier_fraction < 0.5))
+    r.fail(r.node("noise.outlier_fraction"), "noise.outlier_fraction", "must be in [0, 0.5)");
+
+  // Unknown keys are typos more often than not: refuse them.
+  static const std::map<std::string, std::vector<std::string>> kKnown = {
+      {"satellite", {"tle", "tle_file"}},
+      {"session", {"t1", "span_min", "steps_s", "N", "gaps", "seed"}},
+      {"truth", {"lambda", "mu", "gamma", "alpha", "beta", "p1", "p2", "p3", "omega_rad_s", "quaternion"}},
+      {"noise", {"sigma_nT", "bias_nT", "outlier_fraction"}}};
+  for (const auto& [section, node] : root) {
+    const auto known = kKnown.find(std::string(section.str()));
+    if (known == kKnown.end()) r.fail(&node, std::string(section.str()), "unknown section");
+    const toml::table* table = node.as_table();
+    if (table == nullptr) r.fail(&node, std::string(section.str()), "must be a table");
+    for (const auto& [key, value] : *table) {
+      const std::string k(key.str());
+      if (std::find(known->second.begin(), known->second.end(), k) == known->second.end())
+        r.fail(&value, known->first + "." + k, "unknown key");
+    }
+  }
+  return c;
+}
+
+SessionCase read_session_case(const std::string& path) {
+  const std::string text = read_text_file(path, "case file");
+  const std::filesystem::path p(path);
+  return parse_session_case(text, path, p.has_parent_path() ? p.parent_path().string() : ".");
+}
+
+}  // namespace magrec

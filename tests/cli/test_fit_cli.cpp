@@ -1,0 +1,159 @@
+// `magrec fit` and `magrec simulate` run as programs: one test per documented exit code (0 ok,
+// 1 not converged, 2 bad input, 3 numerical failure), the report/motion outputs checked against
+// the simulation's truth and DESIGN.md §4's schema, and a run killed mid-way leaving no partial
+// report.
+#include <signal.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "common/cli_runner.hpp"
+
+using magrec::test::CliTest;
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kExample = std::string(MAGREC_SOURCE_DATA_DIR) + "/../examples/aist-2013-05-16";
+const std::string kSession = kExample + "/session";
+
+nlohmann::json read_json(const fs::path& p) {
+  std::ifstream in(p);
+  return nlohmann::json::parse(in);
+}
+
+// The example's truth with every parameter and the initial rate perturbed (within the local
+// fit's basin: a relative rate error ε turns into a phase error of ε·3.7 deg/s·214 min).
+std::string perturbed_initial(double scale) {
+  nlohmann::json t = read_json(kSession + "/truth.json");
+  for (auto& [k, v] : t["parameters"].items()) v["value"] = v["value"].get<double>() * (1.0 + 0.002 * scale);
+  for (auto& w : t["initial_state"]["omega_rad_s"]) w = w.get<double>() * (1.0 + 1e-4 * scale);
+  return t.dump();
+}
+
+}  // namespace
+
+class FitCli : public CliTest {};
+
+TEST_F(FitCli, ConvergesFromPerturbedStartAndWritesDesignSchema) {
+  write("initial.json", perturbed_initial(1.0));
+  const auto r = run("fit --no-plot --tle " + kSession + "/satellite.tle --measurements " + kSession +
+                     "/measurements.csv --initial " + path("initial.json").string() + " --out " + path("out").string());
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  const nlohmann::json report = read_json(path("out") / "report.json");
+  const nlohmann::json truth = read_json(kSession + "/truth.json");
+  for (const char* key : {"N", "t1", "tN", "sigma_nT", "bias_nT", "converged", "iterations", "parameters",
+                          "initial_state", "parameter_order", "covariance", "correlation", "tle", "warnings"})
+    EXPECT_TRUE(report.contains(key)) << key;
+  EXPECT_EQ(report["N"], 2098);
+  EXPECT_TRUE(report["converged"].get<bool>());
+  EXPECT_NEAR(report["sigma_nT"].get<double>(), 817.0, 817.0 * 4 / std::sqrt(2.0 * 3 * 2098));
+  for (const char* k : {"lambda", "mu", "gamma", "alpha", "beta", "p1", "p2", "p3"}) {
+    const auto& p = report["parameters"][k];
+    const double truth_value = truth["parameters"][k]["value"].get<double>();
+    EXPECT_LE(std::abs(p["value"].get<double>() - truth_value), 4 * p["sigma"].get<double>()) << k;
+    EXPECT_TRUE(p.contains("unit")) << k;
+  }
+  for (int i = 0; i < 3; ++i)
+    EXPECT_NEAR(report["bias_nT"][i].get<double>(), truth["bias_nT"][i].get<double>(), 200.0) << i;
+  const std::size_t k = report["parameter_order"].size();
+  EXPECT_EQ(report["covariance"].size(), k);
+  EXPECT_EQ(report["correlation"].size(), k);
+  // motion.csv: header of DESIGN.md §4 and one row per measurement.
+  std::ifstream motion(path("out") / "motion.csv");
+  std::string header, line;
+  std::getline(motion, header);
+  EXPECT_EQ(header, "time,q0,q1,q2,q3,omega1,omega2,omega3,psi,theta,phi,delta,h1_model,h2_model,h3_model,res1,res2,res3");
+  int rows = 0;
+  while (std::getline(motion, line)) ++rows;
+  EXPECT_EQ(rows, 2098);
+}
+
+TEST_F(FitCli, ExitOneWhenNotConvergedButResultsWritten) {
+  write("initial.json", perturbed_initial(1.0));
+  const auto r = run("fit --no-plot --max-iterations 1 --tle " + kSession + "/satellite.tle --measurements " + kSession +
+                     "/measurements.csv --initial " + path("initial.json").string() + " --out " + path("out").string());
+  EXPECT_EQ(r.exit_code, 1) << r.out << r.err;
+  EXPECT_NE(r.err.find("did not converge"), std::string::npos) << r.err;
+  const nlohmann::json report = read_json(path("out") / "report.json");
+  EXPECT_FALSE(report["converged"].get<bool>());
+}
+
+TEST_F(FitCli, EvaluateOnlyWithZeroIterations) {
+  const auto r = run("fit --no-plot --max-iterations 0 --tle " + kSession + "/satellite.tle --measurements " + kSession +
+                     "/measurements.csv --initial " + kSession + "/truth.json --out " + path("out").string());
+  EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+  const nlohmann::json report = read_json(path("out") / "report.json");
+  // At the truth the residual scatter is the simulated noise.
+  EXPECT_NEAR(report["sigma_nT"].get<double>(), 817.0, 40.0);
+  EXPECT_EQ(report["iterations"], 0);
+}
+
+TEST_F(FitCli, ExitTwoOnBadInputWithFileAndLine) {
+  write("bad.csv", "time,h1,h2,h3\n2013-05-16T20:25:29Z,1,2,3\n2013-05-16T20:25:29Z,1,2,3\n");
+  auto r = run("fit --no-plot --tle " + kSession + "/satellite.tle --measurements " + path("bad.csv").string());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("bad.csv:3"), std::string::npos) << r.err;
+  // Tesla instead of nT is recognised.
+  std::string tesla = "time,h1,h2,h3\n";
+  for (int i = 0; i < 50; ++i)
+    tesla += "2013-05-16T20:" + std::to_string(26 + i / 10) + ":" + std::to_string(10 + i % 10) + "Z,3e-5,1e-5,-2e-5\n";
+  write("tesla.csv", tesla);
+  r = run("fit --no-plot --tle " + kSession + "/satellite.tle --measurements " + path("tesla.csv").string() +
+          " --initial " + kSession + "/truth.json");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("tesla"), std::string::npos) << r.err;
+  // An unknown --fix name.
+  r = run("fit --no-plot --fix lambada=1 --tle " + kSession + "/satellite.tle --measurements " + kSession +
+          "/measurements.csv");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("lambada"), std::string::npos) << r.err;
+}
+
+TEST_F(FitCli, ExitThreeOnNumericalFailure) {
+  // A satellite that re-enters during the session: SGP4 error 6 (decayed) is a numerical failure.
+  write("decay.tle",
+        "1 99998U 24001A   24100.50000000  .50000000  00000-0  50000-1 0  9994\n"
+        "2 99998  51.6000  10.0000 0010000  90.0000 270.0000 16.40000000    10\n");
+  std::string csv = "time,h1,h2,h3\n";
+  for (int hour = 0; hour < 24; hour += 6)
+    csv += "2024-04-12T" + std::string(hour < 10 ? "0" : "") + std::to_string(hour) + ":00:00Z,30000,1000,-20000\n";
+  write("decay.csv", csv);
+  const auto r = run("fit --no-plot --tle " + path("decay.tle").string() + " --measurements " + path("decay.csv").string());
+  EXPECT_EQ(r.exit_code, 3) << r.out << r.err;
+  EXPECT_NE(r.err.find("numerical failure"), std::string::npos) << r.err;
+}
+
+TEST_F(FitCli, KilledRunLeavesNoPartialReport) {
+  const std::string command = std::string(MAGREC_CLI_PATH) + " fit --no-plot --quiet --tle " + kSession +
+                              "/satellite.tle --measurements " + kSession + "/measurements.csv --out " +
+                              path("out").string();
+  for (int delay_ms : {50, 300, 900}) {
+    fs::remove_all(path("out"));
+    const pid_t pid = fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+      execl("/bin/sh", "sh", "-c", ("exec " + command).c_str(), static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms));
+    kill(pid, SIGKILL);
+    int status = 0;
+    waitpid(pid, &status, 0);
+    // Either no report at all, or a complete one (written by rename).
+    if (fs::exists(path("out") / "report.json")) {
+      EXPECT_NO_THROW(read_json(path("out") / "report.json"));
+    }
+    if (fs::exists(path("out") / "motion.csv")) {
+      std::ifstream motion(path("out") / "motion.csv");
+      std::string line;
+      int rows = -1;
+      while (std::getline(motion, line)) ++rows;
+      EXPECT_EQ(rows, 2098);
+    }
+  }
+}
