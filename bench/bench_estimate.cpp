@@ -1,11 +1,16 @@
 // Benchmarks of the estimation layer on the example geometry (synthetic Aist-like TLE, t1
 // 2013-05-16T20:25:29Z, 214.4 min at 5-10 s, σ 817 nT, |ω| 3.7 deg/s; tests/estimate/
-// example_session.hpp): the local fit from a truth-perturbed start (every free parameter moved
-// by 2 formal σ, alternating signs; target ≤ 50 ms) and the global search from no prior on 2
-// threads (target ≤ 5 s). Times are wall-clock.
+// example_session.hpp): the local fit from a truth-perturbed start (target ≤ 50 ms) and the
+// global search from no prior on 2 threads (target ≤ 5 s). Two perturbed starts: every parameter
+// moved by 2 marginal σ with alternating signs, ignoring the correlations (Φ about 750 times its
+// minimum: a far start), and a displacement of 1σ along each principal axis of the covariance
+// ellipsoid, δ = L z with L Lᵀ = Cov and z = (±1, ...) (χ² = 14: a start as good as a previous
+// fit's estimate). Times are wall-clock.
 #include <benchmark/benchmark.h>
 
 #include <memory>
+
+#include <Eigen/Cholesky>
 
 #include "../tests/estimate/example_session.hpp"
 #include "magrec/estimate/fit.hpp"
@@ -39,6 +44,41 @@ magrec::InitialGuess perturbed_start(const ExampleSession& s) {
       magrec::quaternion_multiply(s.truth.state.q_body_to_teme, magrec::quaternion_from_rotation_vector(dtheta));
   return g;
 }
+
+// The truth displaced by δ = L z, L the Cholesky factor of the formal covariance, z = (±1, ...).
+magrec::InitialGuess ellipsoid_start(const ExampleSession& s) {
+  const magrec::FitResult at_truth = magrec::fit(*s.model, s.h_nT, s.truth);
+  const Eigen::MatrixXd l = at_truth.covariance.llt().matrixL();
+  Eigen::VectorXd z(l.rows());
+  for (Eigen::Index i = 0; i < z.size(); ++i) z[i] = i % 2 == 0 ? 1.0 : -1.0;
+  const Eigen::VectorXd delta = l * z;
+  auto x = magrec::pack_parameters(s.truth.state, s.truth.parameters);
+  Eigen::Vector3d dtheta = Eigen::Vector3d::Zero();
+  for (std::size_t c = 0; c < at_truth.free_indices.size(); ++c) {
+    const int j = at_truth.free_indices[c];
+    if (j < 3) dtheta[j] = delta[static_cast<Eigen::Index>(c)];
+    else x[j] += delta[static_cast<Eigen::Index>(c)];
+  }
+  magrec::InitialGuess g = s.truth;
+  magrec::unpack_parameters(x, g.state, g.parameters);
+  g.state.q_body_to_teme =
+      magrec::quaternion_multiply(s.truth.state.q_body_to_teme, magrec::quaternion_from_rotation_vector(dtheta));
+  return g;
+}
+
+void BM_LocalFitExampleEllipsoidStart(benchmark::State& state) {
+  const ExampleSession& s = example();
+  const magrec::InitialGuess start = ellipsoid_start(s);
+  int iterations = 0;
+  for (auto _ : state) {
+    const magrec::FitResult r = magrec::fit(*s.model, s.h_nT, start);
+    iterations = r.iterations;
+    benchmark::DoNotOptimize(r.phi_nT2);
+  }
+  state.counters["N"] = static_cast<double>(s.times_s.size());
+  state.counters["solver_iterations"] = iterations;
+}
+BENCHMARK(BM_LocalFitExampleEllipsoidStart)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_LocalFitExample(benchmark::State& state) {
   const ExampleSession& s = example();
