@@ -5,6 +5,7 @@
 #include <cctype>
 #include <cmath>
 #include <limits>
+#include <utility>
 
 #include <fmt/format.h>
 
@@ -93,6 +94,17 @@ class Cursor {
   std::size_t pos_ = 0;
 };
 
+// Whole days since 2000-01-01 (floor) and the nanoseconds into that day, for any sign of ns.
+std::pair<std::int64_t, std::int64_t> split_days(std::int64_t ns) {
+  std::int64_t day_index = ns / kNanosecondsPerDay;
+  std::int64_t ns_of_day = ns % kNanosecondsPerDay;
+  if (ns_of_day < 0) {
+    ns_of_day += kNanosecondsPerDay;
+    --day_index;
+  }
+  return {day_index, ns_of_day};
+}
+
 }  // namespace
 
 bool is_leap_year(int year) { return (year % 4 == 0 && year % 100 != 0) || year % 400 == 0; }
@@ -169,12 +181,7 @@ UtcInstant UtcInstant::parse(std::string_view text) {
 }
 
 CalendarTime UtcInstant::calendar() const {
-  std::int64_t day_index = ns_ / kNanosecondsPerDay;
-  std::int64_t ns_of_day = ns_ % kNanosecondsPerDay;
-  if (ns_of_day < 0) {
-    ns_of_day += kNanosecondsPerDay;
-    --day_index;
-  }
+  const auto [day_index, ns_of_day] = split_days(ns_);
   CalendarTime out;
   civil_from_days(day_index + kDays1970To2000, out.year, out.month, out.day);
   const std::int64_t s = ns_of_day / kNsPerSecond;
@@ -185,12 +192,7 @@ CalendarTime UtcInstant::calendar() const {
 }
 
 JulianDate UtcInstant::julian_date() const {
-  std::int64_t day_index = ns_ / kNanosecondsPerDay;
-  std::int64_t ns_of_day = ns_ % kNanosecondsPerDay;
-  if (ns_of_day < 0) {
-    ns_of_day += kNanosecondsPerDay;
-    --day_index;
-  }
+  const auto [day_index, ns_of_day] = split_days(ns_);
   return {kJulianDateOf2000 + static_cast<double>(day_index),
           static_cast<double>(ns_of_day) / static_cast<double>(kNanosecondsPerDay)};
 }
