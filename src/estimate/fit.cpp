@@ -66,10 +66,6 @@ SolveOutcome solve_weighted(const ForwardModel& model, const Eigen::Matrix3Xd& h
   solver_options.parameter_tolerance = options.parameter_tolerance;
   solver_options.gradient_tolerance = options.gradient_tolerance;
   solver_options.max_num_consecutive_invalid_steps = 20;
-  // Start close to Gauss–Newton: the scaled normal matrix has eigenvalues down to ~1e-10, so the
-  // default radius (1e4) would damp the ill-determined directions for many iterations; a rejected
-  // step shrinks the radius quickly (÷2, ÷4, ÷8, ...).
-  solver_options.initial_trust_region_radius = 1e8;
   // With bounds Ceres would otherwise run a projected line search that evaluates the Jacobian at
   // every trial point; the projected trust-region step is enough here.
   solver_options.max_num_line_search_step_size_iterations = 0;

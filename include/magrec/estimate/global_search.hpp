@@ -1,19 +1,18 @@
 // global_search(): an initial guess for fit() from the data alone (no prior), DESIGN.md §3.
 //
 // Stages (the design and its limits are explained in docs/estimation.md):
-//  1. Rate scale: a periodogram of the measured components (bias-free: the mean is removed)
-//     over rotation rates from ~1/span to the Nyquist rate; its strongest peaks, and the
-//     "no rotation" case, give candidate rate magnitudes |ω|.
-//  2. Kinematic stage on a short first window [t1, t1 + T0] (rigid rotation at a constant body
-//     rate, A = I, bias eliminated; kinematic_model.hpp): for every candidate ω (each magnitude
-//     × a deterministic set of directions covering the sphere) the attitude and bias follow in
-//     closed form (linear least squares for the 9 entries of the attitude matrix, projected on
-//     SO(3), refined by alternating Wahba/bias steps); the best few are polished by the local fit.
+//  1. Rate scale: peaks of the (rate²-weighted) excess of the measured components' spectrum over
+//     the TEME field's, and direct "chord" estimates of ω from the first samples.
+//  2. Kinematic stage: for every candidate ω (each magnitude × a deterministic set of directions,
+//     the chord estimates, no rotation) on its own first window (~1 turn), the attitude and bias
+//     follow in closed form (kinematic_start.hpp; rigid rotation at constant body rate, A = I);
+//     the best by unexplained variance are polished by the local fit with the kinematic model.
 //  3. Continuation: each kinematic candidate × a small grid of physically plausible (λ, μ) is
-//     fitted with the full dynamic model over windows growing geometrically to the whole
-//     session, freeing λ, μ, then p and the device angles as the window grows; the best
-//     candidates are kept at every step, duplicates removed, and the best Φ on the full session
-//     wins.
+//     fitted with the full dynamic model over windows that grow to where the fitted motion stops
+//     explaining the data (at most ×window_growth per step), freeing λ, μ, then p, then the
+//     device angles; near-equivalent candidates are kept while the data cannot tell them apart,
+//     misaligned variants of the best are re-tried, every result is relabelled to the acute-angle
+//     axis convention, and the lowest Φ on the whole session wins.
 // Deterministic: every choice follows from `seed`; work is assigned to `threads` workers by
 // candidate index and reduced in index order, so the result is bit-identical whatever the
 // number of threads. Units: times s since t1, h nT (device frame D), ω rad/s.
