@@ -6,7 +6,7 @@ set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 magrec="${1:-$here/../build/bin/magrec}"
 session="$here/aist-2013-05-16/session"
-out="${MAGREC_DEMO_OUT:-$here/../magrec-out}"
+out="${MAGREC_DEMO_OUT:-$(cd "$here/.." && pwd)/magrec-out}"
 
 echo "== magrec fit on the simulated Aist-like session (examples/aist-2013-05-16, SIMULATED data)"
 status=0
