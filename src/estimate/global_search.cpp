@@ -377,8 +377,8 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
           const Eigen::Matrix3d turn = rotation_matrix_from_vector(a);
           Candidate v = base;
           const Eigen::Matrix3d device =
-              device_matrix_with_derivatives(base.guess.parameters.gamma_rad, base.guess.parameters.alpha_rad,
-                                             base.guess.parameters.beta_rad, nullptr, nullptr, nullptr) *
+              device_matrix(base.guess.parameters.gamma_rad, base.guess.parameters.alpha_rad,
+                            base.guess.parameters.beta_rad) *
               turn;
           const Eigen::Vector3d angles = device_angles_from_matrix(device);
           v.guess.parameters.gamma_rad = angles[0];

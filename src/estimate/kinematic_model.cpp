@@ -50,15 +50,6 @@ Eigen::Matrix3d so3_right_jacobian(const Eigen::Vector3d& phi) {
   return Eigen::Matrix3d::Identity() - b * k + c * k * k;
 }
 
-Eigen::Matrix3d device_matrix_with_derivatives(double gamma, double alpha, double beta, Eigen::Matrix3d* d_gamma,
-                                               Eigen::Matrix3d* d_alpha, Eigen::Matrix3d* d_beta) {
-  const Eigen::Matrix3d ry = rotation_y(alpha), rz = rotation_z(beta), rx = rotation_x(gamma);
-  if (d_gamma) *d_gamma = ry * rz * rx * skew(Eigen::Vector3d::UnitX());
-  if (d_alpha) *d_alpha = ry * skew(Eigen::Vector3d::UnitY()) * rz * rx;
-  if (d_beta) *d_beta = ry * rz * skew(Eigen::Vector3d::UnitZ()) * rx;
-  return ry * rz * rx;
-}
-
 KinematicModel::KinematicModel(const Environment& environment, std::vector<double> times_s)
     : t1_(environment.t1()), times_s_(std::move(times_s)), h_teme_nT_(3, static_cast<Eigen::Index>(times_s_.size())) {
   Eigen::Vector3d r_km, h_nT;
@@ -79,9 +70,11 @@ void KinematicModel::predict(const RotationalState& initial, const ModelParamete
                              Eigen::Matrix3Xd& h_device_nT, Eigen::MatrixXd* jacobian) const {
   const Eigen::Index n = static_cast<Eigen::Index>(times_s_.size());
   const Eigen::Matrix3d teme_to_body = quaternion_to_matrix(initial.q_body_to_teme).transpose();
-  Eigen::Matrix3d da_g, da_a, da_b;
-  const Eigen::Matrix3d a =
-      device_matrix_with_derivatives(params.gamma_rad, params.alpha_rad, params.beta_rad, &da_g, &da_a, &da_b);
+  const Eigen::Matrix3d a = device_matrix(params.gamma_rad, params.alpha_rad, params.beta_rad);
+  const DeviceMatrixPartials partials = device_matrix_partials(params.gamma_rad, params.alpha_rad, params.beta_rad);
+  const Eigen::Matrix3d& da_g = partials.d_gamma;
+  const Eigen::Matrix3d& da_a = partials.d_alpha;
+  const Eigen::Matrix3d& da_b = partials.d_beta;
   const Eigen::Vector3d& omega = initial.omega_body_rad_s;
   h_device_nT.resize(3, n);
   if (jacobian) jacobian->setZero(3 * n, kNumModelParameters);

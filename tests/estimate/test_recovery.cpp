@@ -136,8 +136,7 @@ TEST(BodyFrameConvention, RelabellingLeavesTheMeasurementsUnchanged) {
   Eigen::Matrix3Xd reference;
   model.predict(s.truth.state, s.truth.parameters, reference);
   const Eigen::Matrix3d a_truth =
-      device_matrix_with_derivatives(s.truth.parameters.gamma_rad, s.truth.parameters.alpha_rad,
-                                     s.truth.parameters.beta_rad, nullptr, nullptr, nullptr);
+      device_matrix(s.truth.parameters.gamma_rad, s.truth.parameters.alpha_rad, s.truth.parameters.beta_rad);
   // Non-canonical descriptions: the truth seen through a relabelling Pᵀ, built by hand.
   std::vector<Eigen::Matrix3d> relabels;
   relabels.push_back(Eigen::Vector3d(1, -1, -1).asDiagonal());

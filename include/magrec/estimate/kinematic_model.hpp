@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 #include <vector>
 
+#include "magrec/dynamics/device_matrix.hpp"
 #include "magrec/environment/environment.hpp"
 #include "magrec/estimate/forward_model.hpp"
 
@@ -39,9 +40,6 @@ class KinematicModel final : public ForwardModel {
 // Exp(φ + δ) ≈ Exp(φ) Exp(J_r(φ) δ).
 Eigen::Matrix3d rotation_matrix_from_vector(const Eigen::Vector3d& phi_rad);
 Eigen::Matrix3d so3_right_jacobian(const Eigen::Vector3d& phi_rad);
-// The device matrix A = Ry(α) Rz(β) Rx(γ) and its derivatives (∂/∂γ, ∂/∂α, ∂/∂β).
-Eigen::Matrix3d device_matrix_with_derivatives(double gamma_rad, double alpha_rad, double beta_rad,
-                                               Eigen::Matrix3d* d_gamma, Eigen::Matrix3d* d_alpha,
-                                               Eigen::Matrix3d* d_beta);
+// The device matrix and its partials: dynamics/device_matrix.hpp.
 
 }  // namespace magrec
