@@ -73,6 +73,32 @@ void check_field_units(const MeasurementSeries& m, const SessionEnvironment& env
                                median(measured), ratio, median(model), guess));
 }
 
+// The state of an --initial file given at `from` (before the first measurement `to`, e.g. the
+// report of an earlier part of the session), carried forward with its own parameters. Backwards
+// is refused: the integrator runs forward only, and a report's motion.csv already holds the
+// states inside its own interval.
+RotationalState propagate_initial_state(const UtcInstant& from, const UtcInstant& to, const InitialGuess& guess,
+                                        const Tle& tle, const IgrfModel& field, const FitConfig& config,
+                                        const std::string& source) {
+  const double dt_s = to.seconds_since(from);
+  if (dt_s < 0)
+    throw InputError(InputLocation{source, 0, "initial_state.t1"},
+                     fmt::format("is {}, after the first measurement in the interval ({}); the state can only be "
+                                 "carried forward: use --from {} or later, or start from the global search",
+                                 from.iso8601(3), to.iso8601(3), from.iso8601(3)));
+  if (dt_s > 3.0 * 86400.0)
+    throw InputError(InputLocation{source, 0, "initial_state.t1"},
+                     fmt::format("is {:.1f} days before the first measurement ({}); carrying an attitude that far "
+                                 "is not meaningful: start from the global search",
+                                 dt_s / 86400.0, to.iso8601(3)));
+  SessionEnvironmentOptions env_options;
+  env_options.dut1_s = config.dut1_s;
+  auto environment = std::make_shared<SessionEnvironment>(Sgp4(tle, config.gravity, config.opsmode), field, from,
+                                                          dt_s, env_options);
+  const MeasurementModel carry(environment, {0.0, dt_s}, config.integrator);
+  return carry.propagate(guess.state, guess.parameters).back();
+}
+
 void print_summary(const FitResult& r) {
   if (global_options().quiet) return;
   fmt::print("\n  N = {}   t1 = {}   span = {:.1f} min   sigma = {:.1f} nT   {} after {} iterations\n", r.N,
@@ -170,11 +196,11 @@ void run_fit(const FitArgs& a) {
     if (!init.has_initial_state)
       throw InputError(InputLocation{a.initial, 0, "initial_state"},
                        "needs omega_rad_s and quaternion to start a fit from it (or omit --initial for the global search)");
-    if (init.t1 && std::abs(init.t1->seconds_since(t1)) > 1e-3)
-      throw InputError(InputLocation{a.initial, 0, "initial_state.t1"},
-                       fmt::format("is {}, but the first measurement in the interval is at {}; start the fit where "
-                                   "the initial state is given",
-                                   init.t1->iso8601(3), t1.iso8601(3)));
+    if (init.t1 && std::abs(init.t1->seconds_since(t1)) > 1e-3) {
+      guess.state = propagate_initial_state(*init.t1, t1, guess, tle, field, config, a.initial);
+      info(fmt::format("  initial state propagated from {} to the first measurement {} ({:.1f} s)\n",
+                       init.t1->iso8601(3), t1.iso8601(3), t1.seconds_since(*init.t1)));
+    }
   } else {
     GlobalSearchOptions search;
     search.fit = options;

@@ -93,6 +93,49 @@ TEST_F(FitCli, EvaluateOnlyWithZeroIterations) {
   EXPECT_EQ(report["iterations"], 0);
 }
 
+// A state given before the first measurement of the interval (here the truth at t1, fitting from
+// an hour later) is carried forward with its own parameters: at the truth the residual scatter is
+// again the simulated noise (an uncarried state would leave residuals of the field's size, 1e4 nT).
+TEST_F(FitCli, InitialStateBeforeTheIntervalIsCarriedForward) {
+  const auto r = run("fit --no-plot --max-iterations 0 --from 2013-05-16T21:25:29Z --tle " + kSession +
+                     "/satellite.tle --measurements " + kSession + "/measurements.csv --initial " + kSession +
+                     "/truth.json --out " + path("out").string());
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  const nlohmann::json report = read_json(path("out") / "report.json");
+  EXPECT_NEAR(report["sigma_nT"].get<double>(), 817.0, 40.0);
+  EXPECT_GE(report["initial_state"]["t1"].get<std::string>(), "2013-05-16T21:25:29");
+  EXPECT_NE(r.out.find("propagated from 2013-05-16T20:25:29.000Z"), std::string::npos) << r.out;
+
+  // A state given after the first measurement cannot be carried backwards: exit 2, saying so.
+  nlohmann::json later = read_json(kSession + "/truth.json");
+  later["initial_state"]["t1"] = "2013-05-16T21:00:00Z";
+  write("later.json", later.dump());
+  const auto back = run("fit --no-plot --max-iterations 0 --tle " + kSession + "/satellite.tle --measurements " +
+                        kSession + "/measurements.csv --initial " + path("later.json").string() + " --out " +
+                        path("out2").string());
+  EXPECT_EQ(back.exit_code, 2) << back.out << back.err;
+  EXPECT_NE(back.err.find("carried forward"), std::string::npos) << back.err;
+}
+
+// The same inputs and seed give byte-identical outputs whatever the number of threads (issue 7):
+// the whole pipeline, global search included, on the example's first 35 minutes.
+TEST_F(FitCli, OutputsAreByteIdenticalWhateverTheNumberOfThreads) {
+  std::string report[2], motion[2];
+  for (int k = 0; k < 2; ++k) {
+    const fs::path out = path("threads" + std::to_string(k + 1));
+    const auto r = run("fit --no-plot --quiet --seed 7 --threads " + std::to_string(k + 1) +
+                       " --to 2013-05-16T21:00:00Z --tle " + kSession + "/satellite.tle --measurements " + kSession +
+                       "/measurements.csv --out " + out.string());
+    ASSERT_LE(r.exit_code, 1) << r.out << r.err;
+    report[k] = magrec::test::slurp(out / "report.json");
+    motion[k] = magrec::test::slurp(out / "motion.csv");
+  }
+  EXPECT_GT(report[0].size(), 1000u);
+  EXPECT_EQ(report[0], report[1]);
+  EXPECT_GT(motion[0].size(), 1000u);
+  EXPECT_EQ(motion[0], motion[1]);
+}
+
 TEST_F(FitCli, ExitTwoOnBadInputWithFileAndLine) {
   write("bad.csv", "time,h1,h2,h3\n2013-05-16T20:25:29Z,1,2,3\n2013-05-16T20:25:29Z,1,2,3\n");
   auto r = run("fit --no-plot --tle " + kSession + "/satellite.tle --measurements " + path("bad.csv").string());

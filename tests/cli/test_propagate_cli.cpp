@@ -19,52 +19,21 @@
 
 #include <Eigen/Core>
 
+#include "common/cli_runner.hpp"
 #include "common/python_runner.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
 
-const std::string kCli = MAGREC_CLI_PATH;
 const std::string kTle = std::string(MAGREC_TEST_DATA_DIR) + "/tle/aist-2013-05-16-synthetic.tle";
 const std::string kLine1 = "1 39133U 13015D   13136.50000000  .00000500  00000-0  50000-4 0  9992";
 const std::string kLine2 = "2 39133  64.8700 123.4567 0009000 200.0000 160.0000 14.98000000  4109";
 
-struct CliResult {
-  int exit_code = -1;
-  std::string out, err;
-};
+using magrec::test::CliResult;
+using magrec::test::slurp;
 
-std::string slurp(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-class PropagateCli : public ::testing::Test {
- protected:
-  void SetUp() override {
-    std::string pattern = (fs::temp_directory_path() / "magrec_prop_XXXXXX").string();
-    ASSERT_NE(mkdtemp(pattern.data()), nullptr);
-    dir_ = pattern;
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
-  // Runs `magrec <args>` with stdout and stderr captured in files.
-  CliResult run(const std::string& args) const {
-    const fs::path out = dir_ / "stdout.txt", err = dir_ / "stderr.txt";
-    const std::string command = kCli + " " + args + " >" + out.string() + " 2>" + err.string();
-    const int status = std::system(command.c_str());
-    CliResult r;
-    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = slurp(out);
-    r.err = slurp(err);
-    return r;
-  }
-
-  fs::path dir_;
-};
+class PropagateCli : public magrec::test::CliTest {};
 
 std::vector<std::vector<std::string>> csv_rows(const std::string& text) {
   std::vector<std::vector<std::string>> rows;
