@@ -4,7 +4,7 @@ JOBS ?= $(shell nproc)
 BUILD ?= build
 CMAKE_FLAGS ?=
 
-.PHONY: deps configure build test demo bench sanitize clean
+.PHONY: deps configure build test demo bench sanitize validate clean
 
 deps:
 	bash scripts/install-deps.sh
@@ -20,6 +20,10 @@ test: deps build
 
 demo: deps build
 	bash examples/run-demo.sh $(BUILD)/bin/magrec
+
+# Monte-Carlo check of the formal sigmas: 100 noise realisations of the example (docs/validation.md).
+validate: deps build
+	/usr/bin/python3 scripts/validate-monte-carlo.py --magrec $(BUILD)/bin/magrec --runs 100 --jobs $(JOBS) --out $(BUILD)/validate
 
 bench: deps build
 	$(BUILD)/bench/magrec_bench --benchmark_counters_tabular=true

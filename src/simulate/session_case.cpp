@@ -175,6 +175,10 @@ SessionCase parse_session_case(const std::string& toml_text, const std::string& 
   if (c.sigma_nT < 0.0) r.fail(r.node("noise.sigma_nT"), "noise.sigma_nT", "must be >= 0");
   const std::vector<double> bias = r.numbers("noise.bias_nT", 3, false);
   if (!bias.empty()) c.bias_nT = Eigen::Vector3d(bias[0], bias[1], bias[2]);
+  if (const auto s = r.integer("noise.seed")) {
+    if (*s < 0) r.fail(r.node("noise.seed"), "noise.seed", "must be >= 0");
+    c.noise_seed = static_cast<unsigned long long>(*s);
+  }
   c.outlier_fraction = r.number("noise.outlier_fraction", 0.0);
   if (!(c.outlier_fraction >= 0.0 && c.outlier_fraction < 0.5))
     r.fail(r.node("noise.outlier_fraction"), "noise.outlier_fraction", "must be in [0, 0.5)");
@@ -184,7 +188,7 @@ SessionCase parse_session_case(const std::string& toml_text, const std::string& 
       {"satellite", {"tle", "tle_file"}},
       {"session", {"t1", "span_min", "steps_s", "N", "gaps", "seed"}},
       {"truth", {"lambda", "mu", "gamma", "alpha", "beta", "p1", "p2", "p3", "omega_rad_s", "quaternion"}},
-      {"noise", {"sigma_nT", "bias_nT", "outlier_fraction"}}};
+      {"noise", {"sigma_nT", "bias_nT", "outlier_fraction", "seed"}}};
   for (const auto& [section, node] : root) {
     const auto known = kKnown.find(std::string(section.str()));
     if (known == kKnown.end()) r.fail(&node, std::string(section.str()), "unknown section");

@@ -73,7 +73,7 @@ SimulatedSession simulate_session(const SessionCase& c, const MeasurementModel& 
   model.predict(c.initial, c.truth, s.h_model_device_nT, nullptr, &s.states);
 
   // A separate stream from the sampling one, so that changing the noise keeps the times.
-  std::mt19937_64 rng(c.seed ^ 0x9E3779B97F4A7C15ULL);
+  std::mt19937_64 rng(c.noise_seed.value_or(c.seed) ^ 0x9E3779B97F4A7C15ULL);
   std::normal_distribution<double> gauss(0.0, 1.0);
   const auto n = static_cast<Eigen::Index>(s.t_s.size());
   s.h_device_nT.resize(3, n);

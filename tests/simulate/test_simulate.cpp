@@ -99,7 +99,7 @@ TEST(Simulate, NoiseHasRequestedSigmaAndBias) {
   ASSERT_GT(n, 5000);
   for (int k = 0; k < 3; ++k) {
     const Eigen::VectorXd e = (s.h_device_nT.row(k) - s.h_model_device_nT.row(k)).transpose();
-    const double mean = e.mean();
+    const double mean = e.sum() / n;
     const double sd = std::sqrt((e.array() - mean).square().sum() / (n - 1));
     // Standard errors: σ/√n for the mean, σ/√(2n) for the standard deviation; allow 4 of them.
     EXPECT_NEAR(mean, c.bias_nT[k], 4 * 300.0 / std::sqrt(n)) << k;
@@ -133,6 +133,21 @@ TEST(Simulate, DeterministicForSeedGapsAndThinning) {
   SessionCase other = c;
   other.seed = 6;
   EXPECT_NE(session_sample_times(other), t1);
+
+  // [noise] seed reseeds the noise alone: same times and model values, different noise; the
+  // session seed stays the default (the example's files do not change).
+  std::string reseeded_toml = toml;
+  reseeded_toml.replace(reseeded_toml.find("[noise]\n"), 8, "[noise]\nseed = 99\n");
+  const SessionCase reseeded = parse_session_case(reseeded_toml, "gaps.toml");
+  ASSERT_EQ(reseeded.noise_seed, 99u);
+  EXPECT_FALSE(c.noise_seed.has_value());
+  ASSERT_EQ(session_sample_times(reseeded), t1);
+  const SimulatedSession s3 = simulate_session(reseeded, *b.model);
+  EXPECT_EQ(s3.h_model_device_nT, s1.h_model_device_nT);
+  EXPECT_GT((s3.h_device_nT - s1.h_device_nT).cwiseAbs().maxCoeff(), 10.0);
+  SessionCase same = c;
+  same.noise_seed = c.seed;
+  EXPECT_EQ(simulate_session(same, *b.model).h_device_nT, s1.h_device_nT);
 }
 
 TEST(Simulate, CaseValidationNamesTheKey) {

@@ -7,7 +7,8 @@
 //               N = 2098 (optional), gaps = 3 (optional), seed = 1 (optional)
 //   [truth]     lambda, mu, gamma, alpha, beta (rad), p1, p2, p3 (seed units),
 //               omega_rad_s = [3] (body frame), quaternion = [4] (B -> TEME, scalar first)
-//   [noise]     sigma_nT = 817.0, bias_nT = [3], outlier_fraction = 0.0 (all optional, default 0)
+//   [noise]     sigma_nT = 817.0, bias_nT = [3], outlier_fraction = 0.0 (all optional, default 0),
+//               seed (optional: the noise alone; default the session seed)
 // Invalid values (non-physical λ, μ; zero quaternion; span ≤ 0; ...) are InputErrors naming the key.
 #pragma once
 
@@ -34,6 +35,9 @@ struct SessionCase {
   std::optional<int> n_samples;
   int gaps = 0;
   unsigned long long seed = 1;
+  // Seed of the noise and outliers alone ([noise] seed); unset: the session's seed. Changing it
+  // keeps the sample times and the truth, so Monte-Carlo runs differ only in their noise.
+  std::optional<unsigned long long> noise_seed;
   ModelParameters truth;
   RotationalState initial;    // at t1
   double sigma_nT = 0.0;
