@@ -4,7 +4,6 @@
 // 3 python3, matplotlib or the script missing, or the figures could not be written.
 #include <filesystem>
 #include <memory>
-#include <stdexcept>
 #include <string>
 
 #include <fmt/format.h>
@@ -44,7 +43,7 @@ void run_plot(const PlotArgs& args) {
     if (text.rfind(prefix, 0) == 0) text = text.substr(prefix.size());
     throw InputError(text);
   }
-  throw std::runtime_error(run.message);
+  throw ExternalToolError(run.message);
 }
 
 void setup_plot(CLI::App& app) {

@@ -3,7 +3,8 @@
 // Each subcommand lives in its own apps/magrec/cmd_<name>.cpp and registers a setup function with
 // MAGREC_COMMAND; main() calls the setups in `order` to build the CLI11 application. A setup adds
 // one subcommand with its options and a callback that does the work and may throw:
-// InputError -> exit 2, NumericalError -> exit 3, FitNotConverged -> exit 1 (see main.cpp).
+// InputError -> exit 2, NumericalError and ExternalToolError -> exit 3, FitNotConverged -> exit 1
+// (see main.cpp).
 #pragma once
 
 #include <stdexcept>
@@ -21,6 +22,13 @@ enum ExitCode : int { kExitOk = 0, kExitNotConverged = 1, kExitBadInput = 2, kEx
 
 // Thrown by a command that finished its work (outputs written) but whose fit did not converge.
 class FitNotConverged : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Thrown when something magrec needs outside itself is missing or fails (python3, matplotlib, a
+// writable output): exit 3, but reported as what it is, not as an internal error.
+class ExternalToolError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };

@@ -58,6 +58,9 @@ int main(int argc, char** argv) {
   } catch (const FitNotConverged& e) {
     fmt::print(stderr, "magrec: {}\n", e.what());
     return kExitNotConverged;
+  } catch (const ExternalToolError& e) {
+    fmt::print(stderr, "magrec: error: {}\n", e.what());
+    return kExitInternal;
   } catch (const magrec::NumericalError& e) {
     fmt::print(stderr, "magrec: numerical failure: {}\n", e.what());
     return kExitInternal;

@@ -266,6 +266,11 @@ TEST_F(PlotTest, MissingMatplotlibSaysHowToGetTheFigure) {
   std::string message;
   const bool ok = render_figures(dir_.string(), &message);
   const bool available = matplotlib_available();
+  // `magrec plot` says the same and exits 3, as a missing tool rather than an internal error.
+  const fs::path err = dir_ / "plot-stderr.txt";
+  const int status = std::system(
+      fmt::format("'{}' plot '{}' > /dev/null 2> '{}'", MAGREC_CLI_PATH, dir_.string(), err.string()).c_str());
+  const std::string cli_err = slurp(err);
   if (old != nullptr) {
     setenv("PYTHONPATH", saved.c_str(), 1);
   } else {
@@ -276,6 +281,9 @@ TEST_F(PlotTest, MissingMatplotlibSaysHowToGetTheFigure) {
   EXPECT_NE(message.find("apt-get install python3-matplotlib"), std::string::npos) << message;
   EXPECT_NE(message.find("magrec plot " + dir_.string()), std::string::npos) << message;
   EXPECT_FALSE(fs::exists(dir_ / "fit.png"));
+  EXPECT_EQ(WEXITSTATUS(status), 3);
+  EXPECT_NE(cli_err.find("python3-matplotlib"), std::string::npos) << cli_err;
+  EXPECT_EQ(cli_err.find("internal error"), std::string::npos) << cli_err;
 }
 
 TEST(PlotScript, LookupOrderHonoursMagrecPythonDir) {
