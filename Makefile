@@ -4,7 +4,7 @@ JOBS ?= $(shell nproc)
 BUILD ?= build
 CMAKE_FLAGS ?=
 
-.PHONY: deps configure build test demo bench sanitize validate clean
+.PHONY: deps configure build test demo bench sanitize validate ci clean
 
 deps:
 	bash scripts/install-deps.sh
@@ -28,16 +28,19 @@ validate: deps build
 bench: deps build
 	$(BUILD)/bench/magrec_bench --benchmark_counters_tabular=true
 
-# The whole suite under AddressSanitizer + UndefinedBehaviorSanitizer (debug-optimised build).
+# The whole suite under AddressSanitizer + UndefinedBehaviorSanitizer (clang -O2, build-asan/).
 sanitize: deps
-	cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DMAGREC_SANITIZE=ON -DMAGREC_BUILD_BENCH=OFF
-	cmake --build build-asan -j $(JOBS)
-	cd build-asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --output-on-failure -j $(JOBS)
+	JOBS=$(JOBS) bash scripts/ci-sanitize.sh
+
+# What .ci/run runs: the suite, the Monte-Carlo check, the suite under the sanitizers, and every
+# fuzz harness for 30 s.
+ci: test validate sanitize
+	JOBS=$(JOBS) bash scripts/ci-fuzz.sh 30
 
 clean:
 	rm -rf $(BUILD) build-asan
 
-# libFuzzer harnesses of fuzz/ (clang, ASan + UBSan, build-fuzz): every parser 10 minutes / 30 s.
+# libFuzzer harnesses of fuzz/ (clang, ASan + UBSan, in build-asan/): every parser 10 minutes / 30 s.
 .PHONY: fuzz fuzz-ci
 fuzz: deps
 	bash scripts/ci-fuzz.sh 600

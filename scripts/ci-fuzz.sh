@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
-# Builds the libFuzzer harnesses of fuzz/ with clang (ASan + UBSan, build dir build-fuzz) and runs
+# Builds the libFuzzer harnesses of fuzz/ with clang (ASan + UBSan, build dir build-asan) and runs
 # each for a bounded time: scripts/ci-fuzz.sh [SECONDS_PER_HARNESS] [HARNESS...] (default 30 s, all).
 # Each harness starts from its seed corpus fuzz/corpus/<name>/ (read only) plus the inputs it found
-# before (build-fuzz/corpus/<name>/). Crashes go to build-fuzz/artifacts/<name>/; the script then
+# before (build-asan/corpus/<name>/). Crashes go to build-asan/artifacts/<name>/; the script then
 # fails. Turn a crash into a regression test: copy it to tests/data/fuzz-regressions/<name>/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -12,12 +12,12 @@ HARNESSES=("$@")
 if [ ${#HARNESSES[@]} -eq 0 ]; then
   HARNESSES=(tle measurements_csv session_case fit_config initial_json aem)
 fi
-BUILD=${FUZZ_BUILD:-build-fuzz}
+BUILD=${FUZZ_BUILD:-build-asan}
 JOBS=${JOBS:-$(nproc)}
 
-cmake -S . -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
-  -DMAGREC_BUILD_FUZZ=ON -DMAGREC_BUILD_TESTS=OFF -DMAGREC_BUILD_BENCH=OFF >/dev/null
-cmake --build "$BUILD" -j "$JOBS" --target magrec_fuzz
+# The harnesses live in the sanitizer tree (scripts/sanitized-build.sh); after
+# scripts/ci-sanitize.sh this build is a no-op.
+SANITIZE_BUILD="$BUILD" JOBS="$JOBS" bash scripts/sanitized-build.sh magrec_fuzz
 
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}

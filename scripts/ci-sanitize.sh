@@ -1,23 +1,26 @@
 #!/usr/bin/env bash
-# CI job: builds magrec with AddressSanitizer + UndefinedBehaviorSanitizer (GCC, RelWithDebInfo,
-# build dir build-asan, the same configuration as `make sanitize`) and runs the test suite under
-# them. Any sanitizer report fails the run (UBSan does not recover; ASan aborts; leaks are errors).
-# Usage: scripts/ci-sanitize.sh   (env: JOBS, MAGREC_SANITIZE_EXCLUDE = a ctest -E regex)
+# CI job: the whole test suite under AddressSanitizer + UndefinedBehaviorSanitizer (the tree of
+# scripts/sanitized-build.sh, build-asan/). Any sanitizer report fails the run: UBSan halts on the
+# first error, ASan aborts, leaks are errors, and a test that dies of a report fails in ctest.
+# Usage: scripts/ci-sanitize.sh   (env: SANITIZE_BUILD, JOBS, MAGREC_SANITIZE_EXCLUDE)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${SANITIZE_BUILD:-build-asan}
 JOBS=${JOBS:-$(nproc)}
-# Tests excluded under the sanitizers: only repetitions of an already-run check at scale (see
-# docs/validation-reliability.md). Empty = the whole suite.
-EXCLUDE=${MAGREC_SANITIZE_EXCLUDE-}
+# Every test runs under the sanitizers except the global searches over whole sessions: the 12
+# recovery sessions and the two global-search tests on the 214-min / 25-min examples. Under
+# ASan + UBSan the dynamics run 15-20x slower than in Release (measured, docs/validation.md), so
+# these alone would take over an hour. Their code runs under the sanitizers all the same in
+# FitCli.OutputsAreByteIdenticalWhateverTheNumberOfThreads (two global searches through the CLI on
+# 35 min of the example) and in the global search stages' own tests. Empty = the whole suite.
+EXCLUDE=${MAGREC_SANITIZE_EXCLUDE-'^Sessions/Recovery\.|^Recovery\.GlobalSearchFromNoPrior$|^GlobalSearch\.BitIdenticalWhateverTheNumberOfThreads$'}
 
 start=$(date +%s)
-cmake -S . -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DMAGREC_SANITIZE=ON -DMAGREC_BUILD_BENCH=OFF >/dev/null
-cmake --build "$BUILD" -j "$JOBS"
+SANITIZE_BUILD="$BUILD" JOBS="$JOBS" bash scripts/sanitized-build.sh
 built=$(date +%s)
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
-args=(--output-on-failure -j "$JOBS" --timeout 600)
+args=(--output-on-failure -j "$JOBS" --timeout 900)
 if [ -n "$EXCLUDE" ]; then args+=(-E "$EXCLUDE"); fi
 (cd "$BUILD" && ctest "${args[@]}")
 done_at=$(date +%s)
