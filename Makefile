@@ -4,7 +4,7 @@ JOBS ?= $(shell nproc)
 BUILD ?= build
 CMAKE_FLAGS ?=
 
-.PHONY: deps configure build test demo bench sanitize validate ci clean
+.PHONY: deps configure build test demo bench sanitize validate sweep ci clean
 
 deps:
 	bash scripts/install-deps.sh
@@ -24,6 +24,10 @@ demo: deps build
 # Monte-Carlo check of the formal sigmas: 100 noise realisations of the example (docs/validation.md).
 validate: deps build
 	/usr/bin/python3 scripts/validate-monte-carlo.py --magrec $(BUILD)/bin/magrec --runs 100 --jobs $(JOBS) --out $(BUILD)/validate
+
+# Blind recovery through the CLI on random sessions across issue 5's ranges (a measurement).
+sweep: deps build
+	/usr/bin/python3 scripts/sweep-recovery.py --magrec $(BUILD)/bin/magrec --sessions 20 --out $(BUILD)/sweep
 
 bench: deps build
 	$(BUILD)/bench/magrec_bench --benchmark_counters_tabular=true
