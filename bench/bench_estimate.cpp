@@ -1,7 +1,7 @@
 // Benchmarks of the estimation layer on the example geometry (synthetic Aist-like TLE, t1
 // 2013-05-16T20:25:29Z, 214.4 min at 5-10 s, σ 817 nT, |ω| 3.7 deg/s; tests/estimate/
-// example_session.hpp): the local fit from a truth-perturbed start (target ≤ 50 ms) and the
-// global search from no prior on 2 threads (target ≤ 5 s). Two perturbed starts: every parameter
+// example_session.hpp): the local fit from a truth-perturbed start (target ≤ 50 ms; the global
+// search is in bench_global_search.cpp). Two perturbed starts: every parameter
 // moved by 2 marginal σ with alternating signs, ignoring the correlations (Φ about 750 times its
 // minimum: a far start), and a displacement of 1σ along each principal axis of the covariance
 // ellipsoid, δ = L z with L Lᵀ = Cov and z = (±1, ...) (χ² = 14: a start as good as a previous
@@ -14,7 +14,6 @@
 
 #include "../tests/estimate/example_session.hpp"
 #include "magrec/estimate/fit.hpp"
-#include "magrec/estimate/global_search.hpp"
 #include "magrec/frames/rotations.hpp"
 
 namespace {
@@ -93,20 +92,5 @@ void BM_LocalFitExample(benchmark::State& state) {
   state.counters["solver_iterations"] = iterations;
 }
 BENCHMARK(BM_LocalFitExample)->Unit(benchmark::kMillisecond)->UseRealTime();
-
-void BM_GlobalSearchExample(benchmark::State& state) {
-  const ExampleSession& s = example();
-  magrec::GlobalSearchOptions options;
-  options.threads = static_cast<int>(state.range(0));
-  double phi = 0.0;
-  for (auto _ : state) {
-    const magrec::GlobalSearchResult r = magrec::global_search(
-        *s.environment, s.times_s, s.h_nT, magrec::measurement_model_factory(s.environment), options);
-    phi = r.phi_nT2;
-  }
-  const double phi_truth_fit = magrec::fit(*s.model, s.h_nT, s.truth).phi_nT2;
-  state.counters["phi_over_truth_fit"] = phi / phi_truth_fit;
-}
-BENCHMARK(BM_GlobalSearchExample)->Arg(2)->Arg(1)->Unit(benchmark::kSecond)->UseRealTime()->Iterations(1);
 
 }  // namespace

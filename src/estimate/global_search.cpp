@@ -10,6 +10,7 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <optional>
 #include <random>
 
 #include "magrec/core/error.hpp"
@@ -24,6 +25,18 @@ namespace magrec {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+// Continuation horizon: the extrapolated motion may depart from the data by this fraction of the
+// RMS signal (about a 0.1 rad turn of the field) before the next window stops.
+constexpr double kHorizonSignalFraction = 0.1;
+// Kinematic polish: a relative change of |ω| beyond this keeps the closed-form candidate too,
+// as a family of its own (family ids offset by kUnpolishedFamily).
+constexpr double kPolishRateChange = 0.2;
+constexpr int kUnpolishedFamily = 1000;
+// Rate factors of the re-seeded variants of a leader (track-loss re-seeding, below).
+constexpr double kRateScan[] = {0.96, 0.98, 1.02, 1.04};
+// Track loss: the leader's residual variance grew by more than this from one step to the next.
+constexpr double kTrackLossRatio = 1.3;
+constexpr int kMaxReseeds = 3;
 
 struct Candidate {
   InitialGuess guess;
@@ -31,6 +44,8 @@ struct Candidate {
   double score = kInf;    // Φ / (the data's variance about their mean on that window): comparable across windows
   double window_s = 0.0;  // its current window [t1, t1 + window_s]
   bool converged = false;
+  bool finished = false;  // fitted on the whole session with everything free: never refitted
+  int family = 0;         // kinematic stage: which rate estimate it came from
 };
 
 // A uniform double in [0, 1) from 53 random bits (the same on every platform).
@@ -72,18 +87,31 @@ bool same_solution(const Candidate& a, const Candidate& b) {
          std::abs(a.guess.parameters.mu - b.guess.parameters.mu) < 2e-3;
 }
 
-// Sorts by score (index breaks ties), removes duplicates and failures, keeps `keep`.
-void select(std::vector<Candidate>& c, std::size_t keep) {
+// Sorts by score (index breaks ties), removes duplicates and failures, keeps `keep`. With
+// `every_family`, the best of each family missing from those joins them: scores on windows of
+// different lengths are only roughly comparable, and a strongly nutating fast rotator is poorly
+// explained by a constant rate, so no rate estimate is dropped before the dynamic stage.
+void select(std::vector<Candidate>& c, std::size_t keep, bool every_family = false) {
   std::vector<std::size_t> order(c.size());
   for (std::size_t i = 0; i < c.size(); ++i) order[i] = i;
   std::stable_sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) { return c[x].score < c[y].score; });
   std::vector<Candidate> kept;
-  for (std::size_t i : order) {
-    if (!std::isfinite(c[i].score)) continue;
+  auto try_keep = [&](std::size_t i) {
+    if (!std::isfinite(c[i].score)) return;
     bool duplicate = false;
     for (const auto& k : kept) duplicate = duplicate || same_solution(k, c[i]);
     if (!duplicate) kept.push_back(c[i]);
+  };
+  for (std::size_t i : order) {
     if (kept.size() >= keep) break;
+    try_keep(i);
+  }
+  if (every_family) {
+    for (std::size_t i : order) {
+      bool present = false;
+      for (const auto& k : kept) present = present || k.family == c[i].family;
+      if (!present) try_keep(i);
+    }
   }
   c = std::move(kept);
 }
@@ -95,12 +123,17 @@ std::vector<std::pair<double, double>> default_lambda_mu_grid() {
           {0.8, -0.4125},    {2.0 / 3.0, -0.3}, {1.0, 0.0}};
 }
 
+// The free set of continuation level 0 (attitude and ω), 1 (+ λ, μ and the device angles) and
+// 2 (+ p: everything). The device angles come with the inertia ratios: for a fast, strongly
+// nutating rotator a misalignment of a few degrees between the principal and the device axes
+// changes the measured field by 10³ nT within one turn, and a fit that must hold A = I drifts into
+// a compensating wrong (λ, μ) from which the continuation never recovers.
+constexpr int kMaxLevel = 2;
 std::array<bool, kNumFitParameters> free_set_of_step(int step) {
   std::array<bool, kNumFitParameters> f{};
   for (int j = kTheta1; j <= kOmega3; ++j) f[static_cast<std::size_t>(j)] = true;
-  if (step >= 1) f[kLambda] = f[kMu] = true;
+  if (step >= 1) f[kLambda] = f[kMu] = f[kGamma] = f[kAlpha] = f[kBeta] = true;
   if (step >= 2) f[kP1] = f[kP2] = f[kP3] = true;
-  if (step >= 3) f[kGamma] = f[kAlpha] = f[kBeta] = true;
   return f;
 }
 
@@ -208,24 +241,27 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
   struct RateGroup {
     double window_s;
     std::vector<Eigen::Vector3d> omegas;
+    int family;  // 0: no or slow rotation; then one per spectral peak; then the chord estimates
   };
   std::vector<RateGroup> groups;
   const std::vector<Eigen::Vector3d> directions = sphere_directions(options.directions, options.seed);
-  auto add_group = [&](double magnitude, double window) {
-    RateGroup g{window, {}};
+  auto add_group = [&](double magnitude, double window, int family) {
+    RateGroup g{window, {}, family};
     if (magnitude == 0.0)
       g.omegas.push_back(Eigen::Vector3d::Zero());
     else
       for (const auto& d : directions) g.omegas.push_back(magnitude * d);
     groups.push_back(std::move(g));
   };
-  add_group(0.0, slow_window);
-  for (double turn_angle : {0.5, 1.5}) add_group(turn_angle / slow_window, slow_window);
+  add_group(0.0, slow_window, 0);
+  for (double turn_angle : {0.5, 1.5}) add_group(turn_angle / slow_window, slow_window, 0);
+  int family = 0;
   for (const RatePeak& p : peaks) {
     if (!(p.amplitude_nT2 > 0.0)) continue;
     result.rate_candidates_rad_s.push_back(p.rate_rad_s);
     const double window = first_window(session, p.rate_rad_s, options.first_window_turns, slow_window);
-    for (double f : {0.9, 1.0, 1.1}) add_group(f * p.rate_rad_s, window);
+    ++family;
+    for (double f : {0.9, 1.0, 1.1}) add_group(f * p.rate_rad_s, window, family);
   }
   // Direct estimates from the chords of the first samples (fast rotation, coarse sampling: where
   // a grid of directions would have to be very fine).
@@ -234,7 +270,7 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
     const Eigen::Vector3d omega = chord_rate_estimate(times_s, h_measured_nT, count);
     const double rate = omega.norm();
     if (!(rate > 0.0)) continue;
-    RateGroup g{first_window(session, rate, options.first_window_turns, slow_window), {}};
+    RateGroup g{first_window(session, rate, options.first_window_turns, slow_window), {}, family + 1};
     const Eigen::Vector3d u = omega.unitOrthogonal(), v = omega.normalized().cross(u);
     for (double f : {0.97, 1.0, 1.03}) {
       g.omegas.push_back(f * omega);
@@ -283,14 +319,19 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
       part[k].phi = s.phi_nT2;
       part[k].score = s.phi_nT2 / variance;
       part[k].window_s = g.window_s;
+      part[k].family = g.family;
     });
     select(part, static_cast<std::size_t>(options.kinematic_keep));
     grid.insert(grid.end(), part.begin(), part.end());
   }
   const std::size_t grid_size = grid.size();
-  select(grid, static_cast<std::size_t>(3 * options.kinematic_keep));
+  select(grid, static_cast<std::size_t>(3 * options.kinematic_keep), true);
 
-  // Polish the best with the kinematic model on every sample of their windows.
+  // Polish the best with the kinematic model on every sample of their windows. A polish that
+  // moves |ω| far from its rate estimate (a strongly nutating fast rotator is poorly explained by
+  // a constant rate over a turn, and the local fit slides to a slow compromise) does not replace
+  // the closed-form candidate: both go on, the unpolished one as a family of its own.
+  const std::vector<Candidate> unpolished = grid;
   FitOptions kin_options = options.fit;
   kin_options.fixed = FixedParameters::parse("p,inertia,device");
   kin_options.max_iterations = options.max_iterations_per_stage;
@@ -312,7 +353,16 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
       c.score = kInf;
     }
   });
-  select(grid, static_cast<std::size_t>(options.kinematic_keep));
+  for (std::size_t i = 0; i < unpolished.size(); ++i) {
+    const double before = unpolished[i].guess.state.omega_body_rad_s.norm();
+    const double after = grid[i].guess.state.omega_body_rad_s.norm();
+    if (before > 0.0 && !(std::abs(after / before - 1.0) <= kPolishRateChange)) {
+      Candidate keep = unpolished[i];
+      keep.family += kUnpolishedFamily;
+      grid.push_back(keep);
+    }
+  }
+  select(grid, static_cast<std::size_t>(options.kinematic_keep), true);
   if (grid.empty()) throw NumericalError("global search: no kinematic candidate could be evaluated");
   result.log.push_back(
       fmt::format("kinematic stage: {} rate candidates, best {:.3g} deg/s, unexplained variance {:.3g} "
@@ -336,11 +386,14 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
     }
   }
   // Continuation. At step s every candidate is fitted on its window [t1, t1 + w] with the free
-  // set of level min(s, 3) (attitude and ω; + λ, μ; + p; + device angles). Its next window is
+  // set of level min(s, 2) (attitude and ω; + λ, μ, device angles; + p). Its next window is
   // where the fitted motion, extrapolated, stops explaining the data: the first later sample
-  // where the running mean of |residual|²/3 over 5 samples exceeds (3 σ_w)², σ_w the fit's RMS,
-  // clamped to [1.15 w, g w] (g = window_growth), and the whole span once within 20 % of it. The
-  // search ends when every candidate has been fitted on the whole span with everything free.
+  // where the running mean of |residual|²/3 over 5 samples exceeds max((3 σ_w)², (0.1 s_w)²),
+  // σ_w the fit's RMS and s_w the RMS of the data about their mean, clamped to [1.15 w, g w]
+  // (g = window_growth), and the whole span once within 20 % of it. A candidate fitted on the
+  // whole span with everything free is finished (never refitted); a candidate whose Φ on its
+  // window already exceeds the best finished Φ is dropped. The search ends when every candidate
+  // is finished.
   const double growth = std::max(1.15, options.window_growth);
   auto snap = [&](double w) { return w >= 0.8 * session.span ? session.span : std::min(w, session.span); };
   const double first_min = [&] {
@@ -359,23 +412,20 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
   // device-frame kinematics unchanged; only the dynamics tells the hypotheses apart, and only over
   // long windows. A fast rotator whose axes were fitted on short windows can get locked into a
   // compensating wrong solution, so whenever the best candidate's window has grown 4-fold since
-  // the last scan (from the step the device angles are freed on), 6 variants of it with a = ±0.2 rad
+  // the last scan (from the step everything is free on), 6 variants of it with a = ±0.2 rad
   // about each axis join the candidates.
   const bool scan_misalignment = !user_fixed[kGamma] && !user_fixed[kAlpha] && !user_fixed[kBeta];
-  double last_scan_window = 0.0;
-  for (int s = 0; s < 200; ++s) {
-    const int level = std::min(s, 3);
-    if (scan_misalignment && level >= 3 && candidates.front().window_s < session.span &&
-        candidates.front().window_s >= 4.0 * last_scan_window) {
-      last_scan_window = candidates.front().window_s;
-      const Candidate base = candidates.front();
-      const double base_next = next_window.front();
+  const bool scan_rate = !user_fixed[kOmega1] && !user_fixed[kOmega2] && !user_fixed[kOmega3];
+  // `base` is a copy: push_back may reallocate `candidates`.
+  auto add_variants = [&](const Candidate base, double window, bool misalignment, bool rate) {
+    if (misalignment) {
       for (int axis = 0; axis < 3; ++axis) {
         for (double sign : {-1.0, 1.0}) {
           Eigen::Vector3d a = Eigen::Vector3d::Zero();
           a[axis] = sign * 0.2;
           const Eigen::Matrix3d turn = rotation_matrix_from_vector(a);
           Candidate v = base;
+          v.finished = false;
           const Eigen::Matrix3d device =
               device_matrix(base.guess.parameters.gamma_rad, base.guess.parameters.alpha_rad,
                             base.guess.parameters.beta_rad) *
@@ -389,10 +439,44 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
           v.guess.state.q_body_to_teme =
               quaternion_multiply(base.guess.state.q_body_to_teme, quaternion_from_rotation_vector(a));
           candidates.push_back(v);
-          next_window.push_back(std::max(base.window_s, base_next));
+          next_window.push_back(window);
         }
       }
     }
+    if (rate) {
+      for (double f : kRateScan) {
+        Candidate v = base;
+        v.finished = false;
+        v.guess.state.omega_body_rad_s *= f;
+        candidates.push_back(v);
+        next_window.push_back(window);
+      }
+    }
+  };
+  // Track-loss re-seeding. With everything free, the best fit's residual variance should stay
+  // at the noise level as the window grows; when it grows by more than kTrackLossRatio from one
+  // step to the next, the leader has left its basin (on windows shorter than the nutation
+  // period neighbouring minima fit equally well, differing in |ω| by a few per cent or in the
+  // misalignment). Variants of the previous leader — misaligned by ±0.2 rad, |ω| scaled by
+  // kRateScan — are then fitted on the window where the loss showed (at most kMaxReseeds times).
+  auto residual_variance = [&](const Candidate& c) {  // σ² per component, degrees of freedom removed
+    const double dof = 3.0 * static_cast<double>(session.count_within(c.window_s)) - kNumFitParameters - 3.0;
+    return c.phi / std::max(1.0, dof);
+  };
+  int reseeds = 0;
+  std::optional<std::pair<Candidate, double>> reseed;  // base, window
+  double last_scan_window = 0.0;
+  for (int s = 0; s < 200; ++s) {
+    const int level = std::min(s, kMaxLevel);
+    if (reseed) {
+      add_variants(reseed->first, reseed->second, scan_misalignment, scan_rate);
+      reseed.reset();
+    } else if (scan_misalignment && level >= kMaxLevel && candidates.front().window_s < session.span &&
+               candidates.front().window_s >= 4.0 * last_scan_window) {
+      last_scan_window = candidates.front().window_s;
+      add_variants(candidates.front(), std::max(candidates.front().window_s, next_window.front()), true, false);
+    }
+    const Candidate leader_before = candidates.front();
     const double best_window = candidates.front().window_s;
     report(fmt::format("dynamic fit, step {} ({} candidates, window {:.0f} s)", s + 1, candidates.size(), best_window),
            0.1 + 0.9 * std::log(best_window / first_min) / std::max(1e-9, std::log(session.span / first_min)));
@@ -401,9 +485,12 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
     stage_options.max_iterations = options.max_iterations_per_stage;
     stage_options.compute_covariance = false;
     stage_options.robust_loss = RobustLoss::kNone;
+    std::size_t fits = 0;
+    for (const Candidate& c : candidates) fits += c.finished ? 0 : 1;
     detail::parallel_for(static_cast<int>(candidates.size()), threads, [&](int i) {
       const auto ci = static_cast<std::size_t>(i);
       Candidate& c = candidates[ci];
+      if (c.finished) return;
       c.window_s = next_window[ci];
       const std::size_t count = session.count_within(c.window_s);
       try {
@@ -413,12 +500,15 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
             fit(*model, h_measured_nT.leftCols(static_cast<Eigen::Index>(count)), c.guess, stage_options);
         c.guess.state = r.initial_state;
         c.guess.parameters = r.parameters;
-        if (level >= 3 && may_relabel) canonicalise_body_frame(c.guess.state, c.guess.parameters);
+        if (level >= 1 && may_relabel) canonicalise_body_frame(c.guess.state, c.guess.parameters);
         c.phi = r.phi_nT2;
         c.score = r.phi_nT2 / session.variance_sum(count);
         c.converged = r.converged;
         next_window[ci] = c.window_s;
-        if (c.window_s >= session.span) return;
+        if (c.window_s >= session.span) {
+          c.finished = level >= kMaxLevel;
+          return;
+        }
         // Where does the fitted motion stop explaining the data?
         const double trial = snap(growth * c.window_s);
         const std::size_t trial_count = session.count_within(trial);
@@ -428,7 +518,12 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
         longer->predict(c.guess.state, c.guess.parameters, h_model, nullptr);
         const Eigen::Matrix3Xd e = h_measured_nT.leftCols(static_cast<Eigen::Index>(trial_count)) - h_model;
         const Eigen::Vector3d bias = e.leftCols(static_cast<Eigen::Index>(count)).rowwise().mean();
-        const double limit = 9.0 * r.phi_nT2 / (3.0 * static_cast<double>(count));
+        // The extrapolation may drift by 3 σ_w, or by a small fraction of the signal (a phase
+        // error of ~0.1 rad, well inside the basin of the next fit) when the noise is far below
+        // the signal: a 3σ rule alone would crawl at ×1.15 per step on quiet data.
+        const double signal_ms = session.variance_sum(count) / (3.0 * static_cast<double>(count));
+        const double limit = std::max(9.0 * r.phi_nT2 / (3.0 * static_cast<double>(count)),
+                                      kHorizonSignalFraction * kHorizonSignalFraction * signal_ms);
         double horizon = trial;
         constexpr std::size_t kRun = 5;
         for (std::size_t k = count; k + kRun <= trial_count; ++k) {
@@ -455,12 +550,19 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
     // factor 2 of the best score (at least dynamic_keep, at most 4 dynamic_keep; 3 dynamic_keep
     // after the first step whatever their scores).
     const double best_score = candidates[order.front()].score;
+    // Φ on a prefix of the session is a lower bound of Φ on the whole session in the same basin,
+    // so a candidate whose Φ on its window already exceeds the best finished one's is dropped.
+    double best_finished_phi = kInf;
+    for (const Candidate& c : candidates) {
+      if (c.finished) best_finished_phi = std::min(best_finished_phi, c.phi);
+    }
     const std::size_t at_least = static_cast<std::size_t>(s == 0 ? 3 * options.dynamic_keep : options.dynamic_keep);
     const std::size_t at_most = static_cast<std::size_t>(4 * options.dynamic_keep);
     std::vector<Candidate> kept;
     std::vector<double> kept_next;
     for (std::size_t i : order) {
       if (!std::isfinite(candidates[i].score) || kept.size() >= at_most) continue;
+      if (!candidates[i].finished && candidates[i].phi > best_finished_phi) continue;
       if (kept.size() >= at_least && candidates[i].score > 2.0 * best_score) continue;
       bool duplicate = false;
       for (const auto& k : kept) duplicate = duplicate || same_solution(k, candidates[i]);
@@ -471,9 +573,20 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
     candidates = std::move(kept);
     next_window = std::move(kept_next);
     if (candidates.empty()) throw NumericalError("global search: every candidate failed in the dynamic stage");
-    result.log.push_back(fmt::format("step {}: best window {:.0f} s, unexplained variance {:.4g}, Φ {:.6g} nT²", s + 1,
-                                     candidates.front().window_s, candidates.front().score, candidates.front().phi));
-    bool done = level >= 3;
+    if (s > kMaxLevel && reseeds < kMaxReseeds && candidates.front().window_s > leader_before.window_s &&
+        std::isfinite(leader_before.phi) &&
+        residual_variance(candidates.front()) > kTrackLossRatio * residual_variance(leader_before)) {
+      ++reseeds;
+      reseed = std::make_pair(leader_before, candidates.front().window_s);
+      result.log.push_back(fmt::format("step {}: track loss (residual variance ×{:.2f}), re-seeding from the {:.0f} s fit",
+                                       s + 1, residual_variance(candidates.front()) / residual_variance(leader_before),
+                                       leader_before.window_s));
+    }
+    result.log.push_back(fmt::format("step {}: {} fits, {} kept, best window {:.0f} s, unexplained variance {:.4g}, "
+                                     "Φ {:.6g} nT²",
+                                     s + 1, fits, candidates.size(), candidates.front().window_s,
+                                     candidates.front().score, candidates.front().phi));
+    bool done = level >= kMaxLevel;
     for (const Candidate& c : candidates) done = done && c.window_s >= session.span;
     if (done) break;
   }

@@ -1,10 +1,13 @@
-// Recovery of known truth from simulated sessions with NO prior (issue 5): 12 sessions made by
+// Recovery of known truth from simulated sessions with NO prior (issue 5): 15 sessions made by
 // the simulator (the same code as `magrec simulate`) spanning inclinations 51.6°, 64.9° and
-// 97.5°, rates 0.1–60 deg/s, sampling 1–10 s, spans 30 min–6 h, noise 10–1000 nT, with and
+// 97.5°, rates 0.01–100 deg/s, sampling 0.2–30 s, spans 10 min–12 h, noise 10–1000 nT, with and
 // without gaps, and hard-iron-like biases. For each: the global search followed by the fit must
 // reach Φ within 0.1 % of the fit started at the truth, and every estimated parameter must lie
 // within 4 σ of the truth.
+#include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <numbers>
 #include <random>
 
@@ -50,12 +53,17 @@ const RecoveryCase kCases[] = {
     {"iss_60dps_1000nT", kIss, "2024-04-09T17:00:00Z", 60.0, 1.0, 30.0, 1000.0, 0, 1.05, 0.1},
     {"aist_1dps_6h_gaps", kAist, "2013-05-16T13:00:00Z", 1.0, 10.0, 360.0, 817.0, 3, 1.226, 0.306},
     {"aist_seedlike", kAist, "2013-05-16T20:25:29Z", 3.7, 5.0, 214.4, 817.0, 0, 1.226, 0.306},
-    {"aist_15dps_10nT", kAist, "2013-05-16T14:00:00Z", 15.0, 2.0, 60.0, 10.0, 0, 0.9, 0.7, "global search ends in a local minimum (known limit)"},
+    {"aist_15dps_10nT", kAist, "2013-05-16T14:00:00Z", 15.0, 2.0, 60.0, 10.0, 0, 0.9, 0.7},
     {"aist_0p5dps_4h", kAist, "2013-05-16T15:00:00Z", 0.5, 10.0, 240.0, 200.0, 1, 1.3, 0.15},
     {"sso_2dps_90min", kSso, "2024-04-09T14:00:00Z", 2.0, 5.0, 90.0, 300.0, 0, 1.1, 0.4},
-    {"sso_10dps_gap", kSso, "2024-04-09T18:00:00Z", 10.0, 2.0, 45.0, 100.0, 1, 0.7, 0.9, "global search ends in a local minimum (known limit)"},
+    {"sso_10dps_gap", kSso, "2024-04-09T18:00:00Z", 10.0, 2.0, 45.0, 100.0, 1, 0.7, 0.9},
     {"sso_0p2dps_6h", kSso, "2024-04-09T20:00:00Z", 0.2, 10.0, 360.0, 50.0, 0, 1.4, 0.2},
-    {"sso_45dps_1s", kSso, "2024-04-10T02:00:00Z", 45.0, 1.0, 30.0, 400.0, 0, 1.2, -0.5, "global search ends in a local minimum (known limit)"},
+    {"sso_45dps_1s", kSso, "2024-04-10T02:00:00Z", 45.0, 1.0, 30.0, 400.0, 0, 1.2, -0.5},
+    // The edges of the design range (DESIGN.md §3): very slow over 12 h at 30 s, very fast at
+    // 0.2 s, and a strongly nutating fast rotator at low noise.
+    {"iss_0p01dps_12h_30s", kIss, "2024-04-09T02:00:00Z", 0.01, 30.0, 720.0, 10.0, 0, 1.3, 0.5},
+    {"sso_100dps_0p2s_10min", kSso, "2024-04-10T04:00:00Z", 100.0, 0.2, 10.0, 10.0, 0, 0.6, -0.3},
+    {"aist_15dps_nutating", kAist, "2013-05-16T16:00:00Z", 15.0, 2.0, 60.0, 10.0, 0, 0.64, -0.38},
 };
 
 SessionCase make_case(const RecoveryCase& rc, unsigned long long seed) {
@@ -89,7 +97,10 @@ class Recovery : public ::testing::TestWithParam<RecoveryCase> {};
 
 TEST_P(Recovery, GlobalSearchFindsTheMinimumAndTruthIsWithinFourSigma) {
   const RecoveryCase& rc = GetParam();
-  if (rc.known_failure != nullptr) GTEST_SKIP() << rc.name << ": " << rc.known_failure;
+  // MAGREC_RUN_KNOWN_FAILURES=1 runs the known failures too (when working on the search).
+  const char* run_all = std::getenv("MAGREC_RUN_KNOWN_FAILURES");
+  if (rc.known_failure != nullptr && (run_all == nullptr || std::string(run_all) != "1"))
+    GTEST_SKIP() << rc.name << ": " << rc.known_failure;
   // The seed is the case's position in kCases (GetParam() is a copy, so find it by name).
   unsigned long long index = 0;
   while (std::string(kCases[index].name) != rc.name) ++index;
@@ -109,7 +120,11 @@ TEST_P(Recovery, GlobalSearchFindsTheMinimumAndTruthIsWithinFourSigma) {
   GlobalSearchOptions search;
   search.fit = options;
   search.threads = 1;
+  const auto start = std::chrono::steady_clock::now();
   const GlobalSearchResult found = global_search(*env, times, s.h_device_nT, measurement_model_factory(env), search);
+  const double search_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::printf("%s: global search %.1f s\n", rc.name, search_s);
+  for (const std::string& line : found.log) std::printf("  %s\n", line.c_str());
   const FitResult blind = fit(model, s.h_device_nT, found.guess, options);
   std::printf("%s: N = %zu, sigma %.2f nT (truth start %.2f), Phi ratio - 1 = %.2e\n", rc.name, times.size(),
               blind.sigma_nT, from_truth.sigma_nT, blind.phi_nT2 / from_truth.phi_nT2 - 1.0);
@@ -119,18 +134,22 @@ TEST_P(Recovery, GlobalSearchFindsTheMinimumAndTruthIsWithinFourSigma) {
   const double truth_values[8] = {c.truth.lambda, c.truth.mu, c.truth.gamma_rad, c.truth.alpha_rad,
                                   c.truth.beta_rad, c.truth.p_seed[0], c.truth.p_seed[1], c.truth.p_seed[2]};
   const int indices[8] = {kLambda, kMu, kGamma, kAlpha, kBeta, kP1, kP2, kP3};
+  double worst_z = 0.0;
   for (int k = 0; k < 8; ++k) {
     const auto i = static_cast<std::size_t>(indices[k]);
     const double z = (blind.value[i] - truth_values[k]) / blind.sigma[i];
+    worst_z = std::max(worst_z, std::abs(z));
     EXPECT_LE(std::abs(z), 4.0) << fit_parameter_names()[i] << " = " << blind.value[i] << " ± " << blind.sigma[i]
                                 << ", truth " << truth_values[k];
   }
   for (int k = 0; k < 3; ++k) {
     const double z = (blind.initial_state.omega_body_rad_s[k] - c.initial.omega_body_rad_s[k]) /
                      blind.sigma[static_cast<std::size_t>(kOmega1 + k)];
+    worst_z = std::max(worst_z, std::abs(z));
     EXPECT_LE(std::abs(z), 4.0) << "omega" << k + 1;
   }
+  std::printf("%s: max |z| = %.2f\n", rc.name, worst_z);
 }
 
 INSTANTIATE_TEST_SUITE_P(Sessions, Recovery, ::testing::ValuesIn(kCases),
-                         [](const ::testing::TestParamInfo<RecoveryCase>& info) { return std::string(info.param.name); });
+                         [](const ::testing::TestParamInfo<RecoveryCase>& param_info) { return std::string(param_info.param.name); });

@@ -7,12 +7,16 @@
 //     the chord estimates, no rotation) on its own first window (~1 turn), the attitude and bias
 //     follow in closed form (kinematic_start.hpp; rigid rotation at constant body rate, A = I);
 //     the best by unexplained variance are polished by the local fit with the kinematic model.
+//     The best of every rate estimate ("family") is carried on, and so is the closed-form
+//     candidate when the polish moved |ω| by more than 20 %.
 //  3. Continuation: each kinematic candidate × a small grid of physically plausible (λ, μ) is
 //     fitted with the full dynamic model over windows that grow to where the fitted motion stops
-//     explaining the data (at most ×window_growth per step), freeing λ, μ, then p, then the
-//     device angles; near-equivalent candidates are kept while the data cannot tell them apart,
-//     misaligned variants of the best are re-tried, every result is relabelled to the acute-angle
-//     axis convention, and the lowest Φ on the whole session wins.
+//     explaining the data (at most ×window_growth per step), freeing λ, μ with the device angles,
+//     then p; near-equivalent candidates are kept while the data cannot tell them apart,
+//     misaligned variants of the best are re-tried, a leader whose residual variance jumps is
+//     re-seeded (misaligned and rate-scaled variants), every result is relabelled to the
+//     acute-angle axis convention, finished candidates are not refitted, hopeless ones (Φ on a
+//     prefix above the best finished Φ) are dropped, and the lowest Φ on the whole session wins.
 // Deterministic: every choice follows from `seed`; work is assigned to `threads` workers by
 // candidate index and reduced in index order, so the result is bit-identical whatever the
 // number of threads. Units: times s since t1, h nT (device frame D), ω rad/s.
@@ -42,7 +46,7 @@ struct GlobalSearchOptions {
   std::vector<std::pair<double, double>> lambda_mu_grid;  // empty: the built-in 7-point grid
   int rate_peaks = 3;                                     // spectral peaks used as rate magnitudes
   int directions = 400;                                   // directions of ω per magnitude
-  int kinematic_keep = 6;                                 // kinematic candidates carried into the dynamic stage
+  int kinematic_keep = 6;  // kinematic candidates carried into the dynamic stage (+ the best of each family)
   int dynamic_keep = 4;                                   // candidates kept at every continuation step
   double window_growth = 2.0;                             // continuation: a window grows by this factor at most
   double first_window_turns = 1.0;                        // T0 ≈ this many turns at the dominant rate (clamped)
