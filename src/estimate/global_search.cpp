@@ -25,8 +25,9 @@ namespace magrec {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-// Continuation horizon: the extrapolated motion may depart from the data by this fraction of the
-// RMS signal (about a 0.1 rad turn of the field) before the next window stops.
+// Continuation horizon: once everything is free, the extrapolated motion may depart from the data
+// by this fraction of the RMS signal (about a 0.1 rad turn of the field) before the next window
+// stops. Before that, only by 3 σ of the fit (see the continuation below).
 constexpr double kHorizonSignalFraction = 0.1;
 // Kinematic polish: a relative change of |ω| beyond this keeps the closed-form candidate too,
 // as a family of its own (family ids offset by kUnpolishedFamily).
@@ -388,8 +389,9 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
   // Continuation. At step s every candidate is fitted on its window [t1, t1 + w] with the free
   // set of level min(s, 2) (attitude and ω; + λ, μ, device angles; + p). Its next window is
   // where the fitted motion, extrapolated, stops explaining the data: the first later sample
-  // where the running mean of |residual|²/3 over 5 samples exceeds max((3 σ_w)², (0.1 s_w)²),
-  // σ_w the fit's RMS and s_w the RMS of the data about their mean, clamped to [1.15 w, g w]
+  // where the running mean of |residual|²/3 over 5 samples exceeds (3 σ_w)², or, from the level
+  // everything is free on, max((3 σ_w)², (0.1 s_w)²), σ_w the fit's RMS and s_w the RMS of the
+  // data about their mean, clamped to [1.15 w, g w]
   // (g = window_growth), and the whole span once within 20 % of it. A candidate fitted on the
   // whole span with everything free is finished (never refitted); a candidate whose Φ on its
   // window already exceeds the best finished Φ is dropped. The search ends when every candidate
@@ -518,12 +520,19 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
         longer->predict(c.guess.state, c.guess.parameters, h_model, nullptr);
         const Eigen::Matrix3Xd e = h_measured_nT.leftCols(static_cast<Eigen::Index>(trial_count)) - h_model;
         const Eigen::Vector3d bias = e.leftCols(static_cast<Eigen::Index>(count)).rowwise().mean();
-        // The extrapolation may drift by 3 σ_w, or by a small fraction of the signal (a phase
-        // error of ~0.1 rad, well inside the basin of the next fit) when the noise is far below
-        // the signal: a 3σ rule alone would crawl at ×1.15 per step on quiet data.
+        // The extrapolation may drift by 3 σ_w, or, once everything is free, by a small fraction
+        // of the signal (a phase error of ~0.1 rad, well inside the basin of the next fit) when
+        // the noise is far below the signal: a 3σ rule alone would crawl at ×1.15 per step on
+        // quiet data. A fit with parameters still held (p = 0; at the first step also A = I and
+        // λ, μ of the grid) departs from the data systematically, not by a phase drift of the
+        // right motion, so its extrapolation says little about the next fit's basin: on a slow
+        // rotator whose rate the magnetic torque changes within the window (0.013 deg/s growing
+        // ×5 over 26 min), its 0.1-signal horizon put the next window where every candidate lost
+        // the track.
         const double signal_ms = session.variance_sum(count) / (3.0 * static_cast<double>(count));
-        const double limit = std::max(9.0 * r.phi_nT2 / (3.0 * static_cast<double>(count)),
-                                      kHorizonSignalFraction * kHorizonSignalFraction * signal_ms);
+        const double drift_ms =
+            level >= kMaxLevel ? kHorizonSignalFraction * kHorizonSignalFraction * signal_ms : 0.0;
+        const double limit = std::max(9.0 * r.phi_nT2 / (3.0 * static_cast<double>(count)), drift_ms);
         double horizon = trial;
         constexpr std::size_t kRun = 5;
         for (std::size_t k = count; k + kRun <= trial_count; ++k) {

@@ -1,9 +1,9 @@
-// Recovery of known truth from simulated sessions with NO prior (issue 5): 15 sessions made by
+// Recovery of known truth from simulated sessions with NO prior (issue 5): 16 sessions made by
 // the simulator (the same code as `magrec simulate`) spanning inclinations 51.6°, 64.9° and
-// 97.5°, rates 0.01–100 deg/s, sampling 0.2–30 s, spans 10 min–12 h, noise 10–1000 nT, with and
-// without gaps, and hard-iron-like biases. For each: the global search followed by the fit must
-// reach Φ within 0.1 % of the fit started at the truth, and every estimated parameter must lie
-// within 4 σ of the truth.
+// 97.5°, rates 0.01–100 deg/s (one torqued up from 0.013 deg/s), sampling 0.2–30 s, spans
+// 10 min–12 h, noise 10–1000 nT, with and without gaps, and hard-iron-like biases. For each: the
+// global search followed by the fit must reach Φ within 0.1 % of the fit started at the truth,
+// and every estimated parameter must lie within 4 σ of the truth.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -17,6 +17,7 @@
 #include "magrec/environment/session_environment.hpp"
 #include "magrec/estimate/global_search.hpp"
 #include "magrec/orbit/tle.hpp"
+#include "magrec/simulate/session_case.hpp"
 #include "magrec/simulate/simulate_session.hpp"
 
 using namespace magrec;
@@ -42,7 +43,39 @@ struct RecoveryCase {
   // Non-null: the global search is known to miss the global minimum here (reported in the issue
   // and docs/estimation.md); the case is skipped with this reason instead of hidden.
   const char* known_failure = nullptr;
+  // Non-null: the whole case as CASE.toml text (a session of scripts/sweep-recovery.py, with its
+  // own truth, misalignment, p, bias and seed); the fields above then only describe it.
+  const char* case_toml = nullptr;
 };
+
+// Sweep session s001 (scripts/sweep-recovery.py --seed 1): 0.013 deg/s whose rate the magnetic
+// torque raises ×5 within 26 min, misalignment up to 0.15 rad. The signal-fraction horizon applied
+// to fits with p still held at 0 lost it (σ 2268 nT instead of 24).
+const char* const kSlowTorqued = R"([satellite]
+tle = """1 90002U 24002A   24100.50000000  .00000200  00000-0  10000-4 0  9998
+2 90002  97.5000  45.0000 0012000 120.0000 240.0000 14.60000000    17
+"""
+[session]
+t1 = "2024-04-09T23:34:00Z"
+span_min = 25.808046702955128
+steps_s = [1.646334070216096]
+gaps = 0
+seed = 758791
+[truth]
+lambda = 1.1941371379345909
+mu = -0.4804479895363693
+gamma = 0.14397861151811597
+alpha = -0.15164401607767744
+beta = -0.06692192585594836
+p1 = 3.543750521332294e-05
+p2 = 3.379068315124475e-05
+p3 = 6.983049388791354e-05
+omega_rad_s = [-0.00019045803592618316, 1.5043907309842078e-05, 0.00012453401407046627]
+quaternion = [-0.3852884478515487, 0.09994914544465244, 0.9090176571999073, 0.123490401148511]
+[noise]
+sigma_nT = 23.540329191514815
+bias_nT = [-15578.60000771696, 66007.13865486541, 34061.113282814214]
+)";
 
 std::ostream& operator<<(std::ostream& os, const RecoveryCase& c) { return os << c.name; }
 
@@ -64,9 +97,12 @@ const RecoveryCase kCases[] = {
     {"iss_0p01dps_12h_30s", kIss, "2024-04-09T02:00:00Z", 0.01, 30.0, 720.0, 10.0, 0, 1.3, 0.5},
     {"sso_100dps_0p2s_10min", kSso, "2024-04-10T04:00:00Z", 100.0, 0.2, 10.0, 10.0, 0, 0.6, -0.3},
     {"aist_15dps_nutating", kAist, "2013-05-16T16:00:00Z", 15.0, 2.0, 60.0, 10.0, 0, 0.64, -0.38},
+    {"sso_0p013dps_torqued", kSso, "2024-04-09T23:34:00Z", 0.0131, 1.646, 25.8, 23.5, 0, 1.194, -0.480, nullptr,
+     kSlowTorqued},
 };
 
 SessionCase make_case(const RecoveryCase& rc, unsigned long long seed) {
+  if (rc.case_toml != nullptr) return parse_session_case(rc.case_toml, rc.name);
   SessionCase c;
   c.tle_text = rc.tle;
   c.tle_source = rc.name;
