@@ -7,7 +7,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${SANITIZE_BUILD:-build-asan}
 JOBS=${JOBS:-$(nproc)}
-# Every test runs under the sanitizers except the global searches over whole sessions: the 12
+# Every test runs under the sanitizers except the global searches over whole sessions: the
 # recovery sessions and the two global-search tests on the 214-min / 25-min examples. Under
 # ASan + UBSan the dynamics run 15-20x slower than in Release (measured, docs/validation.md), so
 # these alone would take over an hour. Their code runs under the sanitizers all the same in
