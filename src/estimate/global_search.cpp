@@ -466,13 +466,14 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
     return c.phi / std::max(1.0, dof);
   };
   int reseeds = 0;
-  std::optional<std::pair<Candidate, double>> reseed;  // base, window
+  std::optional<Candidate> best_leader;  // the leader with the lowest residual variance so far
+  std::vector<std::pair<Candidate, double>> reseed;  // bases, window
   double last_scan_window = 0.0;
   for (int s = 0; s < 200; ++s) {
     const int level = std::min(s, kMaxLevel);
-    if (reseed) {
-      add_variants(reseed->first, reseed->second, scan_misalignment, scan_rate);
-      reseed.reset();
+    if (!reseed.empty()) {
+      for (const auto& [base, window] : reseed) add_variants(base, window, scan_misalignment, scan_rate);
+      reseed.clear();
     } else if (scan_misalignment && level >= kMaxLevel && candidates.front().window_s < session.span &&
                candidates.front().window_s >= 4.0 * last_scan_window) {
       last_scan_window = candidates.front().window_s;
@@ -582,14 +583,23 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
     candidates = std::move(kept);
     next_window = std::move(kept_next);
     if (candidates.empty()) throw NumericalError("global search: every candidate failed in the dynamic stage");
-    if (s > kMaxLevel && reseeds < kMaxReseeds && candidates.front().window_s > leader_before.window_s &&
-        std::isfinite(leader_before.phi) &&
-        residual_variance(candidates.front()) > kTrackLossRatio * residual_variance(leader_before)) {
+    // The loss is judged against the best leader so far, not only the previous one: a slow
+    // creep (×1.1-1.2 per step) never trips a step-to-step ratio until no variant can return to
+    // the noise. Variants start from the previous leader and, if it is another, the best one.
+    if (s > kMaxLevel && std::isfinite(leader_before.phi) &&
+        (!best_leader || residual_variance(leader_before) < residual_variance(*best_leader)))
+      best_leader = leader_before;
+    if (best_leader && reseeds < kMaxReseeds && candidates.front().window_s > leader_before.window_s &&
+        residual_variance(candidates.front()) > kTrackLossRatio * residual_variance(*best_leader)) {
       ++reseeds;
-      reseed = std::make_pair(leader_before, candidates.front().window_s);
-      result.log.push_back(fmt::format("step {}: track loss (residual variance ×{:.2f}), re-seeding from the {:.0f} s fit",
-                                       s + 1, residual_variance(candidates.front()) / residual_variance(leader_before),
-                                       leader_before.window_s));
+      const double window = candidates.front().window_s;
+      reseed.emplace_back(leader_before, window);
+      if (best_leader->window_s != leader_before.window_s) reseed.emplace_back(*best_leader, window);
+      result.log.push_back(fmt::format("step {}: track loss (residual variance ×{:.2f} the best so far), re-seeding "
+                                       "from the {:.0f} s fit{}",
+                                       s + 1, residual_variance(candidates.front()) / residual_variance(*best_leader),
+                                       leader_before.window_s,
+                                       reseed.size() > 1 ? fmt::format(" and the {:.0f} s one", best_leader->window_s) : ""));
     }
     result.log.push_back(fmt::format("step {}: {} fits, {} kept, best window {:.0f} s, unexplained variance {:.4g}, "
                                      "Φ {:.6g} nT²",

@@ -1,4 +1,4 @@
-// Recovery of known truth from simulated sessions with NO prior (issue 5): 16 sessions made by
+// Recovery of known truth from simulated sessions with NO prior (issue 5): 17 sessions made by
 // the simulator (the same code as `magrec simulate`) spanning inclinations 51.6°, 64.9° and
 // 97.5°, rates 0.01–100 deg/s (one torqued up from 0.013 deg/s), sampling 0.2–30 s, spans
 // 10 min–12 h, noise 10–1000 nT, with and without gaps, and hard-iron-like biases. For each: the
@@ -77,6 +77,34 @@ sigma_nT = 23.540329191514815
 bias_nT = [-15578.60000771696, 66007.13865486541, 34061.113282814214]
 )";
 
+// `make sweep --seed 1` session s000: a slow creep of the residual variance (×1.1-1.2 per step)
+// that a step-to-step track-loss ratio missed.
+const char* const kCreep = R"([satellite]
+tle = """1 90001U 24001A   24100.50000000  .00001000  00000-0  20000-4 0  9996
+2 90001  51.6400 200.0000 0005000  80.0000 280.0000 15.50000000    15
+"""
+[session]
+t1 = "2024-04-09T14:13:00Z"
+span_min = 309.08146983250043
+steps_s = [1.5454073491625022]
+gaps = 1
+seed = 239875
+[truth]
+lambda = 0.6650861851394855
+mu = 0.4697324008426361
+gamma = 0.036461374000521574
+alpha = -0.1591091367559807
+beta = -0.07302814712944633
+p1 = -7.642846223658819e-05
+p2 = 2.392738168407973e-05
+p3 = -7.852720983129842e-05
+omega_rad_s = [-0.031186399472390165, 0.005494352490681664, 0.009333716986941128]
+quaternion = [0.558834733675459, 0.38849294978666105, -0.307980468919044, -0.6647743971967807]
+[noise]
+sigma_nT = 277.38314292695895
+bias_nT = [76246.7717844311, 37296.77083581596, 93808.1300588199]
+)";
+
 std::ostream& operator<<(std::ostream& os, const RecoveryCase& c) { return os << c.name; }
 
 const RecoveryCase kCases[] = {
@@ -99,6 +127,8 @@ const RecoveryCase kCases[] = {
     {"aist_15dps_nutating", kAist, "2013-05-16T16:00:00Z", 15.0, 2.0, 60.0, 10.0, 0, 0.64, -0.38},
     {"sso_0p013dps_torqued", kSso, "2024-04-09T23:34:00Z", 0.0131, 1.646, 25.8, 23.5, 0, 1.194, -0.480, nullptr,
      kSlowTorqued},
+    {"iss_1p9dps_5h_creep", kIss, "2024-04-09T14:13:00Z", 1.89, 1.545, 309.1, 277.4, 1, 0.665, 0.470, nullptr,
+     kCreep},
 };
 
 SessionCase make_case(const RecoveryCase& rc, unsigned long long seed) {
