@@ -16,17 +16,6 @@ namespace {
 using namespace magrec;
 constexpr double kDeg = std::numbers::pi / 180;
 
-ModelParameters bench_parameters() {
-  ModelParameters p;
-  p.lambda = 1.226;
-  p.mu = 0.306;
-  p.p_seed = Eigen::Vector3d(3e-5, -2e-5, 4e-5);
-  p.gamma_rad = 0.024;
-  p.alpha_rad = 0.160;
-  p.beta_rad = -0.191;
-  return p;
-}
-
 std::vector<double> spread_times(double span_s, int n) {
   std::vector<double> t(static_cast<std::size_t>(n));
   for (int k = 0; k < n; ++k) t[static_cast<std::size_t>(k)] = span_s * k / (n - 1);
@@ -38,7 +27,7 @@ void run(benchmark::State& state, double span_s, int n_samples, double rate_deg_
   const MeasurementModel model(counting, spread_times(span_s, n_samples));
   const RotationalState s0{Eigen::Vector3d(2.0, -3.0, 1.5).normalized() * rate_deg_s * kDeg,
                            Eigen::Vector4d(0.3, -0.5, 0.7, 0.2).normalized()};
-  const ModelParameters p = bench_parameters();
+  const ModelParameters p = testing::seed_like_parameters();
   Eigen::Matrix3Xd h;
   Eigen::MatrixXd jac;
   counting->reset();

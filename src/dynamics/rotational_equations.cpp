@@ -25,16 +25,6 @@
 
 namespace magrec {
 
-namespace {
-
-Eigen::Matrix3d cross_matrix(const Eigen::Vector3d& v) {
-  Eigen::Matrix3d m;
-  m << 0, -v[2], v[1], v[2], 0, -v[0], -v[1], v[0], 0;
-  return m;
-}
-
-}  // namespace
-
 Eigen::Vector3d body_from_teme(const Quaternion4& q, const Eigen::Vector3d& v) {
   const double q0 = q[0];
   const Eigen::Vector3d qv = q.tail<3>();

@@ -10,19 +10,9 @@
 
 namespace magrec {
 
-namespace {
-
-Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
-  Eigen::Matrix3d s;
-  s << 0.0, -v[2], v[1], v[2], 0.0, -v[0], -v[1], v[0], 0.0;
-  return s;
-}
-
-}  // namespace
-
 Eigen::Matrix3d rotation_matrix_from_vector(const Eigen::Vector3d& phi) {
   const double angle = phi.norm();
-  const Eigen::Matrix3d k = skew(phi);
+  const Eigen::Matrix3d k = cross_matrix(phi);
   double a, b;  // sin(θ)/θ, (1 − cos θ)/θ²
   if (angle < 1e-4) {
     const double t2 = angle * angle;
@@ -37,7 +27,7 @@ Eigen::Matrix3d rotation_matrix_from_vector(const Eigen::Vector3d& phi) {
 
 Eigen::Matrix3d so3_right_jacobian(const Eigen::Vector3d& phi) {
   const double angle = phi.norm();
-  const Eigen::Matrix3d k = skew(phi);
+  const Eigen::Matrix3d k = cross_matrix(phi);
   double b, c;  // (1 − cos θ)/θ², (θ − sin θ)/θ³
   if (angle < 1e-4) {
     const double t2 = angle * angle;
@@ -86,7 +76,7 @@ void KinematicModel::predict(const RotationalState& initial, const ModelParamete
     const Eigen::Vector3d u = e * v;                             // field in B at t
     h_device_nT.col(k) = a * u;
     if (!jacobian) continue;
-    const Eigen::Matrix3d ev = e * skew(v);
+    const Eigen::Matrix3d ev = e * cross_matrix(v);
     jacobian->block<3, 3>(3 * k, kTheta1) = a * ev;
     jacobian->block<3, 3>(3 * k, kOmega1) = t * a * ev * so3_right_jacobian(phi);
     jacobian->block<3, 1>(3 * k, kGamma) = da_g * u;

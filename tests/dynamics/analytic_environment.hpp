@@ -5,6 +5,8 @@
 // equator and ≈ 64 000 nT over the magnetic poles at 500 km altitude — realistic in size and
 // time scales, cheap, smooth and exactly known. ConstantEnvironment: a fixed position and field.
 // CountingEnvironment: wraps another and counts evaluate() calls (= right-hand-side evaluations).
+// seed_like_parameters(): the model parameters these tests and benchmarks share (the seed's λ, μ,
+// γ, α, β and a residual dipole of our choice, seed units).
 #pragma once
 
 #include <atomic>
@@ -16,6 +18,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include "magrec/dynamics/measurement_model.hpp"
 #include "magrec/environment/environment.hpp"
 
 namespace magrec::testing {
@@ -103,6 +106,17 @@ inline std::vector<double> uniform_times(double span_s, double step_s) {
   std::vector<double> t;
   for (long k = 0; k * step_s <= span_s + 1e-9; ++k) t.push_back(static_cast<double>(k) * step_s);
   return t;
+}
+
+inline ModelParameters seed_like_parameters() {
+  ModelParameters p;
+  p.lambda = 1.226;
+  p.mu = 0.306;
+  p.p_seed = Eigen::Vector3d(3e-5, -2e-5, 4e-5);
+  p.gamma_rad = 0.024;
+  p.alpha_rad = 0.160;
+  p.beta_rad = -0.191;
+  return p;
 }
 
 }  // namespace magrec::testing

@@ -24,17 +24,6 @@ IntegratorOptions tighter_by_100() {
   return o;
 }
 
-ModelParameters parameters() {
-  ModelParameters p;
-  p.lambda = 1.226;
-  p.mu = 0.306;
-  p.p_seed = Eigen::Vector3d(3e-5, -2e-5, 4e-5);
-  p.gamma_rad = 0.024;
-  p.alpha_rad = 0.160;
-  p.beta_rad = -0.191;
-  return p;
-}
-
 // Max |ĥ_default − ĥ_tight| [nT] over the session.
 double model_error_nT(double span_s, double step_s, double rate_deg_s) {
   auto env = std::make_shared<testing::AnalyticEnvironment>();
@@ -42,8 +31,8 @@ double model_error_nT(double span_s, double step_s, double rate_deg_s) {
   const RotationalState s0{Eigen::Vector3d(0.6, -0.5, 0.62).normalized() * rate_deg_s * kDeg,
                            Eigen::Vector4d(0.3, -0.5, 0.7, 0.2).normalized()};
   Eigen::Matrix3Xd h_default, h_tight;
-  MeasurementModel(env, times).predict(s0, parameters(), h_default);
-  MeasurementModel(env, times, tighter_by_100()).predict(s0, parameters(), h_tight);
+  MeasurementModel(env, times).predict(s0, testing::seed_like_parameters(), h_default);
+  MeasurementModel(env, times, tighter_by_100()).predict(s0, testing::seed_like_parameters(), h_tight);
   const double err = (h_default - h_tight).cwiseAbs().maxCoeff();
   std::cout << "[ info ] span " << span_s / 3600 << " h, " << rate_deg_s << " deg/s: max |dh| " << err
             << " nT (|h| max " << h_tight.colwise().norm().maxCoeff() << " nT)\n";

@@ -22,17 +22,6 @@ namespace {
 
 constexpr double kDeg = std::numbers::pi / 180;
 
-ModelParameters seed_like_parameters() {
-  ModelParameters p;
-  p.lambda = 1.226;
-  p.mu = 0.306;
-  p.p_seed = Eigen::Vector3d(3e-5, -2e-5, 4e-5);
-  p.gamma_rad = 0.024;
-  p.alpha_rad = 0.160;
-  p.beta_rad = -0.191;
-  return p;
-}
-
 RotationalState initial_state() {
   return {Eigen::Vector3d(2.0, -3.0, 1.5) * kDeg, Eigen::Vector4d(0.3, -0.5, 0.7, 0.2).normalized()};
 }
@@ -69,7 +58,7 @@ TEST(Sensitivities, AllFourteenColumnsMatchCentralDifferences) {
   const MeasurementModel fd_model(env, times, tight);
 
   const RotationalState s0 = initial_state();
-  const ModelParameters p0 = seed_like_parameters();
+  const ModelParameters p0 = testing::seed_like_parameters();
   Eigen::Matrix3Xd h;
   Eigen::MatrixXd jac, jac_default;
   fd_model.predict(s0, p0, h, &jac);
@@ -112,12 +101,12 @@ TEST(Sensitivities, AllFourteenColumnsMatchCentralDifferences) {
 TEST(Sensitivities, StatesAndModelDoNotDependOnJacobianRequest) {
   auto env = std::make_shared<testing::AnalyticEnvironment>();
   const MeasurementModel model(env, testing::uniform_times(3600.0, 7.0));
-  const auto states = model.propagate(initial_state(), seed_like_parameters());
+  const auto states = model.propagate(initial_state(), testing::seed_like_parameters());
   Eigen::Matrix3Xd h1, h2;
   Eigen::MatrixXd jac;
   std::vector<RotationalState> s1, s2;
-  model.predict(initial_state(), seed_like_parameters(), h1, nullptr, &s1);
-  model.predict(initial_state(), seed_like_parameters(), h2, &jac, &s2);
+  model.predict(initial_state(), testing::seed_like_parameters(), h1, nullptr, &s1);
+  model.predict(initial_state(), testing::seed_like_parameters(), h2, &jac, &s2);
   ASSERT_EQ(states.size(), s1.size());
   for (std::size_t n = 0; n < states.size(); ++n) {
     EXPECT_EQ(states[n].omega_body_rad_s, s1[n].omega_body_rad_s);
@@ -133,11 +122,11 @@ TEST(Sensitivities, ConcurrentPredictsAgreeWithSerial) {
   const MeasurementModel model(env, testing::uniform_times(1800.0, 5.0));
   Eigen::Matrix3Xd h_ref;
   Eigen::MatrixXd j_ref;
-  model.predict(initial_state(), seed_like_parameters(), h_ref, &j_ref);
+  model.predict(initial_state(), testing::seed_like_parameters(), h_ref, &j_ref);
   Eigen::Matrix3Xd h[2];
   Eigen::MatrixXd j[2];
-  std::thread a([&] { model.predict(initial_state(), seed_like_parameters(), h[0], &j[0]); });
-  std::thread b([&] { model.predict(initial_state(), seed_like_parameters(), h[1], &j[1]); });
+  std::thread a([&] { model.predict(initial_state(), testing::seed_like_parameters(), h[0], &j[0]); });
+  std::thread b([&] { model.predict(initial_state(), testing::seed_like_parameters(), h[1], &j[1]); });
   a.join();
   b.join();
   for (int i = 0; i < 2; ++i) {
@@ -154,20 +143,20 @@ TEST(MeasurementModel, BadInputsAndDivergenceAreReported) {
   const MeasurementModel model(env, testing::uniform_times(3600.0, 10.0));
   RotationalState zero_q = initial_state();
   zero_q.q_body_to_teme.setZero();
-  EXPECT_THROW(model.propagate(zero_q, seed_like_parameters()), InputError);
-  ModelParameters singular = seed_like_parameters();
+  EXPECT_THROW(model.propagate(zero_q, testing::seed_like_parameters()), InputError);
+  ModelParameters singular = testing::seed_like_parameters();
   singular.lambda = 2.0;
   singular.mu = -0.5;  // 1 + λμ = 0: I2 = 0, the equations blow up
   EXPECT_THROW(model.propagate(initial_state(), singular), NumericalError);
   IntegratorOptions few;
   few.max_steps = 20;
   const MeasurementModel limited(env, testing::uniform_times(3600.0, 10.0), few);
-  EXPECT_THROW(limited.propagate(initial_state(), seed_like_parameters()), NumericalError);
+  EXPECT_THROW(limited.propagate(initial_state(), testing::seed_like_parameters()), NumericalError);
   // Initial quaternion not exactly unit: normalised on entry.
   RotationalState scaled = initial_state();
   scaled.q_body_to_teme *= 3.0;
-  const auto a = model.propagate(scaled, seed_like_parameters());
-  const auto b = model.propagate(initial_state(), seed_like_parameters());
+  const auto a = model.propagate(scaled, testing::seed_like_parameters());
+  const auto b = model.propagate(initial_state(), testing::seed_like_parameters());
   EXPECT_LT((a.back().q_body_to_teme - b.back().q_body_to_teme).norm(), 1e-12);
 }
 

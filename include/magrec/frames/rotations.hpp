@@ -12,6 +12,13 @@ namespace magrec {
 
 using Quaternion4 = Eigen::Vector4d;  // (Q0, Q1, Q2, Q3), scalar first
 
+// The cross-product matrix [v×]: cross_matrix(v) * u = v × u (inline: used in the dynamics' hot path).
+inline Eigen::Matrix3d cross_matrix(const Eigen::Vector3d& v) {
+  Eigen::Matrix3d m;
+  m << 0.0, -v[2], v[1], v[2], 0.0, -v[0], -v[1], v[0], 0.0;
+  return m;
+}
+
 Eigen::Matrix3d rotation_x(double angle_rad);
 Eigen::Matrix3d rotation_y(double angle_rad);
 Eigen::Matrix3d rotation_z(double angle_rad);
