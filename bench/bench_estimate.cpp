@@ -65,9 +65,8 @@ magrec::InitialGuess ellipsoid_start(const ExampleSession& s) {
   return g;
 }
 
-void BM_LocalFitExampleEllipsoidStart(benchmark::State& state) {
+void run_local_fit(benchmark::State& state, const magrec::InitialGuess& start) {
   const ExampleSession& s = example();
-  const magrec::InitialGuess start = ellipsoid_start(s);
   int iterations = 0;
   for (auto _ : state) {
     const magrec::FitResult r = magrec::fit(*s.model, s.h_nT, start);
@@ -77,20 +76,11 @@ void BM_LocalFitExampleEllipsoidStart(benchmark::State& state) {
   state.counters["N"] = static_cast<double>(s.times_s.size());
   state.counters["solver_iterations"] = iterations;
 }
+
+void BM_LocalFitExampleEllipsoidStart(benchmark::State& state) { run_local_fit(state, ellipsoid_start(example())); }
 BENCHMARK(BM_LocalFitExampleEllipsoidStart)->Unit(benchmark::kMillisecond)->UseRealTime();
 
-void BM_LocalFitExample(benchmark::State& state) {
-  const ExampleSession& s = example();
-  const magrec::InitialGuess start = perturbed_start(s);
-  int iterations = 0;
-  for (auto _ : state) {
-    const magrec::FitResult r = magrec::fit(*s.model, s.h_nT, start);
-    iterations = r.iterations;
-    benchmark::DoNotOptimize(r.phi_nT2);
-  }
-  state.counters["N"] = static_cast<double>(s.times_s.size());
-  state.counters["solver_iterations"] = iterations;
-}
+void BM_LocalFitExample(benchmark::State& state) { run_local_fit(state, perturbed_start(example())); }
 BENCHMARK(BM_LocalFitExample)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
