@@ -157,14 +157,18 @@ void RotationalEquations::rhs_with_sensitivities(const RotationalVector& y, Eige
   jacobians_at(pt, j, jp);
   dy_dt = rhs_at(pt);
   const double w0 = pt.w[0], w1 = pt.w[1], w2 = pt.w[2];
-  // δω' = J (δω, η), one row (11 parameters) at a time.
-  for (int i = 0; i < 3; ++i)
-    ds_dt.row(i) = j(i, 0) * s.row(0) + j(i, 1) * s.row(1) + j(i, 2) * s.row(2) + j(i, 3) * s.row(3) +
-                   j(i, 4) * s.row(4) + j(i, 5) * s.row(5);
-  // η' = δω − ω × η
-  ds_dt.row(3) = s.row(0) - (w1 * s.row(5) - w2 * s.row(4));
-  ds_dt.row(4) = s.row(1) - (w2 * s.row(3) - w0 * s.row(5));
-  ds_dt.row(5) = s.row(2) - (w0 * s.row(4) - w1 * s.row(3));
+  // Column by column, in scalars: the same sums as the row expressions
+  // ds_dt.row(i) = Σ_k j(i, k) s.row(k), which under the sanitizers cost ten times the arithmetic.
+  for (int c = 0; c < kNumDynamicParameters; ++c) {
+    const double s0 = s(0, c), s1 = s(1, c), s2 = s(2, c), s3 = s(3, c), s4 = s(4, c), s5 = s(5, c);
+    // δω' = J (δω, η)
+    for (int i = 0; i < 3; ++i)
+      ds_dt(i, c) = j(i, 0) * s0 + j(i, 1) * s1 + j(i, 2) * s2 + j(i, 3) * s3 + j(i, 4) * s4 + j(i, 5) * s5;
+    // η' = δω − ω × η
+    ds_dt(3, c) = s0 - (w1 * s5 - w2 * s4);
+    ds_dt(4, c) = s1 - (w2 * s3 - w0 * s5);
+    ds_dt(5, c) = s2 - (w0 * s4 - w1 * s3);
+  }
   ds_dt.topRightCorner<3, 5>() += jp;  // columns p1, p2, p3, λ, μ (the last five)
 }
 

@@ -24,6 +24,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <limits>
 #include <span>
@@ -59,6 +60,28 @@ struct ComponentwiseScale {
       sk[i] = absolute_tolerance + relative_tolerance * std::max(std::abs(y_old[i]), std::abs(y_new[i]));
   }
 };
+
+// out = y + h (c_1 v_1 + c_2 v_2 + ... + c_K v_K), the sum taken left to right in every component:
+// the arithmetic of the Eigen expression y + h * (c_1 * v_1 + ...), written as one loop over the
+// components. A 12-term Eigen expression is a nested expression-template object that the compiler
+// flattens in an optimised build but that, once the sanitizers keep Eigen's small functions from
+// inlining, is copied level by level on every evaluation (measured: most of the sanitized run time).
+namespace dop853_detail {
+template <int N, std::size_t K>
+void combine(Eigen::Matrix<double, N, 1>& out, const Eigen::Matrix<double, N, 1>& y, double h, const double (&c)[K],
+             const Eigen::Matrix<double, N, 1>* const (&v)[K]) {
+  static_assert(K >= 1);
+  const double* vp[K];
+  for (std::size_t j = 0; j < K; ++j) vp[j] = v[j]->data();
+  const double* yp = y.data();
+  double* op = out.data();
+  for (int i = 0; i < N; ++i) {
+    double sum = c[0] * vp[0][i];
+    for (std::size_t j = 1; j < K; ++j) sum += c[j] * vp[j][i];
+    op[i] = yp[i] + h * sum;
+  }
+}
+}  // namespace dop853_detail
 
 // Integrates y' = rhs(t, y) from (t0, y0) forward and calls observer(k, t_out[k], y(t_out[k])) for
 // every k in order. Call as integrate_dop853<M>(...); N is deduced from y0. `t_out` must be
@@ -133,33 +156,35 @@ Dop853Statistics integrate_dop853(Rhs&& rhs, const Scale& scale, double t0, cons
       throw NumericalError("DOP853: step size underflow at t = " + std::to_string(t));
 
     // The twelve stages of the step (f1 is the FSAL stage).
-    y_stage = y + h * (a21 * f1);
+    dop853_detail::combine(y_stage, y, h, {a21}, {&f1});
     rhs(t + c2 * h, y_stage, k2);
-    y_stage = y + h * (a31 * f1 + a32 * k2);
+    dop853_detail::combine(y_stage, y, h, {a31, a32}, {&f1, &k2});
     rhs(t + c3 * h, y_stage, k3);
-    y_stage = y + h * (a41 * f1 + a43 * k3);
+    dop853_detail::combine(y_stage, y, h, {a41, a43}, {&f1, &k3});
     rhs(t + c4 * h, y_stage, k4);
-    y_stage = y + h * (a51 * f1 + a53 * k3 + a54 * k4);
+    dop853_detail::combine(y_stage, y, h, {a51, a53, a54}, {&f1, &k3, &k4});
     rhs(t + c5 * h, y_stage, k5);
-    y_stage = y + h * (a61 * f1 + a64 * k4 + a65 * k5);
+    dop853_detail::combine(y_stage, y, h, {a61, a64, a65}, {&f1, &k4, &k5});
     rhs(t + c6 * h, y_stage, k6);
-    y_stage = y + h * (a71 * f1 + a74 * k4 + a75 * k5 + a76 * k6);
+    dop853_detail::combine(y_stage, y, h, {a71, a74, a75, a76}, {&f1, &k4, &k5, &k6});
     rhs(t + c7 * h, y_stage, k7);
-    y_stage = y + h * (a81 * f1 + a84 * k4 + a85 * k5 + a86 * k6 + a87 * k7);
+    dop853_detail::combine(y_stage, y, h, {a81, a84, a85, a86, a87}, {&f1, &k4, &k5, &k6, &k7});
     rhs(t + c8 * h, y_stage, k8);
-    y_stage = y + h * (a91 * f1 + a94 * k4 + a95 * k5 + a96 * k6 + a97 * k7 + a98 * k8);
+    dop853_detail::combine(y_stage, y, h, {a91, a94, a95, a96, a97, a98}, {&f1, &k4, &k5, &k6, &k7, &k8});
     rhs(t + c9 * h, y_stage, k9);
-    y_stage = y + h * (a101 * f1 + a104 * k4 + a105 * k5 + a106 * k6 + a107 * k7 + a108 * k8 + a109 * k9);
+    dop853_detail::combine(y_stage, y, h, {a101, a104, a105, a106, a107, a108, a109},
+                           {&f1, &k4, &k5, &k6, &k7, &k8, &k9});
     rhs(t + c10 * h, y_stage, k10);
-    y_stage = y + h * (a111 * f1 + a114 * k4 + a115 * k5 + a116 * k6 + a117 * k7 + a118 * k8 + a119 * k9 +
-                       a1110 * k10);
+    dop853_detail::combine(y_stage, y, h, {a111, a114, a115, a116, a117, a118, a119, a1110},
+                           {&f1, &k4, &k5, &k6, &k7, &k8, &k9, &k10});
     rhs(t + c11 * h, y_stage, k11);
-    y_stage = y + h * (a121 * f1 + a124 * k4 + a125 * k5 + a126 * k6 + a127 * k7 + a128 * k8 + a129 * k9 +
-                       a1210 * k10 + a1211 * k11);
+    dop853_detail::combine(y_stage, y, h, {a121, a124, a125, a126, a127, a128, a129, a1210, a1211},
+                           {&f1, &k4, &k5, &k6, &k7, &k8, &k9, &k10, &k11});
     const double t_new = last ? t_end : t + h;
     rhs(t + c12 * h, y_stage, k12);
     stats.rhs_evaluations += 11;
-    y_new = y + h * (b1 * f1 + b6 * k6 + b7 * k7 + b8 * k8 + b9 * k9 + b10 * k10 + b11 * k11 + b12 * k12);
+    dop853_detail::combine(y_new, y, h, {b1, b6, b7, b8, b9, b10, b11, b12},
+                           {&f1, &k6, &k7, &k8, &k9, &k10, &k11, &k12});
 
     // Error estimate on the controlled block.
     scale(y, y_new, sk);
@@ -201,14 +226,14 @@ Dop853Statistics integrate_dop853(Rhs&& rhs, const Scale& scale, double t0, cons
         observer(next_out, tk, y_new);
       } else {
         if (!dense_ready) {
-          y_stage = y + h * (a141 * f1 + a147 * k7 + a148 * k8 + a149 * k9 + a1410 * k10 + a1411 * k11 +
-                             a1412 * k12 + a1413 * f_new);
+          dop853_detail::combine(y_stage, y, h, {a141, a147, a148, a149, a1410, a1411, a1412, a1413},
+                                 {&f1, &k7, &k8, &k9, &k10, &k11, &k12, &f_new});
           rhs(t + c14 * h, y_stage, k14);
-          y_stage = y + h * (a151 * f1 + a156 * k6 + a157 * k7 + a158 * k8 + a1511 * k11 + a1512 * k12 +
-                             a1513 * f_new + a1514 * k14);
+          dop853_detail::combine(y_stage, y, h, {a151, a156, a157, a158, a1511, a1512, a1513, a1514},
+                                 {&f1, &k6, &k7, &k8, &k11, &k12, &f_new, &k14});
           rhs(t + c15 * h, y_stage, k15);
-          y_stage = y + h * (a161 * f1 + a166 * k6 + a167 * k7 + a168 * k8 + a169 * k9 + a1613 * f_new +
-                             a1614 * k14 + a1615 * k15);
+          dop853_detail::combine(y_stage, y, h, {a161, a166, a167, a168, a169, a1613, a1614, a1615},
+                                 {&f1, &k6, &k7, &k8, &k9, &f_new, &k14, &k15});
           rhs(t + c16 * h, y_stage, k16);
           stats.rhs_evaluations += 3;
           dense_ready = true;
@@ -229,8 +254,9 @@ Dop853Statistics integrate_dop853(Rhs&& rhs, const Scale& scale, double t0, cons
         w[10] += wb * b11;
         w[11] += wb * b12;
         w[12] -= p2;
-        y_stage = y + h * (w[0] * f1 + w[5] * k6 + w[6] * k7 + w[7] * k8 + w[8] * k9 + w[9] * k10 + w[10] * k11 +
-                           w[11] * k12 + w[12] * f_new + w[13] * k14 + w[14] * k15 + w[15] * k16);
+        dop853_detail::combine(y_stage, y, h,
+                               {w[0], w[5], w[6], w[7], w[8], w[9], w[10], w[11], w[12], w[13], w[14], w[15]},
+                               {&f1, &k6, &k7, &k8, &k9, &k10, &k11, &k12, &f_new, &k14, &k15, &k16});
         observer(next_out, tk, y_stage);
       }
       ++next_out;
