@@ -42,6 +42,13 @@ file(GLOB_RECURSE MAGREC_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/*.c
 add_library(magrec ${MAGREC_SOURCES})
 target_include_directories(magrec PUBLIC ${PROJECT_SOURCE_DIR}/include PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_compile_options(magrec PRIVATE ${MAGREC_WARNINGS})
+# UBSan's checks are inserted before inlining and make Eigen's small functions look too big to
+# inline; ASan then instruments every one of those calls. A higher inlining threshold in the
+# library restores most of the optimised code (global-search tests 1.45x faster, measured) without
+# dropping a check.
+if(MAGREC_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  target_compile_options(magrec PRIVATE "SHELL:-mllvm -inline-threshold=1000")
+endif()
 target_compile_definitions(magrec PRIVATE
   MAGREC_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
   MAGREC_VERSION="${PROJECT_VERSION}")
