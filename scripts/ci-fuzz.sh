@@ -4,6 +4,8 @@
 # Each harness starts from its seed corpus fuzz/corpus/<name>/ (read only) plus the inputs it found
 # before (build-asan/corpus/<name>/). Crashes go to build-asan/artifacts/<name>/; the script then
 # fails. Turn a crash into a regression test: copy it to tests/data/fuzz-regressions/<name>/.
+# JOBS harnesses run side by side (default: one per core; libFuzzer's run is single-threaded), so
+# every harness gets its full time on a core of its own.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SECONDS_EACH=${1:-30}
@@ -21,16 +23,36 @@ SANITIZE_BUILD="$BUILD" JOBS="$JOBS" bash scripts/sanitized-build.sh magrec_fuzz
 
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
+# One harness: its own log; its exit status in $BUILD/fuzz_<name>.status.
+fuzz_one() {
+  local name=$1 work="$BUILD/corpus/$1" artifacts="$BUILD/artifacts/$1/"
+  mkdir -p "$work" "$artifacts"
+  # -rss_limit_mb / -timeout: a parser that needs > 2 GB or > 10 s on one input is a finding too.
+  local status=0
+  "$BUILD/bin/fuzz_$name" "$work" "fuzz/corpus/$name" -max_total_time="$SECONDS_EACH" \
+    -timeout=10 -rss_limit_mb=2048 -max_len=16384 -print_final_stats=1 \
+    -artifact_prefix="$artifacts" >"$BUILD/fuzz_$name.log" 2>&1 || status=$?
+  echo "$status" >"$BUILD/fuzz_$name.status"
+}
+
+echo "== fuzzing ${HARNESSES[*]}: ${SECONDS_EACH} s each, $JOBS at a time (logs $BUILD/fuzz_<name>.log)"
+rm -f "$BUILD"/fuzz_*.status
+running=0
+for name in "${HARNESSES[@]}"; do
+  if [ "$running" -ge "$JOBS" ]; then
+    wait -n
+    running=$((running - 1))
+  fi
+  fuzz_one "$name" &
+  running=$((running + 1))
+done
+wait
+
 failed=()
 for name in "${HARNESSES[@]}"; do
-  work="$BUILD/corpus/$name" artifacts="$BUILD/artifacts/$name/"
-  mkdir -p "$work" "$artifacts"
   log="$BUILD/fuzz_$name.log"
-  echo "== fuzz_$name: ${SECONDS_EACH} s (log $log)"
-  # -rss_limit_mb / -timeout: a parser that needs > 2 GB or > 10 s on one input is a finding too.
-  if ! "$BUILD/bin/fuzz_$name" "$work" "fuzz/corpus/$name" -max_total_time="$SECONDS_EACH" \
-       -timeout=10 -rss_limit_mb=2048 -max_len=16384 -print_final_stats=1 \
-       -artifact_prefix="$artifacts" >"$log" 2>&1; then
+  echo "== fuzz_$name:"
+  if [ "$(cat "$BUILD/fuzz_$name.status" 2>/dev/null || echo missing)" != 0 ]; then
     failed+=("$name")
     grep -E "ERROR|SUMMARY|Test unit written|terminate called" "$log" | head -20 || true
   fi
