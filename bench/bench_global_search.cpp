@@ -65,9 +65,14 @@ const BenchSession& fast_long_session() {
     c.seed = 30;
     std::mt19937_64 rng(c.seed);
     std::normal_distribution<double> g;
-    const Eigen::Vector3d axis(g(rng), g(rng), g(rng));
+    // Last component first, in separate statements (the draws GCC gave the unsequenced form the
+    // figures in docs/performance.md were measured with; clang would draw another session).
+    Eigen::Vector3d axis;
+    for (int k = 2; k >= 0; --k) axis[k] = g(rng);
+    magrec::Quaternion4 q;
+    for (int k = 3; k >= 0; --k) q[k] = g(rng);
     c.initial.omega_body_rad_s = axis.normalized() * 30.0 * std::numbers::pi / 180.0;
-    c.initial.q_body_to_teme = magrec::Quaternion4(g(rng), g(rng), g(rng), g(rng)).normalized();
+    c.initial.q_body_to_teme = q.normalized();
     c.truth.lambda = 1.3;
     c.truth.mu = 0.25;
     c.truth.gamma_rad = 0.03;

@@ -107,6 +107,37 @@ bias_nT = [76246.7717844311, 37296.77083581596, 93808.1300588199]
 
 std::ostream& operator<<(std::ostream& os, const RecoveryCase& c) { return os << c.name; }
 
+// iss_0p01dps_12h_30s with the rate axis and attitude its seed gives when the draws are taken
+// first component first (what a clang build drew before make_case sequenced them): the same
+// 0.01 deg/s over 12 h at 30 s, 10 nT. The kinematic stage ranks 0.126 deg/s first; the leader
+// loses the track from the 1825 s window on and none of the three re-seeds returns to the noise:
+// Φ 6.2·10⁶ times the truth fit's (σ 25 000 nT for 10).
+const char* const kSlowOtherAxis = R"([satellite]
+tle = """1 90001U 24001A   24100.50000000  .00001000  00000-0  20000-4 0  9996
+2 90001  51.6400 200.0000 0005000  80.0000 280.0000 15.50000000    15
+"""
+[session]
+t1 = "2024-04-09T02:00:00Z"
+span_min = 720.0
+steps_s = [30.0]
+gaps = 0
+seed = 1012
+[truth]
+lambda = 1.3
+mu = 0.5
+gamma = 0.03
+alpha = -0.05
+beta = 0.08
+p1 = 4e-5
+p2 = -3e-5
+p3 = 5e-5
+omega_rad_s = [-4.8083513188132825e-05, -0.00014092983500369033, -9.1041195862038934e-05]
+quaternion = [0.43666654442395542, 0.76642616411836739, -0.38725787454193511, 0.26822491036611423]
+[noise]
+sigma_nT = 10.0
+bias_nT = [2.0e4, -1.5e4, 8.0e3]
+)";
+
 const RecoveryCase kCases[] = {
     {"iss_slow_0p1dps", kIss, "2024-04-09T14:00:00Z", 0.1, 10.0, 120.0, 100.0, 0, 1.226, 0.306},
     {"iss_5dps_gaps", kIss, "2024-04-09T15:00:00Z", 5.0, 5.0, 180.0, 500.0, 2, 0.8, 0.5},
@@ -129,6 +160,9 @@ const RecoveryCase kCases[] = {
      kSlowTorqued},
     {"iss_1p9dps_5h_creep", kIss, "2024-04-09T14:13:00Z", 1.89, 1.545, 309.1, 277.4, 1, 0.665, 0.470, nullptr,
      kCreep},
+    {"iss_0p01dps_12h_other_axis", kIss, "2024-04-09T02:00:00Z", 0.01, 30.0, 720.0, 10.0, 0, 1.3, 0.5,
+     "the search ranks a 0.126 deg/s start first and loses the track (docs/estimation.md, Known limits)",
+     kSlowOtherAxis},
 };
 
 SessionCase make_case(const RecoveryCase& rc, unsigned long long seed) {
@@ -143,9 +177,16 @@ SessionCase make_case(const RecoveryCase& rc, unsigned long long seed) {
   c.seed = seed;
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> g;
-  Eigen::Vector3d axis(g(rng), g(rng), g(rng));
+  // Drawn last component first, in separate statements: the order GCC happened to give the
+  // unsequenced calls `axis(g(rng), g(rng), g(rng))` these cases were validated with. Left
+  // unsequenced, clang (left to right) drew other sessions, one of which the search misses
+  // (docs/estimation.md, "Known limits").
+  Eigen::Vector3d axis;
+  for (int k = 2; k >= 0; --k) axis[k] = g(rng);
+  Quaternion4 q;
+  for (int k = 3; k >= 0; --k) q[k] = g(rng);
   c.initial.omega_body_rad_s = axis.normalized() * rc.rate_deg_s * kDeg;
-  c.initial.q_body_to_teme = Quaternion4(g(rng), g(rng), g(rng), g(rng)).normalized();
+  c.initial.q_body_to_teme = q.normalized();
   c.truth.lambda = rc.lambda;
   c.truth.mu = rc.mu;
   c.truth.gamma_rad = 0.03;
