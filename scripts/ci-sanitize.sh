@@ -9,10 +9,12 @@ BUILD=${SANITIZE_BUILD:-build-asan}
 JOBS=${JOBS:-$(nproc)}
 # Every test runs under the sanitizers except the global searches over whole sessions: the
 # recovery sessions and the two global-search tests on the 214-min / 25-min examples. Under
-# ASan + UBSan the dynamics run 15-20x slower than in Release (measured, docs/validation.md), so
-# these alone would take over an hour. Their code runs under the sanitizers all the same in
-# FitCli.OutputsAreByteIdenticalWhateverTheNumberOfThreads (two global searches through the CLI on
-# 35 min of the example) and in the global search stages' own tests. Empty = the whole suite.
+# ASan + UBSan they run 10-20x slower than in Release: 1258 s of test time for these 19 (10.5 min
+# on 2 cores) against 111 s for the other 229 (measured, docs/validation.md), more than the
+# 30-minute CI budget holds with the rest. Their
+# code runs under the sanitizers all the same in FitCli.OutputsAreByteIdenticalWhateverTheNumberOfThreads
+# (two global searches through the CLI on 35 min of the example) and in the search stages' own
+# tests. MAGREC_SANITIZE_EXCLUDE= (empty) runs the whole suite.
 EXCLUDE=${MAGREC_SANITIZE_EXCLUDE-'^Sessions/Recovery\.|^Recovery\.GlobalSearchFromNoPrior$|^GlobalSearch\.BitIdenticalWhateverTheNumberOfThreads$'}
 
 start=$(date +%s)
