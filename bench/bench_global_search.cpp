@@ -22,6 +22,8 @@
 #include "magrec/orbit/tle.hpp"
 #include "magrec/simulate/simulate_session.hpp"
 
+#include "../tests/recovery/random_axis_and_attitude.hpp"
+
 namespace {
 
 // A session ready for the search: environment, times, readings and the truth.
@@ -64,15 +66,9 @@ const BenchSession& fast_long_session() {
     c.steps_s = {1.0};
     c.seed = 30;
     std::mt19937_64 rng(c.seed);
-    std::normal_distribution<double> g;
-    // Last component first, in separate statements (the draws GCC gave the unsequenced form the
-    // figures in docs/performance.md were measured with; clang would draw another session).
-    Eigen::Vector3d axis;
-    for (int k = 2; k >= 0; --k) axis[k] = g(rng);
-    magrec::Quaternion4 q;
-    for (int k = 3; k >= 0; --k) q[k] = g(rng);
-    c.initial.omega_body_rad_s = axis.normalized() * 30.0 * std::numbers::pi / 180.0;
-    c.initial.q_body_to_teme = q.normalized();
+    const magrec::testing::AxisAndAttitude draw = magrec::testing::random_axis_and_attitude(rng);
+    c.initial.omega_body_rad_s = draw.unit_axis * 30.0 * std::numbers::pi / 180.0;
+    c.initial.q_body_to_teme = draw.q_body_to_teme;
     c.truth.lambda = 1.3;
     c.truth.mu = 0.25;
     c.truth.gamma_rad = 0.03;

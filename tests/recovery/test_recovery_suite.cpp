@@ -19,6 +19,7 @@
 #include "magrec/orbit/tle.hpp"
 #include "magrec/simulate/session_case.hpp"
 #include "magrec/simulate/simulate_session.hpp"
+#include "random_axis_and_attitude.hpp"
 
 using namespace magrec;
 
@@ -176,17 +177,9 @@ SessionCase make_case(const RecoveryCase& rc, unsigned long long seed) {
   c.gaps = rc.gaps;
   c.seed = seed;
   std::mt19937_64 rng(seed);
-  std::normal_distribution<double> g;
-  // Drawn last component first, in separate statements: the order GCC happened to give the
-  // unsequenced calls `axis(g(rng), g(rng), g(rng))` these cases were validated with. Left
-  // unsequenced, clang (left to right) drew other sessions, one of which the search misses
-  // (docs/estimation.md, "Known limits").
-  Eigen::Vector3d axis;
-  for (int k = 2; k >= 0; --k) axis[k] = g(rng);
-  Quaternion4 q;
-  for (int k = 3; k >= 0; --k) q[k] = g(rng);
-  c.initial.omega_body_rad_s = axis.normalized() * rc.rate_deg_s * kDeg;
-  c.initial.q_body_to_teme = q.normalized();
+  const magrec::testing::AxisAndAttitude draw = magrec::testing::random_axis_and_attitude(rng);
+  c.initial.omega_body_rad_s = draw.unit_axis * rc.rate_deg_s * kDeg;
+  c.initial.q_body_to_teme = draw.q_body_to_teme;
   c.truth.lambda = rc.lambda;
   c.truth.mu = rc.mu;
   c.truth.gamma_rad = 0.03;
