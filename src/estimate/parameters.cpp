@@ -3,12 +3,12 @@
 #include "magrec/estimate/parameters.hpp"
 
 #include <algorithm>
-#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <string>
 
 #include "magrec/core/error.hpp"
+#include "magrec/core/text.hpp"
 
 namespace magrec {
 
@@ -78,13 +78,6 @@ std::vector<int> members_of(const std::string& name) {
   return {index};
 }
 
-std::string trim(std::string_view s) {
-  std::size_t b = 0, e = s.size();
-  while (b < e && std::isspace(static_cast<unsigned char>(s[b]))) ++b;
-  while (e > b && std::isspace(static_cast<unsigned char>(s[e - 1]))) --e;
-  return std::string(s.substr(b, e - b));
-}
-
 }  // namespace
 
 std::array<bool, kNumFitParameters> FixedParameters::mask() const {
@@ -122,19 +115,17 @@ FixedParameters FixedParameters::parse(std::string_view text, std::string_view s
   while (start <= text.size()) {
     std::size_t comma = text.find(',', start);
     if (comma == std::string_view::npos) comma = text.size();
-    const std::string item = trim(text.substr(start, comma - start));
+    const std::string item(trim(text.substr(start, comma - start)));
     start = comma + 1;
     if (item.empty()) {
       if (comma == text.size()) break;
       continue;
     }
     const std::size_t eq = item.find('=');
-    std::string name = trim(std::string_view(item).substr(0, eq));
-    std::transform(name.begin(), name.end(), name.begin(),
-                   [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    const std::string name = to_lower(trim(std::string_view(item).substr(0, eq)));
     std::optional<double> value;
     if (eq != std::string::npos) {
-      const std::string number = trim(std::string_view(item).substr(eq + 1));
+      const std::string number(trim(std::string_view(item).substr(eq + 1)));
       double v = 0.0;
       const auto [end, ec] = std::from_chars(number.data(), number.data() + number.size(), v);
       if (number.empty() || ec != std::errc() || end != number.data() + number.size() || !std::isfinite(v)) {

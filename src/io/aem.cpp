@@ -20,24 +20,13 @@
 
 #include "magrec/core/atomic_file.hpp"
 #include "magrec/core/error.hpp"
+#include "magrec/core/text.hpp"
 
 namespace magrec {
 namespace {
 
 constexpr double kDegPerRad = 180.0 / std::numbers::pi;
 constexpr double kUnitTolerance = 1e-3;  // |‖q‖ − 1| accepted on reading (files print few digits)
-
-std::string_view trim(std::string_view s) {
-  while (!s.empty() && std::isspace(static_cast<unsigned char>(s.front()))) s.remove_prefix(1);
-  while (!s.empty() && std::isspace(static_cast<unsigned char>(s.back()))) s.remove_suffix(1);
-  return s;
-}
-
-std::string upper(std::string_view s) {
-  std::string out(s);
-  for (char& c : out) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
-  return out;
-}
 
 std::vector<std::string_view> split_whitespace(std::string_view s) {
   std::vector<std::string_view> out;
@@ -309,7 +298,7 @@ class Parser {
     m.center_name = get("CENTER_NAME");
     m.ref_frame_a = get("REF_FRAME_A");
     m.ref_frame_b = get("REF_FRAME_B");
-    m.time_system = upper(get("TIME_SYSTEM"));
+    m.time_system = to_upper(get("TIME_SYSTEM"));
     m.start_time = get("START_TIME");
     m.stop_time = get("STOP_TIME");
     m.useable_start_time = get("USEABLE_START_TIME");
@@ -331,7 +320,7 @@ class Parser {
       }
     }
 
-    std::string type = upper(get("ATTITUDE_TYPE"));
+    std::string type = to_upper(get("ATTITUDE_TYPE"));
     std::replace(type.begin(), type.end(), ' ', '_');
     if (values_per_line(type) == 0)
       fail_at(line_of("ATTITUDE_TYPE"), "ATTITUDE_TYPE", "unknown attitude type '" + get("ATTITUDE_TYPE") + "'");
@@ -339,10 +328,10 @@ class Parser {
       warn(line_of("ATTITUDE_TYPE"), fmt::format("ATTITUDE_TYPE {} is not a version {} value", type, major_));
     m.attitude_type = type;
 
-    m.attitude_dir = upper(get("ATTITUDE_DIR"));
+    m.attitude_dir = to_upper(get("ATTITUDE_DIR"));
     if (!m.attitude_dir.empty() && m.attitude_dir != "A2B" && m.attitude_dir != "B2A")
       fail_at(line_of("ATTITUDE_DIR"), "ATTITUDE_DIR", "must be A2B or B2A, got '" + get("ATTITUDE_DIR") + "'");
-    m.quaternion_type = upper(get("QUATERNION_TYPE"));
+    m.quaternion_type = to_upper(get("QUATERNION_TYPE"));
     if (!m.quaternion_type.empty() && m.quaternion_type != "FIRST" && m.quaternion_type != "LAST")
       fail_at(line_of("QUATERNION_TYPE"), "QUATERNION_TYPE", "must be FIRST or LAST, got '" + get("QUATERNION_TYPE") + "'");
     if (major_ == 1) {
@@ -358,7 +347,7 @@ class Parser {
       if (meta.contains("RATE_FRAME")) warn(line_of("RATE_FRAME"), "RATE_FRAME is a version 1 keyword (v2: ANGVEL_FRAME)");
     }
     m.angvel_frame = meta.contains("ANGVEL_FRAME") ? get("ANGVEL_FRAME") : get("RATE_FRAME");
-    m.euler_rot_seq = upper(get("EULER_ROT_SEQ"));
+    m.euler_rot_seq = to_upper(get("EULER_ROT_SEQ"));
     m.interpolation_method = get("INTERPOLATION_METHOD");
     if (meta.contains("INTERPOLATION_DEGREE")) {
       const std::string v = get("INTERPOLATION_DEGREE");
@@ -449,7 +438,7 @@ std::string read_text_file(const std::string& path) {
   return s.str();
 }
 
-bool names_body(const std::string& frame, const std::string& body_frame) { return upper(frame) == upper(body_frame); }
+bool names_body(const std::string& frame, const std::string& body_frame) { return to_upper(frame) == to_upper(body_frame); }
 
 // A KVN value: one line, no leading/trailing blanks.
 std::string kvn_value(const std::string& value, const char* keyword) {
@@ -513,10 +502,10 @@ AemBodyAttitude body_attitude(const AemSegment& segment, const std::string& body
   // Which frame the rate components are in: "REF_FRAME_A"/"REF_FRAME_B" or a frame name.
   bool rate_in_b = true;
   if (has_rate) {
-    const std::string f = upper(m.angvel_frame);
-    if (f == "REF_FRAME_B" || f == upper(m.ref_frame_b)) {
+    const std::string f = to_upper(m.angvel_frame);
+    if (f == "REF_FRAME_B" || f == to_upper(m.ref_frame_b)) {
       rate_in_b = true;
-    } else if (f == "REF_FRAME_A" || f == upper(m.ref_frame_a)) {
+    } else if (f == "REF_FRAME_A" || f == to_upper(m.ref_frame_a)) {
       rate_in_b = false;
     } else {
       throw InputError(InputLocation{source, m.line, "ANGVEL_FRAME"},

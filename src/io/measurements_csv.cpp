@@ -15,35 +15,12 @@
 
 #include "magrec/core/atomic_file.hpp"
 #include "magrec/core/error.hpp"
+#include "magrec/core/text.hpp"
 
 namespace magrec {
 namespace {
 
 constexpr std::array<std::string_view, 4> kRequired = {"time", "h1", "h2", "h3"};
-
-std::string_view trim(std::string_view s) {
-  while (!s.empty() && std::isspace(static_cast<unsigned char>(s.front()))) s.remove_prefix(1);
-  while (!s.empty() && std::isspace(static_cast<unsigned char>(s.back()))) s.remove_suffix(1);
-  return s;
-}
-
-std::string lower(std::string_view s) {
-  std::string out(s);
-  for (char& c : out) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return out;
-}
-
-// Printable, shortened form of a field for messages.
-std::string quoted(std::string_view s) {
-  std::string out = "'";
-  for (std::size_t i = 0; i < s.size() && i < 40; ++i) {
-    const char c = s[i];
-    if (c >= 0x20 && c < 0x7f) out += c;
-    else out += fmt::format("\\x{:02x}", static_cast<unsigned char>(c));
-  }
-  if (s.size() > 40) out += "...";
-  return out + "'";
-}
 
 // Splits a row at commas; each field trimmed and stripped of one pair of surrounding quotes.
 std::vector<std::string_view> split_fields(std::string_view row) {
@@ -66,25 +43,25 @@ double parse_number(std::string_view text, const InputLocation& where) {
   if (s.front() == '+') {
     s.remove_prefix(1);
     if (s.empty() || s.front() == '-' || s.front() == '+')
-      throw InputError(where, fmt::format("cannot read a number from {}", quoted(text)));
+      throw InputError(where, fmt::format("cannot read a number from {}", quoted_text(text)));
   }
   for (const char c : s) {
     const bool ok = std::isdigit(static_cast<unsigned char>(c)) || c == '.' || c == '-' || c == '+' || c == 'e' ||
                     c == 'E';
     if (!ok) {
-      const std::string l = lower(s);
+      const std::string l = to_lower(s);
       if (l.find("nan") != std::string::npos || l.find("inf") != std::string::npos)
-        throw InputError(where, fmt::format("{} is not a finite number", quoted(text)));
-      throw InputError(where, fmt::format("cannot read a number from {}", quoted(text)));
+        throw InputError(where, fmt::format("{} is not a finite number", quoted_text(text)));
+      throw InputError(where, fmt::format("cannot read a number from {}", quoted_text(text)));
     }
   }
   double value = 0.0;
   const auto result = std::from_chars(s.data(), s.data() + s.size(), value, std::chars_format::general);
   if (result.ec == std::errc::result_out_of_range)
-    throw InputError(where, fmt::format("{} is out of the range of double precision", quoted(text)));
+    throw InputError(where, fmt::format("{} is out of the range of double precision", quoted_text(text)));
   if (result.ec != std::errc() || result.ptr != s.data() + s.size())
-    throw InputError(where, fmt::format("cannot read a number from {}", quoted(text)));
-  if (!std::isfinite(value)) throw InputError(where, fmt::format("{} is not a finite number", quoted(text)));
+    throw InputError(where, fmt::format("cannot read a number from {}", quoted_text(text)));
+  if (!std::isfinite(value)) throw InputError(where, fmt::format("{} is not a finite number", quoted_text(text)));
   return value;
 }
 
@@ -140,7 +117,7 @@ MeasurementSeries parse_measurements_csv(std::string_view text, std::string_view
       if (names[other] == names[c])
         throw InputError(InputLocation{file, header_line, std::string(names[c])},
                          fmt::format("column name {} appears twice in the header (columns {} and {})",
-                                     quoted(names[c]), other + 1, c + 1));
+                                     quoted_text(names[c]), other + 1, c + 1));
     bool used = false;
     for (std::size_t r = 0; r < kRequired.size(); ++r)
       if (names[c] == kRequired[r]) {
@@ -149,17 +126,17 @@ MeasurementSeries parse_measurements_csv(std::string_view text, std::string_view
       }
     if (!used)
       series.warnings.push_back(fmt::format("{}:{}: column {} ({}) is not used and was ignored", file, header_line,
-                                            quoted(names[c]), c + 1));
+                                            quoted_text(names[c]), c + 1));
   }
   for (std::size_t r = 0; r < kRequired.size(); ++r) {
     if (index[r] >= 0) continue;
     std::string hint;
     for (const std::string_view n : names)
-      if (lower(n) == kRequired[r]) hint = fmt::format(" (found {}; names are case-sensitive)", quoted(n));
+      if (to_lower(n) == kRequired[r]) hint = fmt::format(" (found {}; names are case-sensitive)", quoted_text(n));
     if (hint.empty() && names.size() == 4 && names[0] != "time" && !std::isalpha(static_cast<unsigned char>(names[0][0])))
       hint = " (the first line looks like data: a header line `time,h1,h2,h3` is required)";
     throw InputError(InputLocation{file, header_line, std::string(kRequired[r])},
-                     fmt::format("missing required column {} in the header{}", quoted(kRequired[r]), hint));
+                     fmt::format("missing required column {} in the header{}", quoted_text(kRequired[r]), hint));
   }
 
   // Rows.
@@ -181,7 +158,7 @@ MeasurementSeries parse_measurements_csv(std::string_view text, std::string_view
       t = UtcInstant::parse(time_text);
     } catch (const InputError& e) {
       throw InputError(InputLocation{file, number, "time"},
-                       fmt::format("cannot read the time {}: {}", quoted(time_text), e.description()));
+                       fmt::format("cannot read the time {}: {}", quoted_text(time_text), e.description()));
     }
     if (!series.time.empty()) {
       const UtcInstant previous = series.time.back();

@@ -15,6 +15,7 @@
 #include <fmt/format.h>
 
 #include "magrec/core/error.hpp"
+#include "magrec/core/text.hpp"
 
 namespace magrec {
 namespace {
@@ -24,25 +25,9 @@ constexpr std::size_t kElementLineLength = 69;
 bool is_digit(char c) { return c >= '0' && c <= '9'; }
 bool is_blank(char c) { return c == ' ' || c == '\t'; }
 
-std::string_view trim(std::string_view s) {
-  while (!s.empty() && std::isspace(static_cast<unsigned char>(s.front()))) s.remove_prefix(1);
-  while (!s.empty() && std::isspace(static_cast<unsigned char>(s.back()))) s.remove_suffix(1);
-  return s;
-}
-
 std::string_view trim_right(std::string_view s) {
   while (!s.empty() && std::isspace(static_cast<unsigned char>(s.back()))) s.remove_suffix(1);
   return s;
-}
-
-// Printable form of a field's text for messages.
-std::string quoted(std::string_view s) {
-  std::string out = "'";
-  for (const char c : s) {
-    if (c >= 0x20 && c < 0x7f) out += c;
-    else out += fmt::format("\\x{:02x}", static_cast<unsigned char>(c));
-  }
-  return out + "'";
 }
 
 // One element line being decoded: knows where it is, so every error names file, line and field.
@@ -69,7 +54,7 @@ class ElementLine {
     const char c = text_[static_cast<std::size_t>(column - 1)];
     if (c != ' ')
       fail(field_name(column, column, "separator"),
-           fmt::format("expected a blank between fields, found {}", quoted(std::string_view(&c, 1))));
+           fmt::format("expected a blank between fields, found {}", quoted_text(std::string_view(&c, 1))));
   }
 
   // An unsigned integer right-aligned in its columns (leading blanks allowed); all blank gives
@@ -86,7 +71,7 @@ class ElementLine {
     long value = 0;
     for (; i < s.size(); ++i) {
       if (!is_digit(s[i]))
-        fail(field, fmt::format("expected digits (right-aligned), found {}", quoted(s)));
+        fail(field, fmt::format("expected digits (right-aligned), found {}", quoted_text(s)));
       value = value * 10 + (s[i] - '0');
     }
     return value;
@@ -116,14 +101,14 @@ class ElementLine {
         point = true;
         normalized += '.';
       } else {
-        fail(field, fmt::format("expected a decimal number (optional sign, digits, one '.'), found {}", quoted(raw)));
+        fail(field, fmt::format("expected a decimal number (optional sign, digits, one '.'), found {}", quoted_text(raw)));
       }
     }
-    if (digits == 0) fail(field, fmt::format("expected a decimal number, found {}", quoted(raw)));
+    if (digits == 0) fail(field, fmt::format("expected a decimal number, found {}", quoted_text(raw)));
     double value = 0.0;
     const auto result = std::from_chars(normalized.data(), normalized.data() + normalized.size(), value);
     if (result.ec != std::errc() || result.ptr != normalized.data() + normalized.size())
-      fail(field, fmt::format("cannot read a number from {}", quoted(raw)));
+      fail(field, fmt::format("cannot read a number from {}", quoted_text(raw)));
     return negative ? -value : value;
   }
 
@@ -135,21 +120,21 @@ class ElementLine {
     const char sign = s[0];
     if (sign != ' ' && sign != '+' && sign != '-')
       fail(field, fmt::format("expected a blank, '+' or '-' as the sign in column {}, found {}", first,
-                              quoted(s.substr(0, 1))));
+                              quoted_text(s.substr(0, 1))));
     long mantissa = 0;
     for (std::size_t i = 1; i <= 5; ++i) {
       if (!is_digit(s[i]))
         fail(field, fmt::format("expected five mantissa digits in columns {}-{} (implied leading decimal point, "
                                 "e.g. ' 12345-4' = 0.12345e-4), found {}",
-                                first + 1, first + 5, quoted(s)));
+                                first + 1, first + 5, quoted_text(s)));
       mantissa = mantissa * 10 + (s[i] - '0');
     }
     const char exp_sign = s[6];
     if (exp_sign != '+' && exp_sign != '-' && exp_sign != ' ')
       fail(field, fmt::format("expected '+' or '-' as the exponent sign in column {}, found {}", first + 6,
-                              quoted(s.substr(6, 1))));
+                              quoted_text(s.substr(6, 1))));
     if (!is_digit(s[7]))
-      fail(field, fmt::format("expected an exponent digit in column {}, found {}", first + 7, quoted(s.substr(7, 1))));
+      fail(field, fmt::format("expected an exponent digit in column {}, found {}", first + 7, quoted_text(s.substr(7, 1))));
     const int exponent = (exp_sign == '-' ? -1 : 1) * (s[7] - '0');
     const double value = static_cast<double>(mantissa) * 1e-5 * std::pow(10.0, exponent);
     return sign == '-' ? -value : value;
@@ -159,7 +144,7 @@ class ElementLine {
     const char c = text_.empty() ? ' ' : text_[0];
     if (c != static_cast<char>('0' + tle_line_))
       fail(field_name(1, 1, "line number"),
-           fmt::format("expected line number {}, found {}", tle_line_, quoted(std::string_view(&c, 1))));
+           fmt::format("expected line number {}, found {}", tle_line_, quoted_text(std::string_view(&c, 1))));
   }
 
   void check_length() const {
@@ -181,7 +166,7 @@ class ElementLine {
     if (tle_line_ == 1 || !is_blank(extra[0]))
       fail(field, fmt::format("line is {} characters long; only whitespace{} may follow column 69, found {}",
                               text_.size(), tle_line_ == 2 ? " or the verification start/stop/step minutes" : "",
-                              quoted(trim(extra))));
+                              quoted_text(trim(extra))));
     double values[3] = {0, 0, 0};
     int count = 0;
     std::string_view rest = trim(extra);
@@ -194,7 +179,7 @@ class ElementLine {
       if (count >= 3 || result.ec != std::errc() || result.ptr != token.data() + token.size() || !std::isfinite(v))
         fail(field, fmt::format("only whitespace or three numbers (verification start, stop, step in minutes) may "
                                 "follow column 69, found {}",
-                                quoted(trim(extra))));
+                                quoted_text(trim(extra))));
       values[count++] = v;
       rest = trim(rest.substr(end));
     }
@@ -209,7 +194,7 @@ class ElementLine {
   bool check_checksum(bool verify) const {
     const std::string field = field_name(69, 69, "checksum");
     const char c = text_[68];
-    if (!is_digit(c)) fail(field, fmt::format("the checksum must be a digit, found {}", quoted(std::string_view(&c, 1))));
+    if (!is_digit(c)) fail(field, fmt::format("the checksum must be a digit, found {}", quoted_text(std::string_view(&c, 1))));
     const int expected = tle_checksum(text_);
     const int found = c - '0';
     if (expected != found && verify) fail(field, fmt::format("bad checksum: expected {}, found {}", expected, found));
@@ -246,7 +231,7 @@ void parse_epoch(const ElementLine& line, Tle& tle) {
   const std::string year_field = ElementLine::field_name(19, 20, "epoch year");
   const std::string_view yy = line.columns(19, 20);
   if (!is_digit(yy[0]) || !is_digit(yy[1]))
-    line.fail(year_field, fmt::format("expected a two-digit year, found {}", quoted(yy)));
+    line.fail(year_field, fmt::format("expected a two-digit year, found {}", quoted_text(yy)));
   const int two_digit_year = (yy[0] - '0') * 10 + (yy[1] - '0');
   tle.epoch_year = two_digit_year >= 57 ? 1900 + two_digit_year : 2000 + two_digit_year;
 
@@ -260,7 +245,7 @@ void parse_epoch(const ElementLine& line, Tle& tle) {
   bool ok = !whole.empty() && whole.size() <= 3 && !s.empty() && trim_right(raw).size() == raw.size();
   for (const char c : whole) ok = ok && is_digit(c);
   for (const char c : fraction) ok = ok && is_digit(c);
-  if (!ok) line.fail(day_field, fmt::format("expected a day of year such as '136.50000000', found {}", quoted(raw)));
+  if (!ok) line.fail(day_field, fmt::format("expected a day of year such as '136.50000000', found {}", quoted_text(raw)));
   int day = 0;
   for (const char c : whole) day = day * 10 + (c - '0');
   // fraction digits f with k <= 11 digits: ns = f * 86400e9 / 10^k, exact in integers since
@@ -300,13 +285,13 @@ void parse_line1(const ElementLine& line, Tle& tle, bool verify) {
     tle.classification = classification;
   } else {
     line.fail(ElementLine::field_name(8, 8, "classification"),
-              fmt::format("expected U, C or S, found {}", quoted(line.columns(8, 8))));
+              fmt::format("expected U, C or S, found {}", quoted_text(line.columns(8, 8))));
   }
   const std::string_view designator = line.columns(10, 17);
   for (const char c : designator)
     if (c < 0x20 || c >= 0x7f)
       line.fail(ElementLine::field_name(10, 17, "international designator"),
-                fmt::format("unprintable character in {}", quoted(designator)));
+                fmt::format("unprintable character in {}", quoted_text(designator)));
   tle.international_designator = std::string(trim(designator));
   parse_epoch(line, tle);
   tle.ndot_rev_per_day2 = line.decimal(34, 43, "first derivative of mean motion");
@@ -317,7 +302,7 @@ void parse_line1(const ElementLine& line, Tle& tle, bool verify) {
   else if (is_digit(ephemeris)) tle.ephemeris_type = ephemeris - '0';
   else
     line.fail(ElementLine::field_name(63, 63, "ephemeris type"),
-              fmt::format("expected a digit or a blank, found {}", quoted(line.columns(63, 63))));
+              fmt::format("expected a digit or a blank, found {}", quoted_text(line.columns(63, 63))));
   tle.element_set_number = static_cast<int>(line.integer(65, 68, "element set number", true));
 }
 
@@ -330,8 +315,8 @@ void parse_line2(const ElementLine& line, Tle& tle, bool verify) {
   const long satnum2 = line.catalog_number();
   if (satnum2 != tle.satnum)
     line.fail(ElementLine::field_name(3, 7, "catalogue number"),
-              fmt::format("catalogue number {} on line 2 does not match {} on line 1", quoted(trim(line.columns(3, 7))),
-                          quoted(tle.catalog_number)));
+              fmt::format("catalogue number {} on line 2 does not match {} on line 1", quoted_text(trim(line.columns(3, 7))),
+                          quoted_text(tle.catalog_number)));
 
   tle.inclination_deg = line.decimal(9, 16, "inclination");
   check_range(line, 9, 16, "inclination", tle.inclination_deg, 0.0, 180.0, true, " deg");
@@ -345,7 +330,7 @@ void parse_line2(const ElementLine& line, Tle& tle, bool verify) {
     if (!is_digit(c))
       line.fail(ecc_field, fmt::format("expected seven digits with an implied leading decimal point "
                                        "(e.g. '0009000' = 0.0009), found {}",
-                                       quoted(ecc)));
+                                       quoted_text(ecc)));
     ecc_digits = ecc_digits * 10 + (c - '0');
   }
   tle.eccentricity = static_cast<double>(ecc_digits) * 1e-7;
@@ -403,7 +388,7 @@ int tle_checksum(std::string_view line) {
 }
 
 long decode_catalog_number(std::string_view field) {
-  if (field.size() != 5) throw InputError(fmt::format("a catalogue number has 5 columns, found {}", quoted(field)));
+  if (field.size() != 5) throw InputError(fmt::format("a catalogue number has 5 columns, found {}", quoted_text(field)));
   static constexpr std::string_view kAlpha5Letters = "ABCDEFGHJKLMNPQRSTUVWXYZ";  // no I, no O
   std::size_t i = 0;
   long value = 0;
@@ -412,7 +397,7 @@ long decode_catalog_number(std::string_view field) {
     const std::size_t index = kAlpha5Letters.find(first);
     if (index == std::string_view::npos)
       throw InputError(fmt::format("Alpha-5 catalogue numbers do not use the letter {} (I and O are excluded), found {}",
-                                   first, quoted(field)));
+                                   first, quoted_text(field)));
     value = static_cast<long>(10 + index);
     i = 1;
   } else {
@@ -421,7 +406,7 @@ long decode_catalog_number(std::string_view field) {
   }
   for (; i < field.size(); ++i) {
     if (!is_digit(field[i]))
-      throw InputError(fmt::format("expected five digits or an Alpha-5 number such as 'A0001', found {}", quoted(field)));
+      throw InputError(fmt::format("expected five digits or an Alpha-5 number such as 'A0001', found {}", quoted_text(field)));
     value = value * 10 + (field[i] - '0');
   }
   return value;
@@ -466,7 +451,7 @@ std::vector<Tle> parse_tle_text(std::string_view text, std::string_view source, 
     if (!starts_element_line(lines[i], '1')) {
       if (looks_like_element_line(lines[i]))
         fail(line_no(i), "column 1 (line number)",
-             fmt::format("expected line number 1, found {}", quoted(lines[i].substr(0, 1))));
+             fmt::format("expected line number 1, found {}", quoted_text(lines[i].substr(0, 1))));
       // A title line.
       name = trim(lines[i]);
       if (name.size() >= 2 && name[0] == '0' && name[1] == ' ') name = trim(name.substr(2));
@@ -475,26 +460,26 @@ std::vector<Tle> parse_tle_text(std::string_view text, std::string_view source, 
       ++i;
       if (i >= n)
         fail(name_line, "", fmt::format("the file ends after the title line {}; element lines 1 and 2 are missing",
-                                         quoted(name)));
+                                         quoted_text(name)));
       if (!starts_element_line(lines[i], '1')) {
         if (starts_element_line(lines[i], '2') || looks_like_element_line(lines[i]))
           fail(line_no(i), "column 1 (line number)",
-               fmt::format("expected line number 1 after the title line {}, found {}", quoted(name),
-                           quoted(lines[i].substr(0, 1))));
+               fmt::format("expected line number 1 after the title line {}, found {}", quoted_text(name),
+                           quoted_text(lines[i].substr(0, 1))));
         fail(line_no(i), "",
-             fmt::format("expected element line 1 after the title line {} (line {}), found {}", quoted(name), name_line,
-                         quoted(trim(lines[i]).substr(0, 40))));
+             fmt::format("expected element line 1 after the title line {} (line {}), found {}", quoted_text(name), name_line,
+                         quoted_text(trim(lines[i]).substr(0, 40))));
       }
     }
     const std::size_t l1 = i;
     if (l1 + 1 >= n || trim(lines[l1 + 1]).empty())
       fail(line_no(std::min(l1 + 1, n - 1)), "",
            fmt::format("missing line 2 after line 1 (line {}) of catalogue number {}", line_no(l1),
-                       lines[l1].size() >= 7 ? quoted(trim(lines[l1].substr(2, 5))) : std::string("?")));
+                       lines[l1].size() >= 7 ? quoted_text(trim(lines[l1].substr(2, 5))) : std::string("?")));
     if (!starts_element_line(lines[l1 + 1], '2'))
       fail(line_no(l1 + 1), "column 1 (line number)",
            fmt::format("expected line number 2 after line 1 (line {}), found {}", line_no(l1),
-                       quoted(lines[l1 + 1].substr(0, 1))));
+                       quoted_text(lines[l1 + 1].substr(0, 1))));
     sets.push_back(parse_tle(lines[l1], lines[l1 + 1], source, line_no(l1), name, options));
     i = l1 + 2;
   }

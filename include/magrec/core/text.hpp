@@ -1,0 +1,50 @@
+// Small ASCII text helpers shared by the parsers: trimming white space and changing case. The
+// locale is never consulted (bytes are cast to unsigned char for <cctype>), so a file reads the
+// same on every machine.
+#pragma once
+
+#include <cctype>
+#include <string>
+#include <string_view>
+
+namespace magrec {
+
+// `s` without leading and trailing white space (space, tab, CR, LF, VT, FF).
+inline std::string_view trim(std::string_view s) {
+  while (!s.empty() && std::isspace(static_cast<unsigned char>(s.front()))) s.remove_prefix(1);
+  while (!s.empty() && std::isspace(static_cast<unsigned char>(s.back()))) s.remove_suffix(1);
+  return s;
+}
+
+// `s` between single quotes for an error message, every byte outside printable ASCII written as
+// \xNN, at most `max_chars` bytes of it followed by "..." when longer.
+inline std::string quoted_text(std::string_view s, std::size_t max_chars = 40) {
+  constexpr char kHex[] = "0123456789abcdef";
+  std::string out = "'";
+  for (std::size_t i = 0; i < s.size() && i < max_chars; ++i) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    if (c >= 0x20 && c < 0x7f) {
+      out += static_cast<char>(c);
+    } else {
+      out += "\\x";
+      out += kHex[c >> 4];
+      out += kHex[c & 0xf];
+    }
+  }
+  if (s.size() > max_chars) out += "...";
+  return out + "'";
+}
+
+inline std::string to_upper(std::string_view s) {
+  std::string out(s);
+  for (char& c : out) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  return out;
+}
+
+inline std::string to_lower(std::string_view s) {
+  std::string out(s);
+  for (char& c : out) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return out;
+}
+
+}  // namespace magrec
