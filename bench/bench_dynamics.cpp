@@ -23,11 +23,11 @@ std::vector<double> spread_times(double span_s, int n) {
 }
 
 void run(benchmark::State& state, double span_s, int n_samples, double rate_deg_s, bool with_jacobian) {
-  auto counting = std::make_shared<testing::CountingEnvironment>(std::make_shared<testing::AnalyticEnvironment>());
+  auto counting = std::make_shared<test::CountingEnvironment>(std::make_shared<test::AnalyticEnvironment>());
   const MeasurementModel model(counting, spread_times(span_s, n_samples));
   const RotationalState s0{Eigen::Vector3d(2.0, -3.0, 1.5).normalized() * rate_deg_s * kDeg,
                            Eigen::Vector4d(0.3, -0.5, 0.7, 0.2).normalized()};
-  const ModelParameters p = testing::seed_like_parameters();
+  const ModelParameters p = test::seed_like_parameters();
   Eigen::Matrix3Xd h;
   Eigen::MatrixXd jac;
   counting->reset();

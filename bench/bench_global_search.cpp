@@ -66,7 +66,7 @@ const BenchSession& fast_long_session() {
     c.steps_s = {1.0};
     c.seed = 30;
     std::mt19937_64 rng(c.seed);
-    const magrec::testing::AxisAndAttitude draw = magrec::testing::random_axis_and_attitude(rng);
+    const magrec::test::AxisAndAttitude draw = magrec::test::random_axis_and_attitude(rng);
     c.initial.omega_body_rad_s = draw.unit_axis * 30.0 * std::numbers::pi / 180.0;
     c.initial.q_body_to_teme = draw.q_body_to_teme;
     c.truth.lambda = 1.3;

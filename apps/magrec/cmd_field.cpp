@@ -3,7 +3,6 @@
 // geodetic north/east/down frame; --geocentric input gives them in the local geocentric frame
 // (X = -B_θ, Y = B_φ, Z = -B_r), as the official IGRF programs do.
 #include <cmath>
-#include <numbers>
 #include <optional>
 #include <string>
 
@@ -16,8 +15,6 @@
 
 namespace magrec::cli {
 namespace {
-
-constexpr double kDeg = std::numbers::pi / 180.0;
 
 struct FieldArgs {
   std::string time;
@@ -68,14 +65,14 @@ void run_field(const FieldArgs& args) {
     if (args.alt_km) throw InputError(InputLocation{"", 0, "--alt"}, "with --geocentric give --radius KM (geocentric distance), not --alt");
     const double radius = finite(args.radius_km, "--radius");
     if (!(radius > 0.0)) throw InputError(InputLocation{"", 0, "--radius"}, "radius must be positive");
-    b = snap.field_geocentric(radius, (90.0 - lat) * kDeg, lon * kDeg);
+    b = snap.field_geocentric(radius, (90.0 - lat) * kRadPerDeg, lon * kRadPerDeg);
     where = fmt::format("geocentric latitude {:.6f} deg, longitude {:.6f} deg, radius {:.3f} km", lat, lon, radius);
     frame = "local geocentric north/east/down (X = -B_theta, Y = B_phi, Z = -B_r)";
   } else {
     if (args.radius_km) throw InputError(InputLocation{"", 0, "--radius"}, "--radius needs --geocentric; for geodetic input give --alt KM");
     const double alt = finite(args.alt_km, "--alt");
     if (alt < -1000.0) throw InputError(InputLocation{"", 0, "--alt"}, fmt::format("height {} km is below -1000 km", alt));
-    b = snap.field_geodetic(GeodeticPoint{lat * kDeg, lon * kDeg, alt});
+    b = snap.field_geodetic(GeodeticPoint{lat * kRadPerDeg, lon * kRadPerDeg, alt});
     where = fmt::format("geodetic latitude {:.6f} deg, longitude {:.6f} deg, height {:.3f} km (WGS-84)", lat, lon, alt);
     frame = "local geodetic north/east/down";
   }
@@ -91,8 +88,8 @@ void run_field(const FieldArgs& args) {
   fmt::print("Z (down)         {:12.3f} nT\n", b.z_nT);
   fmt::print("F (total)        {:12.3f} nT\n", b.total_nT());
   fmt::print("H (horizontal)   {:12.3f} nT\n", b.horizontal_nT());
-  fmt::print("D (declination)  {:12.4f} deg\n", b.declination_rad() / kDeg);
-  fmt::print("I (inclination)  {:12.4f} deg\n", b.inclination_rad() / kDeg);
+  fmt::print("D (declination)  {:12.4f} deg\n", b.declination_rad() / kRadPerDeg);
+  fmt::print("I (inclination)  {:12.4f} deg\n", b.inclination_rad() / kRadPerDeg);
 }
 
 void setup_field(CLI::App& app) {

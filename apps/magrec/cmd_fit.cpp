@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <numbers>
 
 #include <unistd.h>
 
@@ -26,8 +25,6 @@
 
 namespace magrec::cli {
 namespace {
-
-constexpr double kDeg = 180.0 / std::numbers::pi;
 
 struct FitArgs {
   std::string tle, measurements, config, initial, out = "magrec-out", fix, from, to, robust, aem;
@@ -111,7 +108,7 @@ void print_summary(const FitResult& r) {
                fit_parameter_units()[static_cast<std::size_t>(i)]);
   };
   for (int i : report_parameter_indices()) row(fit_parameter_names()[static_cast<std::size_t>(i)], i, r);
-  const Eigen::Vector3d w = r.initial_state.omega_body_rad_s * kDeg;
+  const Eigen::Vector3d w = r.initial_state.omega_body_rad_s * kDegPerRad;
   fmt::print("  omega(t1) = ({:.4f}, {:.4f}, {:.4f}) deg/s   bias = ({:.1f}, {:.1f}, {:.1f}) nT\n", w[0], w[1], w[2],
              r.bias_nT[0], r.bias_nT[1], r.bias_nT[2]);
   for (const std::string& w_text : r.warnings) fmt::print("  warning: {}\n", w_text);

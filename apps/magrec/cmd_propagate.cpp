@@ -11,7 +11,6 @@
 #include <cstring>
 #include <filesystem>
 #include <memory>
-#include <numbers>
 #include <string>
 
 #include <fmt/format.h>
@@ -156,7 +155,6 @@ void run_propagate(const PropagateArgs& args) {
   if (sub(start.ns_since_2000(), 1'000'000) || sub(grid_step_ns, 1'000'000)) time_decimals = 6;
   if (sub(start.ns_since_2000(), 1'000) || sub(grid_step_ns, 1'000)) time_decimals = 9;
 
-  constexpr double kDegPerRad = 180.0 / std::numbers::pi;
   CsvSink sink(args.out);
   fmt::memory_buffer buffer;
   fmt::format_to(std::back_inserter(buffer), "time,x,y,z,vx,vy,vz,lat,lon,alt{}\n",

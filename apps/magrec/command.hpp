@@ -7,6 +7,7 @@
 // (see main.cpp).
 #pragma once
 
+#include <numbers>
 #include <stdexcept>
 
 #include <CLI/CLI.hpp>
@@ -33,6 +34,10 @@ class ExternalToolError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// Angle units of the commands' options and printouts.
+inline constexpr double kRadPerDeg = std::numbers::pi / 180.0;
+inline constexpr double kDegPerRad = 180.0 / std::numbers::pi;
+
 // Global flags shared by every command.
 struct GlobalOptions {
   bool quiet = false;
@@ -44,4 +49,4 @@ GlobalOptions& global_options();
 #define MAGREC_CLI_CONCAT_INNER(a, b) a##b
 #define MAGREC_CLI_CONCAT(a, b) MAGREC_CLI_CONCAT_INNER(a, b)
 #define MAGREC_COMMAND(order, setup) \
-  static const int MAGREC_CLI_CONCAT(magrec_command_registered_, __LINE__) = ::magrec::cli::register_command(order, setup)
+  static const int MAGREC_CLI_CONCAT(magrec_command_registered_, __COUNTER__) = ::magrec::cli::register_command(order, setup)

@@ -21,7 +21,7 @@
 #include "magrec/dynamics/measurement_model.hpp"
 #include "magrec/environment/environment.hpp"
 
-namespace magrec::testing {
+namespace magrec::test {
 
 class AnalyticEnvironment : public Environment {
  public:
@@ -119,4 +119,4 @@ inline ModelParameters seed_like_parameters() {
   return p;
 }
 
-}  // namespace magrec::testing
+}  // namespace magrec::test

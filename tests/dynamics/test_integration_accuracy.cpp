@@ -9,13 +9,14 @@
 
 #include <gtest/gtest.h>
 
+#include "angles.hpp"
 #include "analytic_environment.hpp"
 #include "magrec/dynamics/measurement_model.hpp"
 
 namespace magrec {
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180;
+using magrec::test::kDeg;
 
 IntegratorOptions tighter_by_100() {
   IntegratorOptions o;
@@ -26,13 +27,13 @@ IntegratorOptions tighter_by_100() {
 
 // Max |ĥ_default − ĥ_tight| [nT] over the session.
 double model_error_nT(double span_s, double step_s, double rate_deg_s) {
-  auto env = std::make_shared<testing::AnalyticEnvironment>();
-  const std::vector<double> times = testing::uniform_times(span_s, step_s);
+  auto env = std::make_shared<test::AnalyticEnvironment>();
+  const std::vector<double> times = test::uniform_times(span_s, step_s);
   const RotationalState s0{Eigen::Vector3d(0.6, -0.5, 0.62).normalized() * rate_deg_s * kDeg,
                            Eigen::Vector4d(0.3, -0.5, 0.7, 0.2).normalized()};
   Eigen::Matrix3Xd h_default, h_tight;
-  MeasurementModel(env, times).predict(s0, testing::seed_like_parameters(), h_default);
-  MeasurementModel(env, times, tighter_by_100()).predict(s0, testing::seed_like_parameters(), h_tight);
+  MeasurementModel(env, times).predict(s0, test::seed_like_parameters(), h_default);
+  MeasurementModel(env, times, tighter_by_100()).predict(s0, test::seed_like_parameters(), h_tight);
   const double err = (h_default - h_tight).cwiseAbs().maxCoeff();
   std::cout << "[ info ] span " << span_s / 3600 << " h, " << rate_deg_s << " deg/s: max |dh| " << err
             << " nT (|h| max " << h_tight.colwise().norm().maxCoeff() << " nT)\n";

@@ -12,6 +12,7 @@
 
 #include <gtest/gtest.h>
 
+#include "angles.hpp"
 #include "analytic_environment.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/dynamics/measurement_model.hpp"
@@ -20,7 +21,7 @@
 namespace magrec {
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180;
+using magrec::test::kDeg;
 
 RotationalState initial_state() {
   return {Eigen::Vector3d(2.0, -3.0, 1.5) * kDeg, Eigen::Vector4d(0.3, -0.5, 0.7, 0.2).normalized()};
@@ -49,8 +50,8 @@ void perturb(int k, double delta, RotationalState& s, ModelParameters& p) {
 }
 
 TEST(Sensitivities, AllFourteenColumnsMatchCentralDifferences) {
-  auto env = std::make_shared<testing::AnalyticEnvironment>();
-  const std::vector<double> times = testing::uniform_times(1800.0, 10.0);
+  auto env = std::make_shared<test::AnalyticEnvironment>();
+  const std::vector<double> times = test::uniform_times(1800.0, 10.0);
   const MeasurementModel model(env, times);
   IntegratorOptions tight;
   tight.relative_tolerance = 1e-14;
@@ -58,7 +59,7 @@ TEST(Sensitivities, AllFourteenColumnsMatchCentralDifferences) {
   const MeasurementModel fd_model(env, times, tight);
 
   const RotationalState s0 = initial_state();
-  const ModelParameters p0 = testing::seed_like_parameters();
+  const ModelParameters p0 = test::seed_like_parameters();
   Eigen::Matrix3Xd h;
   Eigen::MatrixXd jac, jac_default;
   fd_model.predict(s0, p0, h, &jac);
@@ -99,14 +100,14 @@ TEST(Sensitivities, AllFourteenColumnsMatchCentralDifferences) {
 }
 
 TEST(Sensitivities, StatesAndModelDoNotDependOnJacobianRequest) {
-  auto env = std::make_shared<testing::AnalyticEnvironment>();
-  const MeasurementModel model(env, testing::uniform_times(3600.0, 7.0));
-  const auto states = model.propagate(initial_state(), testing::seed_like_parameters());
+  auto env = std::make_shared<test::AnalyticEnvironment>();
+  const MeasurementModel model(env, test::uniform_times(3600.0, 7.0));
+  const auto states = model.propagate(initial_state(), test::seed_like_parameters());
   Eigen::Matrix3Xd h1, h2;
   Eigen::MatrixXd jac;
   std::vector<RotationalState> s1, s2;
-  model.predict(initial_state(), testing::seed_like_parameters(), h1, nullptr, &s1);
-  model.predict(initial_state(), testing::seed_like_parameters(), h2, &jac, &s2);
+  model.predict(initial_state(), test::seed_like_parameters(), h1, nullptr, &s1);
+  model.predict(initial_state(), test::seed_like_parameters(), h2, &jac, &s2);
   ASSERT_EQ(states.size(), s1.size());
   for (std::size_t n = 0; n < states.size(); ++n) {
     EXPECT_EQ(states[n].omega_body_rad_s, s1[n].omega_body_rad_s);
@@ -118,15 +119,15 @@ TEST(Sensitivities, StatesAndModelDoNotDependOnJacobianRequest) {
 }
 
 TEST(Sensitivities, ConcurrentPredictsAgreeWithSerial) {
-  auto env = std::make_shared<testing::AnalyticEnvironment>();
-  const MeasurementModel model(env, testing::uniform_times(1800.0, 5.0));
+  auto env = std::make_shared<test::AnalyticEnvironment>();
+  const MeasurementModel model(env, test::uniform_times(1800.0, 5.0));
   Eigen::Matrix3Xd h_ref;
   Eigen::MatrixXd j_ref;
-  model.predict(initial_state(), testing::seed_like_parameters(), h_ref, &j_ref);
+  model.predict(initial_state(), test::seed_like_parameters(), h_ref, &j_ref);
   Eigen::Matrix3Xd h[2];
   Eigen::MatrixXd j[2];
-  std::thread a([&] { model.predict(initial_state(), testing::seed_like_parameters(), h[0], &j[0]); });
-  std::thread b([&] { model.predict(initial_state(), testing::seed_like_parameters(), h[1], &j[1]); });
+  std::thread a([&] { model.predict(initial_state(), test::seed_like_parameters(), h[0], &j[0]); });
+  std::thread b([&] { model.predict(initial_state(), test::seed_like_parameters(), h[1], &j[1]); });
   a.join();
   b.join();
   for (int i = 0; i < 2; ++i) {
@@ -136,27 +137,27 @@ TEST(Sensitivities, ConcurrentPredictsAgreeWithSerial) {
 }
 
 TEST(MeasurementModel, BadInputsAndDivergenceAreReported) {
-  auto env = std::make_shared<testing::AnalyticEnvironment>();
+  auto env = std::make_shared<test::AnalyticEnvironment>();
   EXPECT_THROW(MeasurementModel(env, {0.0, 10.0, 10.0}), InputError);
   EXPECT_THROW(MeasurementModel(env, {-1.0, 10.0}), InputError);
   EXPECT_THROW(MeasurementModel(nullptr, {0.0}), InputError);
-  const MeasurementModel model(env, testing::uniform_times(3600.0, 10.0));
+  const MeasurementModel model(env, test::uniform_times(3600.0, 10.0));
   RotationalState zero_q = initial_state();
   zero_q.q_body_to_teme.setZero();
-  EXPECT_THROW(model.propagate(zero_q, testing::seed_like_parameters()), InputError);
-  ModelParameters singular = testing::seed_like_parameters();
+  EXPECT_THROW(model.propagate(zero_q, test::seed_like_parameters()), InputError);
+  ModelParameters singular = test::seed_like_parameters();
   singular.lambda = 2.0;
   singular.mu = -0.5;  // 1 + λμ = 0: I2 = 0, the equations blow up
   EXPECT_THROW(model.propagate(initial_state(), singular), NumericalError);
   IntegratorOptions few;
   few.max_steps = 20;
-  const MeasurementModel limited(env, testing::uniform_times(3600.0, 10.0), few);
-  EXPECT_THROW(limited.propagate(initial_state(), testing::seed_like_parameters()), NumericalError);
+  const MeasurementModel limited(env, test::uniform_times(3600.0, 10.0), few);
+  EXPECT_THROW(limited.propagate(initial_state(), test::seed_like_parameters()), NumericalError);
   // Initial quaternion not exactly unit: normalised on entry.
   RotationalState scaled = initial_state();
   scaled.q_body_to_teme *= 3.0;
-  const auto a = model.propagate(scaled, testing::seed_like_parameters());
-  const auto b = model.propagate(initial_state(), testing::seed_like_parameters());
+  const auto a = model.propagate(scaled, test::seed_like_parameters());
+  const auto b = model.propagate(initial_state(), test::seed_like_parameters());
   EXPECT_LT((a.back().q_body_to_teme - b.back().q_body_to_teme).norm(), 1e-12);
 }
 

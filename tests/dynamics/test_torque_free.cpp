@@ -11,6 +11,7 @@
 #include <boost/math/special_functions/jacobi_elliptic.hpp>
 #include <gtest/gtest.h>
 
+#include "angles.hpp"
 #include "analytic_environment.hpp"
 #include "magrec/dynamics/measurement_model.hpp"
 #include "magrec/frames/rotations.hpp"
@@ -18,11 +19,11 @@
 namespace magrec {
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180;
+using magrec::test::kDeg;
 constexpr double kTwelveHours_s = 43200.0;
 
 std::shared_ptr<const Environment> any_environment() {
-  return std::make_shared<testing::ConstantEnvironment>(Eigen::Vector3d(7000, 0, 0), Eigen::Vector3d(0, 0, 30000));
+  return std::make_shared<test::ConstantEnvironment>(Eigen::Vector3d(7000, 0, 0), Eigen::Vector3d(0, 0, 30000));
 }
 
 IntegratorOptions tight() {
@@ -52,7 +53,7 @@ TEST(TorqueFree, EnergyMomentumAndNormConservedOver12Hours) {
                                     {0.6, -0.3, {10.0, 4.0, -20.0}},
                                     {1.5, 0.1, {60.0, -40.0, 50.0}}};
   for (const auto& c : cases) {
-    const MeasurementModel model(any_environment(), testing::uniform_times(kTwelveHours_s, 60.0), tight());
+    const MeasurementModel model(any_environment(), test::uniform_times(kTwelveHours_s, 60.0), tight());
     RotationalState s0;
     s0.omega_body_rad_s = c.omega_deg_s * kDeg;
     s0.q_body_to_teme = Eigen::Vector4d(0.3, -0.5, 0.7, 0.2).normalized();
@@ -77,7 +78,7 @@ TEST(TorqueFree, EnergyMomentumAndNormConservedOver12Hours) {
     EXPECT_LT(max_q, 1e-10);
     // For information: the same at the default options (not asserted; see the header comment).
     const auto states_default =
-        MeasurementModel(any_environment(), testing::uniform_times(kTwelveHours_s, 60.0)).propagate(s0, torque_free(c.lambda, c.mu));
+        MeasurementModel(any_environment(), test::uniform_times(kTwelveHours_s, 60.0)).propagate(s0, torque_free(c.lambda, c.mu));
     double def_e = 0, def_l = 0, def_q = 0;
     for (const auto& s : states_default) {
       def_e = std::max(def_e, std::abs(energy(s) - e0) / e0);
@@ -94,7 +95,7 @@ TEST(TorqueFree, AxisymmetricRegularPrecession) {
   const double lambda = 1.5;
   const Eigen::Vector3d w0 = Eigen::Vector3d(4.0, -2.0, 3.0) * kDeg;
   const Quaternion4 q0 = Eigen::Vector4d(0.8, 0.1, -0.4, 0.3).normalized();
-  const std::vector<double> times = testing::uniform_times(kTwelveHours_s, 30.0);
+  const std::vector<double> times = test::uniform_times(kTwelveHours_s, 30.0);
   const MeasurementModel model(any_environment(), times, tight());
   const auto states = model.propagate({w0, q0}, torque_free(lambda, 0.0));
   const Eigen::Vector3d inertia = inertia_of(lambda, 0.0);
@@ -154,7 +155,7 @@ TEST(TorqueFree, TriaxialEulerPoinsotSolution) {
     Eigen::Vector3d w0 = Eigen::Vector3d::Zero();
     w0[c.axis_a] = c.wa0_deg_s * kDeg;
     w0[c.axis_c] = c.wc0_deg_s * kDeg;
-    const std::vector<double> times = testing::uniform_times(kTwelveHours_s, 20.0);
+    const std::vector<double> times = test::uniform_times(kTwelveHours_s, 20.0);
     const MeasurementModel model(any_environment(), times, tight());
     const auto states = model.propagate({w0, Eigen::Vector4d(0.5, 0.5, -0.5, 0.5)}, torque_free(c.lambda, c.mu));
     double max_rel = 0;

@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include "angles.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/field/igrf.hpp"
 
@@ -17,7 +18,7 @@ using magrec::IgrfModel;
 using magrec::InputError;
 using Eigen::Vector3d;
 
-constexpr double kPi = std::numbers::pi;
+using magrec::test::kPi;
 constexpr double kA = magrec::kIgrfReferenceRadius_km;
 const std::string kDipoleFile = std::string(MAGREC_TEST_DATA_DIR) + "/field/dipole_coeffs.txt";
 

@@ -9,6 +9,7 @@
 
 #include <gtest/gtest.h>
 
+#include "angles.hpp"
 #include "magrec/field/igrf.hpp"
 
 namespace {
@@ -16,7 +17,7 @@ using Eigen::Matrix3d;
 using Eigen::Vector3d;
 using magrec::GeodeticPoint;
 using magrec::IgrfModel;
-constexpr double kPi = std::numbers::pi;
+using magrec::test::kPi;
 
 TEST(IgrfProperties, DivergenceAndCurlVanish) {
   const auto snap = IgrfModel::igrf14().at(2013.37);

@@ -19,14 +19,15 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include "angles.hpp"
 #include "magrec/field/igrf.hpp"
 
 namespace {
 using magrec::GeocentricSpherical;
 using magrec::GeodeticPoint;
 using magrec::IgrfModel;
-constexpr double kDeg = std::numbers::pi / 180.0;
-const std::string kData = std::string(MAGREC_TEST_DATA_DIR) + "/field/";
+using magrec::test::kDeg;
+const std::string kPublishedValuesDir = std::string(MAGREC_TEST_DATA_DIR) + "/field/";
 
 std::vector<std::string> split_csv(const std::string& line) {
   std::vector<std::string> out(1);
@@ -42,10 +43,10 @@ std::vector<std::string> split_csv(const std::string& line) {
 double number(const std::string& s) { return s.empty() ? std::nan("") : std::stod(s); }
 
 TEST(IgrfPublishedValues, AllRowsOfTheCollection) {
-  std::ifstream in(kData + "igrf_test_values.csv");
+  std::ifstream in(kPublishedValuesDir + "igrf_test_values.csv");
   ASSERT_TRUE(in.good());
-  const bool have_igrf13 = std::filesystem::exists(kData + "igrf13coeffs.txt");
-  const IgrfModel igrf13 = have_igrf13 ? IgrfModel::from_file(kData + "igrf13coeffs.txt") : IgrfModel::igrf14();
+  const bool have_igrf13 = std::filesystem::exists(kPublishedValuesDir + "igrf13coeffs.txt");
+  const IgrfModel igrf13 = have_igrf13 ? IgrfModel::from_file(kPublishedValuesDir + "igrf13coeffs.txt") : IgrfModel::igrf14();
   std::string line;
   std::vector<std::string> header;
   struct Tally {

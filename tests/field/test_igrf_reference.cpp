@@ -13,6 +13,7 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include "angles.hpp"
 #include "magrec/field/igrf.hpp"
 
 namespace {
@@ -21,8 +22,8 @@ using magrec::GeodeticPoint;
 using magrec::IgrfModel;
 using magrec::LocalField;
 
-constexpr double kDeg = std::numbers::pi / 180.0;
-const std::string kData = std::string(MAGREC_TEST_DATA_DIR) + "/field/";
+using magrec::test::kDeg;
+const std::string kReferenceDir = std::string(MAGREC_TEST_DATA_DIR) + "/field/";
 
 struct TableRow {
   int line;
@@ -63,9 +64,9 @@ struct MaxError {
 // longitudes of row i agree in both files, so the exact input height is taken from there.
 void check_table(const std::string& file, bool geodetic) {
   const IgrfModel& model = IgrfModel::igrf14();
-  const auto rows = read_table(kData + file);
+  const auto rows = read_table(kReferenceDir + file);
   ASSERT_EQ(rows.size(), 2000u);
-  const auto geocentric_rows = read_table(kData + "IGRF14_test_geocentric.txt");
+  const auto geocentric_rows = read_table(kReferenceDir + "IGRF14_test_geocentric.txt");
   ASSERT_EQ(geocentric_rows.size(), rows.size());
   constexpr double kTolerance_nT = 0.05;
   MaxError max_error;

@@ -8,6 +8,7 @@
 #include <Eigen/Dense>
 #include <gtest/gtest.h>
 
+#include "angles.hpp"
 #include "common/python_runner.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/frames/orbit_frame.hpp"
@@ -16,7 +17,7 @@
 #include "magrec/time/sidereal.hpp"
 
 using namespace magrec;
-constexpr double kPi = std::numbers::pi;
+using magrec::test::kPi;
 
 TEST(TemeGreenwich, MatchesSkyfieldTemeToItrf) {
   std::mt19937_64 rng(20130516);

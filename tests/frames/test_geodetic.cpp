@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include "angles.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/frames/geodetic.hpp"
 
@@ -15,8 +16,8 @@ namespace {
 using Eigen::Vector3d;
 using magrec::GeodeticPoint;
 namespace wgs84 = magrec::wgs84;
-constexpr double kPi = std::numbers::pi;
-constexpr double kDeg = kPi / 180.0;
+using magrec::test::kPi;
+using magrec::test::kDeg;
 
 TEST(Geodetic, ConstantsAreWgs84) {
   EXPECT_NEAR(wgs84::kSemiMinorAxis_km, 6356.752314245, 1e-9);  // NIMA TR8350.2 table 3.1

@@ -23,6 +23,7 @@
 #include <string>
 #include <vector>
 
+#include "angles.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/frames/rotations.hpp"
 #include "magrec/io/aem.hpp"
@@ -33,7 +34,7 @@ namespace {
 namespace fs = std::filesystem;
 
 const std::string kData = std::string(MAGREC_TEST_DATA_DIR) + "/aem/";
-constexpr double kPi = std::numbers::pi;
+using magrec::test::kPi;
 
 fs::path fresh_directory() {
   std::string pattern = (fs::temp_directory_path() / "magrec_aem_XXXXXX").string();

@@ -16,10 +16,10 @@
 namespace magrec {
 namespace {
 
-const std::string kDataDir = std::string(MAGREC_TEST_DATA_DIR) + "/orbit/";
+const std::string kSgp4ApiDir = std::string(MAGREC_TEST_DATA_DIR) + "/orbit/";
 
 const Tle& extra_set(const std::string& name) {
-  static const std::vector<Tle> sets = read_tle_file(kDataDir + "sgp4_extra.tle");
+  static const std::vector<Tle> sets = read_tle_file(kSgp4ApiDir + "sgp4_extra.tle");
   for (const Tle& t : sets)
     if (t.name == name) return t;
   throw std::runtime_error("no set " + name);
@@ -106,7 +106,7 @@ TEST(Sgp4Api, DecayIsErrorSixWithTimeAndSatelliteInTheMessage) {
   // SGP4-VER.TLE's 28872 (MINOTAUR R/B) decays between 50 and 55 minutes.
   TleParseOptions options;
   options.verify_checksums = false;
-  const std::vector<Tle> sets = read_tle_file(kDataDir + "SGP4-VER.TLE", options);
+  const std::vector<Tle> sets = read_tle_file(kSgp4ApiDir + "SGP4-VER.TLE", options);
   const auto it = std::find_if(sets.begin(), sets.end(), [](const Tle& t) { return t.satnum == 28872; });
   ASSERT_NE(it, sets.end());
   const Sgp4 sgp4(*it);

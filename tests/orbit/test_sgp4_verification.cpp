@@ -19,7 +19,7 @@
 namespace magrec {
 namespace {
 
-const std::string kDataDir = std::string(MAGREC_TEST_DATA_DIR) + "/orbit/";
+const std::string kVerificationDir = std::string(MAGREC_TEST_DATA_DIR) + "/orbit/";
 
 constexpr double kPositionTolerance_km = 1e-6;
 constexpr double kVelocityTolerance_km_s = 1e-8;
@@ -87,8 +87,8 @@ const std::vector<int> kExpectedErrorCodes = {1, 1, 6, 6, 4, 3, 6};
 void check_against(const std::string& reference_file, OpsMode mode) {
   TleParseOptions options;
   options.verify_checksums = false;  // the made-up error cases 33333..33335 have bad checksums
-  const std::vector<Tle> sets = read_tle_file(kDataDir + "SGP4-VER.TLE", options);
-  const std::vector<ReferenceBlock> blocks = read_reference(kDataDir + reference_file);
+  const std::vector<Tle> sets = read_tle_file(kVerificationDir + "SGP4-VER.TLE", options);
+  const std::vector<ReferenceBlock> blocks = read_reference(kVerificationDir + reference_file);
   ASSERT_EQ(sets.size(), 33u);
   ASSERT_EQ(blocks.size(), sets.size());
 

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "angles.hpp"
 #include "common/python_runner.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/orbit/tle.hpp"
@@ -20,7 +21,9 @@
 namespace magrec {
 namespace {
 
-const std::string kDataDir = std::string(MAGREC_TEST_DATA_DIR) + "/tle/";
+using test::kDeg;
+
+const std::string kTleDir = std::string(MAGREC_TEST_DATA_DIR) + "/tle/";
 
 // The example set (checksums valid as published in /work/shared/examples).
 const std::string kTitle = "AIST (SYNTHETIC ELEMENTS)";
@@ -206,7 +209,7 @@ TEST(TleParser, UnreadableFile) {
 
 // The bundled example, decoded by hand from its columns.
 TEST(TleParser, ExampleFileFields) {
-  const auto sets = read_tle_file(kDataDir + "aist-2013-05-16-synthetic.tle");
+  const auto sets = read_tle_file(kTleDir + "aist-2013-05-16-synthetic.tle");
   ASSERT_EQ(sets.size(), 1u);
   const Tle& t = sets[0];
   EXPECT_EQ(t.name, "AIST (SYNTHETIC ELEMENTS)");
@@ -285,7 +288,7 @@ TEST(TleParser, NegativeAndSignedImpliedExponentFields) {
 }
 
 TEST(TleParser, AllVerificationSetsParse) {
-  const std::string path = kDataDir + "SGP4-VER.TLE";
+  const std::string path = kTleDir + "SGP4-VER.TLE";
   const auto sets = read_tle_file(path, TleParseOptions{.verify_checksums = false});
   ASSERT_EQ(sets.size(), 33u);
   int bad_checksum_sets = 0;
@@ -326,7 +329,7 @@ TEST(TleParser, AllVerificationSetsParse) {
 // keeps the elements in radians and radians per minute.
 TEST(TleParser, MatchesPythonSgp4Parser) {
   std::vector<std::pair<std::string, std::string>> pairs;
-  for (const Tle& t : read_tle_file(kDataDir + "SGP4-VER.TLE", TleParseOptions{.verify_checksums = false}))
+  for (const Tle& t : read_tle_file(kTleDir + "SGP4-VER.TLE", TleParseOptions{.verify_checksums = false}))
     pairs.emplace_back(t.line1, t.line2.substr(0, 69));
   pairs.emplace_back(kLine1, kLine2);
   pairs.emplace_back(edit(edit(kLine1, 3, "A0001"), 19, "12366.99999999"), edit(kLine2, 3, "A0001"));
@@ -352,7 +355,6 @@ TEST(TleParser, MatchesPythonSgp4Parser) {
   const std::vector<double> v = test::parse_numbers(output);
   constexpr int kPerSet = 16;
   ASSERT_EQ(v.size(), pairs.size() * kPerSet) << output;
-  constexpr double kDeg = std::numbers::pi / 180.0;
   constexpr double kXpdotp = 1440.0 / (2.0 * std::numbers::pi);  // rev/day per rad/min
   auto near_rel = [](double a, double b) { return std::abs(a - b) <= 1e-13 * std::max(1.0, std::abs(b)); };
   for (std::size_t k = 0; k < pairs.size(); ++k) {

@@ -8,7 +8,7 @@
 
 #include "magrec/frames/rotations.hpp"
 
-namespace magrec::testing {
+namespace magrec::test {
 
 struct AxisAndAttitude {
   Eigen::Vector3d unit_axis;    // of the body rate (body frame)
@@ -28,4 +28,4 @@ inline AxisAndAttitude random_axis_and_attitude(std::mt19937_64& rng) {
   return {axis.normalized(), q.normalized()};
 }
 
-}  // namespace magrec::testing
+}  // namespace magrec::test

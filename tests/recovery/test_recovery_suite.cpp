@@ -14,6 +14,7 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include "angles.hpp"
 #include "magrec/environment/session_environment.hpp"
 #include "magrec/estimate/global_search.hpp"
 #include "magrec/orbit/tle.hpp"
@@ -25,7 +26,7 @@ using namespace magrec;
 
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
+using magrec::test::kDeg;
 
 const char* const kIss = "1 90001U 24001A   24100.50000000  .00001000  00000-0  20000-4 0  9996\n"
                          "2 90001  51.6400 200.0000 0005000  80.0000 280.0000 15.50000000    15\n";
@@ -177,7 +178,7 @@ SessionCase make_case(const RecoveryCase& rc, unsigned long long seed) {
   c.gaps = rc.gaps;
   c.seed = seed;
   std::mt19937_64 rng(seed);
-  const magrec::testing::AxisAndAttitude draw = magrec::testing::random_axis_and_attitude(rng);
+  const magrec::test::AxisAndAttitude draw = magrec::test::random_axis_and_attitude(rng);
   c.initial.omega_body_rad_s = draw.unit_axis * rc.rate_deg_s * kDeg;
   c.initial.q_body_to_teme = draw.q_body_to_teme;
   c.truth.lambda = rc.lambda;
@@ -192,8 +193,6 @@ SessionCase make_case(const RecoveryCase& rc, unsigned long long seed) {
 }
 
 class Recovery : public ::testing::TestWithParam<RecoveryCase> {};
-
-}  // namespace
 
 TEST_P(Recovery, GlobalSearchFindsTheMinimumAndTruthIsWithinFourSigma) {
   const RecoveryCase& rc = GetParam();
@@ -253,3 +252,5 @@ TEST_P(Recovery, GlobalSearchFindsTheMinimumAndTruthIsWithinFourSigma) {
 
 INSTANTIATE_TEST_SUITE_P(Sessions, Recovery, ::testing::ValuesIn(kCases),
                          [](const ::testing::TestParamInfo<RecoveryCase>& param_info) { return std::string(param_info.param.name); });
+
+}  // namespace
