@@ -10,7 +10,9 @@ BUILD=${SANITIZE_BUILD:-build-asan}
 JOBS=${JOBS:-$(nproc)}
 # -O2: at -O1 the Eigen-heavy dynamics run ~10x slower under ASan than at -O2 (measured), which
 # the 30-minute CI budget cannot afford; -gline-tables-only keeps file:line in the reports.
-cmake -S . -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_COMPILER=clang++ \
+# Unity build as in the Makefile (sources compiled 8 at a time; those with their own flags, the
+# parsers instrumented for coverage, alone).
+cmake -S . -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_UNITY_BUILD=ON \
   "-DCMAKE_CXX_FLAGS_DEBUG=-O2 -gline-tables-only" -DMAGREC_SANITIZE=ON -DMAGREC_BUILD_FUZZ=ON \
   -DMAGREC_BUILD_BENCH=OFF >/dev/null
 targets=()
