@@ -7,15 +7,10 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${SANITIZE_BUILD:-build-asan}
 JOBS=${JOBS:-$(nproc)}
-# Every test runs under the sanitizers except the global searches over whole sessions: the
-# recovery sessions and the two global-search tests on the 214-min / 25-min examples. Under
-# ASan + UBSan they run 10-20x slower than in Release: 1258 s of test time for these 19 (10.5 min
-# on 2 cores) against 111 s for the other 229 (measured, docs/validation.md), more than the
-# 30-minute CI budget holds with the rest. Their
-# code runs under the sanitizers all the same in FitCli.OutputsAreByteIdenticalWhateverTheNumberOfThreads
-# (two global searches through the CLI on 35 min of the example) and in the search stages' own
-# tests. MAGREC_SANITIZE_EXCLUDE= (empty) runs the whole suite.
-EXCLUDE=${MAGREC_SANITIZE_EXCLUDE-'^Sessions/Recovery\.|^Recovery\.GlobalSearchFromNoPrior$|^GlobalSearch\.BitIdenticalWhateverTheNumberOfThreads$'}
+# The whole suite runs, the 18 recovery sessions included: ~12 min of tests on 2 cores, most of
+# it the global searches, 10-20x slower under ASan + UBSan than in Release (docs/validation.md).
+# MAGREC_SANITIZE_EXCLUDE=<ctest regex> leaves tests out (for a quick local run only).
+EXCLUDE=${MAGREC_SANITIZE_EXCLUDE-}
 
 start=$(date +%s)
 SANITIZE_BUILD="$BUILD" JOBS="$JOBS" bash scripts/sanitized-build.sh

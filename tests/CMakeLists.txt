@@ -22,7 +22,13 @@ foreach(layer IN LISTS MAGREC_TEST_LAYERS)
     target_link_libraries(test_${layer} PRIVATE magrec GTest::gtest GTest::gtest_main Ceres::ceres
                           tomlplusplus::tomlplusplus Boost::boost)
     add_dependencies(test_${layer} magrec_cli)
-    gtest_discover_tests(test_${layer} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${layer})
+    # The recovery sessions first under `ctest -j` (a clean tree has no timing history to order
+    # by): 20-170 s each under the sanitizers, so one started last would leave the other cores idle.
+    set(cost 0)
+    if(layer STREQUAL "recovery")
+      set(cost 100)
+    endif()
+    gtest_discover_tests(test_${layer} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${layer} COST ${cost})
   endif()
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${layer}/tests.cmake)
     include(${CMAKE_CURRENT_SOURCE_DIR}/${layer}/tests.cmake)
