@@ -7,7 +7,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${SANITIZE_BUILD:-build-asan}
 JOBS=${JOBS:-$(nproc)}
-# The whole suite runs, the 18 recovery sessions included: ~12 min of tests on 2 cores, most of
+# The whole suite runs, the 17 recovery sessions included: ~12 min of tests on 2 cores, most of
 # it the global searches, 10-20x slower under ASan + UBSan than in Release (docs/validation.md).
 # MAGREC_SANITIZE_EXCLUDE=<ctest regex> leaves tests out (for a quick local run only).
 EXCLUDE=${MAGREC_SANITIZE_EXCLUDE-}
