@@ -8,6 +8,7 @@
 
 #include <benchmark/benchmark.h>
 
+#include "../tests/common/random_vector.hpp"
 #include "magrec/field/igrf.hpp"
 
 namespace {
@@ -17,7 +18,10 @@ std::vector<Eigen::Vector3d> leo_points() {
   std::mt19937_64 rng(1);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   std::vector<Eigen::Vector3d> points(1024);
-  for (auto& p : points) p = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized() * (6771.0 + 500.0 * std::abs(u(rng)));
+  for (auto& p : points) {
+    p = magrec::test::random_vector<3>(u, rng).normalized();
+    p *= 6771.0 + 500.0 * std::abs(u(rng));
+  }
   return points;
 }
 

@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "common/random_vector.hpp"
 #include "magrec/dynamics/rotational_equations.hpp"
 #include "magrec/dynamics/seed_units.hpp"
 #include "magrec/frames/rotations.hpp"
@@ -61,12 +62,13 @@ RandomCase random_case(std::mt19937& rng) {
   c.mu = (i2 - i3) / i1;
   c.i3 = i3;
   const double rate_rad_s = std::pow(10.0, -4.0 + 3.0 * (u(rng) + 1) / 2);  // 1e-4 .. 1e-1 rad/s
-  const Eigen::Vector3d w_dir = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized();
+  const Eigen::Vector3d w_dir = magrec::test::random_vector<3>(u, rng).normalized();
   c.y.head<3>() = w_dir * rate_rad_s / seed_units::kRate_rad_s;
-  c.y.tail<4>() = Eigen::Vector4d(u(rng), u(rng), u(rng), u(rng)).normalized();
-  c.x_teme_Mm = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized() * (6.7 + 0.5 * pos(rng));
-  c.h_teme_nT = Eigen::Vector3d(u(rng), u(rng), u(rng)) * 40000.0;
-  c.p_seed = Eigen::Vector3d(u(rng), u(rng), u(rng)) * 2e-4;
+  c.y.tail<4>() = magrec::test::random_vector<4>(u, rng).normalized();
+  c.x_teme_Mm = magrec::test::random_vector<3>(u, rng).normalized();
+  c.x_teme_Mm *= 6.7 + 0.5 * pos(rng);
+  c.h_teme_nT = magrec::test::random_vector<3>(u, rng) * 40000.0;
+  c.p_seed = magrec::test::random_vector<3>(u, rng) * 2e-4;
   return c;
 }
 
@@ -108,8 +110,8 @@ TEST(RotationalEquations, BodyFromTemeIsTransposeOfQuaternionMatrix) {
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   for (int trial = 0; trial < 50; ++trial) {
-    const Quaternion4 q = Eigen::Vector4d(u(rng), u(rng), u(rng), u(rng)).normalized();
-    const Eigen::Vector3d v(u(rng), u(rng), u(rng));
+    const Quaternion4 q = magrec::test::random_vector<4>(u, rng).normalized();
+    const Eigen::Vector3d v = magrec::test::random_vector<3>(u, rng);
     const Eigen::Vector3d ref = quaternion_to_matrix(q).transpose() * v;
     const Eigen::Vector3d got = body_from_teme(q, v);
     for (int i = 0; i < 3; ++i) EXPECT_NEAR(got[i], ref[i], 1e-15 * 4);

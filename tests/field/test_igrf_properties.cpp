@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "angles.hpp"
+#include "common/random_vector.hpp"
 #include "magrec/field/igrf.hpp"
 
 namespace {
@@ -25,7 +26,7 @@ TEST(IgrfProperties, DivergenceAndCurlVanish) {
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   const double h = 1e-3;  // km
   for (int i = 0; i < 100; ++i) {
-    Vector3d r(u(rng), u(rng), u(rng));
+    Vector3d r = magrec::test::random_vector<3>(u, rng);
     r = r.normalized() * (6400.0 + 2000.0 * std::abs(u(rng)));
     if (i == 0) r = Vector3d(0.0, 0.0, 6800.0);  // on the axis
     Matrix3d j;

@@ -10,6 +10,7 @@
 
 #include "angles.hpp"
 #include "common/python_runner.hpp"
+#include "common/random_vector.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/frames/orbit_frame.hpp"
 #include "magrec/frames/rotations.hpp"
@@ -27,7 +28,7 @@ TEST(TemeGreenwich, MatchesSkyfieldTemeToItrf) {
   std::string cases;
   for (int i = 0; i < 50; ++i) {
     const UtcInstant t = UtcInstant::parse("1990-01-01T00:00:00Z").plus_seconds(day(rng) * 86400.0);
-    Eigen::Vector3d r(unit(rng) * 7000, unit(rng) * 7000, unit(rng) * 7000), v(unit(rng) * 7, unit(rng) * 7, unit(rng) * 7);
+    const Eigen::Vector3d r = magrec::test::random_vector<3>(unit, rng) * 7000, v = magrec::test::random_vector<3>(unit, rng) * 7;
     times.push_back(t);
     r_teme.push_back(r);
     v_teme.push_back(v);
@@ -114,7 +115,7 @@ TEST(Rotations, RoundTrips) {
   std::mt19937_64 rng(7);
   std::normal_distribution<double> g;
   for (int i = 0; i < 200; ++i) {
-    Quaternion4 q(g(rng), g(rng), g(rng), g(rng));
+    Quaternion4 q = magrec::test::random_vector<4>(g, rng);
     q.normalize();
     if (q[0] < 0) q = -q;
     const Eigen::Matrix3d c = quaternion_to_matrix(q);

@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "angles.hpp"
+#include "common/random_vector.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/frames/geodetic.hpp"
 
@@ -120,7 +121,7 @@ TEST(Geodetic, GeocentricSphericalAndTilt) {
     const double sl = std::sin(p.latitude_rad), cl = std::cos(p.latitude_rad);
     const Vector3d n_c(-ct * co, -ct * so, st), d_c(-st * co, -st * so, -ct);
     const Vector3d n_d(-sl * co, -sl * so, cl), d_d(-cl * co, -cl * so, -sl), e(-so, co, 0.0);
-    const Vector3d v(u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5);
+    const Vector3d v = magrec::test::random_vector<3>(u, rng) - Vector3d::Constant(0.5);
     const Vector3d geodetic = tilt.geocentric_to_geodetic(Vector3d(v.dot(n_c), v.dot(e), v.dot(d_c)));
     EXPECT_NEAR(geodetic.x(), v.dot(n_d), 1e-15);
     EXPECT_NEAR(geodetic.y(), v.dot(e), 1e-15);

@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "angles.hpp"
+#include "common/random_vector.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/frames/rotations.hpp"
 #include "magrec/io/aem.hpp"
@@ -182,8 +183,8 @@ TEST(AemConvention, WrittenQuaternionObeysAnnexF21Formula) {
   data.creation_date = utc(2024, 1, 1, 0, 0, 0);
   for (int k = 0; k < 20; ++k) {
     data.time.push_back(utc(2024, 1, 1, 0, 0, k));
-    data.q_body_to_teme.push_back(Quaternion4(g(rng), g(rng), g(rng), g(rng)).normalized());
-    data.omega_body_rad_s.push_back(Eigen::Vector3d(g(rng), g(rng), g(rng)) * 0.01);
+    data.q_body_to_teme.push_back(magrec::test::random_vector<4>(g, rng).normalized());
+    data.omega_body_rad_s.push_back(magrec::test::random_vector<3>(g, rng) * 0.01);
   }
   data.continuous_sign = false;
   const AemMessage m = parse_aem(format_aem(data));
@@ -191,7 +192,7 @@ TEST(AemConvention, WrittenQuaternionObeysAnnexF21Formula) {
     const auto& v = m.segments[0].records[static_cast<std::size_t>(k)].values;
     const Eigen::Matrix3d m_ba = m_ba_annex_f2(v[0], v[1], v[2], v[3]);
     const Quaternion4& q = data.q_body_to_teme[static_cast<std::size_t>(k)];
-    const Eigen::Vector3d x_body(g(rng), g(rng), g(rng));
+    const Eigen::Vector3d x_body = magrec::test::random_vector<3>(g, rng);
     const Quaternion4 y = quaternion_multiply(quaternion_multiply(q, Quaternion4(0, x_body[0], x_body[1], x_body[2])),
                                               quaternion_conjugate(q));
     const Eigen::Vector3d back = m_ba * y.tail<3>();
@@ -415,7 +416,7 @@ TEST(AemWriter, RoundTripEveryValue) {
     const double t = 0.987654321 * k;
     data.time.push_back(t0.plus_seconds(t));
     data.q_body_to_teme.push_back(quaternion_multiply(q0, quaternion_from_rotation_vector(w * t)));
-    data.omega_body_rad_s.push_back(w + Eigen::Vector3d(g(rng), g(rng), g(rng)) * 1e-3);
+    data.omega_body_rad_s.push_back(w + magrec::test::random_vector<3>(g, rng) * 1e-3);
   }
   const fs::path dir = fresh_directory();
   const std::string path = (dir / "attitude.aem").string();
