@@ -54,13 +54,14 @@ for name in "${HARNESSES[@]}"; do
   echo "== fuzz_$name:"
   if [ "$(cat "$BUILD/fuzz_$name.status" 2>/dev/null || echo missing)" != 0 ]; then
     failed+=("$name")
-    grep -E "ERROR|SUMMARY|Test unit written|terminate called" "$log" | head -20 || true
+    grep -E "ERROR|SUMMARY|Test unit written|terminate called" "$log" | head -20 ||
+      { echo "   (no crash report; the harness did not run to its end. Last lines of $log:)"; tail -5 "$log" 2>/dev/null || true; }
   fi
   grep -E "stat::number_of_executed_units|stat::average_exec_per_sec|stat::new_units_added" "$log" | sort -u | tr -s ' ' | tr '\n' ' ' || true
   echo
 done
 if [ ${#failed[@]} -ne 0 ]; then
-  echo "fuzzing found crashes in: ${failed[*]} (inputs under $BUILD/artifacts/)" >&2
+  echo "fuzzing failed for: ${failed[*]} (crashing inputs, if any, under $BUILD/artifacts/; logs $BUILD/fuzz_<name>.log)" >&2
   exit 1
 fi
 echo "fuzzing: no crashes in ${HARNESSES[*]}"
