@@ -11,7 +11,7 @@ deps:
 
 # Unity build (CMAKE_UNITY_BUILD: each target's sources compiled 8 at a time as one translation
 # unit, so Eigen, gtest, fmt, CLI11 and nlohmann-json are parsed and instantiated once per batch):
-# a full build in 167 s instead of 282 s on 2 cores (measured). CMAKE_FLAGS=-DCMAKE_UNITY_BUILD=OFF
+# a full build in ~160 s instead of 282 s on 2 cores (measured). CMAKE_FLAGS=-DCMAKE_UNITY_BUILD=OFF
 # compiles file by file (quicker rebuilds while editing one file).
 configure:
 	cmake -S . -B $(BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_UNITY_BUILD=ON $(CMAKE_FLAGS)

@@ -9,7 +9,7 @@
 
 #include <gtest/gtest.h>
 
-#include "angles.hpp"
+#include "common/angles.hpp"
 #include "analytic_environment.hpp"
 #include "magrec/dynamics/measurement_model.hpp"
 

@@ -12,7 +12,7 @@
 
 #include <gtest/gtest.h>
 
-#include "angles.hpp"
+#include "common/angles.hpp"
 #include "analytic_environment.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/dynamics/measurement_model.hpp"

@@ -11,7 +11,7 @@
 #include <boost/math/special_functions/jacobi_elliptic.hpp>
 #include <gtest/gtest.h>
 
-#include "angles.hpp"
+#include "common/angles.hpp"
 #include "analytic_environment.hpp"
 #include "magrec/dynamics/measurement_model.hpp"
 #include "magrec/frames/rotations.hpp"

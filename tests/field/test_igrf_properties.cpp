@@ -9,7 +9,7 @@
 
 #include <gtest/gtest.h>
 
-#include "angles.hpp"
+#include "common/angles.hpp"
 #include "common/random_vector.hpp"
 #include "magrec/field/igrf.hpp"
 

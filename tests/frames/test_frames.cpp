@@ -8,7 +8,7 @@
 #include <Eigen/Dense>
 #include <gtest/gtest.h>
 
-#include "angles.hpp"
+#include "common/angles.hpp"
 #include "common/python_runner.hpp"
 #include "common/random_vector.hpp"
 #include "magrec/core/error.hpp"

@@ -8,7 +8,7 @@
 
 #include <gtest/gtest.h>
 
-#include "angles.hpp"
+#include "common/angles.hpp"
 #include "common/random_vector.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/frames/geodetic.hpp"

@@ -23,7 +23,7 @@
 #include <string>
 #include <vector>
 
-#include "angles.hpp"
+#include "common/angles.hpp"
 #include "common/random_vector.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/frames/rotations.hpp"

@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "angles.hpp"
+#include "common/angles.hpp"
 #include "common/python_runner.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/orbit/tle.hpp"

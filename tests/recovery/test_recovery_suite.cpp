@@ -14,7 +14,7 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
-#include "angles.hpp"
+#include "common/angles.hpp"
 #include "magrec/environment/session_environment.hpp"
 #include "magrec/estimate/global_search.hpp"
 #include "magrec/orbit/tle.hpp"

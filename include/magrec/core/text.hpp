@@ -1,6 +1,6 @@
-// Small ASCII text helpers shared by the parsers: trimming white space and changing case. The
-// locale is never consulted (bytes are cast to unsigned char for <cctype>), so a file reads the
-// same on every machine.
+// Small ASCII text helpers shared by the parsers: trimming white space, quoting a field for an
+// error message, changing case. ASCII only: <cctype> sees unsigned char values in the "C" locale
+// (magrec never calls setlocale), so a file reads the same on every machine.
 #pragma once
 
 #include <cctype>
