@@ -10,6 +10,7 @@
 #include <fmt/format.h>
 
 #include "magrec/core/error.hpp"
+#include "magrec/core/text.hpp"
 
 namespace magrec {
 namespace {
@@ -141,8 +142,7 @@ UtcInstant UtcInstant::from_julian_date(const JulianDate& jd) {
 }
 
 UtcInstant UtcInstant::parse(std::string_view text) {
-  while (!text.empty() && std::isspace(static_cast<unsigned char>(text.back()))) text.remove_suffix(1);
-  while (!text.empty() && std::isspace(static_cast<unsigned char>(text.front()))) text.remove_prefix(1);
+  text = trim(text);
   if (text.empty()) throw InputError("empty time");
   Cursor c(text);
   const int year = c.digits(4, "year");
