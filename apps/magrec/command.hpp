@@ -7,10 +7,11 @@
 // (see main.cpp).
 #pragma once
 
-#include <numbers>
 #include <stdexcept>
 
 #include <CLI/CLI.hpp>
+
+#include "magrec/core/angle_units.hpp"  // kRadPerDeg, kDegPerRad for every command
 
 namespace magrec::cli {
 
@@ -33,10 +34,6 @@ class ExternalToolError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
-
-// Angle units of the commands' options and printouts.
-inline constexpr double kRadPerDeg = std::numbers::pi / 180.0;
-inline constexpr double kDegPerRad = 180.0 / std::numbers::pi;
 
 // Global flags shared by every command.
 struct GlobalOptions {

@@ -11,13 +11,13 @@
 #include <cmath>
 #include <fstream>
 #include <map>
-#include <numbers>
 #include <set>
 #include <sstream>
 #include <utility>
 
 #include <fmt/format.h>
 
+#include "magrec/core/angle_units.hpp"
 #include "magrec/core/atomic_file.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/core/text.hpp"
@@ -25,7 +25,6 @@
 namespace magrec {
 namespace {
 
-constexpr double kDegPerRad = 180.0 / std::numbers::pi;
 constexpr double kUnitTolerance = 1e-3;  // |‖q‖ − 1| accepted on reading (files print few digits)
 
 std::vector<std::string_view> split_whitespace(std::string_view s) {

@@ -3,11 +3,11 @@
 
 #include <cmath>
 #include <limits>
-#include <numbers>
 
 #include <Eigen/Geometry>
 #include <fmt/format.h>
 
+#include "magrec/core/angle_units.hpp"
 #include "magrec/frames/orbit_frame.hpp"
 
 namespace magrec {
@@ -40,15 +40,14 @@ std::vector<MotionRecord> reconstruct_motion(const SessionEnvironment& environme
 }
 
 std::string format_motion_csv(const std::vector<MotionRecord>& records) {
-  constexpr double kDeg = 180.0 / std::numbers::pi;
   std::string out =
       "time,q0,q1,q2,q3,omega1,omega2,omega3,psi,theta,phi,delta,h1_model,h2_model,h3_model,res1,res2,res3\n";
   for (const MotionRecord& m : records) {
-    const Eigen::Vector3d w = m.omega_body_rad_s * kDeg, e = m.euler313_rad * kDeg;
+    const Eigen::Vector3d w = m.omega_body_rad_s * kDegPerRad, e = m.euler313_rad * kDegPerRad;
     out += fmt::format("{},{:.12f},{:.12f},{:.12f},{:.12f},{:.9f},{:.9f},{:.9f},{:.6f},{:.6f},{:.6f},", m.time.iso8601(3),
                        m.q_body_to_teme[0], m.q_body_to_teme[1], m.q_body_to_teme[2], m.q_body_to_teme[3], w[0], w[1],
                        w[2], e[0], e[1], e[2]);
-    if (std::isfinite(m.delta_rad)) out += fmt::format("{:.6f}", m.delta_rad * kDeg);
+    if (std::isfinite(m.delta_rad)) out += fmt::format("{:.6f}", m.delta_rad * kDegPerRad);
     out += fmt::format(",{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f}\n", m.h_model_device_nT[0], m.h_model_device_nT[1],
                        m.h_model_device_nT[2], m.residual_nT[0], m.residual_nT[1], m.residual_nT[2]);
   }

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "magrec/core/angle_units.hpp"
 #include "magrec/time/sidereal.hpp"
 #include "orbit/sgp4_internal.hpp"
 
@@ -41,14 +42,13 @@ Model initialize_model(const Tle& tle, GravityModel gravity, OpsMode mode) {
   const GravityConstants& g = m.gravity;
 
   // ---- TLE units -> SGP4 units (rev/day -> rad/min, degrees -> radians).
-  constexpr double kDegToRad = std::numbers::pi / 180.0;
   const double rev_per_day_per_rad_per_min = 1440.0 / (2.0 * std::numbers::pi);
   m.no_kozai = tle.mean_motion_rev_per_day / rev_per_day_per_rad_per_min;
   m.ecco = tle.eccentricity;
-  m.inclo = tle.inclination_deg * kDegToRad;
-  m.nodeo = tle.raan_deg * kDegToRad;
-  m.argpo = tle.arg_perigee_deg * kDegToRad;
-  m.mo = tle.mean_anomaly_deg * kDegToRad;
+  m.inclo = tle.inclination_deg * kRadPerDeg;
+  m.nodeo = tle.raan_deg * kRadPerDeg;
+  m.argpo = tle.arg_perigee_deg * kRadPerDeg;
+  m.mo = tle.mean_anomaly_deg * kRadPerDeg;
   m.bstar = tle.bstar_per_earth_radius;
 
   // The epoch is first rounded to one double Julian date (ulp 4.7e-10 day) and then referred to

@@ -4,9 +4,11 @@
 
 #include <numbers>
 
+#include "magrec/core/angle_units.hpp"
+
 namespace magrec::test {
 
 inline constexpr double kPi = std::numbers::pi;
-inline constexpr double kDeg = std::numbers::pi / 180.0;  // rad per degree
+inline constexpr double kDeg = kRadPerDeg;  // short name for the tests
 
 }  // namespace magrec::test
