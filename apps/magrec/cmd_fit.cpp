@@ -15,6 +15,7 @@
 #include "magrec/environment/session_environment.hpp"
 #include "magrec/estimate/fit.hpp"
 #include "magrec/estimate/global_search.hpp"
+#include "magrec/estimate/reconstruct.hpp"
 #include "magrec/estimate/report_json.hpp"
 #include "magrec/io/aem.hpp"
 #include "magrec/io/fit_config.hpp"
@@ -30,8 +31,9 @@ struct FitArgs {
   std::string tle, measurements, config, initial, out = "magrec-out", fix, from, to, robust, aem;
   std::optional<int> max_iterations, threads;
   std::optional<std::uint64_t> seed;
-  std::optional<double> robust_scale_nT;
-  bool no_plot = false;
+  std::optional<double> robust_scale_nT, search_budget_s;
+  std::optional<int> search_rounds;
+  bool no_plot = false, keep_outliers = false;
 };
 
 void info(const std::string& text) {
@@ -96,6 +98,41 @@ RotationalState propagate_initial_state(const UtcInstant& from, const UtcInstant
   return carry.propagate(guess.state, guess.parameters).back();
 }
 
+// A value no magnetometer reads (> 1e8 nT = 0.1 T) is a corrupted row, not an outlier to
+// down-weight: refuse the file, naming the line.
+void check_absurd_values(const MeasurementSeries& m, const std::string& file, std::size_t first_row) {
+  constexpr double kAbsurd_nT = 1e8;
+  for (Eigen::Index k = 0; k < m.h_device_nT.cols(); ++k) {
+    const double peak = m.h_device_nT.col(k).cwiseAbs().maxCoeff();
+    if (peak > kAbsurd_nT) {
+      const std::size_t row = first_row + static_cast<std::size_t>(k);
+      throw InputError(InputLocation{file, m.line.empty() ? 0 : m.line[row], "h1,h2,h3"},
+                       fmt::format("a component of {:.4g} nT is beyond any magnetometer's range (|h| > {:.0e} nT): "
+                                   "a corrupted row; remove it or fix its value",
+                                   peak, kAbsurd_nT));
+    }
+  }
+}
+
+void print_diagnostics(const Reconstruction& rec, const std::vector<RejectedRecord>& rejected) {
+  if (global_options().quiet) return;
+  const FitDiagnostics& d = rec.diagnostics;
+  fmt::print("  residual RMS = ({:.1f}, {:.1f}, {:.1f}) nT   noise from the data = {:.1f} nT   ratio = {:.2f}   "
+             "lag-1 = ({:.2f}, {:.2f}, {:.2f})\n",
+             d.residual_rms_nT[0], d.residual_rms_nT[1], d.residual_rms_nT[2], d.noise.value_nT, d.sigma_ratio,
+             d.lag1_autocorrelation[0], d.lag1_autocorrelation[1], d.lag1_autocorrelation[2]);
+  if (!rejected.empty()) {
+    fmt::print("  {} samples rejected as outliers (listed in report.json):\n", rejected.size());
+    for (std::size_t k = 0; k < rejected.size() && k < 5; ++k)
+      fmt::print("    {} (line {}): {}\n", rejected[k].time.iso8601(3), rejected[k].line, rejected[k].reason);
+    if (rejected.size() > 5) fmt::print("    ... and {} more\n", rejected.size() - 5);
+  }
+  if (rec.rounds.size() > 1)
+    fmt::print("  global search: {} rounds ({:.0f} s budget), the best kept\n", rec.rounds.size(), rec.search_budget_s);
+  if (d.suspect) fmt::print("  verdict: SUSPECT: {}\n", d.reason);
+  else fmt::print("  verdict: good: {}\n", d.reason);
+}
+
 void print_summary(const FitResult& r) {
   if (global_options().quiet) return;
   fmt::print("\n  N = {}   t1 = {}   span = {:.1f} min   sigma = {:.1f} nT   {} after {} iterations\n", r.N,
@@ -125,8 +162,8 @@ void run_fit(const FitArgs& a) {
   options.fixed.mask();
   if (!a.robust.empty()) options.robust_loss = parse_robust_loss(a.robust, InputLocation{"", 0, "--robust"});
   if (a.robust_scale_nT) options.robust_scale_nT = *a.robust_scale_nT;
-  if (options.robust_loss != RobustLoss::kNone && !(options.robust_scale_nT > 0))
-    throw InputError(InputLocation{"", 0, "--robust-scale"}, "a robust loss needs a scale in nT > 0");
+  if (options.robust_loss != RobustLoss::kNone && options.robust_scale_nT < 0)
+    throw InputError(InputLocation{"", 0, "--robust-scale"}, "must be > 0 nT (omit it for the automatic scale)");
   if (!a.from.empty()) config.from = UtcInstant::parse(a.from);
   if (!a.to.empty()) config.to = UtcInstant::parse(a.to);
   std::vector<std::string> warnings;
@@ -180,9 +217,11 @@ void run_fit(const FitArgs& a) {
                    t_s.back() / 60.0, t1.iso8601(3), tle.name.empty() ? tle.catalog_number : tle.name,
                    tle.epoch.iso8601(0), age_days));
 
-  const MeasurementModel model(environment, t_s, config.integrator);
-  InitialGuess guess;
+  check_absurd_values(m, a.measurements, range.begin);
+  std::optional<InitialGuess> start;
+  ReconstructOptions reconstruct_options;
   if (!a.initial.empty()) {
+    InitialGuess guess;
     const InitialValues init = read_initial_json(a.initial);
     guess = init.guess;
     if (!inertia_ratios_physical(guess.parameters.lambda, guess.parameters.mu))
@@ -198,9 +237,9 @@ void run_fit(const FitArgs& a) {
       info(fmt::format("  initial state propagated from {} to the first measurement {} ({:.1f} s)\n",
                        init.t1->iso8601(3), t1.iso8601(3), t1.seconds_since(*init.t1)));
     }
+    start = guess;
   } else {
-    GlobalSearchOptions search;
-    search.fit = options;
+    GlobalSearchOptions& search = reconstruct_options.search;
     search.threads = options.threads;
     search.seed = options.seed;
     if (!global_options().quiet) {
@@ -216,9 +255,19 @@ void run_fit(const FitArgs& a) {
         last = stage;
       };
     }
-    guess = global_search(*environment, t_s, m.h_device_nT, measurement_model_factory(environment, config.integrator), search).guess;
   }
-  const FitResult result = fit(model, m.h_device_nT, guess, options);
+  reconstruct_options.fit = options;
+  if (a.search_budget_s) reconstruct_options.search_budget_s = *a.search_budget_s;
+  if (a.search_rounds) reconstruct_options.max_search_rounds = *a.search_rounds;
+  reconstruct_options.screen_outliers = !a.keep_outliers;
+  const Reconstruction rec = reconstruct(environment, t_s, m.h_device_nT, config.integrator, start, reconstruct_options);
+  const FitResult& result = rec.fit;
+  const MeasurementModel& model = *rec.model;
+  std::vector<RejectedRecord> rejected;
+  for (const RejectedSample& r : rec.rejected) {
+    const std::size_t row = range.begin + r.index;
+    rejected.push_back({m.time[r.index], all.line.empty() ? 0 : all.line[row], r.reason});
+  }
 
   // Outputs.
   std::filesystem::create_directories(a.out);
@@ -226,6 +275,20 @@ void run_fit(const FitArgs& a) {
   ReportContext context;
   context.tle = &tle;
   context.extra_warnings = warnings;
+  context.extra["diagnostics"] = diagnostics_to_json(rec.diagnostics, rejected);
+  if (rec.rounds.empty()) {
+    context.extra["search"] = nullptr;
+  } else {
+    nlohmann::json rounds = nlohmann::json::array();
+    for (const SearchRound& sr : rec.rounds)
+      rounds.push_back({{"round", sr.round},
+                        {"seed", sr.seed},
+                        {"schedule", sr.schedule},
+                        {"seconds", sr.seconds},
+                        {"sigma_nT", sr.sigma_nT},
+                        {"verdict", sr.suspect ? "suspect" : "good"}});
+    context.extra["search"] = {{"budget_s", rec.search_budget_s}, {"rounds", rounds}};
+  }
   write_report_json(out("report.json"), result, context);
   const std::vector<MotionRecord> motion = reconstruct_motion(*environment, model, result);
   write_file_atomically(out("motion.csv"), format_motion_csv(motion));
@@ -241,6 +304,7 @@ void run_fit(const FitArgs& a) {
     write_aem(a.aem, aem);
   }
   print_summary(result);
+  print_diagnostics(rec, rejected);
   if (!a.no_plot) {
     std::string message;
     if (render_figures(a.out, &message)) info(fmt::format("  figures: {}/fit.png, fit.pdf, correlation.png\n", a.out));
@@ -250,6 +314,10 @@ void run_fit(const FitArgs& a) {
   if (!result.converged)
     throw FitNotConverged(fmt::format("the fit did not converge ({}); results written with \"converged\": false",
                                       result.termination));
+  if (rec.diagnostics.suspect)
+    throw FitSuspect(fmt::format("SUSPECT fit: a solution was written, but the residuals show it is not the minimum or "
+                                 "the model does not fit the data: {}",
+                                 rec.diagnostics.reason));
 }
 
 void setup_fit(CLI::App& app) {
@@ -267,14 +335,24 @@ void setup_fit(CLI::App& app) {
   cmd->add_option("--threads", a->threads, "Worker threads of the global search")->check(CLI::Range(1, 256));
   cmd->add_option("--seed", a->seed, "Seed of the global search's choices (results are reproducible)");
   cmd->add_option("--robust", a->robust, "Robust loss for outliers: none, huber, cauchy")->check(CLI::IsMember({"none", "huber", "cauchy"}));
-  cmd->add_option("--robust-scale", a->robust_scale_nT, "Scale of the robust loss [nT]");
+  cmd->add_option("--robust-scale", a->robust_scale_nT, "Scale of the robust loss [nT] (default: 3 robust sigma of the plain fit's residuals)");
   cmd->add_option("--aem", a->aem, "Also write the attitude as a CCSDS AEM 2.0 file");
+  cmd->add_option("--search-budget", a->search_budget_s,
+                  "Wall time [s] the global search may spend on further rounds while the fit is suspect "
+                  "(default: ten times the first round, 60-900 s)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--search-rounds", a->search_rounds, "Rounds of the global search at most (default 8)")
+      ->check(CLI::Range(1, 100));
+  cmd->add_flag("--keep-outliers", a->keep_outliers,
+                "Do not exclude gross outliers (zero rows, |h| far from IGRF's) or residuals beyond 6 robust sigma");
   cmd->add_flag("--no-plot", a->no_plot, "Do not draw fit.png / fit.pdf / correlation.png");
   cmd->footer(
       "Examples:\n"
       "  magrec fit --tle sat.tle --measurements session.csv --out result\n"
       "  magrec fit --tle sat.tle --measurements session.csv --initial result/report.json --fix lambda,mu\n"
-      "Exit codes: 0 converged, 1 not converged (results still written), 2 bad input, 3 internal error.");
+      "Exit codes: 0 converged and good, 1 not converged (results still written), 2 bad input, 3 internal error,\n"
+      "  4 suspect: a solution was written, but the residuals show it is not the minimum or the model does not\n"
+      "  fit the data (report.json \"diagnostics\" says why).");
   cmd->callback([a] { run_fit(*a); });
 }
 

@@ -3,8 +3,8 @@
 // Each subcommand lives in its own apps/magrec/cmd_<name>.cpp and registers a setup function with
 // MAGREC_COMMAND; main() calls the setups in `order` to build the CLI11 application. A setup adds
 // one subcommand with its options and a callback that does the work and may throw:
-// InputError -> exit 2, NumericalError and ExternalToolError -> exit 3, FitNotConverged -> exit 1
-// (see main.cpp).
+// InputError -> exit 2, NumericalError and ExternalToolError -> exit 3, FitNotConverged -> exit 1,
+// FitSuspect -> exit 4 (see main.cpp).
 #pragma once
 
 #include <stdexcept>
@@ -20,10 +20,17 @@ using CommandSetup = void (*)(CLI::App& app);
 int register_command(int order, CommandSetup setup);
 
 // Exit codes of the program (documented in docs/cli.md).
-enum ExitCode : int { kExitOk = 0, kExitNotConverged = 1, kExitBadInput = 2, kExitInternal = 3 };
+enum ExitCode : int { kExitOk = 0, kExitNotConverged = 1, kExitBadInput = 2, kExitInternal = 3, kExitSuspect = 4 };
 
 // Thrown by a command that finished its work (outputs written) but whose fit did not converge.
 class FitNotConverged : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Thrown by a command that wrote a solution whose residuals show it is not the minimum or that the
+// model does not fit the data (the "suspect" verdict of fit_diagnostics.hpp).
+class FitSuspect : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };

@@ -58,6 +58,9 @@ int main(int argc, char** argv) {
   } catch (const FitNotConverged& e) {
     fmt::print(stderr, "magrec: {}\n", e.what());
     return kExitNotConverged;
+  } catch (const FitSuspect& e) {
+    fmt::print(stderr, "magrec: {}\n", e.what());
+    return kExitSuspect;
   } catch (const ExternalToolError& e) {
     fmt::print(stderr, "magrec: error: {}\n", e.what());
     return kExitInternal;

@@ -40,21 +40,37 @@ SolveOutcome solve_weighted(const ForwardModel& model, const Eigen::Matrix3Xd& h
   problem_options.manifold_ownership = ceres::TAKE_OWNERSHIP;
   problem_options.cost_function_ownership = ceres::TAKE_OWNERSHIP;
   ceres::Problem problem(problem_options);
+  // With λ and μ both free the solver works in (k3, μ) (projected_residual_cost.hpp): the domain
+  // is a box and the near-axisymmetric valley straight. `xs` holds the solver's coordinates.
+  const bool inertia_k3 = !fixed[kLambda] && !fixed[kMu];
+  Eigen::Matrix<double, kNumScalarBlocks, 1> xs = x;
+  double* lambda = xs.data() + (kLambda - 3);
+  double* mu = xs.data() + (kMu - 3);
+  if (inertia_k3) {
+    *mu = std::min(*mu, 1.0 - 1e-6);
+    *lambda = std::clamp(detail::k3_from_lambda(*lambda, *mu), -1.0 + 1e-6, 1.0);
+  }
   std::vector<double*> blocks;
   blocks.push_back(q.data());
-  for (int b = 0; b < kNumScalarBlocks; ++b) blocks.push_back(x.data() + b);
-  problem.AddResidualBlock(new ProjectedResidualCost(model, h, weights, cache), nullptr, blocks);
+  for (int b = 0; b < kNumScalarBlocks; ++b) blocks.push_back(xs.data() + b);
+  problem.AddResidualBlock(new ProjectedResidualCost(model, h, weights, cache, true, inertia_k3), nullptr, blocks);
   problem.SetManifold(q.data(), new detail::BodyRotationManifold());
   if (fixed[kTheta1]) problem.SetParameterBlockConstant(q.data());
   for (int b = 0; b < kNumScalarBlocks; ++b) {
-    if (fixed[static_cast<std::size_t>(3 + b)]) problem.SetParameterBlockConstant(x.data() + b);
+    if (fixed[static_cast<std::size_t>(3 + b)]) problem.SetParameterBlockConstant(xs.data() + b);
   }
-  double* lambda = x.data() + (kLambda - 3);
-  double* mu = x.data() + (kMu - 3);
-  if (!fixed[kLambda]) problem.SetParameterLowerBound(lambda, 0, 1e-3);
-  if (!fixed[kMu]) {
+  if (inertia_k3) {
+    // The box of the physical domain, less the degenerate edges λ = 0 (k3 = −1) and λ = ∞ (μ = 1).
+    problem.SetParameterLowerBound(lambda, 0, -1.0 + 1e-6);
+    problem.SetParameterUpperBound(lambda, 0, 1.0);
     problem.SetParameterLowerBound(mu, 0, -1.0);
-    problem.SetParameterUpperBound(mu, 0, 1.0);
+    problem.SetParameterUpperBound(mu, 0, 1.0 - 1e-6);
+  } else {
+    if (!fixed[kLambda]) problem.SetParameterLowerBound(lambda, 0, 1e-3);
+    if (!fixed[kMu]) {
+      problem.SetParameterLowerBound(mu, 0, -1.0);
+      problem.SetParameterUpperBound(mu, 0, 1.0);
+    }
   }
 
   ceres::Solver::Options solver_options;
@@ -74,6 +90,8 @@ SolveOutcome solve_weighted(const ForwardModel& model, const Eigen::Matrix3Xd& h
   solver_options.minimizer_progress_to_stdout = options.solver_progress_to_stdout;
   ceres::Solver::Summary summary;
   ceres::Solve(solver_options, &problem, &summary);
+  x = xs;
+  if (inertia_k3) x[kLambda - 3] = detail::lambda_from_k3(xs[kLambda - 3], xs[kMu - 3]);
   SolveOutcome out;
   out.converged = summary.termination_type == ceres::CONVERGENCE;
   out.iterations = summary.num_successful_steps + summary.num_unsuccessful_steps;
@@ -82,6 +100,24 @@ SolveOutcome solve_weighted(const ForwardModel& model, const Eigen::Matrix3Xd& h
     throw NumericalError("fit: the model cannot be evaluated at the initial values (" + summary.message + ")");
   }
   return out;
+}
+
+// The automatic scale of a robust loss: 3 robust σ per component of the residuals of the plain
+// fit, σ = median |r_n| / 1.5382 (the median of a χ with 3 degrees of freedom).
+double automatic_robust_scale(const ForwardModel& model, const Eigen::Matrix3Xd& h,
+                              const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumScalarBlocks, 1>& x) {
+  RotationalState st;
+  ModelParameters pr;
+  to_state(q, x, st, pr);
+  Eigen::Matrix3Xd h_model;
+  model.predict(st, pr, h_model, nullptr);
+  Eigen::Matrix3Xd e = h - h_model;
+  project_out_bias(e, nullptr);
+  std::vector<double> norms(static_cast<std::size_t>(e.cols()));
+  for (std::size_t k = 0; k < norms.size(); ++k) norms[k] = e.col(static_cast<Eigen::Index>(k)).norm();
+  const auto mid = norms.begin() + static_cast<std::ptrdiff_t>(norms.size() / 2);
+  std::nth_element(norms.begin(), mid, norms.end());
+  return std::max(3.0 * *mid / 1.5382, 1e-9);
 }
 
 double robust_weight(RobustLoss loss, double s) {
@@ -107,8 +143,8 @@ void check_inputs(const ForwardModel& model, const Eigen::Matrix3Xd& h, const Fi
                                  3 * n, num_free));
   }
   if (options.max_iterations < 0) throw InputError(InputLocation{"", 0, "max_iterations"}, "must be >= 0");
-  if (options.robust_loss != RobustLoss::kNone && !(options.robust_scale_nT > 0.0)) {
-    throw InputError(InputLocation{"", 0, "robust_scale_nT"}, "a robust loss needs a positive scale in nT");
+  if (options.robust_loss != RobustLoss::kNone && !(options.robust_scale_nT >= 0.0)) {
+    throw InputError(InputLocation{"", 0, "robust_scale_nT"}, "must be >= 0 nT (0: automatic)");
   }
 }
 
@@ -245,7 +281,10 @@ FitResult fit(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT, 
   if (options.max_iterations > 0 && num_free > 0) {
     outcome = solve_weighted(model, h_measured_nT, weights, fixed, options, q, x, cache);
     if (options.robust_loss != RobustLoss::kNone) {
-      const double scale2 = options.robust_scale_nT * options.robust_scale_nT;
+      double scale_nT = options.robust_scale_nT;
+      if (scale_nT == 0.0) scale_nT = automatic_robust_scale(model, h_measured_nT, q, x);
+      result.robust_scale_nT = scale_nT;
+      const double scale2 = scale_nT * scale_nT;
       int total = outcome.iterations;
       bool settled = false;
       for (int pass = 0; pass < options.max_reweightings; ++pass) {

@@ -12,6 +12,8 @@ bool ProjectedResidualCost::Evaluate(double const* const* parameters, double* re
   const Eigen::Vector4d q(parameters[0][0], parameters[0][1], parameters[0][2], parameters[0][3]);
   Eigen::Matrix<double, kNumScalarBlocks, 1> x;
   for (int b = 0; b < kNumScalarBlocks; ++b) x[b] = parameters[1 + b][0];
+  constexpr int kLambdaSlot = kLambda - 3, kMuSlot = kMu - 3;
+  if (inertia_k3_) x[kLambdaSlot] = lambda_from_k3(x[kLambdaSlot], x[kMuSlot]);
   RotationalState state;
   ModelParameters params;
   to_state(q, x, state, params);
@@ -55,6 +57,12 @@ bool ProjectedResidualCost::Evaluate(double const* const* parameters, double* re
   if (jacobians == nullptr) return true;
   project_out_bias_jacobian(jac, &weights_);
   for (Eigen::Index k = 0; k < n; ++k) jac.middleRows(3 * k, 3) *= -sqrt_w_[k];
+  if (inertia_k3_) {
+    // λ = (1 + k3)/(1 − μ): ∂λ/∂k3 = 1/(1 − μ), ∂λ/∂μ at fixed k3 = λ/(1 − μ).
+    const double one_minus_mu = 1.0 - params.mu;
+    jac.col(kMu) += jac.col(kLambda) * (params.lambda / one_minus_mu);
+    jac.col(kLambda) /= one_minus_mu;
+  }
   if (jacobians[0] != nullptr) detail::ambient_from_tangent(jac.leftCols<3>(), q, jacobians[0]);
   for (int b = 0; b < kNumScalarBlocks; ++b) {
     if (jacobians[1 + b] == nullptr) continue;

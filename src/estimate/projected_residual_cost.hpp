@@ -31,6 +31,14 @@ struct EvaluationCache {
   Eigen::MatrixXd jacobian;
 };
 
+// The inertia coordinates of the solver when λ and μ are both free: the λ slot holds
+// k3 = (I1 − I2)/I3 = λ(1 − μ) − 1 and μ = k1 = (I2 − I3)/I1 stays. The physical domain (positive
+// moments, triangle inequalities) is then exactly the box k1, k3 ∈ [−1, 1], and Euler's equations
+// are linear in (k1, k3) apart from the torque terms, which straightens the curved λ–μ valley of
+// near-axisymmetric bodies (fit.hpp). λ = (1 + k3)/(1 − k1).
+inline double k3_from_lambda(double lambda, double mu) { return lambda * (1.0 - mu) - 1.0; }
+inline double lambda_from_k3(double k3, double mu) { return (1.0 + k3) / (1.0 - mu); }
+
 inline void to_state(const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumScalarBlocks, 1>& x,
                      RotationalState& state, ModelParameters& params) {
   Eigen::Matrix<double, kNumFitParameters, 1> full;
@@ -43,14 +51,16 @@ inline void to_state(const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumS
 // Residual r_{3n+i} = √w_n (h − ĥ − Δ_w)_i and its Jacobian, one Ceres residual block of 3N.
 class ProjectedResidualCost final : public ceres::CostFunction {
  public:
+  // `inertia_k3`: the λ block holds k3 (see k3_from_lambda) and the Jacobian is taken in (k3, μ).
   ProjectedResidualCost(const ForwardModel& model, const Eigen::Matrix3Xd& h, const Eigen::VectorXd& weights,
-                        EvaluationCache& cache, bool always_jacobian = true)
+                        EvaluationCache& cache, bool always_jacobian = true, bool inertia_k3 = false)
       : model_(model),
         h_(h),
         weights_(weights),
         sqrt_w_(weights.cwiseSqrt()),
         cache_(cache),
-        always_jacobian_(always_jacobian) {
+        always_jacobian_(always_jacobian),
+        inertia_k3_(inertia_k3) {
     set_num_residuals(static_cast<int>(3 * h.cols()));
     mutable_parameter_block_sizes()->push_back(4);
     for (int b = 0; b < kNumScalarBlocks; ++b) mutable_parameter_block_sizes()->push_back(1);
@@ -65,6 +75,7 @@ class ProjectedResidualCost final : public ceres::CostFunction {
   Eigen::VectorXd sqrt_w_;
   EvaluationCache& cache_;
   bool always_jacobian_;  // compute (and cache) the Jacobian even when Ceres asks for residuals only
+  bool inertia_k3_;
 };
 
 }  // namespace magrec::detail

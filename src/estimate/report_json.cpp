@@ -91,7 +91,38 @@ nlohmann::json report_to_json(const FitResult& r, const ReportContext& context) 
   nlohmann::json warnings = r.warnings;
   for (const auto& w_text : context.extra_warnings) warnings.push_back(w_text);
   j["warnings"] = warnings;
+  for (const auto& [key, value] : context.extra.items()) j[key] = value;
   return j;
+}
+
+nlohmann::json diagnostics_to_json(const FitDiagnostics& d, const std::vector<RejectedRecord>& rejected) {
+  const auto triple = [](const std::array<double, 3>& v) {
+    return nlohmann::json::array({number_or_null(v[0]), number_or_null(v[1]), number_or_null(v[2])});
+  };
+  nlohmann::json list = nlohmann::json::array();
+  for (const RejectedRecord& r : rejected) {
+    list.push_back({{"time", r.time.iso8601(3)},
+                    {"line", r.line > 0 ? nlohmann::json(r.line) : nlohmann::json(nullptr)},
+                    {"reason", r.reason}});
+  }
+  return {{"residual_rms_nT", triple(d.residual_rms_nT)},
+          {"lag1_autocorrelation", triple(d.lag1_autocorrelation)},
+          {"whiteness",
+           {{"test", "Ljung-Box"},
+            {"lags", d.whiteness_lags},
+            {"statistic", number_or_null(d.whiteness_statistic)},
+            {"p_value", number_or_null(d.whiteness_p_value)}}},
+          {"noise_nT",
+           {{"value", number_or_null(d.noise.value_nT)},
+            {"per_axis", triple(d.noise.per_axis_nT)},
+            {"resolved", d.noise.resolved},
+            {"method", d.noise.method}}},
+          {"sigma_ratio", number_or_null(d.sigma_ratio)},
+          {"samples_rejected", d.samples_rejected},
+          {"samples_downweighted", d.samples_downweighted},
+          {"rejected", list},
+          {"verdict", d.suspect ? "suspect" : "good"},
+          {"reason", d.reason}};
 }
 
 void write_report_json(const std::string& path, const FitResult& result, const ReportContext& context) {

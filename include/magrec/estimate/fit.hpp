@@ -40,7 +40,7 @@ struct FitOptions {
   int threads = 2;           // worker threads of the global search (a local fit uses one)
   std::uint64_t seed = 1;    // global search: seeds its deterministic choices
   RobustLoss robust_loss = RobustLoss::kNone;
-  double robust_scale_nT = 0.0;            // > 0 when robust_loss != kNone
+  double robust_scale_nT = 0.0;            // scale of the robust loss; 0: automatic (3 robust σ of the plain fit)
   int max_reweightings = 30;               // robust loss: IRLS passes at most
   double function_tolerance = 1e-10;       // Ceres: relative decrease of Φ
   double parameter_tolerance = 1e-10;      // Ceres: relative step size
@@ -83,6 +83,7 @@ struct FitResult {
   Eigen::Matrix3Xd h_model_nT;   // ĥ = A h° at every time (no bias), D
   Eigen::Matrix3Xd residual_nT;  // h − ĥ − Δ
   Eigen::VectorXd weights;       // robust-loss weights per time (all 1 without)
+  double robust_scale_nT = 0.0;  // the robust loss's scale in force (0 without a robust loss)
 };
 
 // Fits from `initial`. `h_measured_nT` is 3 x N for the model's N times. Throws InputError for

@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "magrec/estimate/fit.hpp"
+#include "magrec/estimate/fit_diagnostics.hpp"
 #include "magrec/orbit/tle.hpp"
 
 namespace magrec {
@@ -30,7 +31,19 @@ namespace magrec {
 struct ReportContext {
   const Tle* tle = nullptr;                 // the set used; written as "tle": {...} (null if absent)
   std::vector<std::string> extra_warnings;  // e.g. the TLE age warning, appended to the fit's
+  nlohmann::json extra = nlohmann::json::object();  // further top-level blocks ("diagnostics", "search", ...)
 };
+
+// A sample excluded from the fit, as the report lists it.
+struct RejectedRecord {
+  UtcInstant time;
+  int line = 0;  // in the measurements file (0: unknown)
+  std::string reason;
+};
+// The report's "diagnostics" block (schema in docs/cli.md): per-axis residual RMS and lag-1
+// autocorrelation, the Ljung-Box whiteness test, the model-free noise estimate, σ_fit/σ_noise, the
+// samples rejected (listed) and down-weighted, the verdict and its reason.
+nlohmann::json diagnostics_to_json(const FitDiagnostics& d, const std::vector<RejectedRecord>& rejected);
 
 nlohmann::json report_to_json(const FitResult& result, const ReportContext& context = {});
 // Writes report_to_json() with 1-space indentation; throws InputError if the file cannot be written.

@@ -1,0 +1,83 @@
+// reconstruct(): the whole estimation of one session, as the CLI and other programs run it
+// (issue 13): gross outliers screened out, the global search (or a given start), the local fit,
+// residual outliers rejected and refitted, the diagnostics and verdict of fit_diagnostics.hpp,
+// and, while the verdict is "suspect", an escalating search (other seeds, more rate and attitude
+// candidates, other window schedules, restarts from every finalist) within a time budget.
+//
+// The best solution is the one with a "good" verdict, else the lowest σ. Every round's seed and
+// schedule is recorded, so that a result can be reproduced with `max_search_rounds`; the budget
+// only decides how many rounds are tried while the verdict stays suspect.
+//
+// Units: s since the environment's t1, nT (device frame D).
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "magrec/dynamics/measurement_model.hpp"
+#include "magrec/environment/environment.hpp"
+#include "magrec/estimate/fit.hpp"
+#include "magrec/estimate/fit_diagnostics.hpp"
+#include "magrec/estimate/global_search.hpp"
+
+namespace magrec {
+
+struct ReconstructOptions {
+  FitOptions fit;              // of the final fit; its `fixed` set also constrains the search
+  GlobalSearchOptions search;  // round 0 of the search (its `fit` member is replaced by `fit`)
+  double search_budget_s = 0.0;  // wall time for the escalation; 0: automatic (budget_for())
+  int max_search_rounds = 8;     // rounds of the search at most (round 0 included)
+  bool screen_outliers = true;   // gross outliers before, residual outliers after the fit
+  double residual_outlier_sigma = 6.0;  // |r_n| beyond this many robust σ (χ, 3 d.o.f.) is rejected
+  DiagnosticsPolicy policy;
+};
+
+// The automatic budget for a session whose first search round took `first_round_s`: ten such
+// rounds, at least 60 s, at most 15 min.
+double search_budget_for(double first_round_s);
+
+struct RejectedSample {
+  std::size_t index = 0;  // into the input samples
+  std::string reason;
+};
+
+struct SearchRound {
+  int round = 0;
+  std::uint64_t seed = 0;
+  std::string schedule;  // what was changed from round 0
+  double seconds = 0.0;  // wall time of the round (search + fits)
+  double sigma_nT = 0.0;
+  bool suspect = true;
+};
+
+struct Reconstruction {
+  FitResult fit;
+  FitDiagnostics diagnostics;
+  std::vector<std::size_t> used;          // input indices of the samples of the fit, increasing
+  std::vector<RejectedSample> rejected;   // input indices excluded, with the reason
+  std::vector<SearchRound> rounds;        // empty when started from a given guess
+  double search_budget_s = 0.0;           // the budget in force (0 without a search)
+  std::unique_ptr<MeasurementModel> model;  // on the times of `used`
+};
+
+// The gross outliers of a session, before any fit: rows that are exactly (0, 0, 0), and samples
+// whose magnitude departs from the robust centre of |h| − |B_IGRF| by more than
+// max(10 robust σ, 20 % of the median |B_IGRF|). `field_magnitude_nT` is |B_IGRF| per sample.
+std::vector<RejectedSample> screen_gross_outliers(const Eigen::Matrix3Xd& h_nT, const Eigen::VectorXd& field_magnitude_nT);
+
+// Residual outliers: |r_n| above `k` robust σ (σ = median |r_n| / 1.5382, the median of a χ with 3
+// degrees of freedom). Empty when more than `max_fraction` of the samples would be rejected
+// (then the fit, not the data, is wrong).
+std::vector<std::size_t> residual_outliers(const Eigen::Matrix3Xd& residual_nT, double k, double max_fraction);
+
+// Throws InputError if `initial` is given but unusable; NumericalError if nothing can be evaluated.
+Reconstruction reconstruct(std::shared_ptr<const Environment> environment, const std::vector<double>& times_s,
+                           const Eigen::Matrix3Xd& h_measured_nT, const IntegratorOptions& integrator,
+                           const std::optional<InitialGuess>& initial, const ReconstructOptions& options);
+
+}  // namespace magrec

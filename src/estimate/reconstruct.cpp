@@ -1,0 +1,252 @@
+// The estimation pipeline of one session: outlier screening, global search with escalation,
+// local fit, residual rejection, diagnostics (reconstruct.hpp). Units: s, nT.
+#include "magrec/estimate/reconstruct.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "magrec/core/error.hpp"
+
+namespace magrec {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+double median_of(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+// One fit from `guess` on the samples `used`, with residual outliers rejected and refitted.
+struct Attempt {
+  FitResult fit;
+  FitDiagnostics diagnostics;
+  std::vector<std::size_t> used;
+  std::vector<RejectedSample> rejected;  // by the residual screen
+  std::unique_ptr<MeasurementModel> model;
+};
+
+bool better(const Attempt& a, const Attempt& b) {
+  if (a.diagnostics.suspect != b.diagnostics.suspect) return !a.diagnostics.suspect;
+  return a.fit.sigma_nT < b.fit.sigma_nT;
+}
+
+struct Subset {
+  std::vector<double> t;
+  Eigen::Matrix3Xd h;
+};
+
+Subset subset(const std::vector<double>& t, const Eigen::Matrix3Xd& h, const std::vector<std::size_t>& used) {
+  Subset s;
+  s.t.reserve(used.size());
+  s.h.resize(3, static_cast<Eigen::Index>(used.size()));
+  for (std::size_t k = 0; k < used.size(); ++k) {
+    s.t.push_back(t[used[k]]);
+    s.h.col(static_cast<Eigen::Index>(k)) = h.col(static_cast<Eigen::Index>(used[k]));
+  }
+  return s;
+}
+
+Attempt fit_and_screen(const std::shared_ptr<const Environment>& environment, const std::vector<double>& t,
+                       const Eigen::Matrix3Xd& h, const IntegratorOptions& integrator, InitialGuess guess,
+                       std::vector<std::size_t> used, std::size_t gross_rejected, const ReconstructOptions& options) {
+  Attempt a;
+  constexpr int kMaxPasses = 4;
+  for (int pass = 0;; ++pass) {
+    Subset s = subset(t, h, used);
+    a.model = std::make_unique<MeasurementModel>(environment, s.t, integrator);
+    a.fit = fit(*a.model, s.h, guess, options.fit);
+    if (!options.screen_outliers || pass + 1 == kMaxPasses) {
+      a.used = used;
+      a.diagnostics = diagnose_fit(s.t, s.h, a.fit, static_cast<int>(gross_rejected + a.rejected.size()), options.policy);
+      return a;
+    }
+    const std::vector<std::size_t> out = residual_outliers(a.fit.residual_nT, options.residual_outlier_sigma,
+                                                           options.policy.max_rejected_fraction);
+    if (out.empty()) {
+      a.used = used;
+      a.diagnostics = diagnose_fit(s.t, s.h, a.fit, static_cast<int>(gross_rejected + a.rejected.size()), options.policy);
+      return a;
+    }
+    std::vector<double> norms(static_cast<std::size_t>(a.fit.residual_nT.cols()));
+    for (std::size_t k = 0; k < norms.size(); ++k) norms[k] = a.fit.residual_nT.col(static_cast<Eigen::Index>(k)).norm();
+    const double robust_sigma = median_of(norms) / 1.5382;
+    std::vector<bool> drop(used.size(), false);
+    for (std::size_t k : out) {
+      drop[k] = true;
+      a.rejected.push_back({used[k], fmt::format("residual |r| = {:.0f} nT, {:.1f} robust sigma ({:.0f} nT) of the fit",
+                                                 norms[k], norms[k] / robust_sigma, robust_sigma)});
+    }
+    std::vector<std::size_t> kept;
+    for (std::size_t k = 0; k < used.size(); ++k)
+      if (!drop[k]) kept.push_back(used[k]);
+    used = std::move(kept);
+    guess.state = a.fit.initial_state;
+    guess.parameters = a.fit.parameters;
+  }
+}
+
+// The search options of escalation round `round` (0: as given) and a description of them.
+GlobalSearchOptions schedule_of(const GlobalSearchOptions& base, int round, std::string& text) {
+  GlobalSearchOptions s = base;
+  if (round == 0) {
+    text = "as configured";
+    return s;
+  }
+  s.seed = base.seed + static_cast<std::uint64_t>(round);
+  const int more = 1 + (round - 1) / 3;  // grows every third round
+  s.rate_peaks = base.rate_peaks + 2 * more;
+  s.directions = base.directions * (1 + more);
+  s.kinematic_keep = base.kinematic_keep * (1 + more);
+  s.dynamic_keep = base.dynamic_keep + 2 * more;
+  static constexpr double kTurns[] = {1.0, 0.5, 2.0};
+  s.first_window_turns = base.first_window_turns * kTurns[(round - 1) % 3];
+  s.window_growth = (round - 1) % 3 == 0 ? base.window_growth : 1.5;
+  text = fmt::format("seed {}, {} rate peaks, {} directions, keep {}/{}, first window {:.2g} turns, growth x{:.2g}",
+                     s.seed, s.rate_peaks, s.directions, s.kinematic_keep, s.dynamic_keep, s.first_window_turns,
+                     s.window_growth);
+  return s;
+}
+
+}  // namespace
+
+double search_budget_for(double first_round_s) { return std::clamp(10.0 * first_round_s, 60.0, 900.0); }
+
+std::vector<RejectedSample> screen_gross_outliers(const Eigen::Matrix3Xd& h_nT, const Eigen::VectorXd& field_magnitude_nT) {
+  std::vector<RejectedSample> out;
+  const Eigen::Index n = h_nT.cols();
+  std::vector<double> excess;
+  excess.reserve(static_cast<std::size_t>(n));
+  for (Eigen::Index k = 0; k < n; ++k) excess.push_back(h_nT.col(k).norm() - field_magnitude_nT[k]);
+  const double centre = median_of(excess);
+  std::vector<double> deviation(excess.size());
+  for (std::size_t k = 0; k < excess.size(); ++k) deviation[k] = std::abs(excess[k] - centre);
+  const double robust_sigma = 1.482602218505602 * median_of(deviation);
+  const double field = median_of(std::vector<double>(field_magnitude_nT.data(), field_magnitude_nT.data() + n));
+  const double limit = std::max(10.0 * robust_sigma, 0.2 * field);
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const auto i = static_cast<std::size_t>(k);
+    if ((h_nT.col(k).array() == 0.0).all()) {
+      out.push_back({i, "all three components exactly 0 (a telemetry fill value)"});
+    } else if (deviation[i] > limit) {
+      out.push_back({i, fmt::format("|h| = {:.0f} nT departs by {:.0f} nT from the session's |h| - |B_IGRF| "
+                                    "(median {:.0f} nT, limit {:.0f} nT)",
+                                    h_nT.col(k).norm(), excess[i] - centre, centre, limit)});
+    }
+  }
+  return out;
+}
+
+std::vector<std::size_t> residual_outliers(const Eigen::Matrix3Xd& residual_nT, double k, double max_fraction) {
+  const Eigen::Index n = residual_nT.cols();
+  std::vector<double> norms(static_cast<std::size_t>(n));
+  for (Eigen::Index j = 0; j < n; ++j) norms[static_cast<std::size_t>(j)] = residual_nT.col(j).norm();
+  const double robust_sigma = median_of(norms) / 1.5382;
+  std::vector<std::size_t> out;
+  if (!(robust_sigma > 0.0)) return out;
+  for (std::size_t j = 0; j < norms.size(); ++j)
+    if (norms[j] > k * robust_sigma) out.push_back(j);
+  if (static_cast<double>(out.size()) > max_fraction * static_cast<double>(n)) out.clear();
+  return out;
+}
+
+Reconstruction reconstruct(std::shared_ptr<const Environment> environment, const std::vector<double>& times_s,
+                           const Eigen::Matrix3Xd& h_measured_nT, const IntegratorOptions& integrator,
+                           const std::optional<InitialGuess>& initial, const ReconstructOptions& options) {
+  const std::size_t n = times_s.size();
+  if (h_measured_nT.cols() != static_cast<Eigen::Index>(n))
+    throw InputError(fmt::format("reconstruct: {} measurement columns for {} times", h_measured_nT.cols(), n));
+  if (!h_measured_nT.allFinite()) throw InputError("reconstruct: the measurements contain a non-finite value");
+  if (options.max_search_rounds < 1) throw InputError(InputLocation{"", 0, "max_search_rounds"}, "must be >= 1");
+  if (options.search_budget_s < 0.0) throw InputError(InputLocation{"", 0, "search budget"}, "must be >= 0 s");
+
+  Reconstruction out;
+  std::vector<bool> gross(n, false);
+  if (options.screen_outliers) {
+    Eigen::VectorXd field(static_cast<Eigen::Index>(n));
+    for (std::size_t k = 0; k < n; ++k) {
+      Eigen::Vector3d r, b;
+      environment->evaluate(times_s[k], r, b);
+      field[static_cast<Eigen::Index>(k)] = b.norm();
+    }
+    out.rejected = screen_gross_outliers(h_measured_nT, field);
+    for (const RejectedSample& r : out.rejected) gross[r.index] = true;
+  }
+  std::vector<std::size_t> used;
+  for (std::size_t k = 0; k < n; ++k)
+    if (!gross[k]) used.push_back(k);
+  const std::size_t gross_count = out.rejected.size();
+  if (used.size() < 10 && !initial)
+    throw InputError(fmt::format("{} of {} samples are left after the outlier screening: too few for a search",
+                                 used.size(), n));
+
+  std::optional<Attempt> best;
+  auto consider = [&](Attempt a) {
+    if (!best || better(a, *best)) best = std::move(a);
+  };
+  if (initial) {
+    consider(fit_and_screen(environment, times_s, h_measured_nT, integrator, *initial, used, gross_count, options));
+  } else {
+    const Subset s = subset(times_s, h_measured_nT, used);
+    const ForwardModelFactory factory = measurement_model_factory(environment, integrator);
+    const auto start = Clock::now();
+    double budget = options.search_budget_s;
+    double last_round_s = 0.0;
+    for (int round = 0; round < options.max_search_rounds; ++round) {
+      if (round > 0) {
+        if (budget == 0.0) budget = search_budget_for(out.rounds.front().seconds);
+        // A round is started only when it can end within the budget (rounds grow: ×1.5 margin).
+        if (seconds_since(start) + 1.5 * last_round_s > budget) break;
+      }
+      const auto round_start = Clock::now();
+      SearchRound record;
+      record.round = round;
+      GlobalSearchOptions search = schedule_of(options.search, round, record.schedule);
+      record.seed = search.seed;
+      search.fit = options.fit;
+      if (options.search.progress && round > 0) {
+        search.progress = [&, round](const std::string& stage, double fraction) {
+          options.search.progress(fmt::format("round {}: {}", round + 1, stage), fraction);
+        };
+      }
+      const GlobalSearchResult found = global_search(*environment, s.t, s.h, factory, search);
+      std::optional<Attempt> round_best;
+      // The search's best, then (while the verdict is suspect) restarts from its other finalists.
+      std::vector<InitialGuess> starts{found.guess};
+      for (std::size_t f = 1; f < found.finalists.size() && f < 4; ++f) starts.push_back(found.finalists[f].guess);
+      for (std::size_t k = 0; k < starts.size(); ++k) {
+        if (k > 0 && round_best && !round_best->diagnostics.suspect) break;
+        Attempt a = fit_and_screen(environment, times_s, h_measured_nT, integrator, starts[k], used, gross_count, options);
+        if (!round_best || better(a, *round_best)) round_best = std::move(a);
+      }
+      last_round_s = seconds_since(round_start);
+      record.seconds = last_round_s;
+      record.sigma_nT = round_best->fit.sigma_nT;
+      record.suspect = round_best->diagnostics.suspect;
+      out.rounds.push_back(record);
+      consider(std::move(*round_best));
+      if (!best->diagnostics.suspect) break;
+    }
+    out.search_budget_s = budget == 0.0 ? search_budget_for(out.rounds.front().seconds) : budget;
+  }
+  out.fit = std::move(best->fit);
+  out.diagnostics = std::move(best->diagnostics);
+  out.used = std::move(best->used);
+  out.model = std::move(best->model);
+  for (RejectedSample& r : best->rejected) out.rejected.push_back(std::move(r));
+  std::sort(out.rejected.begin(), out.rejected.end(),
+            [](const RejectedSample& a, const RejectedSample& b) { return a.index < b.index; });
+  return out;
+}
+
+}  // namespace magrec
