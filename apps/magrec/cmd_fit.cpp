@@ -284,10 +284,14 @@ void run_fit(const FitArgs& a) {
       rounds.push_back({{"round", sr.round},
                         {"seed", sr.seed},
                         {"schedule", sr.schedule},
-                        {"seconds", sr.seconds},
                         {"sigma_nT", sr.sigma_nT},
                         {"verdict", sr.suspect ? "suspect" : "good"}});
-    context.extra["search"] = {{"budget_s", rec.search_budget_s}, {"rounds", rounds}};
+    // No wall times here: the report is byte-identical whatever the machine and the threads. The
+    // budget only decides how many rounds run while the verdict stays suspect; the rounds say
+    // which ran (`--search-rounds` repeats them).
+    context.extra["search"] = {
+        {"budget_s", a.search_budget_s ? nlohmann::json(*a.search_budget_s) : nlohmann::json("automatic")},
+        {"rounds", rounds}};
   }
   write_report_json(out("report.json"), result, context);
   const std::vector<MotionRecord> motion = reconstruct_motion(*environment, model, result);

@@ -68,7 +68,9 @@ double sigma_from_differences(const Eigen::VectorXd& x, const std::vector<std::p
     }
     diffs.insert(diffs.end(), work.begin(), work.end() - d);
   }
-  if (diffs.size() < 8) return kNaN;
+  // High orders need long even runs: with randomly thinned sampling they may hold few values,
+  // whose MAD would scatter by tens of %.
+  if (diffs.size() < 50) return kNaN;
   const double centre = median_in_place(diffs);
   for (double& v : diffs) v = std::abs(v - centre);
   return kMadToSigma * median_in_place(diffs) / std::sqrt(binomial(2 * d, d));

@@ -122,7 +122,9 @@ TEST(LinearFit, BiasEliminationEqualsExplicitBiasLeastSquares) {
   Eigen::Matrix3Xd raw = h - r.h_model_nT;
   const Eigen::Vector3d mean = raw.rowwise().mean();
   const double seed_phi = raw.squaredNorm() - 150.0 * mean.squaredNorm();
-  EXPECT_NEAR(r.phi_nT2, seed_phi, 1e-9 * seed_phi);
+  // The literal form cancels Σ r² ~ N |Δ|² (here ~1e13 nT²) down to Φ ~ 1e6 nT²: its own rounding is
+  // ~1e-16 Σ r² per operation, so allow a few hundred of those as well as 1e-9 Φ.
+  EXPECT_NEAR(r.phi_nT2, seed_phi, std::max(1e-9 * seed_phi, 1e-13 * raw.squaredNorm()));
 }
 
 TEST(LinearFit, FixedParametersReduceTheDegreesOfFreedom) {
