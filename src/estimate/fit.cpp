@@ -42,7 +42,7 @@ SolveOutcome solve_weighted(const ForwardModel& model, const Eigen::Matrix3Xd& h
   ceres::Problem problem(problem_options);
   // With λ and μ both free the solver works in (k3, μ) (projected_residual_cost.hpp): the domain
   // is a box and the near-axisymmetric valley straight. `xs` holds the solver's coordinates.
-  const bool inertia_k3 = !fixed[kLambda] && !fixed[kMu];
+  const bool inertia_k3 = options.inertia_in_k1_k3 && !fixed[kLambda] && !fixed[kMu];
   Eigen::Matrix<double, kNumScalarBlocks, 1> xs = x;
   double* lambda = xs.data() + (kLambda - 3);
   double* mu = xs.data() + (kMu - 3);

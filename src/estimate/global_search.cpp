@@ -488,6 +488,10 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
     stage_options.max_iterations = options.max_iterations_per_stage;
     stage_options.compute_covariance = false;
     stage_options.robust_loss = RobustLoss::kNone;
+    // The continuation was tuned with the solver in (λ, μ); the (k1, k3) coordinates straighten
+    // the final fit's valley but change which basin short windows fall into (measured: the
+    // recovery case sso_0p013dps_torqued is lost with them), so the stages keep (λ, μ).
+    stage_options.inertia_in_k1_k3 = false;
     std::size_t fits = 0;
     for (const Candidate& c : candidates) fits += c.finished ? 0 : 1;
     detail::parallel_for(static_cast<int>(candidates.size()), threads, [&](int i) {

@@ -48,6 +48,9 @@ struct FitOptions {
   double rank_tolerance = 1e-9;            // covariance: relative singular value taken as zero
   double correlation_warning = 0.99;       // |correlation| above this gives a warning
   bool compute_covariance = true;          // false: skip the statistics (global search internals)
+  // With λ and μ both free, solve in k1 = μ, k3 = λ(1 − μ) − 1 (a box domain, a straight valley for
+  // near-axisymmetric bodies; docs/estimation.md §2); false: in (λ, μ).
+  bool inertia_in_k1_k3 = true;
   bool solver_progress_to_stdout = false;  // Ceres' per-iteration table (debugging)
 };
 
