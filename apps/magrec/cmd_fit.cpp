@@ -100,13 +100,14 @@ RotationalState propagate_initial_state(const UtcInstant& from, const UtcInstant
 
 // A value no magnetometer reads (> 1e8 nT = 0.1 T) is a corrupted row, not an outlier to
 // down-weight: refuse the file, naming the line.
-void check_absurd_values(const MeasurementSeries& m, const std::string& file, std::size_t first_row) {
+void check_absurd_values(const MeasurementSeries& m, const std::vector<int>& lines, const std::string& file,
+                         std::size_t first_row) {
   constexpr double kAbsurd_nT = 1e8;
   for (Eigen::Index k = 0; k < m.h_device_nT.cols(); ++k) {
     const double peak = m.h_device_nT.col(k).cwiseAbs().maxCoeff();
     if (peak > kAbsurd_nT) {
       const std::size_t row = first_row + static_cast<std::size_t>(k);
-      throw InputError(InputLocation{file, m.line.empty() ? 0 : m.line[row], "h1,h2,h3"},
+      throw InputError(InputLocation{file, lines.empty() ? 0 : lines[row], "h1,h2,h3"},
                        fmt::format("a component of {:.4g} nT is beyond any magnetometer's range (|h| > {:.0e} nT): "
                                    "a corrupted row; remove it or fix its value",
                                    peak, kAbsurd_nT));
@@ -217,7 +218,7 @@ void run_fit(const FitArgs& a) {
                    t_s.back() / 60.0, t1.iso8601(3), tle.name.empty() ? tle.catalog_number : tle.name,
                    tle.epoch.iso8601(0), age_days));
 
-  check_absurd_values(m, a.measurements, range.begin);
+  check_absurd_values(m, all.line, a.measurements, range.begin);
   std::optional<InitialGuess> start;
   ReconstructOptions reconstruct_options;
   if (!a.initial.empty()) {
