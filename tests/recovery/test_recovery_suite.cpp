@@ -17,6 +17,7 @@
 #include "common/angles.hpp"
 #include "magrec/environment/session_environment.hpp"
 #include "magrec/estimate/global_search.hpp"
+#include "magrec/estimate/reconstruct.hpp"
 #include "magrec/orbit/tle.hpp"
 #include "magrec/simulate/session_case.hpp"
 #include "magrec/simulate/simulate_session.hpp"
@@ -43,7 +44,7 @@ struct RecoveryCase {
   int gaps;
   double lambda, mu;
   // Non-null: the global search is known to miss the global minimum here (reported in the issue
-  // and docs/estimation.md); the case is skipped with this reason instead of hidden.
+  // and docs/estimation.md); the case is run through reconstruct() and must be found or flagged.
   const char* known_failure = nullptr;
   // Non-null: the whole case as CASE.toml text (a session of scripts/sweep-recovery.py, with its
   // own truth, misalignment, p, bias and seed); the fields above then only describe it.
@@ -198,8 +199,7 @@ TEST_P(Recovery, GlobalSearchFindsTheMinimumAndTruthIsWithinFourSigma) {
   const RecoveryCase& rc = GetParam();
   // MAGREC_RUN_KNOWN_FAILURES=1 runs the known failures too (when working on the search).
   const char* run_all = std::getenv("MAGREC_RUN_KNOWN_FAILURES");
-  if (rc.known_failure != nullptr && (run_all == nullptr || std::string(run_all) != "1"))
-    GTEST_SKIP() << rc.name << ": " << rc.known_failure;
+  const bool known_failure = rc.known_failure != nullptr && (run_all == nullptr || std::string(run_all) != "1");
   // The seed is the case's position in kCases (GetParam() is a copy, so find it by name).
   unsigned long long index = 0;
   while (std::string(kCases[index].name) != rc.name) ++index;
@@ -216,6 +216,22 @@ TEST_P(Recovery, GlobalSearchFindsTheMinimumAndTruthIsWithinFourSigma) {
   const FitResult from_truth = fit(model, s.h_device_nT, truth, options);
   ASSERT_TRUE(from_truth.converged) << from_truth.termination;
 
+  if (known_failure) {
+    // The plain search misses it; the pipeline must then not call its answer a success: found,
+    // or flagged suspect (issue 13). One round here: three (measured: 36 s of CPU in Release, too
+    // much for the sanitized suite) do not find it either (σ 22 810 nT, flagged).
+    ReconstructOptions ro;
+    ro.fit = options;
+    ro.search.threads = 1;
+    ro.max_search_rounds = 1;
+    const Reconstruction rec = reconstruct(env, times, s.h_device_nT, {}, std::nullopt, ro);
+    const bool found = rec.fit.phi_nT2 <= from_truth.phi_nT2 * 1.001;
+    std::printf("%s (%s): %zu rounds, sigma %.2f nT (truth start %.2f), verdict %s: %s\n", rc.name, rc.known_failure,
+                rec.rounds.size(), rec.fit.sigma_nT, from_truth.sigma_nT, rec.diagnostics.suspect ? "suspect" : "good",
+                rec.diagnostics.reason.c_str());
+    EXPECT_TRUE(found || rec.diagnostics.suspect) << "a silent miss: a wrong answer with a good verdict";
+    return;
+  }
   GlobalSearchOptions search;
   search.fit = options;
   search.threads = 1;
