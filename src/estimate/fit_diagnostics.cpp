@@ -170,6 +170,13 @@ FitDiagnostics diagnose_fit(const std::vector<double>& times_s, const Eigen::Mat
   const double max_lag1 = *std::max_element(d.lag1_autocorrelation.begin(), d.lag1_autocorrelation.end());
   std::vector<std::string> problems;
   if (!fit.converged) problems.push_back("the fit did not converge");
+  if (!std::isfinite(d.noise.value_nT)) {
+    // Fewer than ~60 evenly sampled values: nothing independent of the model to check it against,
+    // and with so few data neighbouring minima are close in Φ.
+    problems.push_back(fmt::format("the noise cannot be measured from so few evenly sampled data (N = {}), so "
+                                   "nothing independent of the model confirms the fit",
+                                   n));
+  }
   const bool ratio_high = std::isfinite(d.sigma_ratio) && d.sigma_ratio > policy.max_sigma_ratio;
   if (ratio_high) {
     problems.push_back(fmt::format("the residuals are {:.2f} times the noise measured from the data themselves "

@@ -140,6 +140,22 @@ TEST(FitDiagnostics, TooManyRejectedSamplesOrNoConvergenceAreSuspect) {
   EXPECT_TRUE(diagnose_fit(t, data, r).suspect);
 }
 
+TEST(FitDiagnostics, TooFewDataToMeasureTheNoiseAreSuspect) {
+  // 16 samples (the sweep's data-starved session): white residuals prove nothing then.
+  const std::vector<double> t = even_times(16, 46.0);
+  const Eigen::Matrix3Xd data = rotating_field(t, 0.001, 200.0, 15);
+  std::mt19937_64 rng(16);
+  std::normal_distribution<double> g(0.0, 200.0);
+  Eigen::Matrix3Xd e(3, 16);
+  for (Eigen::Index k = 0; k < e.cols(); ++k) e.col(k) = Eigen::Vector3d(g(rng), g(rng), g(rng));
+  FitResult r = result_with_residuals(e);
+  r.sigma_nT = 200.0;
+  const FitDiagnostics d = diagnose_fit(t, data, r);
+  EXPECT_FALSE(std::isfinite(d.noise.value_nT));
+  EXPECT_TRUE(d.suspect);
+  EXPECT_NE(d.reason.find("cannot be measured"), std::string::npos) << d.reason;
+}
+
 TEST(FitDiagnostics, LjungBoxPValueFollowsTheChiSquareTable) {
   // Q is n(n+2) Σ ρ_k²/(n−k) over 20 lags and 3 axes: χ²(60). The tabulated 95 % point of χ²(60)
   // is 79.082; build residuals whose only correlation is a planted lag-1 term and compare the

@@ -15,7 +15,8 @@
 // A wrong minimum leaves the signal's structure in the residuals: σ_fit far above the noise and
 // lag-1 autocorrelation near 1. The verdict is "suspect" when σ_fit / σ_noise exceeds
 // `max_sigma_ratio`, when the residuals are strongly correlated (lag-1 > `max_lag1`), when too
-// many samples had to be rejected, or when the fit did not converge.
+// many samples had to be rejected, when the fit did not converge, or when the data are too few
+// for the noise to be measured (nothing then confirms the fit).
 //
 // Units: nT (device frame D), s since t1.
 #pragma once
