@@ -177,6 +177,19 @@ FitDiagnostics diagnose_fit(const std::vector<double>& times_s, const Eigen::Mat
                                    "nothing independent of the model confirms the fit",
                                    n));
   }
+  if (fit.free[kLambda] || fit.free[kMu]) {
+    // On an edge of the physical domain (a rod or a flat plate) the minimum is a constrained one:
+    // the formal σ's, of every parameter correlated with λ, μ, do not hold there.
+    const double mu = fit.parameters.mu, k3 = fit.parameters.lambda * (1.0 - mu) - 1.0;
+    constexpr double kEdge = 1e-4;
+    if (std::abs(mu) > 1.0 - kEdge || std::abs(k3) > 1.0 - kEdge) {
+      problems.push_back(fmt::format("the inertia ratios ran to the edge of the physical domain (lambda {:.4g}, mu "
+                                     "{:.4g}: a moment equals the sum of the other two), where the formal sigmas do "
+                                     "not hold; the data do not determine the inertia: fix lambda, mu (e.g. from a "
+                                     "CAD model) or give a longer session",
+                                     fit.parameters.lambda, mu));
+    }
+  }
   const bool ratio_high = std::isfinite(d.sigma_ratio) && d.sigma_ratio > policy.max_sigma_ratio;
   if (ratio_high) {
     problems.push_back(fmt::format("the residuals are {:.2f} times the noise measured from the data themselves "

@@ -156,6 +156,30 @@ TEST(FitDiagnostics, TooFewDataToMeasureTheNoiseAreSuspect) {
   EXPECT_NE(d.reason.find("cannot be measured"), std::string::npos) << d.reason;
 }
 
+TEST(FitDiagnostics, InertiaOnTheEdgeOfThePhysicalDomainIsSuspect) {
+  const std::vector<double> t = even_times(400, 1.0);
+  const Eigen::Matrix3Xd data = rotating_field(t, 0.05, 100.0, 17);
+  std::mt19937_64 rng(18);
+  std::normal_distribution<double> g(0.0, 100.0);
+  Eigen::Matrix3Xd e(3, 400);
+  for (Eigen::Index k = 0; k < e.cols(); ++k) e.col(k) = Eigen::Vector3d(g(rng), g(rng), g(rng));
+  FitResult r = result_with_residuals(e);
+  r.free[kLambda] = r.free[kMu] = true;
+  r.parameters.lambda = 0.38;
+  r.parameters.mu = 1.0 - 1e-6;  // the sweep's session s015: mu at its bound, alpha 5 sigma off
+  const FitDiagnostics d = diagnose_fit(t, data, r);
+  EXPECT_TRUE(d.suspect);
+  EXPECT_NE(d.reason.find("edge of the physical domain"), std::string::npos) << d.reason;
+  r.parameters.mu = 0.5;
+  r.parameters.lambda = 4.0 - 1e-6;  // k3 = lambda (1 - mu) - 1 = 1: I1 = I2 + I3
+  EXPECT_TRUE(diagnose_fit(t, data, r).suspect);
+  r.parameters.lambda = 3.0;
+  EXPECT_FALSE(diagnose_fit(t, data, r).suspect);
+  r.free[kLambda] = r.free[kMu] = false;  // fixed there by the user: their choice
+  r.parameters.mu = 1.0;
+  EXPECT_FALSE(diagnose_fit(t, data, r).suspect);
+}
+
 TEST(FitDiagnostics, LjungBoxPValueFollowsTheChiSquareTable) {
   // Q is n(n+2) Σ ρ_k²/(n−k) over 20 lags and 3 axes: χ²(60). The tabulated 95 % point of χ²(60)
   // is 79.082; build residuals whose only correlation is a planted lag-1 term and compare the
