@@ -25,6 +25,24 @@ find_package(CLI11 CONFIG REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(Boost 1.74 REQUIRED)
 find_package(Threads REQUIRED)
+# ERFA (Debian liberfa-dev): the IAU precession-nutation, Earth-rotation and ephemeris routines
+# behind the TEME -> GCRF rotation and the Sun's position. pkg-config first, a plain search second.
+find_package(PkgConfig QUIET)
+if(PkgConfig_FOUND)
+  pkg_check_modules(ERFA QUIET IMPORTED_TARGET erfa)
+endif()
+if(TARGET PkgConfig::ERFA)
+  add_library(magrec_erfa ALIAS PkgConfig::ERFA)
+else()
+  find_path(ERFA_INCLUDE_DIR erfa.h)
+  find_library(ERFA_LIBRARY erfa)
+  if(NOT ERFA_INCLUDE_DIR OR NOT ERFA_LIBRARY)
+    message(FATAL_ERROR "ERFA not found: install liberfa-dev (scripts/install-deps.sh)")
+  endif()
+  add_library(magrec_erfa UNKNOWN IMPORTED)
+  set_target_properties(magrec_erfa PROPERTIES IMPORTED_LOCATION ${ERFA_LIBRARY}
+                        INTERFACE_INCLUDE_DIRECTORIES ${ERFA_INCLUDE_DIR})
+endif()
 
 set(MAGREC_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wold-style-cast
                     -Wcast-align -Woverloaded-virtual -Wnull-dereference -Wdouble-promotion -Wformat=2)
@@ -53,7 +71,7 @@ target_compile_definitions(magrec PRIVATE
   MAGREC_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
   MAGREC_VERSION="${PROJECT_VERSION}")
 target_link_libraries(magrec PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json
-                      PRIVATE Ceres::ceres tomlplusplus::tomlplusplus Boost::boost Threads::Threads)
+                      PRIVATE Ceres::ceres tomlplusplus::tomlplusplus Boost::boost Threads::Threads magrec_erfa)
 
 # The command-line program, built as build/bin/magrec.
 file(GLOB MAGREC_APP_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/apps/magrec/*.cpp)

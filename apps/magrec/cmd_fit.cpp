@@ -27,8 +27,9 @@ namespace magrec::cli {
 namespace {
 
 struct FitArgs {
-  std::string tle, measurements, config, initial, out = "magrec-out", fix, from, to, robust, aem;
+  std::string tle, measurements, config, initial, out = "magrec-out", fix, from, to, robust, aem, frame = "TEME";
   std::optional<int> max_iterations, threads;
+  std::optional<double> step_s;
   std::optional<std::uint64_t> seed;
   std::optional<double> robust_scale_nT;
   bool no_plot = false;
@@ -229,17 +230,12 @@ void run_fit(const FitArgs& a) {
   write_report_json(out("report.json"), result, context);
   const std::vector<MotionRecord> motion = reconstruct_motion(*environment, model, result);
   write_file_atomically(out("motion.csv"), format_motion_csv(motion));
-  if (!a.aem.empty()) {
-    AemExport aem;
-    aem.object_name = tle.name.empty() ? tle.catalog_number : tle.name;
-    aem.object_id = aem_object_id_from_tle(tle.international_designator);
-    for (const MotionRecord& r : motion) {
-      aem.time.push_back(r.time);
-      aem.q_body_to_teme.push_back(r.q_body_to_teme);
-      aem.omega_body_rad_s.push_back(r.omega_body_rad_s);
-    }
-    write_aem(a.aem, aem);
+  std::vector<MotionRecord> grid;
+  if (a.step_s) {
+    grid = reconstruct_motion_on_grid(environment, result, *a.step_s, t_s.back(), config.integrator);
+    write_file_atomically(out("motion-grid.csv"), format_motion_csv(grid, false));
   }
+  if (!a.aem.empty()) write_aem(a.aem, aem_export(a.step_s ? grid : motion, aem_reference_frame_from_name(a.frame), tle));
   print_summary(result);
   if (!a.no_plot) {
     std::string message;
@@ -269,6 +265,8 @@ void setup_fit(CLI::App& app) {
   cmd->add_option("--robust", a->robust, "Robust loss for outliers: none, huber, cauchy")->check(CLI::IsMember({"none", "huber", "cauchy"}));
   cmd->add_option("--robust-scale", a->robust_scale_nT, "Scale of the robust loss [nT]");
   cmd->add_option("--aem", a->aem, "Also write the attitude as a CCSDS AEM 2.0 file");
+  cmd->add_option("--frame", a->frame, "Reference frame of the AEM attitude: TEME or GCRF")->capture_default_str()->check(CLI::IsMember({"TEME", "GCRF"}, CLI::ignore_case));
+  cmd->add_option("--step", a->step_s, "Also write motion-grid.csv (and the AEM) on a uniform grid of this step [s]")->check(CLI::PositiveNumber);
   cmd->add_flag("--no-plot", a->no_plot, "Do not draw fit.png / fit.pdf / correlation.png");
   cmd->footer(
       "Examples:\n"

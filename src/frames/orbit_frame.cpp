@@ -1,4 +1,4 @@
-// Quasi-inertial orbit frame Z (DESIGN.md §2) from a TEME state.
+// Quasi-inertial orbit frame Z (DESIGN.md §2) and the LVLH frame from an inertial state.
 #include "magrec/frames/orbit_frame.hpp"
 
 #include <Eigen/Geometry>
@@ -18,6 +18,16 @@ Eigen::Matrix3d orbit_frame_to_teme(const Eigen::Vector3d& r, const Eigen::Vecto
   m.col(0) = z2.cross(z3);
   m.col(1) = z2;
   m.col(2) = z3;
+  return m;
+}
+
+Eigen::Matrix3d lvlh_to_inertial(const Eigen::Vector3d& r, const Eigen::Vector3d& v) {
+  const Eigen::Vector3d h = r.cross(v);
+  if (!(h.norm() > 1e-12 * r.norm() * v.norm())) throw NumericalError("LVLH frame: position and velocity are parallel");
+  Eigen::Matrix3d m;
+  m.col(2) = -r.normalized();
+  m.col(1) = -h.normalized();
+  m.col(0) = m.col(1).cross(m.col(2));
   return m;
 }
 

@@ -532,13 +532,25 @@ AemBodyAttitude body_attitude(const AemSegment& segment, const std::string& body
   return out;
 }
 
+AemReferenceFrame aem_reference_frame_from_name(std::string_view name) {
+  std::string upper(name);
+  for (char& ch : upper) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
+  if (upper == "TEME" || upper == "TEMEOFDATE") return AemReferenceFrame::kTeme;
+  if (upper == "GCRF") return AemReferenceFrame::kGcrf;
+  throw InputError(InputLocation{"<aem>", 0, "frame"}, fmt::format("unknown reference frame '{}': use TEME or GCRF", name));
+}
+
+std::string aem_reference_frame_keyword(AemReferenceFrame frame) {
+  return frame == AemReferenceFrame::kGcrf ? "GCRF" : "TEMEOFDATE";
+}
+
 std::string format_aem(const AemExport& data) {
   const std::size_t n = data.time.size();
   const InputLocation where{"<aem>", 0, ""};
   if (n == 0) throw InputError(where, "no attitude to export");
-  if (data.q_body_to_teme.size() != n || data.omega_body_rad_s.size() != n)
+  if (data.q_body_to_ref.size() != n || data.omega_body_rad_s.size() != n)
     throw InputError(where, fmt::format("{} times, {} quaternions, {} angular velocities: sizes differ", n,
-                                        data.q_body_to_teme.size(), data.omega_body_rad_s.size()));
+                                        data.q_body_to_ref.size(), data.omega_body_rad_s.size()));
   for (std::size_t k = 1; k < n; ++k) {
     if (data.time[k] <= data.time[k - 1])
       throw InputError(where, fmt::format("time {} ({}) is not after the previous one", k, data.time[k].iso8601(9)));
@@ -556,12 +568,16 @@ std::string format_aem(const AemExport& data) {
   if (!data.message_id.empty()) out += "MESSAGE_ID = " + kvn_value(data.message_id, "MESSAGE_ID") + "\n";
   out += "\nMETA_START\n";
   for (const auto& c : data.metadata_comments) out += kvn_comment(c);
-  out += "COMMENT Quaternion from TEMEOFDATE (SGP4's TEME) to SC_BODY_1 (principal axes of inertia),\n";
-  out += "COMMENT CCSDS 504.0-B-2 annex F2; angular velocity of SC_BODY_1 relative to TEMEOFDATE in deg/s.\n";
+  const std::string frame_a = aem_reference_frame_keyword(data.reference_frame);
+  if (data.reference_frame == AemReferenceFrame::kTeme)
+    out += "COMMENT Quaternion from TEMEOFDATE (SGP4's TEME) to SC_BODY_1 (principal axes of inertia),\n";
+  else
+    out += "COMMENT Quaternion from GCRF (IAU 2006/2000A from SGP4's TEME) to SC_BODY_1 (principal axes of inertia),\n";
+  out += "COMMENT CCSDS 504.0-B-2 annex F2; angular velocity of SC_BODY_1 relative to " + frame_a + " in deg/s.\n";
   out += "OBJECT_NAME = " + kvn_value(data.object_name, "OBJECT_NAME") + "\n";
   out += "OBJECT_ID = " + kvn_value(data.object_id, "OBJECT_ID") + "\n";
   out += "CENTER_NAME = EARTH\n";
-  out += "REF_FRAME_A = TEMEOFDATE\n";
+  out += "REF_FRAME_A = " + frame_a + "\n";
   out += "REF_FRAME_B = SC_BODY_1\n";
   out += "TIME_SYSTEM = UTC\n";
   out += "START_TIME = " + epoch_text(data.time.front(), decimals) + "\n";
@@ -571,13 +587,13 @@ std::string format_aem(const AemExport& data) {
   out += "META_STOP\n\nDATA_START\n";
   Eigen::Vector4d previous = Eigen::Vector4d::Zero();
   for (std::size_t k = 0; k < n; ++k) {
-    const Quaternion4& q_in = data.q_body_to_teme[k];
+    const Quaternion4& q_in = data.q_body_to_ref[k];
     const Eigen::Vector3d& w = data.omega_body_rad_s[k];
     const double norm = q_in.norm();
     if (!q_in.allFinite() || !(norm > 0.0))
       throw InputError(where, fmt::format("quaternion {} is zero or not finite", k));
     if (!w.allFinite()) throw InputError(where, fmt::format("angular velocity {} is not finite", k));
-    // magrec's Q (B -> TEME components) is the rotation TEME -> B of annex F2: same components,
+    // magrec's Q (B -> reference components) is the rotation reference -> B of annex F2: same components,
     // scalar moved last.
     Eigen::Vector4d q(q_in[1] / norm, q_in[2] / norm, q_in[3] / norm, q_in[0] / norm);
     if (data.continuous_sign && k > 0 && q.dot(previous) < 0.0) q = -q;

@@ -1,4 +1,5 @@
-// Reconstructed motion along a session, and its CSV form.
+// Reconstructed motion along a session (at the measurements and on a uniform grid), its CSV form
+// and its AEM export.
 #include "magrec/io/motion_csv.hpp"
 
 #include <cmath>
@@ -8,50 +9,112 @@
 #include <fmt/format.h>
 
 #include "magrec/core/angle_units.hpp"
+#include "magrec/core/error.hpp"
 #include "magrec/frames/orbit_frame.hpp"
+#include "magrec/frames/teme_gcrf.hpp"
 
 namespace magrec {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// The attitude-only part of a record at t1 + t_s: quaternions in the three frames, ω, Euler
+// angles relative to Z, and δ.
+MotionRecord attitude_record(const SessionEnvironment& environment, double t_s, const RotationalState& state,
+                             const Eigen::Vector3d& p_seed) {
+  MotionRecord m;
+  const EnvironmentSample e = environment.evaluate_direct(t_s);
+  m.time = environment.t1().plus_seconds(t_s);
+  m.q_body_to_teme = state.q_body_to_teme;
+  m.omega_body_rad_s = state.omega_body_rad_s;
+  const Eigen::Matrix3d body_to_teme = quaternion_to_matrix(m.q_body_to_teme);
+  const Eigen::Matrix3d z_to_teme = orbit_frame_to_teme(e.r_teme_km, e.v_teme_km_s);
+  m.euler313_rad = euler313_from_matrix(z_to_teme.transpose() * body_to_teme);
+  m.q_body_to_gcrf = matrix_to_quaternion(teme_to_gcrf(m.time, environment.dut1_s()) * body_to_teme);
+  m.q_body_to_lvlh = matrix_to_quaternion(lvlh_to_inertial(e.r_teme_km, e.v_teme_km_s).transpose() * body_to_teme);
+  Eigen::Vector3d r_teme_km, h_teme_nT;
+  environment.evaluate(t_s, r_teme_km, h_teme_nT);
+  const Eigen::Vector3d h_body = body_to_teme.transpose() * h_teme_nT;
+  const double norms = h_body.norm() * p_seed.norm();
+  m.delta_rad = norms > 0 ? std::atan2(h_body.cross(p_seed).norm(), h_body.dot(p_seed)) : kNaN;
+  m.h_model_device_nT = Eigen::Vector3d::Constant(kNaN);
+  m.residual_nT = Eigen::Vector3d::Constant(kNaN);
+  return m;
+}
+
+}  // namespace
 
 std::vector<MotionRecord> reconstruct_motion(const SessionEnvironment& environment, const MeasurementModel& model,
                                              const FitResult& result) {
   const std::vector<RotationalState> states = model.propagate(result.initial_state, result.parameters);
   const std::vector<double>& t = model.times_s();
-  std::vector<MotionRecord> out(t.size());
-  const Eigen::Vector3d p = result.parameters.p_seed;
+  std::vector<MotionRecord> out;
+  out.reserve(t.size());
   for (std::size_t n = 0; n < t.size(); ++n) {
-    MotionRecord& m = out[n];
+    MotionRecord m = attitude_record(environment, t[n], states[n], result.parameters.p_seed);
     const auto col = static_cast<Eigen::Index>(n);
-    const EnvironmentSample e = environment.evaluate_direct(t[n]);
-    m.time = environment.t1().plus_seconds(t[n]);
-    m.q_body_to_teme = states[n].q_body_to_teme;
-    m.omega_body_rad_s = states[n].omega_body_rad_s;
-    const Eigen::Matrix3d body_to_teme = quaternion_to_matrix(m.q_body_to_teme);
-    const Eigen::Matrix3d z_to_teme = orbit_frame_to_teme(e.r_teme_km, e.v_teme_km_s);
-    m.euler313_rad = euler313_from_matrix(z_to_teme.transpose() * body_to_teme);
-    Eigen::Vector3d r_teme_km, h_teme_nT;
-    environment.evaluate(t[n], r_teme_km, h_teme_nT);
-    const Eigen::Vector3d h_body = body_to_teme.transpose() * h_teme_nT;
-    const double norms = h_body.norm() * p.norm();
-    m.delta_rad = norms > 0 ? std::atan2(h_body.cross(p).norm(), h_body.dot(p)) : std::numeric_limits<double>::quiet_NaN();
     m.h_model_device_nT = result.h_model_nT.col(col) + result.bias_nT;
     m.residual_nT = result.residual_nT.col(col);
+    out.push_back(m);
   }
   return out;
 }
 
-std::string format_motion_csv(const std::vector<MotionRecord>& records) {
-  std::string out =
-      "time,q0,q1,q2,q3,omega1,omega2,omega3,psi,theta,phi,delta,h1_model,h2_model,h3_model,res1,res2,res3\n";
+std::vector<MotionRecord> reconstruct_motion_on_grid(std::shared_ptr<const SessionEnvironment> environment,
+                                                     const FitResult& result, double step_s, double end_s,
+                                                     const IntegratorOptions& options) {
+  const InputLocation where{"--step", 0, "step"};
+  if (!(step_s > 0) || !std::isfinite(step_s)) throw InputError(where, fmt::format("the grid step {} s is not positive", step_s));
+  if (!(end_s >= 0) || !std::isfinite(end_s)) throw InputError(where, fmt::format("the grid end {} s is not valid", end_s));
+  const double count = std::floor(end_s / step_s * (1.0 + 1e-12)) + 1.0;  // k step ≤ end, k = 0 included
+  if (count > 1e7)
+    throw InputError(where, fmt::format("a step of {} s over {:.0f} s gives {:.3g} points (more than 10^7)", step_s,
+                                        end_s, count));
+  std::vector<double> grid_s;
+  grid_s.reserve(static_cast<std::size_t>(count));
+  for (std::size_t k = 0; k < static_cast<std::size_t>(count); ++k) grid_s.push_back(std::min(static_cast<double>(k) * step_s, end_s));
+  if (grid_s.size() > 1 && grid_s.back() <= grid_s[grid_s.size() - 2]) grid_s.pop_back();
+  const MeasurementModel grid_model(environment, grid_s, options);
+  const std::vector<RotationalState> states = grid_model.propagate(result.initial_state, result.parameters);
+  std::vector<MotionRecord> out;
+  out.reserve(grid_s.size());
+  for (std::size_t k = 0; k < grid_s.size(); ++k)
+    out.push_back(attitude_record(*environment, grid_s[k], states[k], result.parameters.p_seed));
+  return out;
+}
+
+std::string format_motion_csv(const std::vector<MotionRecord>& records, bool measurement_columns) {
+  std::string out = "time,q0,q1,q2,q3,omega1,omega2,omega3,psi,theta,phi,delta,";
+  if (measurement_columns) out += "h1_model,h2_model,h3_model,res1,res2,res3,";
+  out += "q_gcrf0,q_gcrf1,q_gcrf2,q_gcrf3,q_lvlh0,q_lvlh1,q_lvlh2,q_lvlh3\n";
   for (const MotionRecord& m : records) {
     const Eigen::Vector3d w = m.omega_body_rad_s * kDegPerRad, e = m.euler313_rad * kDegPerRad;
     out += fmt::format("{},{:.12f},{:.12f},{:.12f},{:.12f},{:.9f},{:.9f},{:.9f},{:.6f},{:.6f},{:.6f},", m.time.iso8601(3),
                        m.q_body_to_teme[0], m.q_body_to_teme[1], m.q_body_to_teme[2], m.q_body_to_teme[3], w[0], w[1],
                        w[2], e[0], e[1], e[2]);
     if (std::isfinite(m.delta_rad)) out += fmt::format("{:.6f}", m.delta_rad * kDegPerRad);
-    out += fmt::format(",{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f}\n", m.h_model_device_nT[0], m.h_model_device_nT[1],
-                       m.h_model_device_nT[2], m.residual_nT[0], m.residual_nT[1], m.residual_nT[2]);
+    out += ',';
+    if (measurement_columns)
+      out += fmt::format("{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},", m.h_model_device_nT[0], m.h_model_device_nT[1],
+                         m.h_model_device_nT[2], m.residual_nT[0], m.residual_nT[1], m.residual_nT[2]);
+    const Quaternion4 &g = m.q_body_to_gcrf, &l = m.q_body_to_lvlh;
+    out += fmt::format("{:.12f},{:.12f},{:.12f},{:.12f},{:.12f},{:.12f},{:.12f},{:.12f}\n", g[0], g[1], g[2], g[3], l[0],
+                       l[1], l[2], l[3]);
   }
   return out;
+}
+
+AemExport aem_export(const std::vector<MotionRecord>& records, AemReferenceFrame frame, const Tle& tle) {
+  AemExport aem;
+  aem.object_name = tle.name.empty() ? tle.catalog_number : tle.name;
+  aem.object_id = aem_object_id_from_tle(tle.international_designator);
+  aem.reference_frame = frame;
+  for (const MotionRecord& r : records) {
+    aem.time.push_back(r.time);
+    aem.q_body_to_ref.push_back(frame == AemReferenceFrame::kGcrf ? r.q_body_to_gcrf : r.q_body_to_teme);
+    aem.omega_body_rad_s.push_back(r.omega_body_rad_s);
+  }
+  return aem;
 }
 
 }  // namespace magrec

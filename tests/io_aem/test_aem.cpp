@@ -183,7 +183,7 @@ TEST(AemConvention, WrittenQuaternionObeysAnnexF21Formula) {
   data.creation_date = utc(2024, 1, 1, 0, 0, 0);
   for (int k = 0; k < 20; ++k) {
     data.time.push_back(utc(2024, 1, 1, 0, 0, k));
-    data.q_body_to_teme.push_back(magrec::test::random_vector<4>(g, rng).normalized());
+    data.q_body_to_ref.push_back(magrec::test::random_vector<4>(g, rng).normalized());
     data.omega_body_rad_s.push_back(magrec::test::random_vector<3>(g, rng) * 0.01);
   }
   data.continuous_sign = false;
@@ -191,7 +191,7 @@ TEST(AemConvention, WrittenQuaternionObeysAnnexF21Formula) {
   for (int k = 0; k < 20; ++k) {
     const auto& v = m.segments[0].records[static_cast<std::size_t>(k)].values;
     const Eigen::Matrix3d m_ba = m_ba_annex_f2(v[0], v[1], v[2], v[3]);
-    const Quaternion4& q = data.q_body_to_teme[static_cast<std::size_t>(k)];
+    const Quaternion4& q = data.q_body_to_ref[static_cast<std::size_t>(k)];
     const Eigen::Vector3d x_body = magrec::test::random_vector<3>(g, rng);
     const Quaternion4 y = quaternion_multiply(quaternion_multiply(q, Quaternion4(0, x_body[0], x_body[1], x_body[2])),
                                               quaternion_conjugate(q));
@@ -323,7 +323,7 @@ TEST(AemWriter, MandatoryKeywordsOfTables42And43PresentAndValid) {
   data.comments = {"magrec test export"};
   for (int k = 0; k < 5; ++k) {
     data.time.push_back(utc(2013, 5, 16, 20, 25, 29.0).plus_seconds(10.0 * k));
-    data.q_body_to_teme.push_back(quaternion_from_rotation_vector(Eigen::Vector3d(0.1, -0.2, 0.3) * k));
+    data.q_body_to_ref.push_back(quaternion_from_rotation_vector(Eigen::Vector3d(0.1, -0.2, 0.3) * k));
     data.omega_body_rad_s.push_back(Eigen::Vector3d(0.01, -0.02, 0.03));
   }
   const std::string text = format_aem(data);
@@ -415,7 +415,7 @@ TEST(AemWriter, RoundTripEveryValue) {
   for (int k = 0; k < 300; ++k) {
     const double t = 0.987654321 * k;
     data.time.push_back(t0.plus_seconds(t));
-    data.q_body_to_teme.push_back(quaternion_multiply(q0, quaternion_from_rotation_vector(w * t)));
+    data.q_body_to_ref.push_back(quaternion_multiply(q0, quaternion_from_rotation_vector(w * t)));
     data.omega_body_rad_s.push_back(w + magrec::test::random_vector<3>(g, rng) * 1e-3);
   }
   const fs::path dir = fresh_directory();
@@ -437,7 +437,7 @@ TEST(AemWriter, RoundTripEveryValue) {
   for (std::size_t k = 0; k < data.time.size(); ++k) {
     EXPECT_EQ(att.time[k], data.time[k]) << k;  // to the nanosecond
     // The series is continuous (steps of 0.78 rad in half-angle), so continuous_sign flips nothing.
-    const Quaternion4& q_in = data.q_body_to_teme[k];
+    const Quaternion4& q_in = data.q_body_to_ref[k];
     for (int i = 0; i < 4; ++i) {
       max_q = std::max(max_q, std::abs(att.q_body_to_ref[k][i] - q_in[i]));
       EXPECT_NEAR(att.q_body_to_ref[k][i], q_in[i], 1e-12) << k << " " << i;
@@ -458,7 +458,7 @@ TEST(AemWriter, ContinuousSignFlipsOnlyTheSign) {
   for (int k = 0; k < 6; ++k) {
     const Quaternion4 q = quaternion_from_rotation_vector(Eigen::Vector3d(0.0, 0.0, 0.1 * k));
     data.time.push_back(utc(2024, 1, 1, 0, 0, k));
-    data.q_body_to_teme.push_back(k % 2 == 0 ? q : Quaternion4(-q));  // alternating signs
+    data.q_body_to_ref.push_back(k % 2 == 0 ? q : Quaternion4(-q));  // alternating signs
     data.omega_body_rad_s.push_back(Eigen::Vector3d::Zero());
   }
   const AemMessage m = parse_aem(format_aem(data));
@@ -470,7 +470,7 @@ TEST(AemWriter, ContinuousSignFlipsOnlyTheSign) {
       EXPECT_GE(q.dot(*records[k - 1].q_a2b_scalar_last), 0.0);
     }
     // Same rotation as the input.
-    const Eigen::Matrix3d c_in = quaternion_to_matrix(data.q_body_to_teme[k]);
+    const Eigen::Matrix3d c_in = quaternion_to_matrix(data.q_body_to_ref[k]);
     const Eigen::Matrix3d c_out = quaternion_to_matrix(Quaternion4(q[3], q[0], q[1], q[2]));
     EXPECT_LT((c_in - c_out).cwiseAbs().maxCoeff(), 1e-15);
   }
@@ -480,7 +480,7 @@ TEST(AemWriter, TimeDecimalsFollowTheTimes) {
   AemExport data;
   data.creation_date = utc(2024, 1, 1, 0, 0, 0);
   data.time = {utc(2024, 1, 1, 0, 0, 0), UtcInstant::from_ns_since_2000(utc(2024, 1, 1, 0, 0, 1).ns_since_2000() + 7)};
-  data.q_body_to_teme = {Quaternion4(1, 0, 0, 0), Quaternion4(1, 0, 0, 0)};
+  data.q_body_to_ref = {Quaternion4(1, 0, 0, 0), Quaternion4(1, 0, 0, 0)};
   data.omega_body_rad_s = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
   const std::string text = format_aem(data);
   EXPECT_NE(text.find("STOP_TIME = 2024-01-01T00:00:01.000000007\n"), std::string::npos) << text;
@@ -491,13 +491,13 @@ TEST(AemWriter, RejectsBadInput) {
   AemExport data;
   EXPECT_THROW((void)format_aem(data), InputError);  // nothing to write
   data.time = {utc(2024, 1, 1, 0, 0, 1), utc(2024, 1, 1, 0, 0, 0)};
-  data.q_body_to_teme = {Quaternion4(1, 0, 0, 0), Quaternion4(1, 0, 0, 0)};
+  data.q_body_to_ref = {Quaternion4(1, 0, 0, 0), Quaternion4(1, 0, 0, 0)};
   data.omega_body_rad_s = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
   EXPECT_THROW((void)format_aem(data), InputError);  // decreasing times
   std::swap(data.time[0], data.time[1]);
-  data.q_body_to_teme[1] = Quaternion4::Zero();
+  data.q_body_to_ref[1] = Quaternion4::Zero();
   EXPECT_THROW((void)format_aem(data), InputError);  // zero quaternion
-  data.q_body_to_teme[1] = Quaternion4(1, 0, 0, 0);
+  data.q_body_to_ref[1] = Quaternion4(1, 0, 0, 0);
   data.omega_body_rad_s.pop_back();
   EXPECT_THROW((void)format_aem(data), InputError);  // sizes differ
   data.omega_body_rad_s.push_back(Eigen::Vector3d(std::nan(""), 0, 0));

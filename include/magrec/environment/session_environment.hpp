@@ -47,6 +47,7 @@ class SessionEnvironment final : public Environment {
   EnvironmentSample evaluate_direct(double t_s) const;
   const Sgp4& orbit() const { return orbit_; }
   double node_step_s() const { return step_s_; }
+  double dut1_s() const { return dut1_s_; }  // UT1 − UTC used for GMST (and for TEME -> GCRF)
 
  private:
   Sgp4 orbit_;

@@ -14,7 +14,8 @@
 //   the rotation carrying the TEME basis onto the body basis: with REF_FRAME_A = TEMEOFDATE and
 //   REF_FRAME_B = SC_BODY_1 the AEM quaternion is the same rotation, (Q1, Q2, Q3, QC) =
 //   (Q1, Q2, Q3, Q0), and M_BA = C(Q)ᵀ. The body angular velocity ω (B relative to TEME, components
-//   in B) is written in deg/s with ANGVEL_FRAME = SC_BODY_1.
+//   in B) is written in deg/s with ANGVEL_FRAME = SC_BODY_1. The same holds with GCRF in place of
+//   TEME (`magrec fit --frame GCRF`): Q then maps body components to GCRF ones.
 // - REF_FRAME_A = TEMEOFDATE is the SANA celestial-body reference-frame name of SGP4's TEME (the
 //   reader also accepts the older ODM name TEME). TIME_SYSTEM = UTC; epochs are written as
 //   YYYY-MM-DDThh:mm:ss.fff (504.0-B-2 6.8.9) with as many decimals as the times need (up to 9).
@@ -117,7 +118,15 @@ AemBodyAttitude body_attitude(const AemSegment& segment, const std::string& body
 
 // ------------------------------------------------------------------------------------ writing
 
-// What magrec exports: the attitude of the body frame B relative to TEME at increasing times.
+// The frame an exported attitude is relative to: REF_FRAME_A = TEMEOFDATE (SGP4's TEME) or GCRF
+// (the SANA name of the geocentric celestial reference frame, frames/teme_gcrf.hpp).
+enum class AemReferenceFrame { kTeme, kGcrf };
+// "TEME" / "GCRF" (case-insensitive) -> the enum; anything else is an InputError.
+AemReferenceFrame aem_reference_frame_from_name(std::string_view name);
+// The REF_FRAME_A value: "TEMEOFDATE" or "GCRF".
+std::string aem_reference_frame_keyword(AemReferenceFrame frame);
+
+// What magrec exports: the attitude of the body frame B relative to TEME or GCRF at increasing times.
 struct AemExport {
   std::string object_name = "UNKNOWN";  // e.g. the TLE title line
   std::string object_id = "UNKNOWN";    // international designator YYYY-NNNP{PP} (see below)
@@ -126,15 +135,16 @@ struct AemExport {
   std::vector<std::string> comments;    // written as header COMMENT lines
   std::vector<std::string> metadata_comments;
   std::optional<UtcInstant> creation_date;  // default: now
+  AemReferenceFrame reference_frame = AemReferenceFrame::kTeme;
   std::vector<UtcInstant> time;             // strictly increasing, at least 1
-  std::vector<Quaternion4> q_body_to_teme;  // scalar first, maps B components to TEME (normalised here)
-  std::vector<Eigen::Vector3d> omega_body_rad_s;  // B relative to TEME, B components; same size
+  std::vector<Quaternion4> q_body_to_ref;   // scalar first, maps B components to the reference frame (normalised here)
+  std::vector<Eigen::Vector3d> omega_body_rad_s;  // B relative to the reference frame, B components; same size
   // The AEM quaternion sign is free (q and -q are one rotation); true flips signs so that
   // consecutive quaternions have a non-negative dot product, which interpolators need.
   bool continuous_sign = true;
 };
 
-// The AEM v2.0 KVN text: header, one segment with REF_FRAME_A = TEMEOFDATE, REF_FRAME_B =
+// The AEM v2.0 KVN text: header, one segment with REF_FRAME_A = TEMEOFDATE or GCRF, REF_FRAME_B =
 // SC_BODY_1, TIME_SYSTEM = UTC, ATTITUDE_TYPE = QUATERNION/ANGVEL, ANGVEL_FRAME = SC_BODY_1, and
 // the lines `epoch Q1 Q2 Q3 QC ANGVEL_X ANGVEL_Y ANGVEL_Z` (deg/s), numbers with 17 significant
 // digits so that doubles round-trip. Throws InputError for empty or mismatched arrays,
