@@ -30,8 +30,10 @@ MotionRecord attitude_record(const SessionEnvironment& environment, double t_s, 
   const Eigen::Matrix3d body_to_teme = quaternion_to_matrix(m.q_body_to_teme);
   const Eigen::Matrix3d z_to_teme = orbit_frame_to_teme(e.r_teme_km, e.v_teme_km_s);
   m.euler313_rad = euler313_from_matrix(z_to_teme.transpose() * body_to_teme);
-  m.q_body_to_gcrf = matrix_to_quaternion(teme_to_gcrf(m.time, environment.dut1_s()) * body_to_teme);
-  m.q_body_to_lvlh = matrix_to_quaternion(lvlh_to_inertial(e.r_teme_km, e.v_teme_km_s).transpose() * body_to_teme);
+  // The integrated Q is unit to ~1e-12 only; the derived quaternions are made from its unit form.
+  const Eigen::Matrix3d unit_body_to_teme = quaternion_to_matrix(m.q_body_to_teme.normalized());
+  m.q_body_to_gcrf = matrix_to_quaternion(teme_to_gcrf(m.time, environment.dut1_s()) * unit_body_to_teme);
+  m.q_body_to_lvlh = matrix_to_quaternion(lvlh_to_inertial(e.r_teme_km, e.v_teme_km_s).transpose() * unit_body_to_teme);
   Eigen::Vector3d r_teme_km, h_teme_nT;
   environment.evaluate(t_s, r_teme_km, h_teme_nT);
   const Eigen::Vector3d h_body = body_to_teme.transpose() * h_teme_nT;
