@@ -67,7 +67,8 @@ TEST_F(FitCli, ConvergesFromPerturbedStartAndWritesDesignSchema) {
   std::ifstream motion(path("out") / "motion.csv");
   std::string header, line;
   std::getline(motion, header);
-  EXPECT_EQ(header, "time,q0,q1,q2,q3,omega1,omega2,omega3,psi,theta,phi,delta,h1_model,h2_model,h3_model,res1,res2,res3");
+  EXPECT_EQ(header, "time,q0,q1,q2,q3,omega1,omega2,omega3,psi,theta,phi,delta,h1_model,h2_model,h3_model,res1,res2,res3,"
+                    "q_gcrf0,q_gcrf1,q_gcrf2,q_gcrf3,q_lvlh0,q_lvlh1,q_lvlh2,q_lvlh3");
   int rows = 0;
   while (std::getline(motion, line)) ++rows;
   EXPECT_EQ(rows, 2098);
