@@ -6,7 +6,8 @@
 // it into the apparent direction, the one along which sunlight arrives in the geocentric frame and
 // the axis of the shadow cone. The Sun's own light time and gravitational deflection are neglected
 // (< 1e-7 rad). Result in the GCRF (ICRS axes) and in TEME (teme_gcrf.hpp). Accuracy ~1e-7 rad
-// (0.02″) against astropy's get_sun (tests/frames/celestial_vs_astropy.py).
+// (0.02″, eraEpv00's); astropy's get_sun, built on the same series, agrees to 0.0001″
+// (tests/frames/celestial_vs_astropy.py).
 //
 // Shadow: conical model of Montenbruck & Gill, "Satellite Orbits" §3.4.2, with a spherical Earth of
 // radius 6378.137 km (no atmosphere, no oblateness) and a uniformly bright solar disc of radius
