@@ -10,22 +10,11 @@
 
 #include "magrec/core/data_path.hpp"
 #include "magrec/core/error.hpp"
+#include "magrec/core/text.hpp"
 #include "magrec/field/igrf.hpp"
 
 namespace magrec {
 namespace {
-
-std::vector<std::string_view> split_whitespace(std::string_view line) {
-  std::vector<std::string_view> tokens;
-  std::size_t i = 0;
-  while (i < line.size()) {
-    while (i < line.size() && (line[i] == ' ' || line[i] == '\t')) ++i;
-    const std::size_t start = i;
-    while (i < line.size() && line[i] != ' ' && line[i] != '\t') ++i;
-    if (i > start) tokens.push_back(line.substr(start, i - start));
-  }
-  return tokens;
-}
 
 bool parse_double(std::string_view token, double& value) {
   if (!token.empty() && token.front() == '+') token.remove_prefix(1);

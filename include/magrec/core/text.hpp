@@ -1,4 +1,4 @@
-// Small ASCII text helpers shared by the parsers: trimming white space, quoting a field for an
+// Small ASCII text helpers shared by the parsers: trimming white space, splitting on it, quoting a field for an
 // error message, changing case. ASCII only: <cctype> sees unsigned char values in the "C" locale
 // (magrec never calls setlocale), so a file reads the same on every machine.
 #pragma once
@@ -6,6 +6,7 @@
 #include <cctype>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace magrec {
 
@@ -33,6 +34,19 @@ inline std::string quoted_text(std::string_view s, std::size_t max_chars = 40) {
   }
   if (s.size() > max_chars) out += "...";
   return out + "'";
+}
+
+// The tokens of `s` separated by ASCII white space (views into `s`).
+inline std::vector<std::string_view> split_whitespace(std::string_view s) {
+  std::vector<std::string_view> out;
+  std::size_t i = 0;
+  while (i < s.size()) {
+    while (i < s.size() && std::isspace(static_cast<unsigned char>(s[i]))) ++i;
+    const std::size_t start = i;
+    while (i < s.size() && !std::isspace(static_cast<unsigned char>(s[i]))) ++i;
+    if (i > start) out.push_back(s.substr(start, i - start));
+  }
+  return out;
 }
 
 inline std::string to_upper(std::string_view s) {
