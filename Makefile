@@ -31,7 +31,7 @@ validate: deps build
 
 # Blind recovery through the CLI on random sessions across issue 5's ranges (a measurement).
 sweep: deps build
-	/usr/bin/python3 scripts/sweep-recovery.py --magrec $(BUILD)/bin/magrec --sessions 20 --out $(BUILD)/sweep
+	/usr/bin/python3 scripts/sweep-recovery.py --magrec $(BUILD)/bin/magrec --sessions 40 --fit-seeds 1,2 --jobs $(JOBS) --out $(BUILD)/sweep
 
 bench: deps build
 	$(BUILD)/bench/magrec_bench --benchmark_counters_tabular=true

@@ -1,23 +1,36 @@
 #!/usr/bin/python3
 """Blind-recovery sweep through the command line (`make sweep`): random sessions across the range
 issue 5 asks for, each simulated with `magrec simulate`, reconstructed by `magrec fit` from no
-prior (the global search) and, for reference, by `magrec fit --initial truth.json`.
+prior (the global search) with each of the --fit-seeds (`magrec fit --seed`) and, for reference,
+by `magrec fit --initial truth.json`.
 
-A session counts as recovered when the blind fit's Phi is within 0.1 % of the truth-started fit's
-and every parameter lies within 4 formal sigma of the truth (the recovery suite's criterion).
+Each blind fit is classified (issue 13):
+  found        exit 0, Phi within 0.1 % of the truth-started fit's (sigma^2 ratio; same N and k)
+               and every parameter within 4 formal sigma of the truth (the recovery suite's
+               criterion);
+  flagged      exit 4 (suspect) or exit 1 (not converged): a solution written, not as a success;
+  silent miss  exit 0 and not found: a wrong answer reported as a success;
+  error        any other exit code (or the --fit-timeout), counted apart.
 Ranges: rate 0.01-100 deg/s (log-uniform), span 10 min - 12 h, sampling 0.1-60 s but at most
 --max-samples samples (the step is raised to fit) and at least 8 samples per turn where the rate
 allows, noise 10-1000 nT, 0-2 gaps, inclinations 51.6, 64.9, 97.5 deg, random physical lambda, mu,
-dipole, misalignment (< 0.2 rad), attitude and rotation axis, hard-iron bias up to 1e5 nT.
+dipole, misalignment (< 0.2 rad), attitude and rotation axis, hard-iron bias up to 1e5 nT. The
+sessions depend on --seed alone (session k of `--seed 1` is the same for any --sessions).
 
-Prints one row per session and a summary; writes OUT/sweep.json. Exit 0 always (a measurement,
-not a test): the recovery suite in tests/recovery is the test.
+Prints one row per session (as the sessions finish, --jobs at a time), a summary line per fit seed
+with the three counts, and writes OUT/sweep.json ({"sessions": [...], "summary": {...}}). Exit 0
+always (a measurement, not a test): the recovery suite in tests/recovery and the trust cases in
+tests/trust are the tests.
 
-Usage: scripts/sweep-recovery.py [--magrec build/bin/magrec] [--sessions 20] [--seed 1] [--out DIR]
+Usage: scripts/sweep-recovery.py [--magrec build/bin/magrec] [--sessions 40] [--seed 1]
+                                 [--fit-seeds 1,2] [--jobs 1] [--threads N] [--out DIR]
+                                 [--fit-arg=--search-budget=60 ...] [--fit-timeout S]
 """
 import argparse
+import concurrent.futures
 import json
 import math
+import os
 import pathlib
 import random
 import subprocess
@@ -93,68 +106,138 @@ bias_nT = {c["bias"]!r}
 '''
 
 
-def fit(magrec, session, out, initial=None):
-    command = [magrec, "--quiet", "fit", "--no-plot", "--tle", session / "satellite.tle",
-               "--measurements", session / "measurements.csv", "--out", out]
-    if initial:
-        command += ["--initial", initial]
+def fit(magrec, session, out, extra, threads, timeout):
+    """Runs one fit; returns (exit code, report or None, wall s, last stderr line)."""
+    command = [magrec, "--quiet", "fit", "--no-plot", "--threads", str(threads), "--tle", session / "satellite.tle",
+               "--measurements", session / "measurements.csv", "--out", out, *extra]
     start = time.time()
-    result = subprocess.run(command, capture_output=True, text=True)
+    try:
+        result = subprocess.run([str(c) for c in command], capture_output=True, text=True, timeout=timeout or None)
+    except subprocess.TimeoutExpired:
+        return None, None, time.time() - start, f"timeout after {timeout} s"
     wall = time.time() - start
-    if result.returncode not in (0, 1):
-        return None, wall, result.stderr.strip().splitlines()[-1] if result.stderr else f"exit {result.returncode}"
-    return json.loads((out / "report.json").read_text()), wall, ""
+    report = None
+    if result.returncode in (0, 1, 4) and (out / "report.json").exists():
+        report = json.loads((out / "report.json").read_text())
+    last = result.stderr.strip().splitlines()[-1] if result.stderr.strip() else ""
+    return result.returncode, report, wall, last
+
+
+def classify(code, blind, reference, truth):
+    """found / flagged / silent miss / error, with the sigma^2 ratio - 1 and the worst |z|."""
+    ratio, max_z = float("nan"), float("nan")
+    if blind is not None and reference is not None:
+        ratio = blind["sigma_nT"] ** 2 / reference["sigma_nT"] ** 2 - 1  # same N and k: Phi ratio
+    if blind is not None:
+        zs = []
+        for p in PARAMETERS:
+            estimate = blind["parameters"][p]
+            if estimate.get("sigma"):
+                zs.append(abs(estimate["value"] - truth["parameters"][p]["value"]) / estimate["sigma"])
+        max_z = max(zs) if zs else float("nan")
+    if code in (1, 4):
+        return "flagged", ratio, max_z
+    if code != 0 or blind is None:
+        return "error", ratio, max_z
+    if reference is None:
+        return "error", ratio, max_z
+    return ("found" if ratio <= 1e-3 and max_z <= 4.0 else "silent miss"), ratio, max_z
+
+
+def run_session(args, k, c):
+    work = pathlib.Path(args.out) / f"s{k:03d}"
+    work.mkdir(parents=True, exist_ok=True)
+    (work / "case.toml").write_text(case_toml(c))
+    sim = subprocess.run([args.magrec, "--quiet", "simulate", "--config", str(work / "case.toml"), "--out",
+                          str(work / "session")], capture_output=True, text=True)
+    row = {"session": k, "case": c}
+    if sim.returncode != 0:
+        row["error"] = f"simulate failed: {sim.stderr.strip()}"
+        return row
+    truth = json.loads((work / "session" / "truth.json").read_text())
+    row["N"] = truth["N"]
+    ref_code, reference, ref_wall, ref_err = fit(args.magrec, work / "session", work / "from-truth",
+                                                 ["--initial", work / "session" / "truth.json", *args.fit_arg],
+                                                 args.threads, args.fit_timeout)
+    row["truth_start"] = {"exit": ref_code, "wall_s": ref_wall,
+                          "sigma_nT": reference["sigma_nT"] if reference else None, "message": ref_err}
+    row["blind"] = {}
+    for seed in args.fit_seeds:
+        code, blind, wall, err = fit(args.magrec, work / "session", work / f"blind-seed{seed}",
+                                     ["--seed", str(seed), *args.fit_arg], args.threads, args.fit_timeout)
+        outcome, ratio, max_z = classify(code, blind, reference, truth)
+        row["blind"][str(seed)] = {
+            "exit": code, "result": outcome, "wall_s": wall, "phi_ratio_minus_1": ratio, "max_z": max_z,
+            "sigma_nT": blind["sigma_nT"] if blind else None, "message": err,
+            "verdict": blind.get("diagnostics", {}).get("verdict") if blind else None}
+    return row
+
+
+def print_row(row, seeds):
+    c = row["case"]
+    head = (f"{row['session']:>3} {c['inclination']:>5} {c['rate_deg_s']:>8.3g} {c['span_min']:>8.1f} "
+            f"{c['step_s']:>7.3g} {row.get('N', 0):>6} {c['sigma_nT']:>6.0f} {c['gaps']:>4}")
+    if "error" in row:
+        print(f"{head}  {row['error']}", flush=True)
+        return
+    cells = []
+    for seed in seeds:
+        b = row["blind"][str(seed)]
+        cells.append(f"{b['phi_ratio_minus_1']:>10.2e} {b['max_z']:>6.2f} {b['wall_s']:>6.1f} {str(b['exit']):>4} "
+                     f"{b['result']:<11}")
+    print(f"{head} " + " | ".join(cells), flush=True)
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--magrec", default=str(ROOT / "build" / "bin" / "magrec"))
-    parser.add_argument("--sessions", type=int, default=20)
-    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--sessions", type=int, default=40)
+    parser.add_argument("--seed", type=int, default=1, help="seed of the random sessions")
+    parser.add_argument("--fit-seeds", default="1,2", help="comma-separated `magrec fit --seed` values (default 1,2)")
+    parser.add_argument("--jobs", type=int, default=1, help="sessions run side by side")
+    parser.add_argument("--threads", type=int, default=None,
+                        help="magrec fit --threads (default: the cores divided by --jobs, at least 1)")
+    parser.add_argument("--fit-arg", action="append", default=[],
+                        help="extra option for every fit, e.g. --fit-arg=--search-budget=60 (repeatable)")
+    parser.add_argument("--fit-timeout", type=float, default=0.0, help="seconds per fit, 0 = none")
     parser.add_argument("--max-samples", type=int, default=12000)
     parser.add_argument("--out", default=str(ROOT / "build" / "sweep"))
     args = parser.parse_args()
+    args.fit_seeds = [int(s) for s in args.fit_seeds.split(",") if s.strip()]
+    if args.threads is None:
+        args.threads = max(1, (os.cpu_count() or 1) // max(1, args.jobs))
     rng = random.Random(args.seed)
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    cases = [random_case(rng, args.max_samples) for _ in range(args.sessions)]
+    pathlib.Path(args.out).mkdir(parents=True, exist_ok=True)
+    per_seed = " | ".join(f"{'Phi r-1':>10} {'max|z|':>6} {'wall s':>6} {'exit':>4} {'seed ' + str(s):<11}"
+                          for s in args.fit_seeds)
+    print(f"{'#':>3} {'incl':>5} {'deg/s':>8} {'span min':>8} {'step s':>7} {'N':>6} {'noise':>6} {'gaps':>4} {per_seed}",
+          flush=True)
+    start = time.time()
     rows = []
-    print(f"{'#':>3} {'incl':>5} {'deg/s':>8} {'span min':>8} {'step s':>7} {'N':>6} {'noise':>6} "
-          f"{'gaps':>4} {'Phi ratio-1':>12} {'max|z|':>7} {'blind s':>8}  result")
-    for k in range(args.sessions):
-        c = random_case(rng, args.max_samples)
-        work = out / f"s{k:03d}"
-        work.mkdir(exist_ok=True)
-        (work / "case.toml").write_text(case_toml(c))
-        sim = subprocess.run([args.magrec, "--quiet", "simulate", "--config", work / "case.toml", "--out",
-                              work / "session"], capture_output=True, text=True)
-        if sim.returncode != 0:
-            print(f"{k:>3} simulate failed: {sim.stderr.strip()}")
-            continue
-        truth = json.loads((work / "session" / "truth.json").read_text())
-        ref, _, ref_err = fit(args.magrec, work / "session", work / "from-truth", work / "session" / "truth.json")
-        blind, wall, blind_err = fit(args.magrec, work / "session", work / "blind")
-        row = {"case": c, "N": truth["N"], "blind_wall_s": wall}
-        if ref is None or blind is None:
-            row["result"] = f"error: {ref_err or blind_err}"
-        else:
-            ratio = blind["sigma_nT"] ** 2 / ref["sigma_nT"] ** 2 - 1  # same N and k: Phi ratio
-            zs = []
-            for p in PARAMETERS:
-                t = truth["parameters"][p]["value"]
-                e = blind["parameters"][p]
-                if e["sigma"]:
-                    zs.append(abs(e["value"] - t) / e["sigma"])
-            max_z = max(zs) if zs else float("nan")
-            ok = ratio <= 1e-3 and max_z <= 4.0
-            row.update({"phi_ratio_minus_1": ratio, "max_z": max_z, "result": "recovered" if ok else "MISSED",
-                        "blind_sigma_nT": blind["sigma_nT"], "truth_sigma_nT": ref["sigma_nT"]})
-        rows.append(row)
-        print(f"{k:>3} {c['inclination']:>5} {c['rate_deg_s']:>8.3g} {c['span_min']:>8.1f} {c['step_s']:>7.3g} "
-              f"{row['N']:>6} {c['sigma_nT']:>6.0f} {c['gaps']:>4} {row.get('phi_ratio_minus_1', float('nan')):>12.2e} "
-              f"{row.get('max_z', float('nan')):>7.2f} {wall:>8.1f}  {row['result']}", flush=True)
-    recovered = sum(1 for r in rows if r["result"] == "recovered")
-    print(f"\nrecovered {recovered} of {len(rows)} sessions from no prior (seed {args.seed})")
-    (out / "sweep.json").write_text(json.dumps(rows, indent=1))
+    with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
+        futures = [pool.submit(run_session, args, k, c) for k, c in enumerate(cases)]
+        for future in concurrent.futures.as_completed(futures):
+            row = future.result()
+            rows.append(row)
+            print_row(row, args.fit_seeds)
+    rows.sort(key=lambda r: r["session"])
+    summary = {}
+    print()
+    for seed in args.fit_seeds:
+        counts = {"found": 0, "flagged": 0, "silent miss": 0, "error": 0}
+        for r in rows:
+            counts[r["blind"][str(seed)]["result"] if "blind" in r else "error"] += 1
+        summary[str(seed)] = counts
+        misses = [f"s{r['session']:03d}" for r in rows if "blind" in r and r["blind"][str(seed)]["result"] == "silent miss"]
+        print(f"fit seed {seed}: found {counts['found']}, flagged {counts['flagged']}, silent miss {counts['silent miss']}"
+              f", error {counts['error']} of {len(rows)} sessions (session seed {args.seed})"
+              + (f"; silent misses: {' '.join(misses)}" if misses else ""))
+    wall = time.time() - start
+    print(f"{wall:.0f} s wall, {args.jobs} job(s) x {args.threads} thread(s)")
+    (pathlib.Path(args.out) / "sweep.json").write_text(json.dumps(
+        {"session_seed": args.seed, "fit_seeds": args.fit_seeds, "wall_s": wall, "summary": summary, "sessions": rows},
+        indent=1))
     return 0
 
 
