@@ -11,7 +11,8 @@ reference), and classify the blind fit:
   silent miss  exit 0 and not found: a wrong answer reported as a success.
 
 The case passes when its outcome is one the case accepts (CASE_DIR/expect.toml, `accept`, default
-found or flagged) and the case's extra demands hold (`max_iterations`: the blind fit converged
+found or flagged) for every blind fit (`seeds`: the `magrec fit --seed` values, default [1])
+and the case's extra demands hold (`max_iterations`: the blind fit converged
 within that many iterations; `corrupt`: rows of measurements.csv replaced before fitting, then
 `expect_exit = 2` wants that exit code with the file and line in the message, otherwise the blind
 fit must list those lines in report.json "diagnostics.rejected" and be found).
@@ -138,12 +139,13 @@ def main():
     parser.add_argument("--case", required=True, type=pathlib.Path)
     parser.add_argument("--work", required=True, type=pathlib.Path)
     parser.add_argument("--threads", type=int, default=1)
-    parser.add_argument("--seed", type=int, default=None, help="magrec fit --seed of the blind fit")
+    parser.add_argument("--seed", type=int, default=None,
+                        help="magrec fit --seed of the blind fit (default: expect.toml's seeds, or 1)")
     args = parser.parse_args()
     expect = tomllib.loads((args.case / "expect.toml").read_text()) if (args.case / "expect.toml").exists() else {}
     accept = expect.get("accept", ["found", "flagged"])
     fit_config = ["--config", args.case / "fit.toml"] if (args.case / "fit.toml").exists() else []
-    seed = ["--seed", str(args.seed if args.seed is not None else expect.get("seed", 1))]
+    seeds = [args.seed] if args.seed is not None else expect.get("seeds", [1])
 
     args.work.mkdir(parents=True, exist_ok=True)
     session = args.work / "session"
@@ -166,8 +168,8 @@ def main():
 
     failures = []
     if expect.get("expect_exit") is not None:
-        code, report, wall, err = run_fit(args.magrec, session, measurements, args.work / "blind", fit_config + seed,
-                                          args.threads)
+        code, report, wall, err = run_fit(args.magrec, session, measurements, args.work / "blind",
+                                          fit_config + ["--seed", str(seeds[0])], args.threads)
         print(f"blind: exit {code}, {wall:.1f} s wall ({last_cpu_s:.1f} s CPU); stderr ({len(err.splitlines())} lines), "
               f"last: {err.splitlines()[-1] if err else '(none)'}")
         if code != expect["expect_exit"]:
@@ -184,33 +186,36 @@ def main():
     ref_code, reference, ref_wall, ref_err = run_fit(args.magrec, session, reference_data, args.work / "from-truth",
                                                      fit_config + ["--initial", session / "truth.json"], args.threads)
     print(describe("from truth", ref_code, reference, ref_wall, truth))
-    code, blind, wall, err = run_fit(args.magrec, session, measurements, args.work / "blind", fit_config + seed,
-                                     args.threads)
-    print(describe("blind", code, blind, wall, truth))
     if reference is None:
         failures.append(f"the truth-started fit failed: exit {ref_code}: {ref_err[-300:]}")
-    if blind is None and err:
-        print(f"blind stderr: {err[-300:]}")
-    outcome, ratio, max_z = classify(code, blind, reference, truth)
-    print(f"outcome: {outcome} (sigma^2 ratio - 1 = {ratio:.2e}, max |z| = {max_z:.2f}; accepted: {', '.join(accept)})")
-    if outcome not in accept:
-        failures.append(f"outcome {outcome}, accepted: {', '.join(accept)}")
     limit = expect.get("max_iterations")
-    if limit is not None and blind is not None and (not blind["converged"] or blind["iterations"] > limit):
-        failures.append(f"blind fit: converged {blind['converged']} after {blind['iterations']} iterations "
-                        f"(wanted converged within {limit})")
     if limit is not None and reference is not None and (not reference["converged"] or reference["iterations"] > limit):
         failures.append(f"truth-started fit: converged {reference['converged']} after {reference['iterations']} "
                         f"iterations (wanted converged within {limit})")
-    if corrupt and blind is not None:
-        diagnostics = blind.get("diagnostics", {})
-        listed = {int(r.get("line", -1)) for r in diagnostics.get("rejected", [])}
-        for c in corrupt:
-            if int(c["line"]) not in listed:
-                failures.append(f"line {c['line']} ({c['h_nT']}) is not in report.json diagnostics.rejected")
-        if diagnostics.get("samples_rejected", 0) < len(corrupt):
-            failures.append(f"diagnostics.samples_rejected = {diagnostics.get('samples_rejected')}, "
-                            f"expected >= {len(corrupt)}")
+    for seed in seeds:
+        name = f"blind --seed {seed}"
+        code, blind, wall, err = run_fit(args.magrec, session, measurements, args.work / f"blind-seed{seed}",
+                                         fit_config + ["--seed", str(seed)], args.threads)
+        print(describe(name, code, blind, wall, truth))
+        if blind is None and err:
+            print(f"{name} stderr: {err[-300:]}")
+        outcome, ratio, max_z = classify(code, blind, reference, truth)
+        print(f"{name}: outcome {outcome} (sigma^2 ratio - 1 = {ratio:.2e}, max |z| = {max_z:.2f}; "
+              f"accepted: {', '.join(accept)})")
+        if outcome not in accept:
+            failures.append(f"{name}: outcome {outcome}, accepted: {', '.join(accept)}")
+        if limit is not None and blind is not None and (not blind["converged"] or blind["iterations"] > limit):
+            failures.append(f"{name}: converged {blind['converged']} after {blind['iterations']} iterations "
+                            f"(wanted converged within {limit})")
+        if corrupt and blind is not None:
+            diagnostics = blind.get("diagnostics", {})
+            listed = {int(r.get("line", -1)) for r in diagnostics.get("rejected", [])}
+            for c in corrupt:
+                if int(c["line"]) not in listed:
+                    failures.append(f"{name}: line {c['line']} ({c['h_nT']}) is not in report.json diagnostics.rejected")
+            if (diagnostics.get("samples_rejected") or 0) < len(corrupt):
+                failures.append(f"{name}: diagnostics.samples_rejected = {diagnostics.get('samples_rejected')}, "
+                                f"expected >= {len(corrupt)}")
     for f in failures:
         print(f"FAILED: {f}")
     return 0 if not failures else 1
