@@ -122,14 +122,36 @@ def classify(code, blind, reference, truth):
     return outcome, ratio, max_z
 
 
-def describe(name, code, report, wall, truth):
+def residual_lag1(out):
+    """Lag-1 autocorrelation of each axis's residuals in motion.csv (the issue's symptom: 0.98-0.99
+    for the wrong minima, about 0 for a good fit)."""
+    path = out / "motion.csv"
+    if not path.exists():
+        return None
+    lines = path.read_text().splitlines()
+    header = lines[0].split(",")
+    columns = [header.index(f"res{k}") for k in (1, 2, 3)]
+    rows = [line.split(",") for line in lines[1:] if line and not line.startswith("#")]
+    result = []
+    for c in columns:
+        r = [float(row[c]) for row in rows]
+        mean = sum(r) / len(r)
+        d = [x - mean for x in r]
+        den = sum(x * x for x in d)
+        result.append(sum(a * b for a, b in zip(d, d[1:])) / den if den > 0 else float("nan"))
+    return result
+
+
+def describe(name, code, report, wall, truth, out=None):
     if report is None:
         return f"{name}: exit {code}, {wall:.1f} s wall ({last_cpu_s:.1f} s CPU), no report"
     p = report["parameters"]
+    lag1 = residual_lag1(out) if out is not None else None
     return (f"{name}: exit {code}, {wall:.1f} s wall ({last_cpu_s:.1f} s CPU), sigma {report['sigma_nT']:.1f} nT, "
             f"{report['iterations']} iterations, attitude error {attitude_error_deg(truth, report):.1f} deg, "
             f"lambda {p['lambda']['value']:.4f} (truth {truth['parameters']['lambda']['value']:.4f}), "
             f"mu {p['mu']['value']:.4f} (truth {truth['parameters']['mu']['value']:.4f})"
+            + (", residual lag-1 autocorrelation " + ", ".join(f"{a:.2f}" for a in lag1) if lag1 else "")
             + (f", verdict {report['diagnostics'].get('verdict')}" if "diagnostics" in report else ""))
 
 
@@ -185,7 +207,7 @@ def main():
 
     ref_code, reference, ref_wall, ref_err = run_fit(args.magrec, session, reference_data, args.work / "from-truth",
                                                      fit_config + ["--initial", session / "truth.json"], args.threads)
-    print(describe("from truth", ref_code, reference, ref_wall, truth))
+    print(describe("from truth", ref_code, reference, ref_wall, truth, args.work / "from-truth"))
     if reference is None:
         failures.append(f"the truth-started fit failed: exit {ref_code}: {ref_err[-300:]}")
     limit = expect.get("max_iterations")
@@ -196,7 +218,7 @@ def main():
         name = f"blind --seed {seed}"
         code, blind, wall, err = run_fit(args.magrec, session, measurements, args.work / f"blind-seed{seed}",
                                          fit_config + ["--seed", str(seed)], args.threads)
-        print(describe(name, code, blind, wall, truth))
+        print(describe(name, code, blind, wall, truth, args.work / f"blind-seed{seed}"))
         if blind is None and err:
             print(f"{name} stderr: {err[-300:]}")
         outcome, ratio, max_z = classify(code, blind, reference, truth)
