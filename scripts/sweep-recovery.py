@@ -17,7 +17,8 @@ allows, noise 10-1000 nT, 0-2 gaps, inclinations 51.6, 64.9, 97.5 deg, random ph
 dipole, misalignment (< 0.2 rad), attitude and rotation axis, hard-iron bias up to 1e5 nT. The
 sessions depend on --seed alone (session k of `--seed 1` is the same for any --sessions).
 
-Prints one row per session (as the sessions finish, --jobs at a time), a summary line per fit seed
+Prints one row per session (as the sessions finish, --jobs at a time; each fit's wall and CPU
+time, the latter the child's own, since a shared machine's wall time says little), a summary line per fit seed
 with the three counts, and writes OUT/sweep.json ({"sessions": [...], "summary": {...}}). Exit 0
 always (a measurement, not a test): the recovery suite in tests/recovery and the trust cases in
 tests/trust are the tests.
@@ -106,21 +107,40 @@ bias_nT = {c["bias"]!r}
 '''
 
 
+def run_timed(command, log_stem, timeout):
+    """Runs command with stdout/stderr to log_stem.out/.err; returns (exit code or None on
+    timeout, wall s, CPU s of that child alone: the wall time of a loaded machine says little)."""
+    start = time.time()
+    with open(f"{log_stem}.out", "w") as out, open(f"{log_stem}.err", "w") as err:
+        child = subprocess.Popen([str(c) for c in command], stdout=out, stderr=err)
+        while True:
+            pid, status, usage = os.wait4(child.pid, os.WNOHANG)
+            if pid:
+                break
+            if timeout and time.time() - start > timeout:
+                child.kill()
+                _, status, usage = os.wait4(child.pid, 0)
+                child.returncode = -9
+                return None, time.time() - start, usage.ru_utime + usage.ru_stime
+            time.sleep(0.05)
+    child.returncode = os.waitstatus_to_exitcode(status)
+    return child.returncode, time.time() - start, usage.ru_utime + usage.ru_stime
+
+
 def fit(magrec, session, out, extra, threads, timeout):
-    """Runs one fit; returns (exit code, report or None, wall s, last stderr line)."""
+    """Runs one fit; returns (exit code, report or None, wall s, CPU s, last stderr line)."""
     command = [magrec, "--quiet", "fit", "--no-plot", "--threads", str(threads), "--tle", session / "satellite.tle",
                "--measurements", session / "measurements.csv", "--out", out, *extra]
-    start = time.time()
-    try:
-        result = subprocess.run([str(c) for c in command], capture_output=True, text=True, timeout=timeout or None)
-    except subprocess.TimeoutExpired:
-        return None, None, time.time() - start, f"timeout after {timeout} s"
-    wall = time.time() - start
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "report.json").unlink(missing_ok=True)
+    code, wall, cpu = run_timed(command, out / "fit", timeout)
+    if code is None:
+        return None, None, wall, cpu, f"timeout after {timeout} s"
     report = None
-    if result.returncode in (0, 1, 4) and (out / "report.json").exists():
+    if code in (0, 1, 4) and (out / "report.json").exists():
         report = json.loads((out / "report.json").read_text())
-    last = result.stderr.strip().splitlines()[-1] if result.stderr.strip() else ""
-    return result.returncode, report, wall, last
+    err = (out / "fit.err").read_text().strip()
+    return code, report, wall, cpu, err.splitlines()[-1] if err else ""
 
 
 def classify(code, blind, reference, truth):
@@ -156,18 +176,21 @@ def run_session(args, k, c):
         return row
     truth = json.loads((work / "session" / "truth.json").read_text())
     row["N"] = truth["N"]
-    ref_code, reference, ref_wall, ref_err = fit(args.magrec, work / "session", work / "from-truth",
+    ref_code, reference, ref_wall, ref_cpu, ref_err = fit(args.magrec, work / "session", work / "from-truth",
                                                  ["--initial", work / "session" / "truth.json", *args.fit_arg],
                                                  args.threads, args.fit_timeout)
-    row["truth_start"] = {"exit": ref_code, "wall_s": ref_wall,
+    # The truth-started fit's own worst |z|: above 4, even the global minimum fails the 4-sigma test
+    # (data-starved sessions), so a "silent miss" there is one of the formal sigmas, not the search.
+    _, _, ref_max_z = classify(ref_code, reference, reference, truth)
+    row["truth_start"] = {"exit": ref_code, "wall_s": ref_wall, "cpu_s": ref_cpu, "max_z": ref_max_z,
                           "sigma_nT": reference["sigma_nT"] if reference else None, "message": ref_err}
     row["blind"] = {}
     for seed in args.fit_seeds:
-        code, blind, wall, err = fit(args.magrec, work / "session", work / f"blind-seed{seed}",
+        code, blind, wall, cpu, err = fit(args.magrec, work / "session", work / f"blind-seed{seed}",
                                      ["--seed", str(seed), *args.fit_arg], args.threads, args.fit_timeout)
         outcome, ratio, max_z = classify(code, blind, reference, truth)
         row["blind"][str(seed)] = {
-            "exit": code, "result": outcome, "wall_s": wall, "phi_ratio_minus_1": ratio, "max_z": max_z,
+            "exit": code, "result": outcome, "wall_s": wall, "cpu_s": cpu, "phi_ratio_minus_1": ratio, "max_z": max_z,
             "sigma_nT": blind["sigma_nT"] if blind else None, "message": err,
             "verdict": blind.get("diagnostics", {}).get("verdict") if blind else None}
     return row
@@ -175,15 +198,17 @@ def run_session(args, k, c):
 
 def print_row(row, seeds):
     c = row["case"]
+    ref_z = row.get("truth_start", {}).get("max_z", float("nan"))
     head = (f"{row['session']:>3} {c['inclination']:>5} {c['rate_deg_s']:>8.3g} {c['span_min']:>8.1f} "
-            f"{c['step_s']:>7.3g} {row.get('N', 0):>6} {c['sigma_nT']:>6.0f} {c['gaps']:>4}")
+            f"{c['step_s']:>7.3g} {row.get('N', 0):>6} {c['sigma_nT']:>6.0f} {c['gaps']:>4} {ref_z:>6.2f}")
     if "error" in row:
         print(f"{head}  {row['error']}", flush=True)
         return
     cells = []
     for seed in seeds:
         b = row["blind"][str(seed)]
-        cells.append(f"{b['phi_ratio_minus_1']:>10.2e} {b['max_z']:>6.2f} {b['wall_s']:>6.1f} {str(b['exit']):>4} "
+        cells.append(f"{b['phi_ratio_minus_1']:>10.2e} {b['max_z']:>6.2f} {b['wall_s']:>6.1f} {b['cpu_s']:>6.1f} "
+                     f"{str(b['exit']):>4} "
                      f"{b['result']:<11}")
     print(f"{head} " + " | ".join(cells), flush=True)
 
@@ -209,9 +234,9 @@ def main():
     rng = random.Random(args.seed)
     cases = [random_case(rng, args.max_samples) for _ in range(args.sessions)]
     pathlib.Path(args.out).mkdir(parents=True, exist_ok=True)
-    per_seed = " | ".join(f"{'Phi r-1':>10} {'max|z|':>6} {'wall s':>6} {'exit':>4} {'seed ' + str(s):<11}"
+    per_seed = " | ".join(f"{'Phi r-1':>10} {'max|z|':>6} {'wall s':>6} {'CPU s':>6} {'exit':>4} {'seed ' + str(s):<11}"
                           for s in args.fit_seeds)
-    print(f"{'#':>3} {'incl':>5} {'deg/s':>8} {'span min':>8} {'step s':>7} {'N':>6} {'noise':>6} {'gaps':>4} {per_seed}",
+    print(f"{'#':>3} {'incl':>5} {'deg/s':>8} {'span min':>8} {'step s':>7} {'N':>6} {'noise':>6} {'gaps':>4} {'z ref':>6} {per_seed}",
           flush=True)
     start = time.time()
     rows = []
@@ -234,7 +259,8 @@ def main():
               f", error {counts['error']} of {len(rows)} sessions (session seed {args.seed})"
               + (f"; silent misses: {' '.join(misses)}" if misses else ""))
     wall = time.time() - start
-    print(f"{wall:.0f} s wall, {args.jobs} job(s) x {args.threads} thread(s)")
+    cpu = sum(r["truth_start"]["cpu_s"] + sum(b["cpu_s"] for b in r["blind"].values()) for r in rows if "blind" in r)
+    print(f"{wall:.0f} s wall, {cpu:.0f} s CPU in the fits, {args.jobs} job(s) x {args.threads} thread(s)")
     (pathlib.Path(args.out) / "sweep.json").write_text(json.dumps(
         {"session_seed": args.seed, "fit_seeds": args.fit_seeds, "wall_s": wall, "summary": summary, "sessions": rows},
         indent=1))
