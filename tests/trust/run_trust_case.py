@@ -27,6 +27,7 @@ import datetime
 import json
 import math
 import pathlib
+import re
 import resource
 import shutil
 import subprocess
@@ -200,8 +201,9 @@ def main():
             where = f"{measurements.name}:{c['line']}"
             if where not in err:
                 failures.append(f"the message does not name {where}")
-        if "Ceres" in err or "ceres" in err or "solver_" in err:
-            failures.append("solver log output in the message")
+        # A solver's glog line, e.g. "E20261215 00:42:29.738651 12040 trust_region_minimizer.cc:71] ...".
+        if re.search(r"^[IWEF]\d{8} ", err, re.MULTILINE) or re.search(r"\.cc:\d+\]", err) or "ceres" in err.lower():
+            failures.append("solver log output on stderr")
         print("outcome: " + ("as expected" if not failures else "FAILED: " + "; ".join(failures)))
         return 0 if not failures else 1
 
