@@ -9,8 +9,11 @@ BUILD=${SANITIZE_BUILD:-build-asan}
 JOBS=${JOBS:-$(nproc)}
 # The whole suite runs, the 17 recovery sessions included: ~12 min of tests on 2 cores, most of
 # it the global searches, 10-20x slower under ASan + UBSan than in Release (docs/validation.md).
-# MAGREC_SANITIZE_EXCLUDE=<ctest regex> leaves tests out (for a quick local run only).
-EXCLUDE=${MAGREC_SANITIZE_EXCLUDE-}
+# The trust cases (tests/trust: seven blind fits through the CLI, 2-3 min of CPU each in Release,
+# 20-40 min each sanitized) are left out: they run the same library code as the recovery sessions,
+# which do run here, and they run in Release in `make test`.
+# MAGREC_SANITIZE_EXCLUDE=<ctest regex> replaces that exclusion (empty: run everything).
+EXCLUDE=${MAGREC_SANITIZE_EXCLUDE-^trust\.}
 
 start=$(date +%s)
 SANITIZE_BUILD="$BUILD" JOBS="$JOBS" bash scripts/sanitized-build.sh
