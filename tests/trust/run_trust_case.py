@@ -162,6 +162,8 @@ def main():
     parser.add_argument("--case", required=True, type=pathlib.Path)
     parser.add_argument("--work", required=True, type=pathlib.Path)
     parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--search-rounds", type=int, default=None,
+                        help="magrec fit --search-rounds of the blind fits (bounds the escalation's cost)")
     parser.add_argument("--seed", type=int, default=None,
                         help="magrec fit --seed of the blind fit (default: expect.toml's seeds, or 1)")
     args = parser.parse_args()
@@ -218,8 +220,9 @@ def main():
                         f"iterations (wanted converged within {limit})")
     for seed in seeds:
         name = f"blind --seed {seed}"
+        rounds = ["--search-rounds", str(args.search_rounds)] if args.search_rounds else []
         code, blind, wall, err = run_fit(args.magrec, session, measurements, args.work / f"blind-seed{seed}",
-                                         fit_config + ["--seed", str(seed)], args.threads)
+                                         fit_config + ["--seed", str(seed)] + rounds, args.threads)
         print(describe(name, code, blind, wall, truth, args.work / f"blind-seed{seed}"))
         if blind is None and err:
             print(f"{name} stderr: {err[-300:]}")
