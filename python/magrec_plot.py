@@ -605,7 +605,7 @@ def title_text(report, series):
     t1 = report["t1"].replace("T", " ").rstrip("Z")
     if "." in t1:
         t1 = t1[:t1.index(".") + 2]  # tenths of a second are enough for a title
-    line1 = ("t₁ = %s UTC,   N = %d,   t_N − t₁ = %.1f min,   σ = %.0f nT"
+    line1 = ("t₁ = %s UTC,   N = %d,   duration %.1f min,   σ = %.0f nT"
              % (t1, report["N"], series["span_min"], report["sigma_nT"]))
     parts = []
     for name in ("lambda", "mu", "gamma", "alpha", "beta", "p1", "p2", "p3"):
@@ -668,7 +668,9 @@ def diagnostics_text(report):
         head = "verdict: SUSPECT"
     else:
         head = "verdict: %s" % (verdict if verdict else "not given")
-    line = textwrap.shorten(head + "  —  " + ",   ".join(parts), width=230, placeholder=" …")
+    # At most two lines of ~165 characters, which fit the figure's width at 10.5 pt.
+    line = "\n".join(textwrap.wrap(head + "  —  " + ",   ".join(parts), width=165, max_lines=2,
+                                   placeholder=" …"))
     banner = None
     if verdict == "suspect":
         banner = "SUSPECT: " + (reason if reason else "the residuals show this is not the minimum or the model does not fit the data")
@@ -737,9 +739,11 @@ def _header_layout(series):
     if series["banner"]:
         banner_lines = len(textwrap.wrap(series["banner"], width=150))
         banner_in = 0.12 + 0.24 * banner_lines
-    title_lines = series["title"].count("\n") + 1 + (1 if series["diagnostics_text"] else 0)
+    title_lines = series["title"].count("\n") + 1
+    if series["diagnostics_text"]:
+        title_lines += series["diagnostics_text"].count("\n") + 1
     title_top = 1.0 - (banner_in + 0.06) / height
-    axes_top = 1.0 - (banner_in + 0.12 + 0.2 * title_lines + 0.5) / height
+    axes_top = 1.0 - (banner_in + 0.06 + 0.2 * title_lines + 0.42) / height
     return banner_in / height, title_top, axes_top
 
 
@@ -957,6 +961,15 @@ def save_png(fig, path):
         raise
 
 
+def save_correlation(Figure, FigureCanvasAgg, series, path):
+    """correlation.png; returns the texts drawn."""
+    cfig = draw_correlation(Figure, series)
+    FigureCanvasAgg(cfig)
+    save_png(cfig, path)
+    TIMER.mark("correlation.png")
+    return drawn_texts(cfig)
+
+
 def save_pdf(fig, pdf_path):
     """fit.pdf, all vector: the curves are already decimated, and rasterising them measured
     slower (matplotlib renders a full-page buffer for each rasterised curve)."""
@@ -998,7 +1011,7 @@ class Background:
                                                                            e.strerror or e)})
                 except BaseException as e:  # reported to the parent, which exits 3
                     message = json.dumps({"error": "%s: %s" % (type(e).__name__, e)})
-                TIMER.report("(child) ")
+                TIMER.report("(child %d) " % os.getpid())
                 sys.stderr.flush()
                 data = message.encode("utf-8")
                 while data:
@@ -1159,25 +1172,29 @@ def main(argv):
         else:
             print("magrec_plot: note: report.json has no correlation matrix; correlation.png not written",
                   file=sys.stderr)
-        background = Background(lambda: save_pdf(fig, pdf_path))
+        # Three independent pieces of work: fit.pdf and correlation.png in forked children, fit.png
+        # here (on the two cores of the target machine, the wall time of the longest of them).
+        children = [(pdf_path, Background(lambda: save_pdf(fig, pdf_path)))]
+        if correlation_path is not None:
+            children.append((correlation_path, Background(
+                lambda: save_correlation(Figure, FigureCanvasAgg, series, correlation_path))))
         TIMER.mark("fork")
         path = prefix + "fit.png"
+        results = {}
         try:
             save_png(fig, path)
             TIMER.mark("fit.png")
             texts["fit"] = drawn_texts(fig)
-            if correlation_path is not None:
-                cfig = draw_correlation(Figure, series)
-                FigureCanvasAgg(cfig)
-                save_png(cfig, correlation_path)
-                texts["correlation"] = drawn_texts(cfig)
-                TIMER.mark("correlation.png")
         finally:
-            _, error = background.wait()
-        TIMER.mark("wait for the child")
-        if error is not None:
-            print("magrec_plot: error: %s: %s" % (pdf_path, error), file=sys.stderr)
-            return EXIT_FAILURE
+            for name, child in children:
+                results[name] = child.wait()
+        TIMER.mark("wait for the children")
+        for name, (_, error) in results.items():
+            if error is not None:
+                print("magrec_plot: error: %s: %s" % (name, error), file=sys.stderr)
+                return EXIT_FAILURE
+        if correlation_path is not None:
+            texts["correlation"] = results[correlation_path][0]
         written = [path, pdf_path] + ([correlation_path] if correlation_path else [])
         if args.dump_series:
             series["figure_size_in"] = list(FIGURE_SIZE_IN)
