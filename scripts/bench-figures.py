@@ -113,6 +113,8 @@ def main():
     inputs = [(os.path.basename(os.path.normpath(d)), d) for d in args.dir]
     rows = args.rows if args.rows is not None else ([] if args.dir else [200000])
     for n in rows:
+        if n < 2:
+            sys.exit("bench-figures: --rows needs at least 2 rows")
         directory = os.path.join(work, "synthetic-%d" % n)
         if not os.path.exists(os.path.join(directory, "motion.csv")):
             make_synthetic(directory, n)
