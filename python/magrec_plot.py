@@ -28,9 +28,9 @@ is drawn through a subset of its own samples: in every pixel column, and separat
 unbroken run of the curve (runs end at a non-finite value or at an angle wrap), the first, the
 last, the smallest and the largest sample. The drawn line covers the same pixels' vertical
 extent as the full line (the envelope is kept), every point drawn is a sample exactly, and the
-joins between columns are the true segments. Fewer samples than that are drawn all. In fit.pdf
-the data curves of an axes with many points are rasterised (RASTER_DPI) and the rest (axes, text)
-stays vector, so the PDF costs about what the PNG does.
+joins between columns are the true segments.
+Fewer samples than that are drawn all. fit.pdf is vector, decimated the same way; fit.pdf and
+correlation.png are drawn in forked children while this process draws fit.png.
 
 --dump-series FILE.json writes the exact arrays that were plotted (time in minutes, angles,
 rates, measured and model curves, residuals, the correlation matrix and its labels; and under
@@ -706,7 +706,7 @@ COMPONENT_COLOURS = ["#1f77b4", "#d62728", "#2ca02c"]
 
 class Drawer:
     """Draws curves of one figure through display_points(), remembering what was shown (for
-    --dump-series) and how many points each axes got (to rasterise dense ones in the PDF)."""
+    --dump-series)."""
 
     def __init__(self, fig):
         self.fig = fig
