@@ -1,20 +1,27 @@
 # magrec: reconstruction of uncontrolled satellite rotation from magnetometer data.
 # One library (`magrec`, sources under src/, public headers under include/magrec/), the command-line
 # program `magrec` (apps/magrec/), one GoogleTest executable per tests/<layer>/ folder, and the
-# Google Benchmark executable `magrec_bench` (bench/).
+# Google Benchmark executable `magrec_bench` (bench/). `cmake --install` installs the library, its
+# headers, data and CLI as a CMake package (`find_package(magrec)` -> magrec::magrec) with a
+# pkg-config file (docs/design.md, section 9).
 cmake_minimum_required(VERSION 3.25)
+# The one place the version is written: magrec/version.hpp, magrec-config-version.cmake and
+# magrec.pc are generated from it.
 project(magrec VERSION 0.1.0 LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
-if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+if(PROJECT_IS_TOP_LEVEL AND NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
-option(MAGREC_BUILD_TESTS "Build the unit tests" ON)
-option(MAGREC_BUILD_BENCH "Build the benchmarks" ON)
+# Tests, benchmarks and install rules default to off when magrec is another project's
+# subdirectory (add_subdirectory / FetchContent), which then only gets the magrec::magrec target.
+option(MAGREC_BUILD_TESTS "Build the unit tests" ${PROJECT_IS_TOP_LEVEL})
+option(MAGREC_BUILD_BENCH "Build the benchmarks" ${PROJECT_IS_TOP_LEVEL})
+option(MAGREC_INSTALL "Generate the install rules and package files" ${PROJECT_IS_TOP_LEVEL})
 option(MAGREC_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -37,10 +44,27 @@ if(MAGREC_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
-# The library: every .cpp under src/, grouped by layer folder.
+include(GNUInstallDirs)
+# Installed data (IGRF coefficients) and Python files: <prefix>/share/magrec. Its absolute path is
+# compiled into the library, so a program linked against an installed magrec finds the data by
+# itself; $MAGREC_DATA_DIR overrides it (e.g. after moving the installed tree).
+set(MAGREC_INSTALL_DATADIR ${CMAKE_INSTALL_DATADIR}/magrec)
+set(MAGREC_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/magrec)
+
+# magrec/version.hpp, generated into the build tree (and installed).
+configure_file(${PROJECT_SOURCE_DIR}/cmake/version.hpp.in ${PROJECT_BINARY_DIR}/include/magrec/version.hpp @ONLY)
+
+# The library: every .cpp under src/, grouped by layer folder. Position-independent even when
+# static, so that the Python module (a shared object) can link it.
 file(GLOB_RECURSE MAGREC_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/*.cpp)
 add_library(magrec ${MAGREC_SOURCES})
-target_include_directories(magrec PUBLIC ${PROJECT_SOURCE_DIR}/include PRIVATE ${PROJECT_SOURCE_DIR}/src)
+add_library(magrec::magrec ALIAS magrec)
+set_target_properties(magrec PROPERTIES POSITION_INDEPENDENT_CODE ON VERSION ${PROJECT_VERSION}
+                      SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
+target_include_directories(magrec
+  PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
+         $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+  PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_compile_options(magrec PRIVATE ${MAGREC_WARNINGS})
 # UBSan's checks are inserted before inlining and make Eigen's small functions look too big to
 # inline; ASan then instruments every one of those calls. A higher inlining threshold in the
@@ -51,7 +75,7 @@ if(MAGREC_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
 endif()
 target_compile_definitions(magrec PRIVATE
   MAGREC_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
-  MAGREC_VERSION="${PROJECT_VERSION}")
+  MAGREC_INSTALL_DATA_DIR="${CMAKE_INSTALL_FULL_DATADIR}/magrec")
 target_link_libraries(magrec PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json
                       PRIVATE Ceres::ceres tomlplusplus::tomlplusplus Boost::boost Threads::Threads)
 
@@ -60,7 +84,6 @@ file(GLOB MAGREC_APP_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/apps/magrec
 add_executable(magrec_cli ${MAGREC_APP_SOURCES})
 set_target_properties(magrec_cli PROPERTIES OUTPUT_NAME magrec RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 target_compile_options(magrec_cli PRIVATE ${MAGREC_WARNINGS})
-target_compile_definitions(magrec_cli PRIVATE MAGREC_VERSION="${PROJECT_VERSION}")
 target_link_libraries(magrec_cli PRIVATE magrec CLI11::CLI11 tomlplusplus::tomlplusplus)
 
 if(MAGREC_BUILD_TESTS)
@@ -75,6 +98,44 @@ if(MAGREC_BUILD_FUZZ)
   add_subdirectory(fuzz)
 endif()
 
-install(TARGETS magrec_cli RUNTIME DESTINATION bin)
-install(DIRECTORY data/ DESTINATION share/magrec)
-install(DIRECTORY python/ DESTINATION share/magrec/python)
+if(MAGREC_INSTALL)
+  include(CMakePackageConfigHelpers)
+  install(TARGETS magrec EXPORT magrec-targets
+          ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+          RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  install(TARGETS magrec_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  install(DIRECTORY include/magrec ${PROJECT_BINARY_DIR}/include/magrec DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  install(DIRECTORY data/ DESTINATION ${MAGREC_INSTALL_DATADIR})
+  install(FILES python/magrec_plot.py DESTINATION ${MAGREC_INSTALL_DATADIR}/python)
+  install(EXPORT magrec-targets NAMESPACE magrec:: DESTINATION ${MAGREC_INSTALL_CMAKEDIR})
+
+  # A static libmagrec.a carries its private dependencies (Ceres, toml++, ...) into the link
+  # of every user: the package file and magrec.pc then name them too.
+  get_target_property(magrec_type magrec TYPE)
+  if(magrec_type STREQUAL "STATIC_LIBRARY")
+    set(MAGREC_STATIC_LIBRARY TRUE)
+    set(MAGREC_PC_REQUIRES_PRIVATE "tomlplusplus")
+    set(MAGREC_PC_LIBS_PRIVATE "-lceres -lglog -lgflags -pthread")
+  else()
+    set(MAGREC_STATIC_LIBRARY FALSE)
+    set(MAGREC_PC_REQUIRES_PRIVATE "")
+    set(MAGREC_PC_LIBS_PRIVATE "")
+  endif()
+  configure_package_config_file(cmake/magrec-config.cmake.in ${PROJECT_BINARY_DIR}/magrec-config.cmake
+                                INSTALL_DESTINATION ${MAGREC_INSTALL_CMAKEDIR} PATH_VARS MAGREC_INSTALL_DATADIR)
+  # 0.x: a minor version may break the interface, so only the same MAJOR.MINOR is compatible.
+  write_basic_package_version_file(${PROJECT_BINARY_DIR}/magrec-config-version.cmake
+                                   COMPATIBILITY SameMinorVersion)
+  install(FILES ${PROJECT_BINARY_DIR}/magrec-config.cmake ${PROJECT_BINARY_DIR}/magrec-config-version.cmake
+          DESTINATION ${MAGREC_INSTALL_CMAKEDIR})
+
+  # magrec.pc, relocatable: its prefix is found from the .pc file's own folder.
+  file(RELATIVE_PATH magrec_pc_to_prefix ${CMAKE_INSTALL_FULL_LIBDIR}/pkgconfig ${CMAKE_INSTALL_PREFIX})
+  string(REGEX REPLACE "/$" "" magrec_pc_to_prefix "${magrec_pc_to_prefix}")
+  set(MAGREC_PC_PREFIX "\${pcfiledir}/${magrec_pc_to_prefix}")
+  set(MAGREC_PC_LIBDIR "\${prefix}/${CMAKE_INSTALL_LIBDIR}")
+  set(MAGREC_PC_INCLUDEDIR "\${prefix}/${CMAKE_INSTALL_INCLUDEDIR}")
+  set(MAGREC_PC_DATADIR "\${prefix}/${MAGREC_INSTALL_DATADIR}")
+  configure_file(cmake/magrec.pc.in ${PROJECT_BINARY_DIR}/magrec.pc @ONLY)
+  install(FILES ${PROJECT_BINARY_DIR}/magrec.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+endif()

@@ -10,6 +10,7 @@
 
 #include "command.hpp"
 #include "magrec/core/error.hpp"
+#include "magrec/version.hpp"
 
 namespace magrec::cli {
 namespace {
@@ -34,7 +35,7 @@ GlobalOptions& global_options() {
 int main(int argc, char** argv) {
   using namespace magrec::cli;
   CLI::App app{"magrec: reconstruct the uncontrolled rotation of a satellite from magnetometer data and its TLE", "magrec"};
-  app.set_version_flag("--version", std::string("magrec ") + MAGREC_VERSION);
+  app.set_version_flag("--version", std::string("magrec ") + magrec::kVersionString);
   app.add_flag("-q,--quiet", global_options().quiet, "Print nothing but errors");
   app.require_subcommand(1);
   app.fallthrough();

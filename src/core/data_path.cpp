@@ -1,4 +1,5 @@
-// Search for shipped data files: $MAGREC_DATA_DIR, <exe>/../share/magrec, the source data/ folder.
+// Search for shipped data files: $MAGREC_DATA_DIR, <exe>/../share/magrec, the install prefix's
+// share/magrec, the source data/ folder.
 #include "magrec/core/data_path.hpp"
 
 #include <cstdlib>
@@ -11,6 +12,9 @@
 #ifndef MAGREC_SOURCE_DATA_DIR
 #define MAGREC_SOURCE_DATA_DIR ""
 #endif
+#ifndef MAGREC_INSTALL_DATA_DIR
+#define MAGREC_INSTALL_DATA_DIR ""
+#endif
 
 namespace magrec {
 
@@ -22,6 +26,8 @@ std::string data_file(const std::string& name) {
   std::error_code ec;
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
   if (!ec && !exe.empty()) candidates.push_back(exe.parent_path() / ".." / "share" / "magrec" / name);
+  if (const std::string install_dir = MAGREC_INSTALL_DATA_DIR; !install_dir.empty())
+    candidates.push_back(fs::path(install_dir) / name);
   if (const std::string source_dir = MAGREC_SOURCE_DATA_DIR; !source_dir.empty())
     candidates.push_back(fs::path(source_dir) / name);
 

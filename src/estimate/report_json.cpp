@@ -9,6 +9,7 @@
 
 #include "magrec/core/atomic_file.hpp"
 #include "magrec/core/error.hpp"
+#include "magrec/version.hpp"
 
 namespace magrec {
 
@@ -45,6 +46,7 @@ int line_of_key(std::string_view text, std::string_view key) {
 
 nlohmann::json report_to_json(const FitResult& r, const ReportContext& context) {
   nlohmann::json j;
+  j["magrec_version"] = kVersionString;
   j["N"] = r.N;
   j["t1"] = r.t1.iso8601(3);
   j["tN"] = r.tN.iso8601(3);

@@ -1,6 +1,6 @@
 // Running python/magrec_plot.py with /usr/bin/python3 to draw a result's figures; finding the
-// script ($MAGREC_PYTHON_DIR, <exe>/../share/magrec/python, <source>/python) and saying how to
-// get the figures when python3 or matplotlib is missing.
+// script ($MAGREC_PYTHON_DIR, <exe>/../share/magrec/python, <install prefix>/share/magrec/python,
+// <source>/python) and saying how to get the figures when python3 or matplotlib is missing.
 #include "magrec/io/plot_runner.hpp"
 
 #include <spawn.h>
@@ -18,6 +18,9 @@
 
 #ifndef MAGREC_SOURCE_DATA_DIR
 #define MAGREC_SOURCE_DATA_DIR ""
+#endif
+#ifndef MAGREC_INSTALL_DATA_DIR
+#define MAGREC_INSTALL_DATA_DIR ""
 #endif
 
 extern char** environ;
@@ -111,6 +114,8 @@ std::string plot_script_path() {
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
   if (!ec && !exe.empty())
     candidates.push_back(exe.parent_path() / ".." / "share" / "magrec" / "python" / kScriptName);
+  if (const std::string install_data = MAGREC_INSTALL_DATA_DIR; !install_data.empty())
+    candidates.push_back(fs::path(install_data) / "python" / kScriptName);
   if (const std::string source_data = MAGREC_SOURCE_DATA_DIR; !source_data.empty())
     candidates.push_back(fs::path(source_data).parent_path() / "python" / kScriptName);
   for (const auto& candidate : candidates) {

@@ -8,6 +8,7 @@
 
 #include "magrec/core/error.hpp"
 #include "magrec/estimate/report_json.hpp"
+#include "magrec/version.hpp"
 #include "toy_models.hpp"
 
 namespace magrec {
@@ -41,9 +42,13 @@ TEST(ReportJson, HasExactlyTheDesignKeys) {
   const nlohmann::json j = report_to_json(r, context);
   std::set<std::string> keys;
   for (const auto& [k, v] : j.items()) keys.insert(k);
-  EXPECT_EQ(keys, (std::set<std::string>{"N", "t1", "tN", "sigma_nT", "bias_nT", "converged", "iterations",
+  EXPECT_EQ(keys, (std::set<std::string>{"magrec_version", "N", "t1", "tN", "sigma_nT", "bias_nT", "converged", "iterations",
                                          "parameters", "initial_state", "parameter_order", "covariance", "correlation",
                                          "tle", "warnings"}));
+  // The version of the program that wrote the report: project(VERSION) through magrec/version.hpp.
+  EXPECT_EQ(j["magrec_version"], std::string(magrec::kVersionString));
+  EXPECT_EQ(j["magrec_version"], std::to_string(magrec::kVersionMajor) + "." + std::to_string(magrec::kVersionMinor) + "." +
+                                         std::to_string(magrec::kVersionPatch));
   std::set<std::string> params;
   for (const auto& [k, v] : j["parameters"].items()) {
     params.insert(k);
