@@ -3,7 +3,7 @@
 # program `magrec` (apps/magrec/), one GoogleTest executable per tests/<layer>/ folder, and the
 # Google Benchmark executable `magrec_bench` (bench/). `cmake --install` installs the library, its
 # headers, data and CLI as a CMake package (`find_package(magrec)` -> magrec::magrec) with a
-# pkg-config file (docs/design.md, section 9).
+# pkg-config file (docs/design.md §7).
 cmake_minimum_required(VERSION 3.25)
 # The one place the version is written: magrec/version.hpp, magrec-config-version.cmake and
 # magrec.pc are generated from it.

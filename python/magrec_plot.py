@@ -3,7 +3,7 @@
 
 Usage:  magrec_plot.py DIR [--out-prefix P] [--dump-series FILE.json]
 
-Reads DIR/report.json and DIR/motion.csv (the formats of DESIGN.md section 4) and writes
+Reads DIR/report.json and DIR/motion.csv (the formats of docs/design.md section 4) and writes
 P + "fit.png", P + "fit.pdf" and P + "correlation.png" (P defaults to "DIR/"):
 
 * top: the Euler angles psi, theta, phi (deg) of the body frame B relative to the orbit frame Z

@@ -9,7 +9,8 @@ packages=(
   libcli11-dev nlohmann-json3-dev libfmt-dev libtomlplusplus-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-numpy python3-matplotlib python3-sgp4 python3-skyfield python3-scipy
-  clang libclang-rt-14-dev
+  clang libclang-rt-14-dev clang-format
+  pybind11-dev python3-dev python3-pytest
 )
 
 SUDO=""

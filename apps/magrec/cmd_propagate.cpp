@@ -2,7 +2,7 @@
 //
 // Columns: time (ISO-8601 UTC), x,y,z [km] and vx,vy,vz [km/s] in TEME, and lat,lon [deg]
 // (WGS-84 geodetic, east longitude) and alt [km above the WGS-84 ellipsoid], from the Greenwich
-// position r_G = Mᵀ r_TEME with M = greenwich_to_teme(t) (GMST IAU-82, UT1 = UTC, DESIGN.md §2).
+// position r_G = Mᵀ r_TEME with M = greenwich_to_teme(t) (GMST IAU-82, UT1 = UTC, docs/design.md §2.1).
 // The TLE set nearest the middle of [start, stop] is used. Output goes to stdout or, atomically
 // (temporary file in the same directory, then rename), to --out.
 #include <cmath>

@@ -1,5 +1,5 @@
 // The attitude manifold for Ceres: a unit scalar-first quaternion Q (B -> TEME) with the
-// body-frame increment Q ⊕ δθ = Q ∘ exp(δθ), δθ a rotation vector in rad (DESIGN.md §2 and the
+// body-frame increment Q ⊕ δθ = Q ∘ exp(δθ), δθ a rotation vector in rad (docs/design.md §2.2 and the
 // MeasurementModel's θ columns). Ceres' own QuaternionManifold perturbs on the left with half the
 // angle convention, so it is not used.
 //

@@ -1,4 +1,4 @@
-// Quasi-inertial orbit frame Z (DESIGN.md §2) from a TEME state.
+// Quasi-inertial orbit frame Z (docs/design.md §2.1) from a TEME state.
 #include "magrec/frames/orbit_frame.hpp"
 
 #include <Eigen/Geometry>

@@ -1,6 +1,6 @@
 // `magrec fit` and `magrec simulate` run as programs: one test per documented exit code (0 ok,
 // 1 not converged, 2 bad input, 3 numerical failure), the report/motion outputs checked against
-// the simulation's truth and DESIGN.md §4's schema, and a run killed mid-way leaving no partial
+// the simulation's truth and docs/design.md §4.3's schema, and a run killed mid-way leaving no partial
 // report.
 #include <signal.h>
 #include <unistd.h>
@@ -63,7 +63,7 @@ TEST_F(FitCli, ConvergesFromPerturbedStartAndWritesDesignSchema) {
   const std::size_t k = report["parameter_order"].size();
   EXPECT_EQ(report["covariance"].size(), k);
   EXPECT_EQ(report["correlation"].size(), k);
-  // motion.csv: header of DESIGN.md §4 and one row per measurement.
+  // motion.csv: header of docs/design.md §4.4 and one row per measurement.
   std::ifstream motion(path("out") / "motion.csv");
   std::string header, line;
   std::getline(motion, header);

@@ -1,5 +1,5 @@
 // Tests of the device matrix A = Ry(α) Rz(β) Rx(γ): orthonormality, the closed-form entries of
-// DESIGN.md §2, the independent reference matrices, and the angle derivatives by central differences.
+// docs/design.md §2.2, the independent reference matrices, and the angle derivatives by central differences.
 #include <cmath>
 #include <fstream>
 #include <random>

@@ -1,4 +1,4 @@
-// report.json: exactly the keys of DESIGN.md §4, values and units, null sigmas for fixed
+// report.json: exactly the keys of docs/design.md §4.3, values and units, null sigmas for fixed
 // parameters; the `--initial` reader on a truth.json made by an independent implementation, on a
 // report (round trip), and its errors with file, line and field. Units: rad, rad/s, seed, nT.
 #include <gtest/gtest.h>

@@ -176,7 +176,7 @@ TEST(AemConvention, AnnexF22WorkedExample) {
 TEST(AemConvention, WrittenQuaternionObeysAnnexF21Formula) {
   // For arbitrary attitudes Q (body -> TEME), the quaternion we write must give, through the
   // standard's M_BA formula, the body components of any TEME vector: x_body = M_BA y_teme, where
-  // y_teme = Q ∘ (0, x_body) ∘ Q⁻¹ is DESIGN.md's definition (computed by quaternion products).
+  // y_teme = Q ∘ (0, x_body) ∘ Q⁻¹ is the definition of docs/design.md §2.2 (computed by quaternion products).
   std::mt19937_64 rng(7);
   std::normal_distribution<double> g(0.0, 1.0);
   AemExport data;

@@ -1,6 +1,6 @@
 // Tests of the figure script python/magrec_plot.py and its C++ runner (io/plot_runner.hpp) and
 // the `magrec plot` command: on a small synthetic result written here (50 rows of analytic sines,
-// DESIGN.md §4 formats) the PNGs exist with the expected pixel size (read from the PNG IHDR
+// docs/design.md §4 formats) the PNGs exist with the expected pixel size (read from the PNG IHDR
 // chunk), the PDF exists, and the arrays the script plotted (its --dump-series output) equal the
 // numbers written to report.json and motion.csv (measured − bias = h_model + res − bias, model −
 // bias, residuals, minutes from t1, angles, rates, correlation). Malformed inputs give exit code 2

@@ -153,7 +153,7 @@ const RecoveryCase kCases[] = {
     {"sso_10dps_gap", kSso, "2024-04-09T18:00:00Z", 10.0, 2.0, 45.0, 100.0, 1, 0.7, 0.9},
     {"sso_0p2dps_6h", kSso, "2024-04-09T20:00:00Z", 0.2, 10.0, 360.0, 50.0, 0, 1.4, 0.2},
     {"sso_45dps_1s", kSso, "2024-04-10T02:00:00Z", 45.0, 1.0, 30.0, 400.0, 0, 1.2, -0.5},
-    // The edges of the design range (DESIGN.md §3): very slow over 12 h at 30 s, very fast at
+    // The edges of the design range (docs/design.md §3): very slow over 12 h at 30 s, very fast at
     // 0.2 s, and a strongly nutating fast rotator at low noise.
     {"iss_0p01dps_12h_30s", kIss, "2024-04-09T02:00:00Z", 0.01, 30.0, 720.0, 10.0, 0, 1.3, 0.5},
     {"sso_100dps_0p2s_10min", kSso, "2024-04-10T04:00:00Z", 100.0, 0.2, 10.0, 10.0, 0, 0.6, -0.3},

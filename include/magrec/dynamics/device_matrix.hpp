@@ -1,4 +1,4 @@
-// The device matrix A of DESIGN.md §2 (h_D = A h_B) and its partial derivatives.
+// The device matrix A of docs/design.md §2.2 (h_D = A h_B) and its partial derivatives.
 //
 // A = Ry(α) Rz(β) Rx(γ) with the right-handed active rotations of frames/rotations.hpp, so
 // a11 = cos α cos β, a21 = sin β, a31 = −sin α cos β. Angles in radians; A is dimensionless.

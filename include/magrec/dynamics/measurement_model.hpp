@@ -1,4 +1,4 @@
-// MeasurementModel: the forward model of DESIGN.md §3 and its exact sensitivities.
+// MeasurementModel: the forward model of docs/design.md §3 and its exact sensitivities.
 //
 // Given the rotational state at t1 and the model parameters, it integrates the seed's equations of
 // motion (gravity-gradient and residual-dipole torques) together with their variational equations,

@@ -1,4 +1,4 @@
-// The seed's equations of rotational motion (DESIGN.md §3) and their variational equations.
+// The seed's equations of rotational motion (docs/design.md §3) and their variational equations.
 //
 // Everything here speaks the seed's units (dynamics/seed_units.hpp): time in 1e3 s, ω in
 // 1e-3 rad/s (body frame B), position in 1e6 m, field in nT, p in seed units; λ = I1/I3 and

@@ -1,4 +1,4 @@
-// The seed's scaled units (DESIGN.md §2), in which magrec integrates the rotational motion.
+// The seed's scaled units (docs/design.md §2.3), in which magrec integrates the rotational motion.
 //
 // [t] = 1e3 s, [x] = 1e6 m (a megametre, "Mm"), [ω] = 1e-3 s⁻¹, [h] = 1 nT,
 // [p] = 0.1 g^-1/2 cm^1/2 s⁻¹ with p_SI [A·m²/(kg·m²)] = 1000 p_seed. In these units the

@@ -2,7 +2,7 @@
 //
 // At a time `t_s` seconds after the session start t1 it gives the satellite's geocentric position
 // and the geomagnetic field vector at that position, both in TEME (the inertial frame I of
-// DESIGN.md §2). Neither depends on the attitude parameters, so an implementation computes them
+// docs/design.md §2). Neither depends on the attitude parameters, so an implementation computes them
 // once per session (SessionEnvironment: SGP4 + IGRF, interpolated) or analytically (tests).
 // Implementations must be safe to call concurrently from several threads.
 #pragma once

@@ -6,7 +6,7 @@
 // polynomial on the nodes around t (error ~ step⁸: with the default 20-s step below 1 mm and
 // 1e-4 nT in LEO, far under the 1 m / 0.01 nT the fit needs; see tests/environment).
 // Frames: position and field in TEME; the field is IGRF in the Greenwich frame rotated by GMST
-// (DESIGN.md §2). Units: km, km/s, nT, seconds since t1.
+// (docs/design.md §2). Units: km, km/s, nT, seconds since t1.
 #pragma once
 
 #include <memory>

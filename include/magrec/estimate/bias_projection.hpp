@@ -1,4 +1,4 @@
-// Exact elimination of the constant magnetometer bias Δ (DESIGN.md §3).
+// Exact elimination of the constant magnetometer bias Δ (docs/design.md §3).
 //
 // The seed's functional Φ = Σ_i {Σ_n r_in² − N Δ_i²}, Δ_i = mean_n r_in, equals Σ_i Σ_n (r_in − Δ_i)²:
 // the squared norm of the residuals projected onto the complement of the three per-component

@@ -1,4 +1,4 @@
-// The labelling of the principal axes that DESIGN.md §2 prescribes: Ox_i makes an acute angle
+// The labelling of the principal axes that docs/design.md §2.1 prescribes: Ox_i makes an acute angle
 // with the device axis Oy_i.
 //
 // The model is exactly invariant under relabelling the principal axes by any proper signed

@@ -1,4 +1,4 @@
-// fit(): the local least-squares fit of DESIGN.md §3 from a given initial guess, and its formal
+// fit(): the local least-squares fit of docs/design.md §3 from a given initial guess, and its formal
 // errors.
 //
 // Minimises the seed's functional Φ (bias eliminated exactly, bias_projection.hpp) over the free

@@ -1,4 +1,4 @@
-// global_search(): an initial guess for fit() from the data alone (no prior), DESIGN.md §3.
+// global_search(): an initial guess for fit() from the data alone (no prior), docs/design.md §3.
 //
 // Stages (the design and its limits are explained in docs/estimation.md):
 //  1. Rate scale: peaks of the (rate²-weighted) excess of the measured components' spectrum over

@@ -1,4 +1,4 @@
-// report.json (DESIGN.md §4) from a FitResult, and the `--initial` reader.
+// report.json (docs/design.md §4.3) from a FitResult, and the `--initial` reader.
 //
 // The report's schema: {"N", "t1", "tN", "sigma_nT", "bias_nT":[3], "converged", "iterations",
 // "parameters": {"lambda"|"mu"|"gamma"|"alpha"|"beta"|"p1"|"p2"|"p3": {"value", "sigma", "unit"}},

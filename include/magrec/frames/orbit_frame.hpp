@@ -1,4 +1,4 @@
-// The quasi-inertial orbit frame Z of DESIGN.md §2, built from an inertial (TEME) position and
+// The quasi-inertial orbit frame Z of docs/design.md §2.1, built from an inertial (TEME) position and
 // velocity: Z2 along the orbital angular momentum r × v; Z3 along the line of nodes towards the
 // ascending node, unit(k × Z2) with k the TEME pole; Z1 = Z2 × Z3.
 #pragma once

@@ -1,5 +1,5 @@
 // Rotation matrices, scalar-first quaternions and 3-1-3 Euler angles in the conventions of
-// DESIGN.md §2.
+// docs/design.md §2.
 //
 // Rx, Ry, Rz are the usual right-handed *active* rotations (Rz(a) = [[c,-s,0],[s,c,0],[0,0,1]]).
 // A quaternion Q = (Q0, Q1, Q2, Q3), scalar first, maps body components to inertial ones:

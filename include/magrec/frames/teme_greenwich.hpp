@@ -1,5 +1,5 @@
 // Rotation between TEME (SGP4's inertial frame I: true equator, mean equinox of date) and the
-// Greenwich Earth-fixed frame G, as DESIGN.md §2 fixes it: r_I = Rz(θ) r_G with θ = GMST
+// Greenwich Earth-fixed frame G, as docs/design.md §2.1 fixes it: r_I = Rz(θ) r_G with θ = GMST
 // (IAU-82, as in SGP4), UT1 = UTC + dut1_s. Polar motion is neglected.
 #pragma once
 

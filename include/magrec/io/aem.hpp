@@ -10,7 +10,7 @@
 // - Angular velocity (ANGVEL_X/Y/Z, deg/s) "from A to B" is that of frame B relative to frame A,
 //   with components in the frame named by ANGVEL_FRAME (v2) or RATE_FRAME (v1).
 // - magrec's quaternion Q = (Q0, Q1, Q2, Q3), scalar first, maps body components to TEME ones,
-//   Y_teme = C(Q) x_body (DESIGN.md §2). The columns of C(Q) are the body axes in TEME, i.e. Q is
+//   Y_teme = C(Q) x_body (docs/design.md §2.2). The columns of C(Q) are the body axes in TEME, i.e. Q is
 //   the rotation carrying the TEME basis onto the body basis: with REF_FRAME_A = TEMEOFDATE and
 //   REF_FRAME_B = SC_BODY_1 the AEM quaternion is the same rotation, (Q1, Q2, Q3, QC) =
 //   (Q1, Q2, Q3, Q0), and M_BA = C(Q)ᵀ. The body angular velocity ω (B relative to TEME, components

@@ -1,4 +1,4 @@
-// Reading and writing the magnetometer measurements CSV of DESIGN.md §4.
+// Reading and writing the magnetometer measurements CSV of docs/design.md §4.1.
 //
 // Format: a header line naming the columns, then one row per sample. Required columns
 // `time,h1,h2,h3` in any order: `time` is ISO-8601 UTC (UtcInstant::parse), h1..h3 the field in

@@ -1,4 +1,4 @@
-// motion.csv (DESIGN.md §4): the reconstructed motion at every measurement time.
+// motion.csv (docs/design.md §4.4): the reconstructed motion at every measurement time.
 //
 // Columns: time, q0..q3 (B -> TEME, scalar first), omega1..omega3 (deg/s, body frame B), psi,
 // theta, phi (deg, 3-1-3 Euler angles of B relative to the orbit frame Z), delta (deg, angle

@@ -2,7 +2,7 @@
 // python/magrec_plot.py, run by the system interpreter /usr/bin/python3 with Debian's
 // python3-matplotlib.
 //
-// The script reads DIR/report.json and DIR/motion.csv (DESIGN.md §4) and writes the figures next
+// The script reads DIR/report.json and DIR/motion.csv (docs/design.md §4) and writes the figures next
 // to them (or under an output prefix). Figures are optional: when python3 or matplotlib is missing,
 // render_figures() returns false with a message saying how to get them, and the caller (`magrec
 // fit`) still succeeds. The script is looked up, first found wins, in:

@@ -1,5 +1,5 @@
 // Synthetic sessions with known truth: the measurement times of a SessionCase, the true motion and
-// the noisy magnetometer readings h = A h°(t_n) + Δ + noise (DESIGN.md §3), deterministic for a
+// the noisy magnetometer readings h = A h°(t_n) + Δ + noise (docs/design.md §3), deterministic for a
 // given seed.
 #pragma once
 
