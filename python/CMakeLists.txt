@@ -1,0 +1,15 @@
+# The Python module `magrec` (pybind11 from Debian, for /usr/bin/python3), built as
+# build/python/magrec*.so, and its pytest tests (python/tests/) registered with CTest.
+# Use from the build tree: PYTHONPATH=build/python /usr/bin/python3 -c "import magrec".
+file(GLOB MAGREC_PYTHON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bindings/*.cpp)
+pybind11_add_module(magrec_python ${MAGREC_PYTHON_SOURCES})
+set_target_properties(magrec_python PROPERTIES OUTPUT_NAME magrec LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/python)
+target_compile_options(magrec_python PRIVATE ${MAGREC_WARNINGS})
+target_link_libraries(magrec_python PRIVATE magrec)
+
+if(MAGREC_BUILD_TESTS)
+  add_test(NAME python.pytest
+           COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests)
+  set_tests_properties(python.pytest PROPERTIES LABELS python TIMEOUT 120
+    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;MAGREC_TEST_DATA_DIR=${PROJECT_SOURCE_DIR}/tests/data;MAGREC_CLI=$<TARGET_FILE:magrec_cli>")
+endif()
