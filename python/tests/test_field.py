@@ -1,5 +1,5 @@
 """magrec.igrf against published IGRF-14 values: the official Fortran igrf14syn's output in
-tests/data/field/IGRF14_test_geocentric.txt (2000 points, 1900-2030, tolerance 0.05 nT as in
+tests/data/field/IGRF14_test_geocentric.txt (the 1912 of its 2000 points up to 2030.0, tolerance 0.05 nT as in
 tests/field/test_igrf_reference.cpp) and the geodetic rows of igrf_test_values.csv (with the
 tolerance each row states); components compared one by one."""
 import csv
@@ -19,9 +19,12 @@ def geocentric_table(data_dir):
 
 
 def test_geocentric_vectorised_against_official_program(data_dir):
-    rows = geocentric_table(data_dir)
+    table = geocentric_table(data_dir)
+    # The Fortran program extrapolates to 2033; IGRF-14 is defined to 2030.0 only (88 rows after).
+    rows = table[table[:, 0] <= 2030.0]
+    assert rows.shape == (1912, 8)
     b = magrec.igrf(rows[:, 0], 90.0 - rows[:, 2], rows[:, 3], radius_km=rows[:, 1])
-    assert b.shape == (2000, 3)
+    assert b.shape == (1912, 3)
     for k in range(3):
         worst = np.max(np.abs(b[:, k] - rows[:, 4 + k]))
         assert worst <= GEOCENTRIC_TOLERANCE_NT, ('XYZ'[k], worst)
@@ -73,3 +76,6 @@ def test_out_of_range_date_is_input_error():
         magrec.igrf(2031.0, 0.0, 0.0, 400.0)
     with pytest.raises(ValueError):
         magrec.igrf(2020.0, 95.0, 0.0, 400.0)
+    # One bad element in an array fails the whole call, naming the element.
+    with pytest.raises(magrec.InputError, match=r'lat_deg\[1\]'):
+        magrec.igrf(2020.0, [10.0, float('nan')], 0.0, 400.0)

@@ -56,10 +56,11 @@ def test_fields_match_python_sgp4(data_dir):
         assert tle.bstar_per_earth_radius == pytest.approx(satrec.bstar, rel=1e-12)
         # no_kozai is in rad/min: rev/day * 2π / 1440.
         assert tle.mean_motion_rev_per_day * 2 * math.pi / 1440.0 == pytest.approx(satrec.no_kozai, rel=1e-12)
-        # Epoch: python-sgp4's Julian date (two doubles) against ours, to 1e-5 s.
+        # Epoch: python-sgp4's Julian date (two doubles) against ours, to 0.1 ms (python-sgp4
+        # rounds the epoch: 1.1e-5 s off for the Molniya-like set's 21045.12345678).
         jd_2000 = 2451544.5
         epoch_days = (tle.epoch - np.datetime64('2000-01-01T00:00:00', 'ns')) / np.timedelta64(1, 'D')
-        assert epoch_days == pytest.approx((satrec.jdsatepoch - jd_2000) + satrec.jdsatepochF, abs=1e-10)
+        assert epoch_days == pytest.approx((satrec.jdsatepoch - jd_2000) + satrec.jdsatepochF, abs=1e-4 / 86400.0)
         assert tle.epoch_iso.startswith(str(tle.epoch)[:19])
 
 
