@@ -4,7 +4,7 @@
 Usage:  magrec_plot.py DIR [--out-prefix P] [--dump-series FILE.json] [--dump-texts FILE.json]
         magrec_plot.py --decimate-json IN.json OUT.json      (the display decimation alone, for tests)
 
-Reads DIR/report.json and DIR/motion.csv (the formats of DESIGN.md section 4), and DIR/gyro.csv
+Reads DIR/report.json and DIR/motion.csv (the formats of docs/design.md section 4), and DIR/gyro.csv
 when report.json has "gyro_check", and writes P + "fit.png", P + "fit.pdf" and
 P + "correlation.png" (P defaults to "DIR/"):
 

@@ -39,7 +39,7 @@ T1 = np.datetime64("2013-05-16T20:25:29.000")
 
 
 def make_synthetic(directory, rows, step_s=0.1, seed=1):
-    """A motion.csv / report.json pair of `rows` rows (DESIGN.md section 4 columns)."""
+    """A motion.csv / report.json pair of `rows` rows (docs/design.md section 4 columns)."""
     os.makedirs(directory, exist_ok=True)
     rng = np.random.default_rng(seed)
     t = np.arange(rows) * step_s

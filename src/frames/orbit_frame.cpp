@@ -1,4 +1,4 @@
-// Quasi-inertial orbit frame Z (DESIGN.md §2) and the LVLH frame from an inertial state.
+// Quasi-inertial orbit frame Z (docs/design.md §2.1) and the LVLH frame from an inertial state.
 #include "magrec/frames/orbit_frame.hpp"
 
 #include <Eigen/Geometry>

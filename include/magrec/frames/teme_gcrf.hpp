@@ -5,7 +5,7 @@
 //
 // The chain of teme_to_gcrf (the IAU 2006/2000A, CIO-based definition, the one astropy uses):
 //   r_PEF  = R3(GMST82(UT1)) r_TEME          TEME is the pseudo-Earth-fixed frame turned back by
-//                                            IAU-82 GMST (Vallado et al. 2006, DESIGN.md §2);
+//                                            IAU-82 GMST (Vallado et al. 2006, docs/design.md §2);
 //   r_CIRS = R3(−ERA(UT1)) r_PEF             the terrestrial intermediate frame taken as PEF
 //                                            (polar motion and the TIO locator s' are neglected:
 //                                            they cancel between the two Earth-rotation steps);

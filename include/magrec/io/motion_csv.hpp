@@ -1,4 +1,4 @@
-// motion.csv (DESIGN.md §4): the reconstructed motion at every measurement time, and
+// motion.csv (docs/design.md §4.4): the reconstructed motion at every measurement time, and
 // motion-grid.csv: the same motion on a uniform time grid (`magrec fit --step`).
 //
 // Columns: time, q0..q3 (B -> TEME, scalar first), omega1..omega3 (deg/s, body frame B), psi,
