@@ -95,7 +95,9 @@ target_compile_definitions(magrec PRIVATE
   MAGREC_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
   MAGREC_INSTALL_DATA_DIR="${CMAKE_INSTALL_FULL_DATADIR}/magrec")
 target_link_libraries(magrec PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json
-                      PRIVATE Ceres::ceres tomlplusplus::tomlplusplus Boost::boost Threads::Threads magrec_erfa)
+                      PRIVATE Ceres::ceres tomlplusplus::tomlplusplus Boost::boost Threads::Threads
+                              # Installed, the static library's users link -lerfa from the system paths.
+                              $<BUILD_INTERFACE:magrec_erfa> $<INSTALL_INTERFACE:erfa>)
 
 # The command-line program, built as build/bin/magrec.
 file(GLOB MAGREC_APP_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/apps/magrec/*.cpp)
@@ -141,7 +143,7 @@ if(MAGREC_INSTALL)
   get_target_property(magrec_type magrec TYPE)
   if(magrec_type STREQUAL "STATIC_LIBRARY")
     set(MAGREC_STATIC_LIBRARY TRUE)
-    set(MAGREC_PC_REQUIRES_PRIVATE "tomlplusplus")
+    set(MAGREC_PC_REQUIRES_PRIVATE "tomlplusplus erfa")
     set(MAGREC_PC_LIBS_PRIVATE "-lceres -lglog -lgflags -pthread")
   else()
     set(MAGREC_STATIC_LIBRARY FALSE)

@@ -5,7 +5,8 @@ file(GLOB MAGREC_PYTHON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bi
 # NO_EXTRAS: no LTO (a slow link on 2 cores for no measured gain in a thin binding layer).
 pybind11_add_module(magrec_python NO_EXTRAS ${MAGREC_PYTHON_SOURCES})
 set_target_properties(magrec_python PROPERTIES OUTPUT_NAME magrec LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/python)
-target_compile_options(magrec_python PRIVATE ${MAGREC_WARNINGS})
+# Python 3.11's object.h trips -Wnull-dereference inside the Py_INCREF the bindings inline.
+target_compile_options(magrec_python PRIVATE ${MAGREC_WARNINGS} -Wno-null-dereference)
 target_link_libraries(magrec_python PRIVATE magrec)
 
 if(MAGREC_BUILD_TESTS)
