@@ -27,11 +27,12 @@ namespace magrec::cli {
 namespace {
 
 struct FitArgs {
-  std::string tle, measurements, config, initial, out = "magrec-out", fix, from, to, robust, aem;
+  std::string tle, measurements, config, initial, out = "magrec-out", fix, from, to, robust, aem, calibration;
   std::optional<int> max_iterations, threads;
   std::optional<std::uint64_t> seed;
   std::optional<double> robust_scale_nT;
   bool no_plot = false;
+  bool bias_drift = false;
 };
 
 void info(const std::string& text) {
@@ -114,6 +115,27 @@ void print_summary(const FitResult& r) {
   for (const std::string& w_text : r.warnings) fmt::print("  warning: {}\n", w_text);
 }
 
+// The calibration lines of the summary: S with its sigmas, the drift, and why this mode.
+void print_calibration(const FitResult& r) {
+  if (global_options().quiet) return;
+  const CalibrationResult& c = r.calibration;
+  fmt::print("  calibration: {} ({})\n", calibration_name(c.mode), c.chosen_by.empty() ? "-" : c.chosen_by);
+  if (!c.constraint.empty()) fmt::print("    {}\n", c.constraint);
+  if (c.mode != Calibration::kNone) {
+    for (int i = 0; i < 3; ++i) {
+      std::string row;
+      for (int j = 0; j < 3; ++j) {
+        const double s = c.matrix_sigma(i, j);
+        row += fmt::format("  {:>9.6f} +- {:<9}", c.matrix(i, j), std::isfinite(s) ? fmt::format("{:.2g}", s) : "fixed");
+      }
+      fmt::print("    S{} [1]{}\n", i + 1, row);
+    }
+  }
+  if (c.bias_drift)
+    fmt::print("    bias drift = ({:.4g} +- {:.2g}, {:.4g} +- {:.2g}, {:.4g} +- {:.2g}) nT/s\n", c.drift_nT_s[0],
+               c.drift_sigma_nT_s[0], c.drift_nT_s[1], c.drift_sigma_nT_s[1], c.drift_nT_s[2], c.drift_sigma_nT_s[2]);
+}
+
 void run_fit(const FitArgs& a) {
   FitConfig config = a.config.empty() ? FitConfig{} : read_fit_config(a.config);
   FitOptions& options = config.options;
@@ -127,6 +149,8 @@ void run_fit(const FitArgs& a) {
   if (a.robust_scale_nT) options.robust_scale_nT = *a.robust_scale_nT;
   if (options.robust_loss != RobustLoss::kNone && !(options.robust_scale_nT > 0))
     throw InputError(InputLocation{"", 0, "--robust-scale"}, "a robust loss needs a scale in nT > 0");
+  if (!a.calibration.empty()) config.calibration = parse_calibration_choice(a.calibration, InputLocation{"", 0, "--calibration"});
+  if (a.bias_drift) options.bias_drift = true;
   if (!a.from.empty()) config.from = UtcInstant::parse(a.from);
   if (!a.to.empty()) config.to = UtcInstant::parse(a.to);
   std::vector<std::string> warnings;
@@ -201,6 +225,8 @@ void run_fit(const FitArgs& a) {
   } else {
     GlobalSearchOptions search;
     search.fit = options;
+    search.fit.calibration = Calibration::kNone;  // the search runs with S = I; the fit below calibrates
+    search.fit.bias_drift = false;
     search.threads = options.threads;
     search.seed = options.seed;
     if (!global_options().quiet) {
@@ -218,7 +244,13 @@ void run_fit(const FitArgs& a) {
     }
     guess = global_search(*environment, t_s, m.h_device_nT, measurement_model_factory(environment, config.integrator), search).guess;
   }
-  const FitResult result = fit(model, m.h_device_nT, guess, options);
+  const FitResult result = [&] {
+    if (!config.calibration) return fit_choosing_calibration(model, m.h_device_nT, guess, options);
+    options.calibration = *config.calibration;
+    FitResult r = fit(model, m.h_device_nT, guess, options);
+    r.calibration.chosen_by = "requested (--calibration or fit.calibration)";
+    return r;
+  }();
 
   // Outputs.
   std::filesystem::create_directories(a.out);
@@ -241,6 +273,7 @@ void run_fit(const FitArgs& a) {
     write_aem(a.aem, aem);
   }
   print_summary(result);
+  print_calibration(result);
   if (!a.no_plot) {
     std::string message;
     if (render_figures(a.out, &message)) info(fmt::format("  figures: {}/fit.png, fit.pdf, correlation.png\n", a.out));
@@ -269,6 +302,8 @@ void setup_fit(CLI::App& app) {
   cmd->add_option("--robust", a->robust, "Robust loss for outliers: none, huber, cauchy")->check(CLI::IsMember({"none", "huber", "cauchy"}));
   cmd->add_option("--robust-scale", a->robust_scale_nT, "Scale of the robust loss [nT]");
   cmd->add_option("--aem", a->aem, "Also write the attitude as a CCSDS AEM 2.0 file");
+  cmd->add_option("--calibration", a->calibration, "Magnetometer calibration S in h = S A h + bias: auto (default: chosen from the data), none, scale, symmetric, full")->check(CLI::IsMember({"auto", "none", "scale", "symmetric", "full"}));
+  cmd->add_flag("--bias-drift", a->bias_drift, "Also estimate a linear drift of the bias [nT/s]");
   cmd->add_flag("--no-plot", a->no_plot, "Do not draw fit.png / fit.pdf / correlation.png");
   cmd->footer(
       "Examples:\n"

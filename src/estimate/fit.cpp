@@ -1,5 +1,6 @@
-// The local fit: Ceres Levenberg–Marquardt on the bias-projected residuals with the model's
-// analytic Jacobian, optional IRLS robust loss, and the formal errors at the minimum.
+// The local fit: Ceres Levenberg–Marquardt on the residuals with the linear terms (bias, and the
+// calibration S and drift when asked) eliminated, with the model's analytic Jacobian, optional
+// IRLS robust loss, the formal errors at the minimum, and the default choice of the calibration.
 // Units: nT (device frame D), s since t1, parameters as in parameters.hpp.
 #include "magrec/estimate/fit.hpp"
 
@@ -15,6 +16,7 @@
 #include "magrec/core/error.hpp"
 #include "magrec/estimate/bias_projection.hpp"
 #include "magrec/estimate/covariance.hpp"
+#include "magrec/estimate/linear_terms.hpp"
 #include "projected_residual_cost.hpp"
 
 namespace magrec {
@@ -25,6 +27,10 @@ using detail::EvaluationCache;
 using detail::kNumScalarBlocks;
 using detail::ProjectedResidualCost;
 using detail::to_state;
+
+LinearTermsSpec linear_spec(const FitOptions& options) {
+  return LinearTermsSpec{options.calibration, options.bias_drift, options.held_linear_terms};
+}
 
 struct SolveOutcome {
   bool converged = false;
@@ -43,7 +49,8 @@ SolveOutcome solve_weighted(const ForwardModel& model, const Eigen::Matrix3Xd& h
   std::vector<double*> blocks;
   blocks.push_back(q.data());
   for (int b = 0; b < kNumScalarBlocks; ++b) blocks.push_back(x.data() + b);
-  problem.AddResidualBlock(new ProjectedResidualCost(model, h, weights, cache), nullptr, blocks);
+  problem.AddResidualBlock(new ProjectedResidualCost(model, h, weights, cache, true, linear_spec(options)), nullptr,
+                           blocks);
   problem.SetManifold(q.data(), new detail::BodyRotationManifold());
   if (fixed[kTheta1]) problem.SetParameterBlockConstant(q.data());
   for (int b = 0; b < kNumScalarBlocks; ++b) {
@@ -96,15 +103,36 @@ double robust_weight(RobustLoss loss, double s) {
   return 1.0;
 }
 
+// Number of linear terms the options estimate (validating the mode and the held names).
+int num_free_linear_terms(const FitOptions& options) {
+  const LinearTermsSpec spec = linear_spec(options);
+  const std::vector<std::string> names = linear_term_names(spec);
+  for (const auto& [name, value] : spec.held) {
+    if (std::find(names.begin(), names.end(), name) == names.end())
+      throw InputError(InputLocation{"", 0, "held_linear_terms"},
+                       fmt::format("'{}' is not a linear term of calibration '{}'{}", name,
+                                   calibration_name(spec.calibration), spec.bias_drift ? " with drift" : ""));
+    if (!std::isfinite(value))
+      throw InputError(InputLocation{"", 0, "held_linear_terms"}, fmt::format("'{}' held at a non-finite value", name));
+  }
+  return static_cast<int>(names.size() - spec.held.size());
+}
+
 void check_inputs(const ForwardModel& model, const Eigen::Matrix3Xd& h, const FitOptions& options, int num_free) {
   const auto n = static_cast<Eigen::Index>(model.times_s().size());
   if (h.cols() != n) {
     throw InputError(fmt::format("fit: {} measurement columns for {} model times", h.cols(), n));
   }
   if (!h.allFinite()) throw InputError("fit: the measurements contain a non-finite value");
-  if (3 * n - num_free - 3 <= 0) {
-    throw InputError(fmt::format("fit: {} measurements (3N = {}) are too few for {} free parameters and 3 biases", n,
-                                 3 * n, num_free));
+  const int num_linear = num_free_linear_terms(options);
+  if (3 * n - num_free - num_linear <= 0) {
+    throw InputError(
+        num_linear == 3
+            ? fmt::format("fit: {} measurements (3N = {}) are too few for {} free parameters and 3 biases", n, 3 * n,
+                          num_free)
+            : fmt::format("fit: {} measurements (3N = {}) are too few for {} free parameters and {} linear terms "
+                          "(calibration, bias, drift)",
+                          n, 3 * n, num_free, num_linear));
   }
   if (options.max_iterations < 0) throw InputError(InputLocation{"", 0, "max_iterations"}, "must be >= 0");
   if (options.robust_loss != RobustLoss::kNone && !(options.robust_scale_nT > 0.0)) {
@@ -142,9 +170,20 @@ void evaluate_solution(const ForwardModel& model, const Eigen::Matrix3Xd& h, con
     result.value[static_cast<std::size_t>(j)] = packed[j];
     result.sigma[static_cast<std::size_t>(j)] = std::numeric_limits<double>::quiet_NaN();
   }
-  result.h_model_nT = h_model;
   Eigen::Matrix3Xd e = h - h_model;
-  result.bias_nT = project_out_bias(e, &weights);
+  const LinearTermsSpec spec = linear_spec(options);
+  const LinearTerms terms(spec, times, weights, h_model);
+  const Eigen::VectorXd values = terms.eliminate(e);
+  const Eigen::Matrix3d s_matrix = terms.calibration_matrix(values);
+  const Eigen::Vector3d drift = terms.drift(values);
+  const bool bias_only = spec.calibration == Calibration::kNone && !spec.bias_drift;
+  result.bias_nT = terms.bias(values);
+  if (bias_only) {
+    result.h_model_nT = h_model;
+  } else {
+    result.h_model_nT = s_matrix * h_model;
+    for (Eigen::Index k = 0; k < n; ++k) result.h_model_nT.col(k) += drift * times[static_cast<std::size_t>(k)];
+  }
   result.residual_nT = e;
   result.weights = weights;
   double phi = 0.0;
@@ -161,20 +200,42 @@ void evaluate_solution(const ForwardModel& model, const Eigen::Matrix3Xd& h, con
   }
   const int m = static_cast<int>(result.free_indices.size());
   result.num_free = m;
-  result.degrees_of_freedom = 3.0 * weights.sum() - m - 3.0;
+  result.degrees_of_freedom = 3.0 * weights.sum() - m - terms.rank();
   const double sigma2 =
       result.degrees_of_freedom > 0.0 ? phi / result.degrees_of_freedom : std::numeric_limits<double>::quiet_NaN();
   result.sigma_nT = std::sqrt(sigma2);
+
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  CalibrationResult& cal = result.calibration;
+  cal.mode = spec.calibration;
+  cal.bias_drift = spec.bias_drift;
+  cal.matrix = s_matrix;
+  cal.matrix_sigma = Eigen::Matrix3d::Constant(nan);
+  cal.drift_nT_s = drift;
+  cal.drift_sigma_nT_s = Eigen::Vector3d::Constant(nan);
+  cal.terms = terms.names();
+  cal.value = values;
+  const int num_terms = terms.size();
+  cal.held.assign(static_cast<std::size_t>(num_terms), true);
+  for (int k : terms.free_terms()) cal.held[static_cast<std::size_t>(k)] = false;
+  cal.sigma = Eigen::VectorXd::Constant(num_terms, nan);
+  cal.covariance = Eigen::MatrixXd::Constant(num_terms, num_terms, nan);
+  cal.correlation = Eigen::MatrixXd::Constant(num_terms, num_terms, nan);
+  cal.covariance_with_parameters = Eigen::MatrixXd::Constant(num_terms, m, nan);
+  cal.correlation_with_parameters = Eigen::MatrixXd::Constant(num_terms, m, nan);
   if (!want_jacobian) return;
 
+  // The joint Gauss–Newton covariance of [x, c] from the stacked Jacobian [J̃, X̃] (J̃ = W^½ S ∂ĝ/∂x
+  // at fixed c): its x block is σ² (J̃ᵀ P⊥ J̃)⁻¹, the covariance of the projected Jacobian, and
+  // Cov c = σ² (X̃ᵀX̃)⁻¹ + B Cov_x Bᵀ, Cov(c, x) = −B Cov_x with B = X̃⁺ J̃ (docs/estimation.md).
   Eigen::MatrixXd jp = jac;
-  const Eigen::MatrixXd mean_rows = project_out_bias_jacobian(jp, &weights);
-  for (Eigen::Index k = 0; k < n; ++k) jp.middleRows(3 * k, 3) *= std::sqrt(weights[k]);
+  const Eigen::MatrixXd b_all = terms.project_jacobian(jp, s_matrix);
+  const auto num_linear = static_cast<Eigen::Index>(terms.num_free());
   Eigen::MatrixXd jf(jp.rows(), m);
-  Eigen::MatrixXd mean_f(3, m);
+  Eigen::MatrixXd b_f(num_linear, m);
   for (int c = 0; c < m; ++c) {
     jf.col(c) = jp.col(result.free_indices[static_cast<std::size_t>(c)]);
-    mean_f.col(c) = mean_rows.col(result.free_indices[static_cast<std::size_t>(c)]);
+    b_f.col(c) = b_all.col(result.free_indices[static_cast<std::size_t>(c)]);
   }
   const CovarianceAnalysis cov = analyse_covariance(jf, sigma2, options.rank_tolerance);
   result.covariance = cov.covariance;
@@ -184,10 +245,60 @@ void evaluate_solution(const ForwardModel& model, const Eigen::Matrix3Xd& h, con
   for (int c = 0; c < m; ++c) {
     result.sigma[static_cast<std::size_t>(result.free_indices[static_cast<std::size_t>(c)])] = cov.sigma[c];
   }
-  const Eigen::Matrix3d bias_cov =
-      sigma2 / weights.sum() * Eigen::Matrix3d::Identity() + mean_f * cov.covariance * mean_f.transpose();
-  for (int i = 0; i < 3; ++i) result.bias_sigma_nT[i] = std::sqrt(std::max(bias_cov(i, i), 0.0));
-  if (m == 0) result.bias_sigma_nT = Eigen::Vector3d::Constant(std::sqrt(sigma2 / weights.sum()));
+  const Eigen::MatrixXd cov_cc =
+      sigma2 * terms.inverse_normal_matrix() + b_f * cov.covariance * b_f.transpose();
+  const Eigen::MatrixXd cov_cx = -b_f * cov.covariance;
+  const auto& free_terms = terms.free_terms();
+  for (Eigen::Index a = 0; a < num_linear; ++a) {
+    const auto ka = free_terms[static_cast<std::size_t>(a)];
+    cal.sigma[ka] = std::sqrt(std::max(cov_cc(a, a), 0.0));
+    if (std::isnan(cov_cc(a, a))) cal.sigma[ka] = nan;
+    for (Eigen::Index b = 0; b < num_linear; ++b) {
+      const auto kb = free_terms[static_cast<std::size_t>(b)];
+      cal.covariance(ka, kb) = cov_cc(a, b);
+      cal.correlation(ka, kb) = a == b ? 1.0 : cov_cc(a, b) / std::sqrt(cov_cc(a, a) * cov_cc(b, b));
+    }
+    for (int c = 0; c < m; ++c) {
+      cal.covariance_with_parameters(ka, c) = cov_cx(a, c);
+      cal.correlation_with_parameters(ka, c) = cov_cx(a, c) / std::sqrt(cov_cc(a, a) * cov.covariance(c, c));
+    }
+  }
+  const auto bias_index = static_cast<Eigen::Index>(num_calibration_terms(spec.calibration));
+  for (int i = 0; i < 3; ++i) result.bias_sigma_nT[i] = cal.sigma[bias_index + i];
+  for (int k = 0; k < num_terms; ++k) {
+    const std::string& name = cal.terms[static_cast<std::size_t>(k)];
+    if (name[0] == 'S') {
+      const int i = name[1] - '1', j = name[2] - '1';
+      cal.matrix_sigma(i, j) = cal.sigma[k];
+      if (spec.calibration == Calibration::kSymmetric) cal.matrix_sigma(j, i) = cal.sigma[k];
+    } else if (name.rfind("drift", 0) == 0) {
+      cal.drift_sigma_nT_s[name[5] - '1'] = cal.sigma[k];
+    }
+  }
+  if (terms.rank() < terms.num_free()) {
+    result.warnings.push_back(fmt::format("the linear terms (calibration, bias, drift) are not all determined by the "
+                                          "data (rank {} of {})",
+                                          terms.rank(), terms.num_free()));
+  }
+  // Strong correlations of the calibration and drift terms (the bias's are those of the seed).
+  for (Eigen::Index a = 0; a < num_linear; ++a) {
+    const auto ka = free_terms[static_cast<std::size_t>(a)];
+    const std::string& name = cal.terms[static_cast<std::size_t>(ka)];
+    if (name.rfind("bias", 0) == 0) continue;
+    for (int c = 0; c < m; ++c) {
+      const double r = cal.correlation_with_parameters(ka, c);
+      if (std::isfinite(r) && std::abs(r) > options.correlation_warning)
+        result.warnings.push_back(fmt::format("strong correlation {:.4f} between '{}' and '{}'", r, name,
+                                              result.parameter_order[static_cast<std::size_t>(c)]));
+    }
+    for (Eigen::Index b = a + 1; b < num_linear; ++b) {
+      const auto kb = free_terms[static_cast<std::size_t>(b)];
+      const double r = cal.correlation(ka, kb);
+      if (std::isfinite(r) && std::abs(r) > options.correlation_warning)
+        result.warnings.push_back(fmt::format("strong correlation {:.4f} between '{}' and '{}'", r, name,
+                                              cal.terms[static_cast<std::size_t>(kb)]));
+    }
+  }
 
   const auto& names = fit_parameter_names();
   for (int c : cov.undetermined) {
@@ -214,7 +325,12 @@ void evaluate_solution(const ForwardModel& model, const Eigen::Matrix3Xd& h, con
 
 FitResult fit(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT, const InitialGuess& initial,
               const FitOptions& options) {
-  const std::array<bool, kNumFitParameters> fixed = options.fixed.mask();
+  std::array<bool, kNumFitParameters> fixed = options.fixed.mask();
+  // A full S absorbs the device rotation A (S A is then a general matrix): the device angles are
+  // held, at their initial values.
+  const bool hold_device =
+      options.calibration == Calibration::kFull && !(fixed[kGamma] && fixed[kAlpha] && fixed[kBeta]);
+  if (hold_device) fixed[kGamma] = fixed[kAlpha] = fixed[kBeta] = true;
   const int num_free = static_cast<int>(std::count(fixed.begin(), fixed.end(), false));
   check_inputs(model, h_measured_nT, options, num_free);
 
@@ -224,6 +340,11 @@ FitResult fit(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT, 
   const double qn = state.q_body_to_teme.norm();
   if (!(qn > 0.0) || !std::isfinite(qn)) throw InputError(InputLocation{"", 0, "quaternion"}, "not a valid quaternion");
   state.q_body_to_teme /= qn;
+  std::string constraint;
+  if (hold_device)
+    constraint = fmt::format("device angles gamma, alpha, beta held at ({:.6g}, {:.6g}, {:.6g}) rad, their initial "
+                             "values: a full S absorbs the rotation A",
+                             params.gamma_rad, params.alpha_rad, params.beta_rad);
   if (!inertia_ratios_physical(params.lambda, params.mu)) {
     if (fixed[kLambda] && fixed[kMu]) {
       throw InputError(InputLocation{"", 0, "lambda, mu"},
@@ -255,7 +376,7 @@ FitResult fit(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT, 
         Eigen::Matrix3Xd h_model;
         model.predict(st, pr, h_model, nullptr);
         Eigen::Matrix3Xd e = h_measured_nT - h_model;
-        project_out_bias(e, &weights);
+        LinearTerms(linear_spec(options), model.times_s(), weights, h_model).eliminate(e);
         Eigen::VectorXd next(n);
         for (Eigen::Index k = 0; k < n; ++k)
           next[k] = robust_weight(options.robust_loss, e.col(k).squaredNorm() / scale2);
@@ -278,6 +399,7 @@ FitResult fit(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT, 
     outcome.message = "every parameter is fixed: evaluated at the given values";
   }
   evaluate_solution(model, h_measured_nT, weights, fixed, options, q, x, cache, result);
+  result.calibration.constraint = constraint;
   result.converged = outcome.converged;
   result.iterations = outcome.iterations;
   result.termination = outcome.message;
@@ -286,6 +408,63 @@ FitResult fit(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT, 
     std::rotate(result.warnings.rbegin(), result.warnings.rbegin() + 1, result.warnings.rend());
   }
   return result;
+}
+
+FitResult fit_choosing_calibration(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT,
+                                   const InitialGuess& initial, const FitOptions& options) {
+  FitOptions none = options;
+  none.calibration = Calibration::kNone;
+  std::erase_if(none.held_linear_terms, [](const auto& item) { return item.first.rfind('S', 0) == 0; });
+  FitResult r0 = fit(model, h_measured_nT, initial, none);
+  FitOptions symmetric = options;
+  symmetric.calibration = Calibration::kSymmetric;
+  const double n_eff = 3.0 * r0.weights.sum();
+  const int unknowns = r0.num_free + num_free_linear_terms(symmetric);
+  const auto keep_none = [&](const std::string& why) {
+    r0.calibration.chosen_by = "default rule: none, " + why;
+    return r0;
+  };
+  if (n_eff < 10.0 * unknowns) {
+    return keep_none(fmt::format("{:.0f} measured components are too few to consider a symmetric calibration (fewer "
+                                 "than 10 per unknown, {} unknowns)",
+                                 n_eff, unknowns));
+  }
+  // Φ with a symmetric S eliminated at the none minimum (no refit: ĝ = ĥ − Δ' t there, S = I).
+  Eigen::Matrix3Xd g = r0.h_model_nT;
+  const auto& times = model.times_s();
+  for (Eigen::Index k = 0; k < g.cols(); ++k) g.col(k) -= r0.calibration.drift_nT_s * times[static_cast<std::size_t>(k)];
+  Eigen::Matrix3Xd e = h_measured_nT - g;
+  LinearTerms(linear_spec(symmetric), times, r0.weights, g).eliminate(e);
+  double phi_symmetric = 0.0;
+  for (Eigen::Index k = 0; k < e.cols(); ++k) phi_symmetric += r0.weights[k] * e.col(k).squaredNorm();
+  const double statistic = phi_symmetric > 0.0 ? n_eff * std::log(r0.phi_nT2 / phi_symmetric) : 0.0;
+  const double threshold = 6.0 * std::log(n_eff);
+  r0.calibration.phi_none_nT2 = r0.phi_nT2;
+  r0.calibration.phi_symmetric_nT2 = phi_symmetric;
+  r0.calibration.selection_statistic = statistic;
+  r0.calibration.selection_threshold = threshold;
+  if (!(statistic > threshold)) {
+    return keep_none(fmt::format("a symmetric calibration is not significant: 3N ln(Phi_none/Phi_symmetric) = {:.4g} "
+                                 "<= 6 ln(3N) = {:.4g} (Bayesian information criterion, S eliminated at the none "
+                                 "minimum)",
+                                 statistic, threshold));
+  }
+  FitResult r1;
+  try {
+    r1 = fit(model, h_measured_nT, InitialGuess{r0.initial_state, r0.parameters}, symmetric);
+  } catch (const NumericalError& error) {
+    return keep_none(fmt::format("the symmetric refit failed ({})", error.what()));
+  }
+  if (!r1.converged) return keep_none("the symmetric refit from the none minimum did not converge");
+  r1.calibration.phi_none_nT2 = r0.phi_nT2;
+  r1.calibration.phi_symmetric_nT2 = phi_symmetric;
+  r1.calibration.selection_statistic = statistic;
+  r1.calibration.selection_threshold = threshold;
+  r1.calibration.chosen_by = fmt::format(
+      "default rule: symmetric, preferred by the Bayesian information criterion: 3N ln(Phi_none/Phi_symmetric) = "
+      "{:.4g} > 6 ln(3N) = {:.4g} (S eliminated at the none minimum; sigma {:.1f} nT with none, {:.1f} nT refitted)",
+      statistic, threshold, r0.sigma_nT, r1.sigma_nT);
+  return r1;
 }
 
 double functional_phi(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT, const InitialGuess& at) {

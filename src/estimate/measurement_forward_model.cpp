@@ -35,4 +35,10 @@ FitResult fit(const MeasurementModel& model, const Eigen::Matrix3Xd& h_measured_
   return fit(adapted, h_measured_nT, initial, options);
 }
 
+FitResult fit_choosing_calibration(const MeasurementModel& model, const Eigen::Matrix3Xd& h_measured_nT,
+                                   const InitialGuess& initial, const FitOptions& options) {
+  const MeasurementForwardModel adapted(model);
+  return fit_choosing_calibration(adapted, h_measured_nT, initial, options);
+}
+
 }  // namespace magrec

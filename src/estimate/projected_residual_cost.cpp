@@ -1,10 +1,9 @@
-// Bias-projected weighted residuals and their Jacobian for Ceres (nT, device frame D); see
-// projected_residual_cost.hpp.
+// Weighted residuals with the linear terms eliminated, and their Jacobian, for Ceres (nT, device
+// frame D); see projected_residual_cost.hpp.
 #include "projected_residual_cost.hpp"
 
 #include "attitude_manifold.hpp"
 #include "magrec/core/error.hpp"
-#include "magrec/estimate/bias_projection.hpp"
 
 namespace magrec::detail {
 
@@ -47,18 +46,25 @@ bool ProjectedResidualCost::Evaluate(double const* const* parameters, double* re
     }
   }
   Eigen::Matrix3Xd e = h_ - h_model;
-  project_out_bias(e, &weights_);
-  const Eigen::Index n = e.cols();
-  for (Eigen::Index k = 0; k < n; ++k) {
-    for (int i = 0; i < 3; ++i) residuals[3 * k + i] = sqrt_w_[k] * e(i, k);
+  Eigen::VectorXd values;
+  try {
+    const LinearTerms terms(linear_, model_.times_s(), weights_, h_model);
+    values = terms.eliminate(e);
+    const Eigen::Index n = e.cols();
+    for (Eigen::Index k = 0; k < n; ++k) {
+      for (int i = 0; i < 3; ++i) residuals[3 * k + i] = sqrt_w_[k] * e(i, k);
+    }
+    if (jacobians == nullptr) return true;
+    // ∂r/∂x = −P⊥ W^½ S ∂ĝ/∂x (Kaufman); with only the bias eliminated this is exact.
+    terms.project_jacobian(jac, terms.calibration_matrix(values));
+  } catch (const NumericalError&) {
+    return false;
   }
-  if (jacobians == nullptr) return true;
-  project_out_bias_jacobian(jac, &weights_);
-  for (Eigen::Index k = 0; k < n; ++k) jac.middleRows(3 * k, 3) *= -sqrt_w_[k];
-  if (jacobians[0] != nullptr) detail::ambient_from_tangent(jac.leftCols<3>(), q, jacobians[0]);
+  const Eigen::Index n = e.cols();
+  if (jacobians[0] != nullptr) detail::ambient_from_tangent(-jac.leftCols<3>(), q, jacobians[0]);
   for (int b = 0; b < kNumScalarBlocks; ++b) {
     if (jacobians[1 + b] == nullptr) continue;
-    Eigen::Map<Eigen::VectorXd>(jacobians[1 + b], 3 * n) = jac.col(3 + b);
+    Eigen::Map<Eigen::VectorXd>(jacobians[1 + b], 3 * n) = -jac.col(3 + b);
   }
   return true;
 }

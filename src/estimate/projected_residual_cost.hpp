@@ -1,9 +1,12 @@
-// The Ceres cost function of a fit: the bias-projected, weighted residual vector of all 3N
-// measurement components (one residual block) and its Jacobian from the model's analytic one.
+// The Ceres cost function of a fit: the weighted residual vector of all 3N measurement components
+// (one residual block) with the linear terms (bias, and calibration / drift when asked,
+// linear_terms.hpp) eliminated, and its Jacobian from the model's analytic one (Kaufman's
+// projected form, exact when only the bias is eliminated).
 //
 // Parameter blocks: [0] the attitude quaternion (4, on BodyRotationManifold), then one scalar
 // block for each of ω1, ω2, ω3, p1, p2, p3, λ, μ, γ, α, β (ModelParameterIndex 3..13).
-// Residual r_{3n+i} = √w_n (h − ĥ − Δ_w)_i [nT], Δ_w the weighted mean (bias_projection.hpp).
+// Residual r_{3n+i} = √w_n (h − ĥ − Δ_w)_i [nT], Δ_w the weighted mean (bias_projection.hpp); with
+// calibration r = √w_n (h − S ĝ − Δ − Δ' t)_i, the terms the weighted least-squares ones.
 // Evaluate returns false (a rejected trial step) outside the physical inertia domain or when the
 // model cannot be evaluated.
 #pragma once
@@ -12,8 +15,10 @@
 
 #include <Eigen/Core>
 #include <mutex>
+#include <utility>
 
 #include "magrec/estimate/forward_model.hpp"
+#include "magrec/estimate/linear_terms.hpp"
 #include "magrec/estimate/parameters.hpp"
 
 namespace magrec::detail {
@@ -44,10 +49,11 @@ inline void to_state(const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumS
 class ProjectedResidualCost final : public ceres::CostFunction {
  public:
   ProjectedResidualCost(const ForwardModel& model, const Eigen::Matrix3Xd& h, const Eigen::VectorXd& weights,
-                        EvaluationCache& cache, bool always_jacobian = true)
+                        EvaluationCache& cache, bool always_jacobian = true, LinearTermsSpec linear = {})
       : model_(model),
         h_(h),
         weights_(weights),
+        linear_(std::move(linear)),
         sqrt_w_(weights.cwiseSqrt()),
         cache_(cache),
         always_jacobian_(always_jacobian) {
@@ -62,6 +68,7 @@ class ProjectedResidualCost final : public ceres::CostFunction {
   const ForwardModel& model_;
   const Eigen::Matrix3Xd& h_;
   const Eigen::VectorXd& weights_;
+  LinearTermsSpec linear_;
   Eigen::VectorXd sqrt_w_;
   EvaluationCache& cache_;
   bool always_jacobian_;  // compute (and cache) the Jacobian even when Ceres asks for residuals only

@@ -41,6 +41,43 @@ int line_of_key(std::string_view text, std::string_view key) {
   return pos == std::string_view::npos ? 0 : line_of_offset(text, pos);
 }
 
+// "calibration": the linear terms of the measurement model (S, bias, drift) with their statistics.
+nlohmann::json calibration_json(const FitResult& r) {
+  const CalibrationResult& c = r.calibration;
+  const auto vector3 = [](const Eigen::Vector3d& v) {
+    return nlohmann::json::array({number_or_null(v[0]), number_or_null(v[1]), number_or_null(v[2])});
+  };
+  const auto vector_json = [](const Eigen::VectorXd& v) {
+    nlohmann::json out = nlohmann::json::array();
+    for (Eigen::Index i = 0; i < v.size(); ++i) out.push_back(number_or_null(v[i]));
+    return out;
+  };
+  nlohmann::json j;
+  j["mode"] = std::string(calibration_name(c.mode));
+  j["chosen_by"] = c.chosen_by.empty() ? nlohmann::json(nullptr) : nlohmann::json(c.chosen_by);
+  j["constraint"] = c.constraint.empty() ? nlohmann::json(nullptr) : nlohmann::json(c.constraint);
+  j["matrix"] = matrix_json(c.matrix);
+  j["matrix_sigma"] = matrix_json(c.matrix_sigma);
+  j["bias_drift"] = c.bias_drift;
+  j["bias_drift_nT_s"] = c.bias_drift ? vector3(c.drift_nT_s) : nlohmann::json(nullptr);
+  j["bias_drift_sigma_nT_s"] = c.bias_drift ? vector3(c.drift_sigma_nT_s) : nlohmann::json(nullptr);
+  j["bias_sigma_nT"] = vector3(r.bias_sigma_nT);
+  j["terms"] = c.terms;
+  j["held"] = c.held;
+  j["values"] = vector_json(c.value);
+  j["sigma"] = vector_json(c.sigma);
+  j["covariance"] = matrix_json(c.covariance);
+  j["correlation"] = matrix_json(c.correlation);
+  j["correlation_with_parameters"] = matrix_json(c.correlation_with_parameters);
+  if (std::isfinite(c.selection_statistic)) {
+    j["selection"] = {{"phi_none_nT2", number_or_null(c.phi_none_nT2)},
+                      {"phi_symmetric_nT2", number_or_null(c.phi_symmetric_nT2)},
+                      {"statistic", number_or_null(c.selection_statistic)},
+                      {"threshold", number_or_null(c.selection_threshold)}};
+  }
+  return j;
+}
+
 }  // namespace
 
 nlohmann::json report_to_json(const FitResult& r, const ReportContext& context) {
@@ -76,6 +113,7 @@ nlohmann::json report_to_json(const FitResult& r, const ReportContext& context) 
   j["parameter_order"] = r.parameter_order;
   j["covariance"] = matrix_json(r.covariance);
   j["correlation"] = matrix_json(r.correlation);
+  j["calibration"] = calibration_json(r);
   if (context.tle != nullptr) {
     const Tle& t = *context.tle;
     const UtcInstant middle = r.t1.plus_seconds(0.5 * r.tN.seconds_since(r.t1));

@@ -58,6 +58,13 @@ RobustLoss parse_robust_loss(const std::string& name, const InputLocation& where
   throw InputError(where, fmt::format("unknown robust loss '{}' (none, huber, cauchy)", name));
 }
 
+std::optional<Calibration> parse_calibration_choice(const std::string& name, const InputLocation& where) {
+  if (name == "auto") return std::nullopt;
+  for (Calibration c : {Calibration::kNone, Calibration::kScale, Calibration::kSymmetric, Calibration::kFull})
+    if (name == calibration_name(c)) return c;
+  throw InputError(where, fmt::format("unknown calibration '{}' (auto, none, scale, symmetric, full)", name));
+}
+
 GravityModel parse_gravity_model(const std::string& name, const InputLocation& where) {
   if (name == "wgs72") return GravityModel::kWgs72;
   if (name == "wgs72old") return GravityModel::kWgs72Old;
@@ -116,6 +123,12 @@ FitConfig parse_fit_config(const std::string& toml_text, const std::string& sour
       } else if (key == "fit.robust_scale_nT") {
         c.options.robust_scale_nT = finite_number(source, node, key);
         if (c.options.robust_scale_nT <= 0) fail(source, node, key, "must be > 0");
+      } else if (key == "fit.calibration") {
+        c.calibration = parse_calibration_choice(string(source, node, key), where);
+      } else if (key == "fit.bias_drift") {
+        const std::optional<bool> v = node.value_exact<bool>();
+        if (!v) fail(source, node, key, "must be true or false");
+        c.options.bias_drift = *v;
       } else if (key == "integrator.relative_tolerance" || key == "integrator.absolute_tolerance") {
         const double v = finite_number(source, node, key);
         if (!(v > 0 && v < 1e-3)) fail(source, node, key, "must be in (0, 1e-3)");

@@ -77,6 +77,25 @@ class CaseReader {
 
   const toml::node* node(const std::string& key) const { return find(key); }
 
+  // A 3x3 matrix as three rows of three numbers; nullopt when absent.
+  std::optional<Eigen::Matrix3d> matrix3(const std::string& key) const {
+    const toml::node* node = find(key);
+    if (node == nullptr) return std::nullopt;
+    const toml::array* rows = node->as_array();
+    if (rows == nullptr || rows->size() != 3) fail(node, key, "must be 3 rows of 3 numbers: [[..], [..], [..]]");
+    Eigen::Matrix3d m;
+    for (std::size_t i = 0; i < 3; ++i) {
+      const toml::array* row = (*rows)[i].as_array();
+      if (row == nullptr || row->size() != 3) fail(&(*rows)[i], key, "must be 3 rows of 3 numbers: [[..], [..], [..]]");
+      for (std::size_t j = 0; j < 3; ++j) {
+        const std::optional<double> v = (*row)[j].value<double>();
+        if (!v || !std::isfinite(*v)) fail(&(*row)[j], key, "every element must be a finite number");
+        m(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) = *v;
+      }
+    }
+    return m;
+  }
+
  private:
   const toml::table& root_;
   std::string source_;
@@ -175,6 +194,15 @@ SessionCase parse_session_case(const std::string& toml_text, const std::string& 
   if (c.sigma_nT < 0.0) r.fail(r.node("noise.sigma_nT"), "noise.sigma_nT", "must be >= 0");
   const std::vector<double> bias = r.numbers("noise.bias_nT", 3, false);
   if (!bias.empty()) c.bias_nT = Eigen::Vector3d(bias[0], bias[1], bias[2]);
+  const std::vector<double> drift = r.numbers("noise.bias_drift_nT_s", 3, false);
+  if (!drift.empty()) c.bias_drift_nT_s = Eigen::Vector3d(drift[0], drift[1], drift[2]);
+  if (const auto s = r.matrix3("sensor.calibration")) {
+    // A scale / soft-iron matrix near I: far from it is a typo (or a unit error).
+    if ((*s - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 0.5)
+      r.fail(r.node("sensor.calibration"), "sensor.calibration",
+             "every entry must be within 0.5 of the identity's (a scale / soft-iron matrix near I)");
+    c.calibration = *s;
+  }
   if (const auto s = r.integer("noise.seed")) {
     if (*s < 0) r.fail(r.node("noise.seed"), "noise.seed", "must be >= 0");
     c.noise_seed = static_cast<unsigned long long>(*s);
@@ -188,7 +216,8 @@ SessionCase parse_session_case(const std::string& toml_text, const std::string& 
       {"satellite", {"tle", "tle_file"}},
       {"session", {"t1", "span_min", "steps_s", "N", "gaps", "seed"}},
       {"truth", {"lambda", "mu", "gamma", "alpha", "beta", "p1", "p2", "p3", "omega_rad_s", "quaternion"}},
-      {"noise", {"sigma_nT", "bias_nT", "outlier_fraction", "seed"}}};
+      {"noise", {"sigma_nT", "bias_nT", "bias_drift_nT_s", "outlier_fraction", "seed"}},
+      {"sensor", {"calibration"}}};
   for (const auto& [section, node] : root) {
     const auto known = kKnown.find(std::string(section.str()));
     if (known == kKnown.end()) r.fail(&node, std::string(section.str()), "unknown section");

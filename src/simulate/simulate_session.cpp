@@ -77,8 +77,14 @@ SimulatedSession simulate_session(const SessionCase& c, const MeasurementModel& 
   std::normal_distribution<double> gauss(0.0, 1.0);
   const auto n = static_cast<Eigen::Index>(s.t_s.size());
   s.h_device_nT.resize(3, n);
-  for (Eigen::Index i = 0; i < n; ++i)
-    for (int k = 0; k < 3; ++k) s.h_device_nT(k, i) = s.h_model_device_nT(k, i) + c.bias_nT[k] + c.sigma_nT * gauss(rng);
+  const bool calibrated = c.calibration != Eigen::Matrix3d::Identity();
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const Eigen::Vector3d sensed = calibrated ? Eigen::Vector3d(c.calibration * s.h_model_device_nT.col(i))
+                                              : Eigen::Vector3d(s.h_model_device_nT.col(i));
+    const double t = s.t_s[static_cast<std::size_t>(i)];
+    for (int k = 0; k < 3; ++k)
+      s.h_device_nT(k, i) = sensed[k] + c.bias_nT[k] + c.bias_drift_nT_s[k] * t + c.sigma_nT * gauss(rng);
+  }
 
   s.outlier.assign(s.t_s.size(), false);
   const auto outliers = static_cast<std::size_t>(std::floor(c.outlier_fraction * static_cast<double>(n)));

@@ -18,16 +18,24 @@
 // covariance σ²(JᵀJ)⁻¹ of the bias-projected Jacobian of the free parameters, the bias estimate
 // Δ = mean residual with Cov Δ = σ²/N I + J̄ Cov J̄ᵀ (J̄ = per-component mean Jacobian rows).
 //
+// With a calibration S and/or a bias drift (FitOptions::calibration, bias_drift) the bias
+// generalises to the linear terms of linear_terms.hpp: Φ is the residual projected onto the
+// complement of their span, k counts them all, J is the projected Jacobian P⊥ W^½ S ∂ĝ/∂x
+// (Kaufman's form) and the linear terms get Cov c = σ² (X̃ᵀX̃)⁻¹ + B Cov Bᵀ, Cov(c, x) = −B Cov.
+//
 // Units: h in nT (device frame D), times in s since t1, the 14 parameters as in parameters.hpp.
 #pragma once
 
 #include <Eigen/Core>
 #include <array>
 #include <cstdint>
+#include <limits>
+#include <map>
 #include <string>
 #include <vector>
 
 #include "magrec/estimate/forward_model.hpp"
+#include "magrec/estimate/linear_terms.hpp"
 #include "magrec/estimate/parameters.hpp"
 
 namespace magrec {
@@ -49,6 +57,38 @@ struct FitOptions {
   double correlation_warning = 0.99;       // |correlation| above this gives a warning
   bool compute_covariance = true;          // false: skip the statistics (global search internals)
   bool solver_progress_to_stdout = false;  // Ceres' per-iteration table (debugging)
+  // Magnetometer calibration h = S A h° + Δ (+ Δ' t): the linear terms eliminated with the bias
+  // (linear_terms.hpp). With kFull the device angles γ, α, β are held at their initial values
+  // (S then absorbs A). `held_linear_terms`: terms held at a value (profile likelihoods).
+  Calibration calibration = Calibration::kNone;
+  bool bias_drift = false;  // estimate a linear drift Δ' of the bias [nT/s]
+  std::map<std::string, double> held_linear_terms;
+};
+
+// The linear terms of a fit: the calibration matrix S, bias and drift with their covariance, and
+// their covariance with the free model parameters (the joint Gauss–Newton covariance of
+// [model parameters, linear terms], docs/estimation.md).
+struct CalibrationResult {
+  Calibration mode = Calibration::kNone;
+  bool bias_drift = false;
+  std::string chosen_by;   // why this mode (set by fit_choosing_calibration or the caller)
+  std::string constraint;  // what the mode imposes on the model parameters (empty: nothing)
+  Eigen::Matrix3d matrix = Eigen::Matrix3d::Identity();  // S (dimensionless), device frame
+  Eigen::Matrix3d matrix_sigma;                          // NaN for entries not estimated
+  Eigen::Vector3d drift_nT_s = Eigen::Vector3d::Zero();  // Δ' [nT/s] (zero without drift)
+  Eigen::Vector3d drift_sigma_nT_s;                      // NaN without drift
+  std::vector<std::string> terms;         // linear_term_names(), held ones included
+  std::vector<bool> held;                 // per term
+  Eigen::VectorXd value, sigma;           // per term (S entries as S, bias nT, drift nT/s)
+  Eigen::MatrixXd covariance;             // terms x terms (NaN rows for held / undetermined)
+  Eigen::MatrixXd correlation;            // terms x terms
+  Eigen::MatrixXd covariance_with_parameters;   // terms x num_free (columns: parameter_order)
+  Eigen::MatrixXd correlation_with_parameters;  // terms x num_free
+  // The default rule's figures (NaN unless fit_choosing_calibration decided).
+  double phi_none_nT2 = std::numeric_limits<double>::quiet_NaN();
+  double phi_symmetric_nT2 = std::numeric_limits<double>::quiet_NaN();
+  double selection_statistic = std::numeric_limits<double>::quiet_NaN();
+  double selection_threshold = std::numeric_limits<double>::quiet_NaN();
 };
 
 struct InitialGuess {
@@ -68,8 +108,8 @@ struct FitResult {
   Eigen::Vector3d bias_sigma_nT = Eigen::Vector3d::Zero();
   double phi_nT2 = 0.0;             // Φ at the solution (weighted Φ with a robust loss)
   double sigma_nT = 0.0;            // √(Φ / degrees_of_freedom)
-  int num_free = 0;                 // free model parameters (without the 3 biases)
-  double degrees_of_freedom = 0.0;  // 3N − num_free − 3 (3 Σw − ... with a robust loss)
+  int num_free = 0;                 // free model parameters (without the linear terms)
+  double degrees_of_freedom = 0.0;  // 3N − num_free − free linear terms (3 Σw − ... with a robust loss)
   bool converged = false;
   int iterations = 0;
   std::string termination;                   // the solver's message
@@ -80,8 +120,9 @@ struct FitResult {
   Eigen::VectorXd singular_values;  // of the column-scaled projected Jacobian
   double condition_number = 0.0;
   std::vector<std::string> warnings;
-  Eigen::Matrix3Xd h_model_nT;   // ĥ = A h° at every time (no bias), D
-  Eigen::Matrix3Xd residual_nT;  // h − ĥ − Δ
+  CalibrationResult calibration;  // S, drift and the linear terms' statistics
+  Eigen::Matrix3Xd h_model_nT;    // ĥ = S A h° + Δ' t at every time (no constant bias Δ), D
+  Eigen::Matrix3Xd residual_nT;   // h − ĥ − Δ
   Eigen::VectorXd weights;       // robust-loss weights per time (all 1 without)
 };
 
@@ -93,6 +134,17 @@ FitResult fit(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT, 
               const FitOptions& options = {});
 FitResult fit(const MeasurementModel& model, const Eigen::Matrix3Xd& h_measured_nT, const InitialGuess& initial,
               const FitOptions& options = {});
+
+// The default choice of the calibration (docs/estimation.md): fits with `options.calibration`
+// = none; when 3N ≥ 10 (free parameters + linear terms of symmetric) it eliminates a symmetric S
+// at that minimum (no refit) and, when 3N ln(Φ_none/Φ_symmetric) > 6 ln(3N) (the Bayesian
+// information criterion; with a robust loss 3N is 3 Σ w_n), refits with symmetric from there and
+// keeps that fit if it converged. `calibration.chosen_by` says which and why; the rule's figures
+// are in `calibration` (phi_symmetric_nT2: at the none minimum).
+FitResult fit_choosing_calibration(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT,
+                                   const InitialGuess& initial, const FitOptions& options = {});
+FitResult fit_choosing_calibration(const MeasurementModel& model, const Eigen::Matrix3Xd& h_measured_nT,
+                                   const InitialGuess& initial, const FitOptions& options = {});
 
 // Φ (bias eliminated, unit weights) at given values, without fitting.
 double functional_phi(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT, const InitialGuess& at);

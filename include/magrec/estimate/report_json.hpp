@@ -4,10 +4,19 @@
 // "parameters": {"lambda"|"mu"|"gamma"|"alpha"|"beta"|"p1"|"p2"|"p3": {"value", "sigma", "unit"}},
 // "initial_state": {"t1", "omega_rad_s":[3], "quaternion":[4], "omega_sigma_rad_s":[3]},
 // "parameter_order":[...], "covariance":[[...]], "correlation":[[...]], "tle": {...},
-// "warnings":[...]}. Angles in rad, ω in rad/s (B frame), p in seed units, h in nT (D frame), the
+// "calibration": {...}, "warnings":[...]}. Angles in rad, ω in rad/s (B frame), p in seed units, h in nT (D frame), the
 // quaternion B -> TEME scalar first. A fixed (or undetermined) parameter has "sigma": null;
 // `parameter_order` names the free degrees of freedom (theta1..3 = attitude rotation vector at t1,
 // omega1..3, p1..3, lambda, mu, gamma, alpha, beta), the rows of `covariance`/`correlation`.
+//
+// "calibration" (the linear terms of the measurement model h = S A h° + Δ + Δ' t, fit.hpp):
+// {"mode": "none"|"scale"|"symmetric"|"full", "chosen_by": text|null, "constraint": text|null,
+//  "matrix": [[3]x3] (S, dimensionless), "matrix_sigma": [[3]x3] (null: not estimated),
+//  "bias_drift": bool, "bias_drift_nT_s": [3]|null, "bias_drift_sigma_nT_s": [3]|null,
+//  "bias_sigma_nT": [3], "terms": [names], "held": [bool], "values": [...], "sigma": [...],
+//  "covariance": [[...]], "correlation": [[...]] (terms x terms),
+//  "correlation_with_parameters": [[...]] (terms x parameter_order),
+//  "selection": {"phi_none_nT2", "phi_symmetric_nT2", "statistic", "threshold"} (default rule only)}.
 //
 // The `--initial` reader accepts a report or a `truth.json`: `parameters` with each entry a
 // number or {"value": number}, and optionally `initial_state` with `omega_rad_s` and

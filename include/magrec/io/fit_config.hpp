@@ -9,6 +9,8 @@
 //   to = "2013-05-16T23:00:00Z"
 //   robust_loss = "none"            # "none" | "huber" | "cauchy"
 //   robust_scale_nT = 2000.0
+//   calibration = "auto"            # "auto" (the default rule) | "none" | "scale" | "symmetric" | "full"
+//   bias_drift = false              # estimate a linear drift of the bias [nT/s]
 //   [integrator]
 //   relative_tolerance = 1e-11
 //   absolute_tolerance = 1e-13
@@ -31,6 +33,7 @@ namespace magrec {
 struct FitConfig {
   FitOptions options;
   std::optional<UtcInstant> from, to;
+  std::optional<Calibration> calibration;  // nullopt: chosen from the data (fit_choosing_calibration)
   IntegratorOptions integrator;
   double dut1_s = 0.0;
   GravityModel gravity = GravityModel::kWgs72;
@@ -43,6 +46,8 @@ FitConfig read_fit_config(const std::string& path);
 
 // Names used on the command line and in FIT.toml.
 RobustLoss parse_robust_loss(const std::string& name, const InputLocation& where);
+// "auto" (nullopt) or a calibration mode's name.
+std::optional<Calibration> parse_calibration_choice(const std::string& name, const InputLocation& where);
 GravityModel parse_gravity_model(const std::string& name, const InputLocation& where);
 OpsMode parse_opsmode(const std::string& name, const InputLocation& where);
 

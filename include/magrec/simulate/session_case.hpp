@@ -8,7 +8,9 @@
 //   [truth]     lambda, mu, gamma, alpha, beta (rad), p1, p2, p3 (seed units),
 //               omega_rad_s = [3] (body frame), quaternion = [4] (B -> TEME, scalar first)
 //   [noise]     sigma_nT = 817.0, bias_nT = [3], outlier_fraction = 0.0 (all optional, default 0),
-//               seed (optional: the noise alone; default the session seed)
+//               seed (optional: the noise alone; default the session seed),
+//               bias_drift_nT_s = [3] (optional: the bias grows by Δ' t, t in s since t1)
+//   [sensor]    calibration = [[3], [3], [3]] (optional: S, rows; readings S A h° + Δ + Δ' t + noise)
 // Invalid values (non-physical λ, μ; zero quaternion; span ≤ 0; ...) are InputErrors naming the key.
 #pragma once
 
@@ -42,6 +44,8 @@ struct SessionCase {
   RotationalState initial;    // at t1
   double sigma_nT = 0.0;
   Eigen::Vector3d bias_nT = Eigen::Vector3d::Zero();
+  Eigen::Vector3d bias_drift_nT_s = Eigen::Vector3d::Zero();     // Δ' [nT/s]
+  Eigen::Matrix3d calibration = Eigen::Matrix3d::Identity();     // S (dimensionless), device frame
   double outlier_fraction = 0.0;  // share of samples given a gross error (20 σ, or 20 000 nT if σ = 0)
 };
 

@@ -1,6 +1,6 @@
 // Synthetic sessions with known truth: the measurement times of a SessionCase, the true motion and
-// the noisy magnetometer readings h = A h°(t_n) + Δ + noise (DESIGN.md §3), deterministic for a
-// given seed.
+// the noisy magnetometer readings h = S A h°(t_n) + Δ + Δ' t_n + noise (DESIGN.md §3; S = I and
+// Δ' = 0 unless the case gives a sensor calibration and a bias drift), deterministic for a seed.
 #pragma once
 
 #include <vector>
@@ -16,7 +16,7 @@ struct SimulatedSession {
   std::vector<UtcInstant> time;
   std::vector<double> t_s;                 // seconds since t1
   Eigen::Matrix3Xd h_device_nT;            // the simulated readings (D, nT)
-  Eigen::Matrix3Xd h_model_device_nT;      // noise-free A h° (no bias)
+  Eigen::Matrix3Xd h_model_device_nT;      // noise-free A h° (no calibration, no bias)
   std::vector<RotationalState> states;     // true state at each time
   std::vector<bool> outlier;               // which samples received a gross error
 };

@@ -1,0 +1,105 @@
+// The linear nuisance terms of the measurement model, eliminated exactly by variable projection
+// at every evaluation of the fit (docs/estimation.md, "Magnetometer calibration").
+//
+// Model: h⁽ⁿ⁾ = S ĝ_n + Δ + Δ' t_n + noise, ĝ_n = A h°(t_n) the model without calibration [nT, D],
+// t_n in s since t1. S = I + E is the magnetometer's scale / soft-iron matrix; the terms linear
+// in the residual are the free entries of E (by `Calibration`: none 0, scale 3 (diagonal),
+// symmetric 6 (S = Sᵀ), full 9), the bias Δ (3) and, with `bias_drift`, its rate Δ' (3). For given
+// nonlinear parameters (the 14 of parameters.hpp) they enter linearly, with a design matrix X
+// built from ĝ, ones and t: the fit minimises the residuals projected onto the complement of the
+// span of X (weighted by w_n per time), which is least squares over both sets.
+//
+// Term order (names in `linear_term_names`): the S entries (scale S11 S22 S33; symmetric S11 S12
+// S13 S22 S23 S33; full S11 S12 S13 S21 … S33, row i = device axis i), then bias1..3 [nT], then
+// drift1..3 [nT/s]. S entries are dimensionless.
+//
+// Layouts: residuals 3 x N (column n = time n); Jacobians 3N x m with row 3n+i (component i of
+// time n). With Calibration::kNone and no drift nothing changes from bias_projection.hpp (the same
+// per-component mean removal, bit for bit).
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/QR>
+#include <map>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace magrec {
+
+enum class Calibration { kNone, kScale, kSymmetric, kFull };
+
+// "none", "scale", "symmetric", "full"; parse throws InputError naming `where` for another name.
+std::string_view calibration_name(Calibration c);
+Calibration parse_calibration(std::string_view name, std::string_view where);
+
+struct LinearTermsSpec {
+  Calibration calibration = Calibration::kNone;
+  bool bias_drift = false;
+  // Terms held at a given value instead of estimated (names of linear_term_names; S entries as
+  // values of S, not of E): the profile-likelihood tests use it. Empty in normal use.
+  std::map<std::string, double> held;
+};
+
+// Number of S entries estimated by the mode: 0, 3, 6, 9.
+int num_calibration_terms(Calibration c);
+// Every linear term of the spec, held ones included, in the order above.
+std::vector<std::string> linear_term_names(const LinearTermsSpec& spec);
+
+// The elimination at one point of the nonlinear parameters: built from the model ĝ (3 x N), the
+// times [s since t1] and the per-time weights (all positive; size N). Throws InputError for an
+// unknown held name. Holds references to `times_s` and `weights`; they must outlive it.
+class LinearTerms {
+ public:
+  LinearTerms(const LinearTermsSpec& spec, const std::vector<double>& times_s, const Eigen::VectorXd& weights,
+              const Eigen::Matrix3Xd& g_nT);
+
+  int size() const { return static_cast<int>(names_.size()); }       // every term, held ones included
+  int num_free() const { return static_cast<int>(free_.size()); }    // the estimated ones
+  int rank() const { return rank_; }                                 // of the weighted design (free terms)
+  const std::vector<std::string>& names() const { return names_; }
+  const std::vector<int>& free_terms() const { return free_; }       // indices of the estimated terms
+
+  // e = h − ĝ on input; on output the residual h − S ĝ − Δ − Δ' t of the least-squares terms.
+  // Returns every term's value (held ones at their value).
+  Eigen::VectorXd eliminate(Eigen::Matrix3Xd& e) const;
+
+  // S from the terms' values (I plus the estimated and held entries).
+  Eigen::Matrix3d calibration_matrix(const Eigen::VectorXd& values) const;
+  Eigen::Vector3d bias(const Eigen::VectorXd& values) const { return values.segment<3>(bias_offset_); }
+  Eigen::Vector3d drift(const Eigen::VectorXd& values) const;  // zero without bias_drift
+
+  // The Jacobian of the weighted projected residuals in Kaufman's form: `jacobian` = ∂ĝ/∂x
+  // (3N x m, unweighted) on input, P⊥ W^½ (S ∂ĝ/∂x) on output, the sign of ∂ĥ/∂x (the residual's
+  // Jacobian is its negative). Returns B = X̃⁺ W^½ (S ∂ĝ/∂x) (num_free x m, X̃ = W^½ X): the
+  // change of the free terms' least-squares values per unit x is −B (0 rows beyond the rank).
+  Eigen::MatrixXd project_jacobian(Eigen::MatrixXd& jacobian, const Eigen::Matrix3d& s) const;
+
+  // (X̃ᵀ X̃)⁻¹ over the free terms (num_free²), NaN rows/columns for terms the design does not
+  // determine (rank deficiency).
+  Eigen::MatrixXd inverse_normal_matrix() const;
+
+ private:
+  enum class Kind { kS, kBias, kDrift };
+  void fill_column(int term, const Eigen::Matrix3Xd& g, Eigen::Ref<Eigen::VectorXd> column) const;
+
+  const std::vector<double>& times_;
+  const Eigen::VectorXd& weights_;
+  Calibration calibration_;
+  std::vector<std::string> names_;
+  std::vector<Kind> kind_;
+  std::vector<std::pair<int, int>> entry_;  // S entry (row, column) of each S term; component for Δ, Δ'
+  std::vector<int> free_;
+  Eigen::VectorXd held_value_;  // per term (NaN: free)
+  int bias_offset_ = 0;
+  int drift_offset_ = -1;
+  bool mean_only_ = false;  // none, no drift, nothing held: plain weighted mean removal
+  int rank_ = 0;
+  Eigen::MatrixXd x_;             // 3N x num_free, unweighted design
+  Eigen::Matrix3Xd held_part_;    // Σ held terms' columns × value (3 x N)
+  Eigen::VectorXd sqrt_w_;
+  Eigen::VectorXd column_scale_;  // norms of the weighted columns
+  Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr_;
+};
+
+}  // namespace magrec

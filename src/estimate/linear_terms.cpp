@@ -1,0 +1,252 @@
+// Variable projection of the linear nuisance terms (calibration S, bias Δ, drift Δ'): the weighted
+// design from ĝ [nT, D], 1 and t [s since t1], its column-pivoted QR, the least-squares terms, the
+// projected residuals and Kaufman's projected Jacobian. See linear_terms.hpp.
+#include "magrec/estimate/linear_terms.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <limits>
+
+#include "magrec/core/error.hpp"
+#include "magrec/estimate/bias_projection.hpp"
+
+namespace magrec {
+
+std::string_view calibration_name(Calibration c) {
+  switch (c) {
+    case Calibration::kNone:
+      return "none";
+    case Calibration::kScale:
+      return "scale";
+    case Calibration::kSymmetric:
+      return "symmetric";
+    case Calibration::kFull:
+      return "full";
+  }
+  return "?";
+}
+
+Calibration parse_calibration(std::string_view name, std::string_view where) {
+  for (Calibration c : {Calibration::kNone, Calibration::kScale, Calibration::kSymmetric, Calibration::kFull}) {
+    if (name == calibration_name(c)) return c;
+  }
+  throw InputError(InputLocation{"", 0, std::string(where)},
+                   fmt::format("unknown calibration '{}' (none, scale, symmetric, full)", name));
+}
+
+int num_calibration_terms(Calibration c) {
+  switch (c) {
+    case Calibration::kNone:
+      return 0;
+    case Calibration::kScale:
+      return 3;
+    case Calibration::kSymmetric:
+      return 6;
+    case Calibration::kFull:
+      return 9;
+  }
+  throw InputError(InputLocation{"", 0, "calibration"}, "not a calibration mode");
+}
+
+namespace {
+
+// (row, column) of each S entry of a mode, in term order.
+std::vector<std::pair<int, int>> s_entries(Calibration c) {
+  std::vector<std::pair<int, int>> out;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) {
+      if ((c == Calibration::kScale && i == j) || (c == Calibration::kSymmetric && j >= i) || c == Calibration::kFull)
+        out.emplace_back(i, j);
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+std::vector<std::string> linear_term_names(const LinearTermsSpec& spec) {
+  std::vector<std::string> names;
+  for (const auto& [i, j] : s_entries(spec.calibration)) names.push_back(fmt::format("S{}{}", i + 1, j + 1));
+  for (int i = 0; i < 3; ++i) names.push_back(fmt::format("bias{}", i + 1));
+  if (spec.bias_drift)
+    for (int i = 0; i < 3; ++i) names.push_back(fmt::format("drift{}", i + 1));
+  return names;
+}
+
+LinearTerms::LinearTerms(const LinearTermsSpec& spec, const std::vector<double>& times_s,
+                         const Eigen::VectorXd& weights, const Eigen::Matrix3Xd& g_nT)
+    : times_(times_s), weights_(weights), calibration_(spec.calibration), names_(linear_term_names(spec)) {
+  const int num_s = num_calibration_terms(spec.calibration);
+  const auto entries = s_entries(spec.calibration);
+  for (int k = 0; k < num_s; ++k) {
+    kind_.push_back(Kind::kS);
+    entry_.push_back(entries[static_cast<std::size_t>(k)]);
+  }
+  bias_offset_ = num_s;
+  for (int i = 0; i < 3; ++i) {
+    kind_.push_back(Kind::kBias);
+    entry_.emplace_back(i, i);
+  }
+  if (spec.bias_drift) {
+    drift_offset_ = num_s + 3;
+    for (int i = 0; i < 3; ++i) {
+      kind_.push_back(Kind::kDrift);
+      entry_.emplace_back(i, i);
+    }
+  }
+  const int total = size();
+  held_value_ = Eigen::VectorXd::Constant(total, std::numeric_limits<double>::quiet_NaN());
+  for (const auto& [name, value] : spec.held) {
+    int found = -1;
+    for (int k = 0; k < total; ++k)
+      if (names_[static_cast<std::size_t>(k)] == name) found = k;
+    if (found < 0)
+      throw InputError(InputLocation{"", 0, "held linear terms"},
+                       fmt::format("'{}' is not a linear term of calibration '{}'{}", name,
+                                   calibration_name(spec.calibration), spec.bias_drift ? " with drift" : ""));
+    if (!std::isfinite(value))
+      throw InputError(InputLocation{"", 0, "held linear terms"}, fmt::format("'{}' held at a non-finite value", name));
+    held_value_[found] = value;
+  }
+  for (int k = 0; k < total; ++k)
+    if (std::isnan(held_value_[k])) free_.push_back(k);
+
+  const Eigen::Index n = g_nT.cols();
+  if (weights.size() != n || static_cast<Eigen::Index>(times_s.size()) != n)
+    throw NumericalError("LinearTerms: times, weights and model differ in size");
+  mean_only_ = spec.calibration == Calibration::kNone && !spec.bias_drift && spec.held.empty();
+  if (mean_only_) {
+    rank_ = 3;
+    return;
+  }
+
+  // The unweighted design of the free terms (S entries as E = S − I: the model is ĝ + X c) and
+  // the fixed contribution of the held ones.
+  const auto f = static_cast<Eigen::Index>(free_.size());
+  x_.resize(3 * n, f);
+  for (Eigen::Index a = 0; a < f; ++a) fill_column(free_[static_cast<std::size_t>(a)], g_nT, x_.col(a));
+  held_part_ = Eigen::Matrix3Xd::Zero(3, n);
+  Eigen::VectorXd column(3 * n);
+  for (int k = 0; k < total; ++k) {
+    if (std::isnan(held_value_[k])) continue;
+    fill_column(k, g_nT, column);
+    const double e_value =
+        kind_[static_cast<std::size_t>(k)] == Kind::kS && entry_[static_cast<std::size_t>(k)].first ==
+                                                              entry_[static_cast<std::size_t>(k)].second
+            ? held_value_[k] - 1.0
+            : held_value_[k];
+    held_part_ += e_value * Eigen::Map<const Eigen::Matrix3Xd>(column.data(), 3, n);
+  }
+  sqrt_w_ = weights.cwiseSqrt();
+  Eigen::MatrixXd xw = x_;
+  for (Eigen::Index k = 0; k < n; ++k) xw.middleRows(3 * k, 3) *= sqrt_w_[k];
+  column_scale_ = xw.colwise().norm().transpose();
+  for (Eigen::Index a = 0; a < f; ++a) {
+    if (!(column_scale_[a] > 0.0) || !std::isfinite(column_scale_[a])) column_scale_[a] = 1.0;
+    xw.col(a) /= column_scale_[a];
+  }
+  qr_.setThreshold(1e-10);
+  qr_.compute(xw);
+  rank_ = static_cast<int>(qr_.rank());
+}
+
+void LinearTerms::fill_column(int term, const Eigen::Matrix3Xd& g, Eigen::Ref<Eigen::VectorXd> column) const {
+  column.setZero();
+  const Eigen::Index n = g.cols();
+  const auto [i, j] = entry_[static_cast<std::size_t>(term)];
+  switch (kind_[static_cast<std::size_t>(term)]) {
+    case Kind::kS:
+      for (Eigen::Index k = 0; k < n; ++k) {
+        column[3 * k + i] = g(j, k);
+        if (calibration_ == Calibration::kSymmetric && i != j) column[3 * k + j] = g(i, k);
+      }
+      break;
+    case Kind::kBias:
+      for (Eigen::Index k = 0; k < n; ++k) column[3 * k + i] = 1.0;
+      break;
+    case Kind::kDrift:
+      for (Eigen::Index k = 0; k < n; ++k) column[3 * k + i] = times_[static_cast<std::size_t>(k)];
+      break;
+  }
+}
+
+Eigen::VectorXd LinearTerms::eliminate(Eigen::Matrix3Xd& e) const {
+  if (mean_only_) return project_out_bias(e, &weights_);
+  const Eigen::Index n = e.cols();
+  e -= held_part_;
+  Eigen::VectorXd y(3 * n);
+  for (Eigen::Index k = 0; k < n; ++k) y.segment<3>(3 * k) = sqrt_w_[k] * e.col(k);
+  y.applyOnTheLeft(qr_.householderQ().adjoint());
+  const Eigen::VectorXd z =
+      qr_.matrixQR().topLeftCorner(rank_, rank_).triangularView<Eigen::Upper>().solve(y.head(rank_));
+  const auto f = static_cast<Eigen::Index>(free_.size());
+  Eigen::VectorXd c = Eigen::VectorXd::Zero(f);
+  const auto& perm = qr_.colsPermutation().indices();
+  for (Eigen::Index a = 0; a < rank_; ++a) c[perm[a]] = z[a] / column_scale_[perm[a]];
+  const Eigen::VectorXd fitted = x_ * c;
+  e -= Eigen::Map<const Eigen::Matrix3Xd>(fitted.data(), 3, n);
+
+  Eigen::VectorXd values = held_value_;
+  for (Eigen::Index a = 0; a < f; ++a) {
+    const int k = free_[static_cast<std::size_t>(a)];
+    const auto [i, j] = entry_[static_cast<std::size_t>(k)];
+    values[k] = c[a] + (kind_[static_cast<std::size_t>(k)] == Kind::kS && i == j ? 1.0 : 0.0);
+  }
+  return values;
+}
+
+Eigen::Matrix3d LinearTerms::calibration_matrix(const Eigen::VectorXd& values) const {
+  Eigen::Matrix3d s = Eigen::Matrix3d::Identity();
+  for (int k = 0; k < bias_offset_; ++k) {
+    const auto [i, j] = entry_[static_cast<std::size_t>(k)];
+    s(i, j) = values[k];
+    if (calibration_ == Calibration::kSymmetric) s(j, i) = values[k];
+  }
+  return s;
+}
+
+Eigen::Vector3d LinearTerms::drift(const Eigen::VectorXd& values) const {
+  return drift_offset_ < 0 ? Eigen::Vector3d::Zero() : Eigen::Vector3d(values.segment<3>(drift_offset_));
+}
+
+Eigen::MatrixXd LinearTerms::project_jacobian(Eigen::MatrixXd& jacobian, const Eigen::Matrix3d& s) const {
+  const Eigen::Index n = jacobian.rows() / 3;
+  if (mean_only_) {
+    Eigen::MatrixXd mean = project_out_bias_jacobian(jacobian, &weights_);
+    for (Eigen::Index k = 0; k < n; ++k) jacobian.middleRows(3 * k, 3) *= std::sqrt(weights_[k]);
+    return mean;
+  }
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const Eigen::MatrixXd rows = sqrt_w_[k] * (s * jacobian.middleRows(3 * k, 3));
+    jacobian.middleRows(3 * k, 3) = rows;
+  }
+  jacobian.applyOnTheLeft(qr_.householderQ().adjoint());
+  const Eigen::MatrixXd top =
+      qr_.matrixQR().topLeftCorner(rank_, rank_).triangularView<Eigen::Upper>().solve(jacobian.topRows(rank_));
+  const auto f = static_cast<Eigen::Index>(free_.size());
+  Eigen::MatrixXd b = Eigen::MatrixXd::Zero(f, jacobian.cols());
+  const auto& perm = qr_.colsPermutation().indices();
+  for (Eigen::Index a = 0; a < rank_; ++a) b.row(perm[a]) = top.row(a) / column_scale_[perm[a]];
+  jacobian.topRows(rank_).setZero();
+  jacobian.applyOnTheLeft(qr_.householderQ());
+  return b;
+}
+
+Eigen::MatrixXd LinearTerms::inverse_normal_matrix() const {
+  if (mean_only_) return Eigen::MatrixXd::Identity(3, 3) / weights_.sum();
+  const auto f = static_cast<Eigen::Index>(free_.size());
+  Eigen::MatrixXd out = Eigen::MatrixXd::Constant(f, f, std::numeric_limits<double>::quiet_NaN());
+  const Eigen::MatrixXd r_inv = qr_.matrixQR()
+                                    .topLeftCorner(rank_, rank_)
+                                    .triangularView<Eigen::Upper>()
+                                    .solve(Eigen::MatrixXd::Identity(rank_, rank_));
+  const Eigen::MatrixXd m = r_inv * r_inv.transpose();
+  const auto& perm = qr_.colsPermutation().indices();
+  for (Eigen::Index a = 0; a < rank_; ++a)
+    for (Eigen::Index b = 0; b < rank_; ++b)
+      out(perm[a], perm[b]) = m(a, b) / (column_scale_[perm[a]] * column_scale_[perm[b]]);
+  return out;
+}
+
+}  // namespace magrec

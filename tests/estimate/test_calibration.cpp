@@ -1,0 +1,461 @@
+// Magnetometer calibration h = S A h° + Δ + Δ' t in the fit (linear_terms.hpp): the elimination
+// against explicit weighted least squares with the design written out term by term here; the
+// cost function's Kaufman Jacobian and the exact variable-projection Jacobian (Golub–Pereyra,
+// written out here) against central differences of the projected residuals; recovery of a known
+// symmetric S and drift within 3σ on the kinematic toy and on the dynamic example geometry
+// (SGP4 + IGRF); the full mode's S A against the truth's; the profile of Φ in one S entry against
+// its formal σ; and the default rule on data with and without a calibration.
+// Units: nT (D), s since t1, rad, rad/s, S dimensionless, drift nT/s.
+#include <gtest/gtest.h>
+
+#include <Eigen/Cholesky>
+#include <random>
+
+#include "estimate/attitude_manifold.hpp"
+#include "estimate/projected_residual_cost.hpp"
+#include "example_session.hpp"
+#include "magrec/core/error.hpp"
+#include "magrec/dynamics/device_matrix.hpp"
+#include "magrec/estimate/fit.hpp"
+#include "magrec/estimate/kinematic_model.hpp"
+#include "magrec/estimate/linear_terms.hpp"
+#include "magrec/frames/rotations.hpp"
+#include "toy_models.hpp"
+
+namespace magrec {
+namespace {
+
+// A scale / soft-iron matrix like a CubeSat's: scale errors 5–14 %, off-diagonal 0.02–0.1.
+Eigen::Matrix3d true_calibration() {
+  Eigen::Matrix3d s;
+  s << 1.08, 0.04, -0.10,  //
+      0.04, 0.94, 0.02,    //
+      -0.10, 0.02, 1.14;
+  return s;
+}
+
+const Eigen::Vector3d kTrueDrift(0.8, -1.5, 0.4);     // nT/s
+const Eigen::Vector3d kTrueBias(1e5, -6e4, 3e4);      // nT
+
+// The model h = S g + Δ + Δ' t at term values c, written for each mode from its definition
+// (symmetric: S = [[c0 c1 c2] [c1 c3 c4] [c2 c4 c5]]); `with_offsets` false drops Δ, Δ'.
+Eigen::Matrix3Xd model_of(Calibration mode, bool drift, const Eigen::VectorXd& c, const Eigen::Matrix3Xd& g,
+                          const std::vector<double>& t, bool with_offsets = true) {
+  Eigen::Matrix3d s = Eigen::Matrix3d::Zero();
+  int k = 0;
+  switch (mode) {
+    case Calibration::kNone:
+      break;
+    case Calibration::kScale:
+      s.diagonal() = c.head<3>();
+      k = 3;
+      break;
+    case Calibration::kSymmetric:
+      s << c[0], c[1], c[2], c[1], c[3], c[4], c[2], c[4], c[5];
+      k = 6;
+      break;
+    case Calibration::kFull:
+      s << c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8];
+      k = 9;
+      break;
+  }
+  Eigen::Matrix3Xd out = s * g;
+  if (!with_offsets) return out;
+  for (Eigen::Index n = 0; n < g.cols(); ++n) {
+    out.col(n) += c.segment<3>(k);
+    if (drift) out.col(n) += c.segment<3>(k + 3) * t[static_cast<std::size_t>(n)];
+  }
+  return out;
+}
+
+int num_terms(Calibration mode, bool drift) { return num_calibration_terms(mode) + 3 + (drift ? 3 : 0); }
+
+// Design matrix 3N x L (rows 3n+i) of model_of: column k = model at the k-th unit vector.
+Eigen::MatrixXd design(Calibration mode, bool drift, const Eigen::Matrix3Xd& g, const std::vector<double>& t,
+                       bool with_offsets = true) {
+  const int l = num_terms(mode, drift);
+  Eigen::MatrixXd x(3 * g.cols(), l);
+  for (int k = 0; k < l; ++k) {
+    const Eigen::Matrix3Xd col = model_of(mode, drift, Eigen::VectorXd::Unit(l, k), g, t, with_offsets);
+    x.col(k) = Eigen::Map<const Eigen::VectorXd>(col.data(), col.size());
+  }
+  return x;
+}
+
+std::vector<double> uniform_times(int n, double step_s) {
+  std::vector<double> t(static_cast<std::size_t>(n));
+  for (int k = 0; k < n; ++k) t[static_cast<std::size_t>(k)] = step_s * k;
+  return t;
+}
+
+Eigen::Matrix3Xd calibrated(const Eigen::Matrix3Xd& g, const std::vector<double>& t, const Eigen::Matrix3d& s,
+                            const Eigen::Vector3d& bias, const Eigen::Vector3d& drift, double sigma_nT,
+                            std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> normal(0.0, sigma_nT);
+  Eigen::Matrix3Xd h = s * g;
+  for (Eigen::Index n = 0; n < g.cols(); ++n) {
+    h.col(n) += bias + drift * t[static_cast<std::size_t>(n)];
+    for (int i = 0; i < 3; ++i) h(i, n) += normal(rng);
+  }
+  return h;
+}
+
+TEST(LinearTerms, EliminationEqualsExplicitWeightedLeastSquares) {
+  const int n = 60;
+  const std::vector<double> t = uniform_times(n, 20.0);
+  const Eigen::Matrix3Xd g = test::toy_field_samples(t);
+  Eigen::VectorXd w(n);
+  for (int k = 0; k < n; ++k) w[k] = 0.3 + 0.7 * std::abs(std::sin(0.37 * k));
+  const Eigen::Matrix3Xd h = calibrated(g, t, true_calibration(), kTrueBias, kTrueDrift, 50.0, 5);
+  for (Calibration mode : {Calibration::kNone, Calibration::kScale, Calibration::kSymmetric, Calibration::kFull}) {
+    for (bool drift : {false, true}) {
+      SCOPED_TRACE(std::string(calibration_name(mode)) + (drift ? " + drift" : ""));
+      const Eigen::MatrixXd x = design(mode, drift, g, t);
+      // Without S terms the model is g + Δ (+ Δ' t): the data side is h − g.
+      const Eigen::Matrix3Xd y = mode == Calibration::kNone ? Eigen::Matrix3Xd(h - g) : h;
+      const Eigen::VectorXd flat_h = Eigen::Map<const Eigen::VectorXd>(y.data(), y.size());
+      Eigen::VectorXd w3(3 * n);
+      for (int k = 0; k < n; ++k) w3.segment<3>(3 * k).setConstant(w[k]);
+      const Eigen::MatrixXd normal = x.transpose() * w3.asDiagonal() * x;
+      const Eigen::LDLT<Eigen::MatrixXd> ldlt(normal);
+      const Eigen::VectorXd c = ldlt.solve(x.transpose() * w3.asDiagonal() * flat_h);
+      const Eigen::MatrixXd inverse = ldlt.solve(Eigen::MatrixXd::Identity(x.cols(), x.cols()));
+
+      const LinearTerms terms(LinearTermsSpec{mode, drift, {}}, t, w, g);
+      ASSERT_EQ(terms.size(), x.cols());
+      Eigen::Matrix3Xd e = h - g;
+      const Eigen::VectorXd values = terms.eliminate(e);
+      const Eigen::Matrix3Xd expected_residual = y - model_of(mode, drift, c, g, t);
+      const Eigen::Matrix3d s_expected = mode == Calibration::kNone
+                                             ? Eigen::Matrix3d::Identity()
+                                             : Eigen::Matrix3d(model_of(mode, false, c, Eigen::Matrix3d::Identity(),
+                                                                        {0.0, 0.0, 0.0}, false));
+      const Eigen::Matrix3d s = terms.calibration_matrix(values);
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) EXPECT_NEAR(s(i, j), s_expected(i, j), 1e-9) << i << j;
+      const int k0 = num_calibration_terms(mode);
+      for (int k = k0; k < x.cols(); ++k) EXPECT_NEAR(values[k], c[k], 1e-7 * (1.0 + std::abs(c[k]))) << k;
+      for (int k = 0; k < n; ++k)
+        for (int i = 0; i < 3; ++i) EXPECT_NEAR(e(i, k), expected_residual(i, k), 1e-6) << k << " " << i;
+      const Eigen::MatrixXd inv = terms.inverse_normal_matrix();
+      for (int a = 0; a < x.cols(); ++a)
+        for (int b = 0; b < x.cols(); ++b)
+          EXPECT_NEAR(inv(a, b), inverse(a, b), 1e-7 * std::sqrt(inverse(a, a) * inverse(b, b))) << a << " " << b;
+    }
+  }
+  // A held term: its column moves to the data side.
+  LinearTermsSpec spec{Calibration::kSymmetric, true, {{"S12", 0.05}}};
+  const LinearTerms held(spec, t, w, g);
+  EXPECT_EQ(held.num_free(), 11);
+  Eigen::Matrix3Xd e = h - g;
+  const Eigen::VectorXd values = held.eliminate(e);
+  EXPECT_EQ(values[1], 0.05);
+  Eigen::MatrixXd x = design(Calibration::kSymmetric, true, g, t);
+  Eigen::VectorXd target = Eigen::Map<const Eigen::VectorXd>(h.data(), h.size()) - 0.05 * x.col(1);
+  Eigen::MatrixXd x_free(x.rows(), 11);
+  x_free << x.col(0), x.rightCols(10);
+  Eigen::VectorXd w3(3 * n);
+  for (int k = 0; k < n; ++k) w3.segment<3>(3 * k).setConstant(w[k]);
+  const Eigen::VectorXd c = (x_free.transpose() * w3.asDiagonal() * x_free).ldlt().solve(x_free.transpose() * w3.asDiagonal() * target);
+  EXPECT_NEAR(values[0], c[0], 1e-9);
+  EXPECT_NEAR(values[3], c[1], 1e-9);
+  EXPECT_NEAR(values[9], c[7], 1e-7);
+  EXPECT_THROW(LinearTerms(LinearTermsSpec{Calibration::kScale, false, {{"S12", 0.0}}}, t, w, g), InputError);
+  EXPECT_THROW(parse_calibration("diagonal", "--calibration"), InputError);
+  EXPECT_EQ(parse_calibration("full", "--calibration"), Calibration::kFull);
+}
+
+RotationalState kinematic_state() {
+  RotationalState s;
+  s.omega_body_rad_s = Eigen::Vector3d(0.02, -0.035, 0.05);
+  s.q_body_to_teme = Eigen::Vector4d(0.5, -0.3, 0.7, 0.2).normalized();
+  return s;
+}
+
+ModelParameters kinematic_params() {
+  ModelParameters p;
+  p.gamma_rad = 0.024;
+  p.alpha_rad = 0.16;
+  p.beta_rad = -0.191;
+  return p;
+}
+
+KinematicModel kinematic_model(int n, double step_s) {
+  const auto times = uniform_times(n, step_s);
+  return KinematicModel(UtcInstant::parse("2013-05-16T20:25:29Z"), times, test::toy_field_samples(times));
+}
+
+// The cost's Jacobian with a symmetric S and a drift eliminated (weighted): Kaufman's form is the
+// part of the true Jacobian outside the span of the linear terms; the true one adds
+// −X̃ (X̃ᵀX̃)⁻¹ D̃ₖᵀ r̃ (Golub–Pereyra, D̃ₖ the design built from ∂ĝ/∂xₖ), checked by central
+// differences of the residuals.
+TEST(ProjectedResidualCost, CalibratedJacobianMatchesFiniteDifferences) {
+  const int n = 40;
+  const KinematicModel model = kinematic_model(n, 9.0);
+  const RotationalState s = kinematic_state();
+  const ModelParameters p = kinematic_params();
+  Eigen::Matrix3Xd g_true;
+  model.predict(s, p, g_true, nullptr);
+  const Eigen::Matrix3Xd h = calibrated(g_true, model.times_s(), true_calibration(), kTrueBias, kTrueDrift, 100.0, 3);
+  const Eigen::VectorXd weights = Eigen::VectorXd::LinSpaced(n, 0.5, 1.0);
+  const LinearTermsSpec spec{Calibration::kSymmetric, true, {}};
+  detail::EvaluationCache cache;
+  const detail::ProjectedResidualCost cost(model, h, weights, cache, true, spec);
+  Eigen::Vector4d q =
+      quaternion_multiply(s.q_body_to_teme, quaternion_from_rotation_vector(Eigen::Vector3d(0.05, 0, -0.03)));
+  auto x = pack_parameters(s, p);
+  x[kOmega2] += 0.002;
+  x[kAlpha] += 0.01;
+  std::vector<double> scalars(x.data() + 3, x.data() + 14);
+  const int rows = 3 * n;
+  auto evaluate = [&](const Eigen::Vector4d& qq, const std::vector<double>& sc, std::vector<std::vector<double>>* jac) {
+    std::vector<const double*> blocks = {qq.data()};
+    for (const double& v : sc) blocks.push_back(&v);
+    std::vector<double> r(static_cast<std::size_t>(rows));
+    std::vector<double*> jp;
+    if (jac) {
+      jac->assign(12, {});
+      (*jac)[0].resize(static_cast<std::size_t>(4 * rows));
+      for (int b = 1; b < 12; ++b) (*jac)[static_cast<std::size_t>(b)].resize(static_cast<std::size_t>(rows));
+      for (auto& v : *jac) jp.push_back(v.data());
+    }
+    EXPECT_TRUE(cost.Evaluate(blocks.data(), r.data(), jac ? jp.data() : nullptr));
+    return Eigen::VectorXd(Eigen::Map<Eigen::VectorXd>(r.data(), rows));
+  };
+  std::vector<std::vector<double>> jac;
+  const Eigen::VectorXd r0 = evaluate(q, scalars, &jac);
+  detail::BodyRotationManifold manifold;
+  Eigen::Matrix<double, 4, 3, Eigen::RowMajor> plus_jac;
+  manifold.PlusJacobian(q.data(), plus_jac.data());
+  const Eigen::MatrixXd ambient = Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 4, Eigen::RowMajor>>(jac[0].data(), rows, 4);
+  const Eigen::MatrixXd tangent = ambient * plus_jac;
+  Eigen::MatrixXd kaufman(rows, 14);
+  kaufman.leftCols<3>() = tangent;
+  for (int c = 3; c < 14; ++c) kaufman.col(c) = Eigen::Map<Eigen::VectorXd>(jac[static_cast<std::size_t>(c - 2)].data(), rows);
+
+  // The exact Jacobian from the written-out design, at this point.
+  RotationalState st = s;
+  st.q_body_to_teme = q;
+  ModelParameters pp;
+  unpack_parameters(x, st, pp);
+  Eigen::Matrix3Xd g;
+  Eigen::MatrixXd dg;
+  model.predict(st, pp, g, &dg);
+  const auto& t = model.times_s();
+  Eigen::VectorXd sqrt_w3(rows);
+  for (int k = 0; k < n; ++k) sqrt_w3.segment<3>(3 * k).setConstant(std::sqrt(weights[k]));
+  const Eigen::MatrixXd xw = sqrt_w3.asDiagonal() * design(spec.calibration, true, g, t);
+  const Eigen::MatrixXd normal_inv = (xw.transpose() * xw).inverse();
+  const Eigen::MatrixXd projector = Eigen::MatrixXd::Identity(rows, rows) - xw * normal_inv * xw.transpose();
+  Eigen::MatrixXd exact(rows, 14);
+  for (int c = 0; c < 14; ++c) {
+    const Eigen::Matrix3Xd dgc = Eigen::Map<const Eigen::Matrix3Xd>(dg.col(c).data(), 3, n);
+    const Eigen::MatrixXd dw = sqrt_w3.asDiagonal() * design(spec.calibration, true, dgc, t, false);
+    // ∂(W^½ (h − ĝ − X c))/∂x at fixed c is −W^½ S ∂ĝ; with c moving, the Golub–Pereyra terms.
+    const Eigen::VectorXd yw = sqrt_w3.asDiagonal() * Eigen::Map<const Eigen::VectorXd>(Eigen::Matrix3Xd(h - g).data(), rows);
+    const Eigen::VectorXd coef = normal_inv * xw.transpose() * yw;
+    const Eigen::VectorXd direct = sqrt_w3.asDiagonal() * Eigen::Map<const Eigen::VectorXd>(dg.col(c).data(), rows);
+    exact.col(c) = -projector * (direct + dw * coef) - xw * normal_inv * dw.transpose() * r0;
+  }
+  double worst_exact = 0.0, worst_projected = 0.0, dropped = 0.0;
+  for (int c = 0; c < 14; ++c) {
+    Eigen::VectorXd plus, minus;
+    double step;
+    if (c < 3) {
+      step = 1e-6;
+      Eigen::Vector3d d = Eigen::Vector3d::Zero();
+      d[c] = step;
+      Eigen::Vector4d qp, qm;
+      manifold.Plus(q.data(), d.data(), qp.data());
+      const Eigen::Vector3d md = -d;
+      manifold.Plus(q.data(), md.data(), qm.data());
+      plus = evaluate(qp, scalars, nullptr);
+      minus = evaluate(qm, scalars, nullptr);
+    } else {
+      step = c < 6 ? 1e-8 : 1e-6;
+      auto sp = scalars, sm = scalars;
+      sp[static_cast<std::size_t>(c - 3)] += step;
+      sm[static_cast<std::size_t>(c - 3)] -= step;
+      plus = evaluate(q, sp, nullptr);
+      minus = evaluate(q, sm, nullptr);
+    }
+    const Eigen::VectorXd fd = (plus - minus) / (2.0 * step);
+    const double scale = std::max(1.0, fd.cwiseAbs().maxCoeff());
+    worst_exact = std::max(worst_exact, (exact.col(c) - fd).cwiseAbs().maxCoeff() / scale);
+    // Kaufman's Jacobian is the true one projected onto the complement of the linear terms.
+    worst_projected = std::max(worst_projected, (kaufman.col(c) - projector * fd).cwiseAbs().maxCoeff() / scale);
+    dropped = std::max(dropped, (kaufman.col(c) - fd).cwiseAbs().maxCoeff() / scale);
+  }
+  EXPECT_LT(worst_exact, 2e-6);
+  EXPECT_LT(worst_projected, 2e-6);
+  EXPECT_GT(dropped, 1e-5);  // the dropped term is there (the residuals are not zero) ...
+  // ... and does not change the gradient: Jᵀr is the same with either Jacobian.
+  const Eigen::VectorXd grad_kaufman = kaufman.transpose() * r0, grad_exact = exact.transpose() * r0;
+  for (int c = 0; c < 14; ++c) EXPECT_NEAR(grad_kaufman[c], grad_exact[c], 1e-6 * grad_exact.cwiseAbs().maxCoeff()) << c;
+}
+
+// Everything free on the kinematic toy but p, λ, μ (zero columns there) and the device angles
+// (degenerate with the attitude without dynamics).
+FitOptions kinematic_options(Calibration mode, bool drift) {
+  FitOptions options;
+  options.fixed = FixedParameters::parse("p,inertia,device");
+  options.calibration = mode;
+  options.bias_drift = drift;
+  return options;
+}
+
+InitialGuess perturbed_kinematic_start() {
+  InitialGuess start{kinematic_state(), kinematic_params()};
+  start.state.q_body_to_teme = quaternion_multiply(start.state.q_body_to_teme,
+                                                   quaternion_from_rotation_vector(Eigen::Vector3d(0.05, -0.03, 0.04)));
+  start.state.omega_body_rad_s *= 1.001;
+  return start;
+}
+
+TEST(CalibrationFit, KinematicRecoversSymmetricScaleAndDriftWithin3Sigma) {
+  const KinematicModel model = kinematic_model(400, 3.0);
+  Eigen::Matrix3Xd g;
+  model.predict(kinematic_state(), kinematic_params(), g, nullptr);
+  const Eigen::Matrix3Xd h = calibrated(g, model.times_s(), true_calibration(), kTrueBias, kTrueDrift, 300.0, 42);
+  const FitResult r = fit(model, h, perturbed_kinematic_start(), kinematic_options(Calibration::kSymmetric, true));
+  ASSERT_TRUE(r.converged) << r.termination;
+  EXPECT_NEAR(r.sigma_nT, 300.0, 300.0 * 0.06);
+  EXPECT_EQ(r.degrees_of_freedom, 3.0 * 400 - 6 - 12);
+  const Eigen::Matrix3d s_true = true_calibration();
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) {
+      EXPECT_LT(std::abs(r.calibration.matrix(i, j) - s_true(i, j)), 3.0 * r.calibration.matrix_sigma(i, j))
+          << "S" << i + 1 << j + 1 << " sigma " << r.calibration.matrix_sigma(i, j);
+      EXPECT_EQ(r.calibration.matrix(i, j), r.calibration.matrix(j, i));
+    }
+    EXPECT_LT(std::abs(r.calibration.drift_nT_s[i] - kTrueDrift[i]), 3.0 * r.calibration.drift_sigma_nT_s[i]) << i;
+    EXPECT_LT(std::abs(r.bias_nT[i] - kTrueBias[i]), 3.0 * r.bias_sigma_nT[i]) << i;
+  }
+  ASSERT_EQ(r.calibration.terms.size(), 12u);
+  EXPECT_EQ(r.calibration.terms[1], "S12");
+  EXPECT_EQ(r.calibration.terms[11], "drift3");
+  EXPECT_EQ(r.calibration.correlation_with_parameters.rows(), 12);
+  EXPECT_EQ(r.calibration.correlation_with_parameters.cols(), r.num_free);
+  // The model written to the report: S ĝ + Δ' t, so that ĥ + Δ + residual is the data.
+  for (Eigen::Index k = 0; k < h.cols(); k += 37)
+    for (int i = 0; i < 3; ++i) EXPECT_NEAR(r.h_model_nT(i, k) + r.bias_nT[i] + r.residual_nT(i, k), h(i, k), 1e-6);
+}
+
+TEST(CalibrationFit, DefaultRuleKeepsNoneWithoutAndChoosesSymmetricWithACalibration) {
+  const KinematicModel model = kinematic_model(400, 3.0);
+  Eigen::Matrix3Xd g;
+  model.predict(kinematic_state(), kinematic_params(), g, nullptr);
+  const FitOptions options = kinematic_options(Calibration::kNone, false);
+  const Eigen::Matrix3Xd plain = calibrated(g, model.times_s(), Eigen::Matrix3d::Identity(), kTrueBias,
+                                            Eigen::Vector3d::Zero(), 300.0, 7);
+  const FitResult r0 = fit_choosing_calibration(model, plain, perturbed_kinematic_start(), options);
+  EXPECT_EQ(r0.calibration.mode, Calibration::kNone);
+  EXPECT_NE(r0.calibration.chosen_by.find("default rule: none"), std::string::npos) << r0.calibration.chosen_by;
+  EXPECT_LT(r0.calibration.selection_statistic, r0.calibration.selection_threshold);
+  EXPECT_NEAR(r0.calibration.selection_threshold, 6.0 * std::log(1200.0), 1e-9);
+  // With a calibration, ~1 % of the field: far above the noise.
+  const Eigen::Matrix3Xd cal = calibrated(g, model.times_s(), true_calibration(), kTrueBias, Eigen::Vector3d::Zero(),
+                                          300.0, 7);
+  const FitResult r1 = fit_choosing_calibration(model, cal, perturbed_kinematic_start(), options);
+  EXPECT_EQ(r1.calibration.mode, Calibration::kSymmetric) << r1.calibration.chosen_by;
+  EXPECT_NE(r1.calibration.chosen_by.find("default rule: symmetric"), std::string::npos) << r1.calibration.chosen_by;
+  EXPECT_NEAR(r1.sigma_nT, 300.0, 300.0 * 0.06);
+}
+
+// The dynamic model on the example geometry, 80 min: S and drift from a truth-perturbed start.
+struct CalibratedExample {
+  test::ExampleSession session;
+  Eigen::Matrix3Xd h_nT;
+  FitResult symmetric;
+};
+
+const CalibratedExample& calibrated_example() {
+  static const CalibratedExample e = [] {
+    test::ExampleSpec spec;
+    spec.span_min = 80.0;
+    spec.sigma_nT = 300.0;
+    CalibratedExample out{test::make_example_session(spec), {}, {}};
+    Eigen::Matrix3Xd g;
+    out.session.model->predict(out.session.truth.state, out.session.truth.parameters, g);
+    out.h_nT = calibrated(g, out.session.times_s, true_calibration(), kTrueBias, kTrueDrift, spec.sigma_nT, 99);
+    InitialGuess start = out.session.truth;
+    start.state.omega_body_rad_s *= 1.0 + 2e-5;
+    start.parameters.lambda *= 1.002;
+    start.parameters.mu *= 0.998;
+    start.parameters.alpha_rad += 0.002;
+    FitOptions options;
+    options.calibration = Calibration::kSymmetric;
+    options.bias_drift = true;
+    out.symmetric = fit(*out.session.model, out.h_nT, start, options);
+    return out;
+  }();
+  return e;
+}
+
+TEST(CalibrationFit, DynamicRecoversSymmetricScaleAndDriftWithin3Sigma) {
+  const CalibratedExample& e = calibrated_example();
+  const FitResult& r = e.symmetric;
+  ASSERT_TRUE(r.converged) << r.termination;
+  EXPECT_NEAR(r.sigma_nT, 300.0, 300.0 * 0.08);
+  const Eigen::Matrix3d s_true = true_calibration();
+  for (int i = 0; i < 3; ++i) {
+    for (int j = i; j < 3; ++j)
+      EXPECT_LT(std::abs(r.calibration.matrix(i, j) - s_true(i, j)), 3.0 * r.calibration.matrix_sigma(i, j))
+          << "S" << i + 1 << j + 1 << " sigma " << r.calibration.matrix_sigma(i, j);
+    EXPECT_LT(std::abs(r.calibration.drift_nT_s[i] - kTrueDrift[i]), 3.0 * r.calibration.drift_sigma_nT_s[i]) << i;
+  }
+  const auto x = pack_parameters(e.session.truth.state, e.session.truth.parameters);
+  for (int j : r.free_indices) {
+    if (j < kOmega1) continue;
+    const auto k = static_cast<std::size_t>(j);
+    EXPECT_LT(std::abs(r.value[k] - x[j]), 4.0 * r.sigma[k]) << fit_parameter_names()[k];
+  }
+}
+
+// With a full S the device angles are held; S A is what the data fix, and it must be the truth's.
+TEST(CalibrationFit, FullModeHoldsTheDeviceAnglesAndRecoversSA) {
+  const CalibratedExample& e = calibrated_example();
+  InitialGuess start{e.symmetric.initial_state, e.symmetric.parameters};
+  start.parameters.gamma_rad = start.parameters.alpha_rad = start.parameters.beta_rad = 0.0;
+  FitOptions options;
+  options.calibration = Calibration::kFull;
+  options.bias_drift = true;
+  const FitResult r = fit(*e.session.model, e.h_nT, start, options);
+  ASSERT_TRUE(r.converged) << r.termination;
+  EXPECT_FALSE(r.free[kGamma] || r.free[kAlpha] || r.free[kBeta]);
+  EXPECT_NE(r.calibration.constraint.find("absorbs the rotation A"), std::string::npos);
+  EXPECT_NEAR(r.phi_nT2, e.symmetric.phi_nT2, 1e-4 * e.symmetric.phi_nT2);  // the same model, parametrised anew
+  const ModelParameters& tp = e.session.truth.parameters;
+  const Eigen::Matrix3d sa_true = true_calibration() * device_matrix(tp.gamma_rad, tp.alpha_rad, tp.beta_rad);
+  // A = I here, so S itself estimates S_true A_true; σ of its entries from the covariance.
+  for (int k = 0; k < 9; ++k) {
+    const int i = k / 3, j = k % 3;
+    EXPECT_LT(std::abs(r.calibration.matrix(i, j) - sa_true(i, j)), 3.0 * r.calibration.matrix_sigma(i, j))
+        << "(S A)" << i + 1 << j + 1;
+  }
+}
+
+// The profile of Φ in S12: held at the estimate ± 2σ with everything else refitted, Φ rises by
+// (2σ)²/σ² · σ_res² = 4 σ_res² when the formal σ is right (a quadratic minimum).
+TEST(CalibrationFit, ProfileOfS12MatchesItsFormalSigma) {
+  const CalibratedExample& e = calibrated_example();
+  const FitResult& best = e.symmetric;
+  const double s12 = best.calibration.matrix(0, 1), sd = best.calibration.matrix_sigma(0, 1);
+  const double sigma2 = best.sigma_nT * best.sigma_nT;
+  for (double k : {-2.0, 2.0}) {
+    FitOptions options;
+    options.calibration = Calibration::kSymmetric;
+    options.bias_drift = true;
+    options.held_linear_terms["S12"] = s12 + k * sd;
+    const FitResult r = fit(*e.session.model, e.h_nT, InitialGuess{best.initial_state, best.parameters}, options);
+    ASSERT_TRUE(r.converged) << r.termination;
+    EXPECT_EQ(r.calibration.matrix(0, 1), s12 + k * sd);
+    EXPECT_TRUE(std::isnan(r.calibration.matrix_sigma(0, 1)));
+    const double rise = (r.phi_nT2 - best.phi_nT2) / sigma2;
+    EXPECT_NEAR(rise, k * k, 0.1 * k * k) << "S12 = estimate " << k << " sigma";
+  }
+}
+
+}  // namespace
+}  // namespace magrec
