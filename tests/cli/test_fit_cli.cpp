@@ -60,6 +60,10 @@ TEST_F(FitCli, ConvergesFromPerturbedStartAndWritesDesignSchema) {
   }
   for (int i = 0; i < 3; ++i)
     EXPECT_NEAR(report["bias_nT"][i].get<double>(), truth["bias_nT"][i].get<double>(), 200.0) << i;
+  // The default rule finds no calibration in data simulated without one.
+  EXPECT_EQ(report["calibration"]["mode"], "none");
+  EXPECT_EQ(report["calibration"]["chosen_by"].get<std::string>().rfind("default rule: none", 0), 0u)
+      << report["calibration"]["chosen_by"];
   const std::size_t k = report["parameter_order"].size();
   EXPECT_EQ(report["covariance"].size(), k);
   EXPECT_EQ(report["correlation"].size(), k);
@@ -91,6 +95,30 @@ TEST_F(FitCli, EvaluateOnlyWithZeroIterations) {
   // At the truth the residual scatter is the simulated noise.
   EXPECT_NEAR(report["sigma_nT"].get<double>(), 817.0, 40.0);
   EXPECT_EQ(report["iterations"], 0);
+}
+
+// --calibration and --bias-drift reach the fit and the report (evaluated at the truth: S near I
+// within its σ, the drift near 0).
+TEST_F(FitCli, CalibrationOptionsReachTheReport) {
+  const auto r = run("fit --no-plot --max-iterations 0 --calibration symmetric --bias-drift --tle " + kSession +
+                     "/satellite.tle --measurements " + kSession + "/measurements.csv --initial " + kSession +
+                     "/truth.json --out " + path("out").string());
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  EXPECT_NE(r.out.find("calibration: symmetric"), std::string::npos) << r.out;
+  const nlohmann::json c = read_json(path("out") / "report.json")["calibration"];
+  EXPECT_EQ(c["mode"], "symmetric");
+  EXPECT_EQ(c["bias_drift"], true);
+  EXPECT_EQ(c["terms"].size(), 12u);
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) {
+      EXPECT_LT(std::abs(c["matrix"][i][j].get<double>() - (i == j ? 1.0 : 0.0)), 4 * c["matrix_sigma"][i][j].get<double>());
+      EXPECT_EQ(c["matrix"][i][j], c["matrix"][j][i]);
+    }
+    EXPECT_LT(std::abs(c["bias_drift_nT_s"][i].get<double>()), 4 * c["bias_drift_sigma_nT_s"][i].get<double>());
+  }
+  const auto bad = run("fit --no-plot --calibration diagonal --tle " + kSession + "/satellite.tle --measurements " +
+                       kSession + "/measurements.csv --out " + path("bad").string());
+  EXPECT_EQ(bad.exit_code, 2) << bad.err;
 }
 
 // A state given before the first measurement of the interval (here the truth at t1, fitting from

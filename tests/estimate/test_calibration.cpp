@@ -82,7 +82,7 @@ Eigen::MatrixXd design(Calibration mode, bool drift, const Eigen::Matrix3Xd& g, 
   return x;
 }
 
-std::vector<double> uniform_times(int n, double step_s) {
+std::vector<double> calibration_sample_times(int n, double step_s) {
   std::vector<double> t(static_cast<std::size_t>(n));
   for (int k = 0; k < n; ++k) t[static_cast<std::size_t>(k)] = step_s * k;
   return t;
@@ -103,7 +103,7 @@ Eigen::Matrix3Xd calibrated(const Eigen::Matrix3Xd& g, const std::vector<double>
 
 TEST(LinearTerms, EliminationEqualsExplicitWeightedLeastSquares) {
   const int n = 60;
-  const std::vector<double> t = uniform_times(n, 20.0);
+  const std::vector<double> t = calibration_sample_times(n, 20.0);
   const Eigen::Matrix3Xd g = test::toy_field_samples(t);
   Eigen::VectorXd w(n);
   for (int k = 0; k < n; ++k) w[k] = 0.3 + 0.7 * std::abs(std::sin(0.37 * k));
@@ -128,7 +128,7 @@ TEST(LinearTerms, EliminationEqualsExplicitWeightedLeastSquares) {
       const Eigen::VectorXd values = terms.eliminate(e);
       const Eigen::Matrix3Xd expected_residual = y - model_of(mode, drift, c, g, t);
       const Eigen::Matrix3d s_expected = mode == Calibration::kNone
-                                             ? Eigen::Matrix3d::Identity()
+                                             ? Eigen::Matrix3d(Eigen::Matrix3d::Identity())
                                              : Eigen::Matrix3d(model_of(mode, false, c, Eigen::Matrix3d::Identity(),
                                                                         {0.0, 0.0, 0.0}, false));
       const Eigen::Matrix3d s = terms.calibration_matrix(values);
@@ -157,10 +157,14 @@ TEST(LinearTerms, EliminationEqualsExplicitWeightedLeastSquares) {
   x_free << x.col(0), x.rightCols(10);
   Eigen::VectorXd w3(3 * n);
   for (int k = 0; k < n; ++k) w3.segment<3>(3 * k).setConstant(w[k]);
-  const Eigen::VectorXd c = (x_free.transpose() * w3.asDiagonal() * x_free).ldlt().solve(x_free.transpose() * w3.asDiagonal() * target);
+  const Eigen::MatrixXd normal_free = x_free.transpose() * w3.asDiagonal() * x_free;
+  const Eigen::VectorXd c = normal_free.ldlt().solve(x_free.transpose() * w3.asDiagonal() * target);
+  // Free terms: S11 S13 S22 S23 S33 bias1..3 drift1..3 (values: S11 S12 S13 S22 ... drift3).
   EXPECT_NEAR(values[0], c[0], 1e-9);
-  EXPECT_NEAR(values[3], c[1], 1e-9);
-  EXPECT_NEAR(values[9], c[7], 1e-7);
+  EXPECT_NEAR(values[2], c[1], 1e-9);
+  EXPECT_NEAR(values[3], c[2], 1e-9);
+  EXPECT_NEAR(values[6], c[5], 1e-6);
+  EXPECT_NEAR(values[9], c[8], 1e-7);
   EXPECT_THROW(LinearTerms(LinearTermsSpec{Calibration::kScale, false, {{"S12", 0.0}}}, t, w, g), InputError);
   EXPECT_THROW(parse_calibration("diagonal", "--calibration"), InputError);
   EXPECT_EQ(parse_calibration("full", "--calibration"), Calibration::kFull);
@@ -181,8 +185,8 @@ ModelParameters kinematic_params() {
   return p;
 }
 
-KinematicModel kinematic_model(int n, double step_s) {
-  const auto times = uniform_times(n, step_s);
+KinematicModel calibration_kinematic_model(int n, double step_s) {
+  const auto times = calibration_sample_times(n, step_s);
   return KinematicModel(UtcInstant::parse("2013-05-16T20:25:29Z"), times, test::toy_field_samples(times));
 }
 
@@ -192,7 +196,7 @@ KinematicModel kinematic_model(int n, double step_s) {
 // differences of the residuals.
 TEST(ProjectedResidualCost, CalibratedJacobianMatchesFiniteDifferences) {
   const int n = 40;
-  const KinematicModel model = kinematic_model(n, 9.0);
+  const KinematicModel model = calibration_kinematic_model(n, 9.0);
   const RotationalState s = kinematic_state();
   const ModelParameters p = kinematic_params();
   Eigen::Matrix3Xd g_true;
@@ -314,7 +318,7 @@ InitialGuess perturbed_kinematic_start() {
 }
 
 TEST(CalibrationFit, KinematicRecoversSymmetricScaleAndDriftWithin3Sigma) {
-  const KinematicModel model = kinematic_model(400, 3.0);
+  const KinematicModel model = calibration_kinematic_model(400, 3.0);
   Eigen::Matrix3Xd g;
   model.predict(kinematic_state(), kinematic_params(), g, nullptr);
   const Eigen::Matrix3Xd h = calibrated(g, model.times_s(), true_calibration(), kTrueBias, kTrueDrift, 300.0, 42);
@@ -343,7 +347,7 @@ TEST(CalibrationFit, KinematicRecoversSymmetricScaleAndDriftWithin3Sigma) {
 }
 
 TEST(CalibrationFit, DefaultRuleKeepsNoneWithoutAndChoosesSymmetricWithACalibration) {
-  const KinematicModel model = kinematic_model(400, 3.0);
+  const KinematicModel model = calibration_kinematic_model(400, 3.0);
   Eigen::Matrix3Xd g;
   model.predict(kinematic_state(), kinematic_params(), g, nullptr);
   const FitOptions options = kinematic_options(Calibration::kNone, false);

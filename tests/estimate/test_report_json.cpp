@@ -43,7 +43,15 @@ TEST(ReportJson, HasExactlyTheDesignKeys) {
   for (const auto& [k, v] : j.items()) keys.insert(k);
   EXPECT_EQ(keys, (std::set<std::string>{"N", "t1", "tN", "sigma_nT", "bias_nT", "converged", "iterations",
                                          "parameters", "initial_state", "parameter_order", "covariance", "correlation",
-                                         "tle", "warnings"}));
+                                         "calibration", "tle", "warnings"}));
+  // The calibration block of a fit without one: S = I, not estimated; the bias's σ.
+  EXPECT_EQ(j["calibration"]["mode"], "none");
+  EXPECT_EQ(j["calibration"]["matrix"][1][1], 1.0);
+  EXPECT_TRUE(j["calibration"]["matrix_sigma"][0][0].is_null());
+  EXPECT_TRUE(j["calibration"]["bias_drift_nT_s"].is_null());
+  EXPECT_EQ(j["calibration"]["terms"], (std::vector<std::string>{"bias1", "bias2", "bias3"}));
+  EXPECT_DOUBLE_EQ(j["calibration"]["bias_sigma_nT"][2].get<double>(), r.bias_sigma_nT[2]);
+  EXPECT_EQ(j["calibration"]["correlation_with_parameters"][0].size(), static_cast<std::size_t>(r.num_free));
   std::set<std::string> params;
   for (const auto& [k, v] : j["parameters"].items()) {
     params.insert(k);

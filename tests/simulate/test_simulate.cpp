@@ -112,6 +112,32 @@ TEST(Simulate, NoiseHasRequestedSigmaAndBias) {
   }
 }
 
+// A sensor calibration and a bias drift: readings S A h° + Δ + Δ' t + noise, with S applied to the
+// noise-free model and the drift growing from t1.
+TEST(Simulate, SensorCalibrationAndBiasDrift) {
+  const nlohmann::json truth = read_json(kData + "/truth.json");
+  std::string toml = reference_case_toml(truth);
+  toml += "[noise]\nsigma_nT = 0.0\nbias_nT = [100.0, 0.0, -50.0]\nbias_drift_nT_s = [0.5, -1.0, 0.0]\n";
+  toml += "[sensor]\ncalibration = [[1.08, 0.04, -0.1], [0.04, 0.94, 0.02], [-0.1, 0.02, 1.14]]\n";
+  const SessionCase c = parse_session_case(toml, "sensor.toml");
+  EXPECT_EQ(c.calibration(2, 0), -0.1);
+  EXPECT_EQ(c.bias_drift_nT_s[1], -1.0);
+  const Built b = build(c);
+  const SimulatedSession s = simulate_session(c, *b.model);
+  for (std::size_t n = 0; n < s.t_s.size(); n += 17) {
+    const Eigen::Vector3d m = s.h_model_device_nT.col(static_cast<Eigen::Index>(n));
+    const double t = s.t_s[n];
+    const Eigen::Vector3d expected(1.08 * m[0] + 0.04 * m[1] - 0.1 * m[2] + 100.0 + 0.5 * t,
+                                   0.04 * m[0] + 0.94 * m[1] + 0.02 * m[2] - 1.0 * t,
+                                   -0.1 * m[0] + 0.02 * m[1] + 1.14 * m[2] - 50.0);
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(s.h_device_nT(k, static_cast<Eigen::Index>(n)), expected[k], 1e-8) << n;
+  }
+  std::string bad = reference_case_toml(truth) + "[sensor]\ncalibration = [[1.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]\n";
+  EXPECT_THROW(parse_session_case(bad, "bad.toml"), InputError);
+  bad = reference_case_toml(truth) + "[sensor]\ncalibration = [[10.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]\n";
+  EXPECT_THROW(parse_session_case(bad, "bad.toml"), InputError);
+}
+
 TEST(Simulate, DeterministicForSeedGapsAndThinning) {
   const nlohmann::json truth = read_json(kData + "/truth.json");
   std::string toml = reference_case_toml(truth);
