@@ -133,7 +133,7 @@ TEST(LinearTerms, EliminationEqualsExplicitWeightedLeastSquares) {
                                                                         {0.0, 0.0, 0.0}, false));
       const Eigen::Matrix3d s = terms.calibration_matrix(values);
       for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j) EXPECT_NEAR(s(i, j), s_expected(i, j), 1e-9) << i << j;
+        for (int j = 0; j < 3; ++j) EXPECT_NEAR(s(i, j), s_expected(i, j), 1e-7) << i << j;  // the normal equations square the condition
       const int k0 = num_calibration_terms(mode);
       for (int k = k0; k < x.cols(); ++k) EXPECT_NEAR(values[k], c[k], 1e-7 * (1.0 + std::abs(c[k]))) << k;
       for (int k = 0; k < n; ++k)
