@@ -28,13 +28,13 @@ namespace magrec::cli {
 namespace {
 
 struct FitArgs {
-  std::string tle, measurements, config, initial, out = "magrec-out", fix, from, to, robust, aem, frame = "TEME";
+  std::string tle, measurements, config, initial, out = "magrec-out", fix, from, to, robust, aem, frame = "TEME", calibration;
   std::optional<int> max_iterations, threads;
   std::optional<double> step_s;
   std::optional<std::uint64_t> seed;
   std::optional<double> robust_scale_nT, search_budget_s;
   std::optional<int> search_rounds;
-  bool no_plot = false, keep_outliers = false;
+  bool no_plot = false, keep_outliers = false, bias_drift = false;
 };
 
 void info(const std::string& text) {
@@ -153,6 +153,27 @@ void print_summary(const FitResult& r) {
   for (const std::string& w_text : r.warnings) fmt::print("  warning: {}\n", w_text);
 }
 
+// The calibration lines of the summary: S with its sigmas, the drift, and why this mode.
+void print_calibration(const FitResult& r) {
+  if (global_options().quiet) return;
+  const CalibrationResult& c = r.calibration;
+  fmt::print("  calibration: {} ({})\n", calibration_name(c.mode), c.chosen_by.empty() ? "-" : c.chosen_by);
+  if (!c.constraint.empty()) fmt::print("    {}\n", c.constraint);
+  if (c.mode != Calibration::kNone) {
+    for (int i = 0; i < 3; ++i) {
+      std::string row;
+      for (int j = 0; j < 3; ++j) {
+        const double s = c.matrix_sigma(i, j);
+        row += fmt::format("  {:>9.6f} +- {:<9}", c.matrix(i, j), std::isfinite(s) ? fmt::format("{:.2g}", s) : "fixed");
+      }
+      fmt::print("    S{} [1]{}\n", i + 1, row);
+    }
+  }
+  if (c.bias_drift)
+    fmt::print("    bias drift = ({:.4g} +- {:.2g}, {:.4g} +- {:.2g}, {:.4g} +- {:.2g}) nT/s\n", c.drift_nT_s[0],
+               c.drift_sigma_nT_s[0], c.drift_nT_s[1], c.drift_sigma_nT_s[1], c.drift_nT_s[2], c.drift_sigma_nT_s[2]);
+}
+
 void run_fit(const FitArgs& a) {
   FitConfig config = a.config.empty() ? FitConfig{} : read_fit_config(a.config);
   FitOptions& options = config.options;
@@ -166,6 +187,8 @@ void run_fit(const FitArgs& a) {
   if (a.robust_scale_nT) options.robust_scale_nT = *a.robust_scale_nT;
   if (options.robust_loss != RobustLoss::kNone && options.robust_scale_nT < 0)
     throw InputError(InputLocation{"", 0, "--robust-scale"}, "must be > 0 nT (omit it for the automatic scale)");
+  if (!a.calibration.empty()) config.calibration = parse_calibration_choice(a.calibration, InputLocation{"", 0, "--calibration"});
+  if (a.bias_drift) options.bias_drift = true;
   if (!a.from.empty()) config.from = UtcInstant::parse(a.from);
   if (!a.to.empty()) config.to = UtcInstant::parse(a.to);
   std::vector<std::string> warnings;
@@ -259,6 +282,7 @@ void run_fit(const FitArgs& a) {
     }
   }
   reconstruct_options.fit = options;
+  reconstruct_options.calibration = config.calibration;
   if (a.search_budget_s) reconstruct_options.search_budget_s = *a.search_budget_s;
   if (a.search_rounds) reconstruct_options.max_search_rounds = *a.search_rounds;
   reconstruct_options.screen_outliers = !a.keep_outliers;
@@ -306,6 +330,7 @@ void run_fit(const FitArgs& a) {
   if (!a.aem.empty()) write_aem(a.aem, aem_export(a.step_s ? grid : motion, aem_reference_frame_from_name(a.frame), tle));
   print_summary(result);
   print_diagnostics(rec, rejected);
+  print_calibration(result);
   if (!a.no_plot) {
     std::string message;
     if (render_figures(a.out, &message)) info(fmt::format("  figures: {}/fit.png, fit.pdf, correlation.png\n", a.out));
@@ -348,6 +373,8 @@ void setup_fit(CLI::App& app) {
                 "Do not exclude gross outliers (zero rows, |h| far from IGRF's) or residuals beyond 6 robust sigma");
   cmd->add_option("--frame", a->frame, "Reference frame of the AEM attitude: TEME or GCRF")->capture_default_str()->check(CLI::IsMember({"TEME", "GCRF"}, CLI::ignore_case));
   cmd->add_option("--step", a->step_s, "Also write motion-grid.csv (and the AEM) on a uniform grid of this step [s]")->check(CLI::PositiveNumber);
+  cmd->add_option("--calibration", a->calibration, "Magnetometer calibration S in h = S A h + bias: auto (default: chosen from the data), none, scale, symmetric, full")->check(CLI::IsMember({"auto", "none", "scale", "symmetric", "full"}));
+  cmd->add_flag("--bias-drift", a->bias_drift, "Also estimate a linear drift of the bias [nT/s]");
   cmd->add_flag("--no-plot", a->no_plot, "Do not draw fit.png / fit.pdf / correlation.png");
   cmd->footer(
       "Examples:\n"

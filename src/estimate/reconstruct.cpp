@@ -65,7 +65,14 @@ Attempt fit_and_screen(const std::shared_ptr<const Environment>& environment, co
   for (int pass = 0;; ++pass) {
     Subset s = subset(t, h, used);
     a.model = std::make_unique<MeasurementModel>(environment, s.t, integrator);
-    a.fit = fit(*a.model, s.h, guess, options.fit);
+    if (options.calibration) {
+      FitOptions calibrated = options.fit;
+      calibrated.calibration = *options.calibration;
+      a.fit = fit(*a.model, s.h, guess, calibrated);
+      a.fit.calibration.chosen_by = "requested (--calibration or fit.calibration)";
+    } else {
+      a.fit = fit_choosing_calibration(MeasurementForwardModel(*a.model), s.h, guess, options.fit);
+    }
     if (!options.screen_outliers || pass + 1 == kMaxPasses) {
       a.used = used;
       a.diagnostics = diagnose_fit(s.t, s.h, a.fit, static_cast<int>(gross_rejected + a.rejected.size()), options.policy);
@@ -214,6 +221,8 @@ Reconstruction reconstruct(std::shared_ptr<const Environment> environment, const
       GlobalSearchOptions search = schedule_of(options.search, round, record.schedule);
       record.seed = search.seed;
       search.fit = options.fit;
+      search.fit.calibration = Calibration::kNone;  // the search runs with S = I; the fits calibrate
+      search.fit.bias_drift = false;
       if (options.search.progress && round > 0) {
         search.progress = [&, round](const std::string& stage, double fraction) {
           options.search.progress(fmt::format("round {}: {}", round + 1, stage), fraction);

@@ -29,6 +29,9 @@ namespace magrec {
 
 struct ReconstructOptions {
   FitOptions fit;              // of the final fit; its `fixed` set also constrains the search
+  // The magnetometer calibration of the fits: a mode, or nullopt for the default rule
+  // (fit_choosing_calibration). The global search always runs with S = I and no drift.
+  std::optional<Calibration> calibration;
   GlobalSearchOptions search;  // round 0 of the search (its `fit` member is replaced by `fit`)
   double search_budget_s = 0.0;  // wall time for the escalation; 0: automatic (budget_for())
   int max_search_rounds = 8;     // rounds of the search at most (round 0 included)
