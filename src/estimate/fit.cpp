@@ -5,6 +5,8 @@
 #include "magrec/estimate/fit.hpp"
 
 #include <ceres/ceres.h>
+
+#include <Eigen/Eigenvalues>
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -449,6 +451,15 @@ FitResult fit(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT, 
   return result;
 }
 
+std::string implausible_calibration(const Eigen::Matrix3d& s) {
+  const Eigen::Matrix3d symmetric = 0.5 * (s + s.transpose());
+  const Eigen::Vector3d eigenvalues = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(symmetric).eigenvalues();
+  if (eigenvalues.minCoeff() >= 0.5 && eigenvalues.maxCoeff() <= 1.5) return "";
+  return fmt::format("the calibration matrix found is not a magnetometer's (eigenvalues {:.3f}, {:.3f}, {:.3f} of its "
+                     "symmetric part, outside [0.5, 1.5]): it compensates a wrong motion",
+                     eigenvalues[0], eigenvalues[1], eigenvalues[2]);
+}
+
 FitResult fit_choosing_calibration(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT,
                                    const InitialGuess& initial, const FitOptions& options) {
   FitOptions none = options;
@@ -495,6 +506,8 @@ FitResult fit_choosing_calibration(const ForwardModel& model, const Eigen::Matri
     return keep_none(fmt::format("the symmetric refit failed ({})", error.what()));
   }
   if (!r1.converged) return keep_none("the symmetric refit from the none minimum did not converge");
+  if (const std::string why = implausible_calibration(r1.calibration.matrix); !why.empty())
+    return keep_none("the symmetric refit was refused: " + why);
   r1.calibration.phi_none_nT2 = r0.phi_nT2;
   r1.calibration.phi_symmetric_nT2 = phi_symmetric;
   r1.calibration.selection_statistic = statistic;

@@ -190,6 +190,9 @@ FitDiagnostics diagnose_fit(const std::vector<double>& times_s, const Eigen::Mat
                                      fit.parameters.lambda, mu));
     }
   }
+  if (fit.calibration.mode != Calibration::kNone) {
+    if (const std::string why = implausible_calibration(fit.calibration.matrix); !why.empty()) problems.push_back(why);
+  }
   const bool ratio_high = std::isfinite(d.sigma_ratio) && d.sigma_ratio > policy.max_sigma_ratio;
   if (ratio_high) {
     problems.push_back(fmt::format("the residuals are {:.2f} times the noise measured from the data themselves "

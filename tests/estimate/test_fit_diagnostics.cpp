@@ -231,3 +231,20 @@ TEST(OutlierScreen, ResidualOutliersBeyondSixRobustSigma) {
 
 }  // namespace
 }  // namespace magrec
+
+namespace magrec {
+namespace {
+
+TEST(CalibrationPlausibility, AMagnetometerCorrectionPassesAReflectionOrAFactorTwoDoNot) {
+  EXPECT_EQ(implausible_calibration(Eigen::Matrix3d::Identity()), "");
+  Eigen::Matrix3d cubesat;  // scale and soft iron up to 14 % (the SUCHAI-3 authors' calibration)
+  cubesat << 1.14, 0.05, -0.03, 0.05, 0.92, 0.02, -0.03, 0.02, 1.06;
+  EXPECT_EQ(implausible_calibration(cubesat), "");
+  Eigen::Matrix3d reflected;  // trust case (a)'s wrong minimum reached the noise with this S
+  reflected << -0.9717, -0.2367, -0.0118, -0.2367, 0.9696, -0.0014, -0.0118, -0.0014, 1.0009;
+  EXPECT_NE(implausible_calibration(reflected).find("not a magnetometer's"), std::string::npos);
+  EXPECT_NE(implausible_calibration(Eigen::Matrix3d::Identity() * 2.0), "");
+}
+
+}  // namespace
+}  // namespace magrec
