@@ -57,6 +57,7 @@ void run_field(const FieldArgs& args) {
   const double lat = finite(args.lat_deg, "--lat");
   const double lon = finite(args.lon_deg, "--lon");
   if (std::abs(lat) > 90.0) throw InputError(InputLocation{"", 0, "--lat"}, fmt::format("latitude {} is outside [-90, 90] deg", lat));
+  model.check_date(year, InputLocation{"", 0, args.decimal_year ? "--decimal-year" : "--time"}, time_label);
   const IgrfSnapshot snap = model.at(year);
 
   LocalField b;

@@ -12,6 +12,7 @@
 #include "command.hpp"
 #include "magrec/core/atomic_file.hpp"
 #include "magrec/core/error.hpp"
+#include "magrec/environment/field_scale.hpp"
 #include "magrec/environment/session_environment.hpp"
 #include "magrec/estimate/fit.hpp"
 #include "magrec/estimate/global_search.hpp"
@@ -20,6 +21,7 @@
 #include "magrec/io/fit_config.hpp"
 #include "magrec/io/measurements_csv.hpp"
 #include "magrec/io/motion_csv.hpp"
+#include "magrec/io/output_paths.hpp"
 #include "magrec/io/plot_runner.hpp"
 #include "magrec/orbit/tle.hpp"
 
@@ -28,6 +30,9 @@ namespace {
 
 struct FitArgs {
   std::string tle, measurements, config, initial, out = "magrec-out", fix, from, to, robust, aem;
+  std::string columns, units, time_format, name;  // measurements dialect; TLE object name
+  std::optional<long> norad;
+  bool skip_bad_rows = false;
   std::optional<int> max_iterations, threads;
   std::optional<std::uint64_t> seed;
   std::optional<double> robust_scale_nT;
@@ -40,7 +45,7 @@ void info(const std::string& text) {
 
 void warn(std::vector<std::string>& warnings, const std::string& text) {
   warnings.push_back(text);
-  fmt::print(stderr, "magrec: warning: {}\n", text);
+  if (!global_options().quiet) fmt::print(stderr, "magrec: warning: {}\n", text);
 }
 
 // The measured magnitude against IGRF's: a factor of ~1e-9, 1e-5 or 1e-3 is a unit error.
@@ -104,7 +109,8 @@ void print_summary(const FitResult& r) {
   fmt::print("  {:<8} {:>16} {:>14}  {}\n", "param", "value", "sigma", "unit");
   const auto row = [](const std::string& name, int i, const FitResult& res) {
     const double v = res.value[static_cast<std::size_t>(i)], s = res.sigma[static_cast<std::size_t>(i)];
-    fmt::print("  {:<8} {:>16.6g} {:>14}  {}\n", name, v, res.free[static_cast<std::size_t>(i)] && std::isfinite(s) ? fmt::format("{:.3g}", s) : "fixed",
+    const bool is_free = res.free[static_cast<std::size_t>(i)];
+    fmt::print("  {:<8} {:>16.6g} {:>14}  {}\n", name, v, is_free && std::isfinite(s) ? fmt::format("{:.3g}", s) : is_free ? "undetermined" : "fixed",
                fit_parameter_units()[static_cast<std::size_t>(i)]);
   };
   for (int i : report_parameter_indices()) row(fit_parameter_names()[static_cast<std::size_t>(i)], i, r);
@@ -120,26 +126,52 @@ void run_fit(const FitArgs& a) {
   if (a.max_iterations) options.max_iterations = *a.max_iterations;
   if (a.threads) options.threads = *a.threads;
   if (a.seed) options.seed = *a.seed;
-  if (!a.fix.empty())
-    for (const auto& [name, value] : FixedParameters::parse(a.fix).by_name) options.fixed.by_name[name] = value;
+  if (!a.fix.empty()) {  // the command line replaces the file's list
+    FixedParameters from_cli = FixedParameters::parse(a.fix);
+    options.fixed.by_name.swap(from_cli.by_name);
+  }
   options.fixed.mask();
+  check_fixed_values(options.fixed, a.fix.empty() ? a.config + " [fit.fix]" : "--fix");
+  if (a.initial.empty()) require_fixed_values(options.fixed, a.fix.empty() ? a.config + " [fit.fix]" : "--fix");
   if (!a.robust.empty()) options.robust_loss = parse_robust_loss(a.robust, InputLocation{"", 0, "--robust"});
   if (a.robust_scale_nT) options.robust_scale_nT = *a.robust_scale_nT;
+  if (a.robust_scale_nT && options.robust_loss == RobustLoss::kNone)
+    throw InputError(InputLocation{"", 0, "--robust-scale"}, "has no effect without a robust loss: add --robust huber or --robust cauchy");
   if (options.robust_loss != RobustLoss::kNone && !(options.robust_scale_nT > 0))
     throw InputError(InputLocation{"", 0, "--robust-scale"}, "a robust loss needs a scale in nT > 0");
-  if (!a.from.empty()) config.from = UtcInstant::parse(a.from);
-  if (!a.to.empty()) config.to = UtcInstant::parse(a.to);
+  if (!a.from.empty()) config.from = parse_utc_option(a.from, "--from");
+  if (!a.to.empty()) config.to = parse_utc_option(a.to, "--to");
+  MeasurementsReadOptions& read_options = config.input;
+  if (!a.columns.empty()) {
+    read_options.columns = parse_column_map(a.columns, "--columns");
+    read_options.columns_source = "--columns";
+  }
+  if (!a.units.empty()) {
+    read_options.unit = a.units;
+    read_options.unit_source = "--units";
+  }
+  if (!a.time_format.empty()) read_options.time_format = parse_time_format(a.time_format, "--time-format");
+  if (a.skip_bad_rows) read_options.skip_bad_rows = true;
+  if (a.norad) config.orbit.norad = a.norad;
+  if (!a.name.empty()) config.orbit.name = a.name;
+  // Outputs are checked before any work: a bad path is bad input, not a failure after the fit.
+  prepare_output_directory(a.out, "--out");
+  if (!a.aem.empty()) check_output_file(a.aem, "--aem");
   std::vector<std::string> warnings;
 
   // Measurements, restricted to [from, to].
-  MeasurementSeries all = read_measurements_csv(a.measurements);
+  MeasurementSeries all = read_measurements_csv(a.measurements, read_options);
   for (const std::string& w : all.warnings) warn(warnings, w);
   const IndexRange range = select_interval(all.time, config.from ? &*config.from : nullptr, config.to ? &*config.to : nullptr);
   MeasurementSeries m;
   m.source = all.source;
   m.time.assign(all.time.begin() + static_cast<std::ptrdiff_t>(range.begin), all.time.begin() + static_cast<std::ptrdiff_t>(range.end));
   m.h_device_nT = all.h_device_nT.middleCols(static_cast<Eigen::Index>(range.begin), static_cast<Eigen::Index>(range.end - range.begin));
-  if (m.size() < 2) throw InputError(InputLocation{a.measurements, 0, "--from/--to"}, fmt::format("only {} measurements in the interval", m.size()));
+  {
+    const std::array<bool, kNumFitParameters> fixed = options.fixed.mask();
+    check_enough_measurements(all, m.size(), config.from.has_value() || config.to.has_value(),
+                              static_cast<int>(std::count(fixed.begin(), fixed.end(), false)));
+  }
   // A gap of days inside one session is a clock jump, not telemetry: refuse it before it is
   // mistaken for an orbit problem.
   for (std::size_t k = 1; k < m.size(); ++k) {
@@ -157,7 +189,7 @@ void run_fit(const FitArgs& a) {
   for (const UtcInstant& t : m.time) t_s.push_back(t.seconds_since(t1));
 
   // The orbit: the element set nearest the middle of the session.
-  const std::vector<Tle> sets = read_tle_file(a.tle);
+  const std::vector<Tle> sets = select_tle_object(read_tle_file(a.tle), config.orbit, a.tle);
   const Tle& tle = nearest_tle(sets, t1.plus_seconds(0.5 * t_s.back()));
   const double age_days = std::abs(t1.plus_seconds(0.5 * t_s.back()).seconds_since(tle.epoch)) / 86400.0;
   if (age_days > 30.0)
@@ -171,11 +203,16 @@ void run_fit(const FitArgs& a) {
   const IgrfModel field_owned =
       config.igrf_coefficients.empty() ? IgrfModel{} : IgrfModel::from_file(config.igrf_coefficients);
   const IgrfModel& field = config.igrf_coefficients.empty() ? IgrfModel::igrf14() : field_owned;
+  for (const std::size_t k : {std::size_t{0}, m.size() - 1})
+    field.check_date(m.time[k].decimal_year(),
+                     InputLocation{a.measurements, all.line.empty() ? 0 : all.line[range.begin + k], "time"},
+                     fmt::format("the measurement time {}", m.time[k].iso8601(3)));
   SessionEnvironmentOptions env_options;
   env_options.dut1_s = config.dut1_s;
   auto environment = std::make_shared<SessionEnvironment>(Sgp4(tle, config.gravity, config.opsmode), field, t1,
                                                           std::max(t_s.back(), 1.0), env_options);
   check_field_units(m, *environment, t_s);
+  if (const auto w = field_scale_warning(measure_field_scale(m.h_device_nT, *environment, t_s), a.measurements)) warn(warnings, *w);
   info(fmt::format("magrec fit: {} measurements over {:.1f} min from {}; TLE {} (epoch {}, {:.2f} d away)\n", m.size(),
                    t_s.back() / 60.0, t1.iso8601(3), tle.name.empty() ? tle.catalog_number : tle.name,
                    tle.epoch.iso8601(0), age_days));
@@ -190,6 +227,7 @@ void run_fit(const FitArgs& a) {
                        fmt::format("lambda = {}, mu = {} are not physical inertia ratios (I1 = lambda, I2 = 1 + "
                                    "lambda mu, I3 = 1 must be positive and obey the triangle inequalities)",
                                    guess.parameters.lambda, guess.parameters.mu));
+    check_fixed_with_initial(options.fixed, guess.parameters, a.fix.empty() ? a.config + " [fit.fix]" : "--fix");
     if (!init.has_initial_state)
       throw InputError(InputLocation{a.initial, 0, "initial_state"},
                        "needs omega_rad_s and quaternion to start a fit from it (or omit --initial for the global search)");
@@ -221,7 +259,7 @@ void run_fit(const FitArgs& a) {
   const FitResult result = fit(model, m.h_device_nT, guess, options);
 
   // Outputs.
-  std::filesystem::create_directories(a.out);
+  prepare_output_directory(a.out, "--out");
   const auto out = [&](const char* name) { return (std::filesystem::path(a.out) / name).string(); };
   ReportContext context;
   context.tle = &tle;
@@ -241,6 +279,7 @@ void run_fit(const FitArgs& a) {
     write_aem(a.aem, aem);
   }
   print_summary(result);
+  if (a.no_plot) remove_stale_figures(a.out);
   if (!a.no_plot) {
     std::string message;
     if (render_figures(a.out, &message)) info(fmt::format("  figures: {}/fit.png, fit.pdf, correlation.png\n", a.out));
@@ -256,7 +295,13 @@ void setup_fit(CLI::App& app) {
   auto a = std::make_shared<FitArgs>();
   CLI::App* cmd = app.add_subcommand("fit", "Reconstruct the rotation of one session and estimate its parameters with sigmas");
   cmd->add_option("--tle", a->tle, "TLE file (2- or 3-line sets; the set nearest the session's middle is used)")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--norad", a->norad, "Catalogue number of the satellite in a multi-object TLE file")->check(CLI::Range(1L, 999999999L));
+  cmd->add_option("--name", a->name, "Name (or part of it) of the satellite in a multi-object TLE file");
   cmd->add_option("--measurements", a->measurements, "Measurements CSV: time,h1,h2,h3 (ISO-8601 UTC, nT in the device frame)")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--columns", a->columns, "Columns of the measurements file: 'time=utc,h1=mag_x,h2=mag_y,h3=mag_z'");
+  cmd->add_option("--units", a->units, "Unit of h1..h3 in the measurements file: nT, uT, mG, G, T");
+  cmd->add_option("--time-format", a->time_format, "Times of the measurements file: iso (extended, basic, year-day) or unix (seconds)");
+  cmd->add_flag("--skip-bad-rows", a->skip_bad_rows, "Drop unreadable rows of the measurements file (counted in a warning)");
   cmd->add_option("--config", a->config, "FIT.toml with the options below and more (docs/cli.md)")->check(CLI::ExistingFile);
   cmd->add_option("--initial", a->initial, "Start from a report.json or truth.json instead of the global search")->check(CLI::ExistingFile);
   cmd->add_option("--out", a->out, "Output directory")->capture_default_str();

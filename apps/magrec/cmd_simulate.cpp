@@ -64,6 +64,7 @@ void run_simulate(const SimulateArgs& args) {
   const std::vector<double> times = session_sample_times(c);
   const UtcInstant middle = c.t1.plus_seconds(0.5 * times.back());
   const Tle& tle = nearest_tle(sets, middle);
+  check_tle_epoch_near(tle, middle);  // as `fit` does: a session it would refuse is not made
   auto environment =
       std::make_shared<SessionEnvironment>(Sgp4(tle), IgrfModel::igrf14(), c.t1, std::max(times.back(), 1.0));
   const MeasurementModel model(environment, times);

@@ -2,6 +2,7 @@
 // analytic Jacobian, optional IRLS robust loss, and the formal errors at the minimum.
 // Units: nT (device frame D), s since t1, parameters as in parameters.hpp.
 #include "magrec/estimate/fit.hpp"
+#include "magrec/estimate/correlation_diagnosis.hpp"
 
 #include <ceres/ceres.h>
 #include <fmt/format.h>
@@ -189,22 +190,9 @@ void evaluate_solution(const ForwardModel& model, const Eigen::Matrix3Xd& h, con
   for (int i = 0; i < 3; ++i) result.bias_sigma_nT[i] = std::sqrt(std::max(bias_cov(i, i), 0.0));
   if (m == 0) result.bias_sigma_nT = Eigen::Vector3d::Constant(std::sqrt(sigma2 / weights.sum()));
 
-  const auto& names = fit_parameter_names();
-  for (int c : cov.undetermined) {
-    result.warnings.push_back(
-        fmt::format("parameter '{}' is not determined by the data (rank {} of {})",
-                    names[static_cast<std::size_t>(result.free_indices[static_cast<std::size_t>(c)])], cov.rank, m));
-  }
-  for (int a = 0; a < m; ++a) {
-    for (int b = a + 1; b < m; ++b) {
-      const double r = cov.correlation(a, b);
-      if (std::isfinite(r) && std::abs(r) > options.correlation_warning) {
-        result.warnings.push_back(fmt::format("strong correlation {:.4f} between '{}' and '{}'", r,
-                                              result.parameter_order[static_cast<std::size_t>(a)],
-                                              result.parameter_order[static_cast<std::size_t>(b)]));
-      }
-    }
-  }
+  // Undetermined and correlated parameters: one sentence per cause (correlation_diagnosis.hpp).
+  for (const std::string& sentence : diagnose_correlations(result, options.correlation_warning).sentences)
+    result.warnings.push_back(sentence);
   if (std::isfinite(cov.condition_number) && cov.condition_number > 1e8 && cov.undetermined.empty()) {
     result.warnings.push_back(fmt::format("ill-conditioned problem: condition number {:.3g}", cov.condition_number));
   }

@@ -12,6 +12,7 @@
 #include <numbers>
 #include <optional>
 #include <random>
+#include <tuple>
 
 #include "magrec/core/error.hpp"
 #include "magrec/estimate/body_frame_convention.hpp"
@@ -197,6 +198,14 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
   ModelParameters base_params;  // user-fixed values, defaults (A = I, p = 0) elsewhere
   RotationalState base_state;
   options.fit.fixed.apply(base_state, base_params);
+  // One of λ, μ fixed: the other starts inside the physical range the fixed one leaves (λ = 3.5
+  // with the default μ = 0 is not a body).
+  const std::vector<std::pair<double, double>> lm_grid_given_fixed = lambda_mu_grid_given_fixed(
+      user_fixed[kLambda] ? std::optional<double>(base_params.lambda) : std::nullopt,
+      user_fixed[kMu] ? std::optional<double>(base_params.mu) : std::nullopt,
+      options.lambda_mu_grid.empty() ? default_lambda_mu_grid() : options.lambda_mu_grid);
+  if (!inertia_ratios_physical(base_params.lambda, base_params.mu))
+    std::tie(base_params.lambda, base_params.mu) = lm_grid_given_fixed[lm_grid_given_fixed.size() / 2];
 
   Session session{times_s, h_measured_nT, Eigen::Matrix3Xd(3, static_cast<Eigen::Index>(n))};
   session.span = times_s.back() - times_s.front();
@@ -372,9 +381,7 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
                   grid.front().score, grid.front().window_s));
 
   // 3. Continuation of the dynamic fit from every kinematic candidate × (λ, μ) grid point.
-  std::vector<std::pair<double, double>> lm_grid =
-      options.lambda_mu_grid.empty() ? default_lambda_mu_grid() : options.lambda_mu_grid;
-  if (user_fixed[kLambda] && user_fixed[kMu]) lm_grid = {{base_params.lambda, base_params.mu}};
+  const std::vector<std::pair<double, double>>& lm_grid = lm_grid_given_fixed;
   std::vector<Candidate> candidates;
   for (const Candidate& k : grid) {
     for (const auto& [lambda, mu] : lm_grid) {

@@ -3,9 +3,13 @@
 #include "magrec/estimate/parameters.hpp"
 
 #include <algorithm>
+#include <array>
 #include <charconv>
 #include <cmath>
+#include <limits>
 #include <string>
+
+#include <fmt/format.h>
 
 #include "magrec/core/error.hpp"
 #include "magrec/core/text.hpp"
@@ -136,6 +140,14 @@ FixedParameters FixedParameters::parse(std::string_view text, std::string_view s
     if (members_of(name).empty()) {
       throw InputError(InputLocation{std::string(source), 0, "fix"}, "unknown parameter '" + name + "'");
     }
+    // A parameter named twice (directly or through a group) is a contradiction, not "the last wins".
+    for (const auto& [other, other_value] : result.by_name) {
+      const auto a = members_of(name), b = members_of(other);
+      if (std::any_of(a.begin(), a.end(), [&](int m) { return std::find(b.begin(), b.end(), m) != b.end(); }))
+        throw InputError(InputLocation{std::string(source), 0, name},
+                         other == name ? "'" + name + "' is given twice"
+                                       : "'" + name + "' is given twice (also through '" + other + "')");
+    }
     result.by_name[name] = value;
     if (comma == text.size()) break;
   }
@@ -156,6 +168,84 @@ void clamp_inertia_ratios(double& lambda, double& mu) {
   mu = std::clamp(mu, -1.0 + margin, 1.0 - margin);
   if (lambda * (1.0 - mu) > 2.0 * (1.0 - margin)) lambda = 2.0 * (1.0 - margin) / (1.0 - mu);
   if (1.0 + lambda * mu <= margin) mu = (margin - 1.0) / lambda;
+}
+
+std::pair<double, double> physical_mu_range(double lambda) {
+  if (!(lambda > 0.0) || !std::isfinite(lambda)) return {1.0, -1.0};
+  return {std::max({-1.0, 1.0 - 2.0 / lambda, -1.0 / lambda}), 1.0};
+}
+
+std::pair<double, double> physical_lambda_range(double mu) {
+  if (!(mu >= -1.0 && mu <= 1.0)) return {1.0, -1.0};
+  double hi = mu < 1.0 ? 2.0 / (1.0 - mu) : std::numeric_limits<double>::infinity();
+  if (mu < 0.0) hi = std::min(hi, -1.0 / mu);
+  return {0.0, hi};
+}
+
+void check_fixed_values(const FixedParameters& fixed, std::string_view source) {
+  std::optional<double> lambda, mu;
+  for (const auto& [name, value] : fixed.by_name) {
+    if (!value) continue;
+    for (const int m : members_of(name)) {
+      if (m == kLambda) lambda = *value;
+      if (m == kMu) mu = *value;
+    }
+  }
+  const std::string src(source);
+  if (lambda && !(*lambda >= kLambdaMin && *lambda <= kLambdaMax))
+    throw InputError(InputLocation{src, 0, "lambda"},
+                     fmt::format("lambda = {} is not a physical inertia ratio: lambda = I1/I3 must lie in {} .. {}",
+                                 *lambda, kLambdaMin, kLambdaMax));
+  if (mu && !(*mu >= -1.0 && *mu <= 1.0))
+    throw InputError(InputLocation{src, 0, "mu"},
+                     fmt::format("mu = {} is not a physical inertia ratio: mu = (I2 - I3)/I1 must lie in -1 .. 1", *mu));
+  if (lambda && mu && !inertia_ratios_physical(*lambda, *mu)) {
+    const auto [lo, hi] = physical_mu_range(*lambda);
+    throw InputError(InputLocation{src, 0, "lambda, mu"},
+                     fmt::format("lambda = {}, mu = {} are not physical inertia ratios (I1 = lambda, I2 = 1 + lambda "
+                                 "mu, I3 = 1 violate a triangle inequality); with lambda = {}, mu must lie in {:.4g} .. {:.4g}",
+                                 *lambda, *mu, *lambda, lo, hi));
+  }
+}
+
+void check_fixed_with_initial(const FixedParameters& fixed, const ModelParameters& params, std::string_view source) {
+  RotationalState state;
+  ModelParameters p = params;
+  fixed.apply(state, p);
+  if (!inertia_ratios_physical(p.lambda, p.mu))
+    throw InputError(InputLocation{std::string(source), 0, "lambda, mu"},
+                     fmt::format("with the initial values, lambda = {}, mu = {} are not physical inertia ratios: fix "
+                                 "both, or a value inside the range the other allows",
+                                 p.lambda, p.mu));
+}
+
+void require_fixed_values(const FixedParameters& fixed, std::string_view source) {
+  std::string bare;
+  for (const auto& [name, value] : fixed.by_name)
+    if (!value) bare += (bare.empty() ? "" : ", ") + name;
+  if (!bare.empty())
+    throw InputError(InputLocation{std::string(source), 0, bare},
+                     "fixed without a value and there is no --initial file to take it from: write NAME=VALUE "
+                     "(e.g. lambda=3.5) or give --initial");
+}
+
+std::vector<std::pair<double, double>> lambda_mu_grid_given_fixed(std::optional<double> lambda, std::optional<double> mu,
+                                                                  const std::vector<std::pair<double, double>>& grid) {
+  if (lambda && mu) return {{*lambda, *mu}};
+  constexpr std::array<double, 5> fractions = {0.1, 0.3, 0.5, 0.7, 0.9};
+  std::vector<std::pair<double, double>> out;
+  if (lambda) {
+    const auto [lo, hi] = physical_mu_range(*lambda);
+    for (const double f : fractions) out.emplace_back(*lambda, lo + f * (hi - lo));
+    return out;
+  }
+  if (mu) {
+    const auto [lo, hi] = physical_lambda_range(*mu);
+    const double top = std::min(hi, 10.0);
+    for (const double f : fractions) out.emplace_back(lo + f * (top - lo), *mu);
+    return out;
+  }
+  return grid;
 }
 
 Eigen::Vector3d principal_moments(double lambda, double mu) { return {lambda, 1.0 + lambda * mu, 1.0}; }

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "magrec/core/atomic_file.hpp"
+#include "magrec/estimate/correlation_diagnosis.hpp"
 #include "magrec/core/error.hpp"
 
 namespace magrec {
@@ -73,6 +74,12 @@ nlohmann::json report_to_json(const FitResult& r, const ReportContext& context) 
                         {"omega_rad_s", {w[0], w[1], w[2]}},
                         {"quaternion", {q[0], q[1], q[2], q[3]}},
                         {"omega_sigma_rad_s", omega_sigma}};
+  // What was held fixed and what the data could not determine (both have "sigma": null).
+  j["fixed"] = fixed_parameter_names(r);
+  nlohmann::json undetermined = nlohmann::json::array();
+  for (const UndeterminedParameter& u : diagnose_correlations(r, FitOptions{}.correlation_warning).undetermined)
+    undetermined.push_back({{"name", u.name}, {"reason", u.reason}});
+  j["undetermined"] = undetermined;
   j["parameter_order"] = r.parameter_order;
   j["covariance"] = matrix_json(r.covariance);
   j["correlation"] = matrix_json(r.correlation);

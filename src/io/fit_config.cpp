@@ -12,6 +12,7 @@
 #include <toml++/toml.h>
 
 #include "magrec/core/error.hpp"
+#include "magrec/time/toml_instant.hpp"
 
 namespace magrec {
 namespace {
@@ -43,7 +44,10 @@ std::string string(const std::string& source, const toml::node& node, const std:
 
 UtcInstant instant(const std::string& source, const toml::node& node, const std::string& key) {
   try {
-    return UtcInstant::parse(string(source, node, key));
+    if (const std::optional<UtcInstant> native = instant_from_toml(node)) return *native;
+    const std::optional<std::string> v = node.value<std::string>();
+    if (!v) fail(source, node, key, "must be a date-time (2013-05-16T20:25:29Z, quoted or not)");
+    return UtcInstant::parse(*v);
   } catch (const InputError& e) {
     fail(source, node, key, e.description());
   }
@@ -82,7 +86,7 @@ FitConfig parse_fit_config(const std::string& toml_text, const std::string& sour
   for (const auto& [section_key, section_node] : root) {
     const std::string section(section_key.str());
     const toml::table* table = section_node.as_table();
-    if (table == nullptr) fail(source, section_node, section, "must be a table ([fit], [integrator], [environment])");
+    if (table == nullptr) fail(source, section_node, section, "must be a table ([fit], [integrator], [environment], [input], [orbit])");
     for (const auto& [k, node] : *table) {
       const std::string key = section + "." + std::string(k.str());
       const InputLocation where{source, line_of(node), key};
@@ -107,6 +111,43 @@ FitConfig parse_fit_config(const std::string& toml_text, const std::string& sour
           for (const auto& [n, v] : parsed.by_name) c.options.fixed.by_name[n] = v;
         }
         c.options.fixed.mask();  // validates the names now, with this file in the message
+        try {
+          check_fixed_values(c.options.fixed, source + " [fit.fix]");
+        } catch (const InputError& e) {
+          fail(source, node, key, e.description());
+        }
+      } else if (key == "input.columns") {
+        c.input.columns_source = source + " [input.columns]";
+        if (const toml::table* map = node.as_table()) {
+          std::string text;
+          for (const auto& [role, name] : *map) text += std::string(role.str()) + "=" + string(source, name, key + "." + std::string(role.str())) + ",";
+          c.input.columns = parse_column_map(text, c.input.columns_source);
+        } else {
+          try {
+            c.input.columns = parse_column_map(string(source, node, key), c.input.columns_source);
+          } catch (const InputError& e) {
+            fail(source, node, key, e.description());
+          }
+        }
+      } else if (key == "input.units") {
+        c.input.unit = string(source, node, key);
+        c.input.unit_source = source + " [input.units]";
+        if (!field_unit_to_nT(c.input.unit)) fail(source, node, key, "must be one of nT, uT, mG, G, T");
+      } else if (key == "input.time_format") {
+        try {
+          c.input.time_format = parse_time_format(string(source, node, key), source);
+        } catch (const InputError& e) {
+          fail(source, node, key, e.description());
+        }
+      } else if (key == "input.skip_bad_rows") {
+        const std::optional<bool> v = node.value_exact<bool>();
+        if (!v) fail(source, node, key, "must be true or false");
+        c.input.skip_bad_rows = *v;
+      } else if (key == "orbit.norad") {
+        c.orbit.norad = static_cast<long>(integer(source, node, key, 1, 999999999));
+      } else if (key == "orbit.name") {
+        c.orbit.name = string(source, node, key);
+        if (c.orbit.name.empty()) fail(source, node, key, "must not be empty");
       } else if (key == "fit.from") {
         c.from = instant(source, node, key);
       } else if (key == "fit.to") {

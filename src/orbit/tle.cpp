@@ -500,6 +500,61 @@ std::vector<Tle> read_tle_file(const std::string& path, const TleParseOptions& o
   return parse_tle_text(buffer.str(), path, options);
 }
 
+std::vector<Tle> select_tle_object(const std::vector<Tle>& sets, const TleSelector& selector, std::string_view source) {
+  const std::string src(source);
+  // The objects of the file in order of first appearance: catalogue number, name, count.
+  struct Object {
+    long number;
+    std::string name;
+    std::size_t count;
+  };
+  std::vector<Object> objects;
+  for (const Tle& s : sets) {
+    auto it = std::find_if(objects.begin(), objects.end(), [&](const Object& o) { return o.number == s.satnum; });
+    if (it == objects.end()) objects.push_back({s.satnum, s.name, 1});
+    else ++it->count;
+  }
+  const auto list = [&] {
+    std::string text;
+    for (std::size_t k = 0; k < objects.size() && k < 12; ++k)
+      text += fmt::format("{}{}{}{} ({} set{})", k ? "; " : "", objects[k].number, objects[k].name.empty() ? "" : " ",
+                          objects[k].name, objects[k].count, objects[k].count == 1 ? "" : "s");
+    if (objects.size() > 12) text += fmt::format("; ... ({} objects)", objects.size());
+    return text;
+  };
+  const std::string wanted = to_lower(trim(selector.name));
+  std::vector<Tle> chosen;
+  for (const Tle& s : sets) {
+    if (selector.norad && s.satnum != *selector.norad) continue;
+    if (!wanted.empty() && to_lower(trim(s.name)).find(wanted) == std::string::npos) continue;
+    chosen.push_back(s);
+  }
+  const bool selecting = selector.norad.has_value() || !wanted.empty();
+  if (chosen.empty()) {
+    const std::string what = selector.norad ? fmt::format("catalogue number {}", *selector.norad) : std::string();
+    const std::string named = wanted.empty() ? std::string() : fmt::format("name {}", quoted_text(selector.name));
+    throw InputError(InputLocation{src, 0, selector.norad ? "--norad" : "--name"},
+                     fmt::format("no element set with {}{}{}; the file holds: {}", what,
+                                 !what.empty() && !named.empty() ? " and " : "", named, list()));
+  }
+  const long first = chosen.front().satnum;
+  const bool one_object = std::all_of(chosen.begin(), chosen.end(), [&](const Tle& s) { return s.satnum == first; });
+  if (!one_object)
+    throw InputError(InputLocation{src, 0, selecting ? "--name" : ""},
+                     fmt::format("the file holds element sets of {} objects: {}; choose one with --norad N or --name TEXT",
+                                 objects.size(), list()));
+  return chosen;
+}
+
+void check_tle_epoch_near(const Tle& tle, const UtcInstant& t, double max_days) {
+  const double age_days = std::abs(t.seconds_since(tle.epoch)) / 86400.0;
+  if (age_days > max_days)
+    throw InputError(InputLocation{tle.source, tle.line_number, "epoch"},
+                     fmt::format("the nearest element set (epoch {}) is {:.1f} days from the session ({}); SGP4 is not "
+                                 "meaningful that far (get elements within a few days)",
+                                 tle.epoch.iso8601(3), age_days, t.iso8601(0)));
+}
+
 const Tle& nearest_tle(const std::vector<Tle>& sets, const UtcInstant& t) {
   if (sets.empty()) throw InputError("no TLE set to choose from");
   const Tle* best = &sets.front();

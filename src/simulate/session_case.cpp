@@ -13,6 +13,7 @@
 #include <toml++/toml.h>
 
 #include "magrec/core/error.hpp"
+#include "magrec/time/toml_instant.hpp"
 #include "magrec/estimate/parameters.hpp"
 
 namespace magrec {
@@ -118,12 +119,19 @@ SessionCase parse_session_case(const std::string& toml_text, const std::string& 
     r.fail(nullptr, "satellite.tle", "missing: give satellite.tle (inline) or satellite.tle_file");
   }
 
-  const auto t1 = r.string("session.t1");
-  if (!t1) r.fail(nullptr, "session.t1", "missing (required)");
+  // session.t1: a quoted ISO-8601 string or a TOML native date-time.
+  const toml::node* t1_node = r.node("session.t1");
+  if (t1_node == nullptr) r.fail(nullptr, "session.t1", "missing (required)");
   try {
-    c.t1 = UtcInstant::parse(*t1);
+    if (const std::optional<UtcInstant> native = instant_from_toml(*t1_node)) {
+      c.t1 = *native;
+    } else {
+      const auto t1 = t1_node->value<std::string>();
+      if (!t1) r.fail(t1_node, "session.t1", "must be a date-time (2013-05-16T20:25:29Z, quoted or not)");
+      c.t1 = UtcInstant::parse(*t1);
+    }
   } catch (const InputError& e) {
-    r.fail(r.node("session.t1"), "session.t1", e.description());
+    r.fail(t1_node, "session.t1", e.description());
   }
   const double span_min = r.number("session.span_min");
   if (!(span_min > 0.0)) r.fail(r.node("session.span_min"), "session.span_min", "must be > 0");

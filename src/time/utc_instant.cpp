@@ -240,4 +240,14 @@ double UtcInstant::seconds_since(const UtcInstant& earlier) const {
   return static_cast<double>(whole) + static_cast<double>(rest) * 1e-9;
 }
 
+UtcInstant parse_utc_option(std::string_view text, std::string_view option) {
+  try {
+    return UtcInstant::parse(text);
+  } catch (const InputError& e) {
+    throw InputError(InputLocation{"", 0, std::string(option)},
+                     fmt::format("cannot read the time {}: {} (expected ISO-8601 UTC, e.g. 2013-05-16T20:30:00Z)",
+                                 quoted_text(text), e.description()));
+  }
+}
+
 }  // namespace magrec

@@ -66,6 +66,26 @@ struct FixedParameters {
 bool inertia_ratios_physical(double lambda, double mu);
 // The nearest point (in a simple clamp sense) strictly inside the domain, for initial values.
 void clamp_inertia_ratios(double& lambda, double& mu);
+// The physical μ for a given λ, [max(−1, 1 − 2/λ, −1/λ), 1], and the physical λ for a given μ,
+// (0, min(2/(1 − μ), −1/μ if μ < 0)] (as {lo, hi}; lo > hi when there is none).
+std::pair<double, double> physical_mu_range(double lambda);
+std::pair<double, double> physical_lambda_range(double mu);
+// The range of λ a user may fix: beyond it the body is a needle or a plate to 1e-3.
+inline constexpr double kLambdaMin = 1e-3, kLambdaMax = 1e3;
+// Refuses impossible fixed values (no clamping): λ outside [kLambdaMin, kLambdaMax], μ outside
+// [−1, 1], or a (λ, μ) pair outside the domain. InputError names `source` (e.g. "--fix") and the
+// parameter.
+void check_fixed_values(const FixedParameters& fixed, std::string_view source);
+// The fixed values written over `params` (the initial values of an --initial file) must leave a
+// physical (λ, μ): InputError naming `source` and both values otherwise.
+void check_fixed_with_initial(const FixedParameters& fixed, const ModelParameters& params, std::string_view source);
+// Without an initial-values file a bare name (fixed "at the initial value") has no value to be
+// held at: InputError naming `source` and the names, asking for NAME=VALUE or --initial.
+void require_fixed_values(const FixedParameters& fixed, std::string_view source);
+// The (λ, μ) starting points of a search: `grid` when neither is fixed, the one point when both
+// are, else five points spread over the physical range of the free one given the fixed one.
+std::vector<std::pair<double, double>> lambda_mu_grid_given_fixed(std::optional<double> lambda, std::optional<double> mu,
+                                                                  const std::vector<std::pair<double, double>>& grid);
 // Principal moments (I1, I2, I3) with I3 = 1.
 Eigen::Vector3d principal_moments(double lambda, double mu);
 

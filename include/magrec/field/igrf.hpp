@@ -35,6 +35,7 @@
 
 #include <Eigen/Core>
 
+#include "magrec/core/error.hpp"
 #include "magrec/frames/geodetic.hpp"
 
 namespace magrec {
@@ -120,6 +121,9 @@ class IgrfModel {
 
   // Coefficients at a date; InputError outside [valid_from(), valid_until()] or for NaN.
   IgrfSnapshot at(double decimal_year) const;
+  // The same range check for a date the user gave: InputError at `where` (the user's input, e.g.
+  // the measurements file's time column or --time) saying `label` is outside the model's years.
+  void check_date(double decimal_year, const InputLocation& where, const std::string& label) const;
 
   // One-off conveniences (at(decimal_year) then the snapshot's method).
   LocalField field_geocentric(double decimal_year, const GeocentricSpherical& p) const {

@@ -17,6 +17,15 @@
 //   gravity = "wgs72"               # SGP4 constants: "wgs72" | "wgs72old" | "wgs84"
 //   opsmode = "i"                   # SGP4 mode: "i" | "a"
 //   igrf_coefficients = "path"      # another IAGA coefficient table
+//   [input]                         # how to read the measurements file (as --columns, --units, ...)
+//   columns = "time=utc,h1=mag_x,h2=mag_y,h3=mag_z"   # or a table [input.columns] time = "utc" ...
+//   units = "mG"                    # nT | uT | mG | G | T
+//   time_format = "unix"            # iso | unix
+//   skip_bad_rows = true
+//   [orbit]
+//   norad = 52191                   # which object of a multi-object TLE file
+//   name = "SUCHAI-3"
+// Dates may be quoted strings or TOML date-times (from = 2013-05-16T20:30:00Z).
 // Unknown keys are errors naming the key and line.
 #pragma once
 
@@ -24,6 +33,8 @@
 #include <string>
 
 #include "magrec/estimate/fit.hpp"
+#include "magrec/io/measurements_csv.hpp"
+#include "magrec/orbit/tle.hpp"
 #include "magrec/orbit/sgp4.hpp"
 
 namespace magrec {
@@ -36,6 +47,8 @@ struct FitConfig {
   GravityModel gravity = GravityModel::kWgs72;
   OpsMode opsmode = OpsMode::kImproved;
   std::string igrf_coefficients;  // empty: the bundled IGRF-14
+  MeasurementsReadOptions input;  // [input]
+  TleSelector orbit;              // [orbit]
 };
 
 FitConfig parse_fit_config(const std::string& toml_text, const std::string& source);

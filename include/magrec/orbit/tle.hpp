@@ -83,6 +83,22 @@ int tle_checksum(std::string_view line);
 // A-Z without I and O: A0001 -> 100001). Throws InputError (no location) when malformed.
 long decode_catalog_number(std::string_view field);
 
+// Which object of a multi-object TLE file to use: a catalogue number (`--norad`) and/or a name
+// (`--name`, matched case-insensitively against the title line, whole or as a part).
+struct TleSelector {
+  std::optional<long> norad;
+  std::string name;
+};
+
+// The sets of one object. With a selector, the sets it matches (InputError naming `source` when
+// none, or when a name matches several catalogue numbers); without, all sets when they share one
+// catalogue number, else InputError listing the objects (number, name, count of sets).
+std::vector<Tle> select_tle_object(const std::vector<Tle>& sets, const TleSelector& selector, std::string_view source);
+
+// Refuses an element set whose epoch is more than `max_days` from `t` (SGP4 is not meaningful
+// that far): InputError at the set's line, field "epoch", saying how many days.
+void check_tle_epoch_near(const Tle& tle, const UtcInstant& t, double max_days = 30.0);
+
 // The set whose epoch is nearest `t` (ties: the later epoch). Throws InputError if `sets` is empty.
 const Tle& nearest_tle(const std::vector<Tle>& sets, const UtcInstant& t);
 

@@ -66,6 +66,10 @@ class UtcInstant {
 
 inline constexpr std::int64_t kNanosecondsPerDay = 86'400'000'000'000LL;
 
+// UtcInstant::parse for a command-line option: InputError with field `option` (e.g. "--from")
+// and the format expected.
+UtcInstant parse_utc_option(std::string_view text, std::string_view option);
+
 bool is_leap_year(int year);
 int days_in_year(int year);
 
