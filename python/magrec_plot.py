@@ -234,7 +234,7 @@ def build_series(report, motion):
     return series
 
 
-def _format_value_sigma(entry):
+def _format_value_sigma(entry, undetermined=False):
     value = entry.get("value") if isinstance(entry, dict) else entry
     sigma = entry.get("sigma") if isinstance(entry, dict) else None
     if not isinstance(value, (int, float)) or isinstance(value, bool):
@@ -242,7 +242,7 @@ def _format_value_sigma(entry):
     if isinstance(sigma, (int, float)) and not isinstance(sigma, bool) and math.isfinite(sigma) and sigma > 0:
         digits = max(0, min(8, 1 - int(math.floor(math.log10(sigma)))))
         return "%.*f (%.2g)" % (digits, value, sigma)
-    return "%.4g (fixed)" % value
+    return "%.4g (%s)" % (value, "undetermined" if undetermined else "fixed")
 
 
 def title_text(report, series):
@@ -252,9 +252,10 @@ def title_text(report, series):
     line1 = (r"$t_1$ = %s UTC,   $N$ = %d,   $t_N - t_1$ = %.1f min,   $\sigma$ = %.0f nT"
              % (t1, report["N"], series["span_min"], report["sigma_nT"]))
     parts = []
+    undetermined = {u.get("name") for u in report.get("undetermined", []) if isinstance(u, dict)}
     for name in ("lambda", "mu", "gamma", "alpha", "beta", "p1", "p2", "p3"):
         if name in report["parameters"]:
-            text = _format_value_sigma(report["parameters"][name])
+            text = _format_value_sigma(report["parameters"][name], name in undetermined)
             if text is not None:
                 parts.append("%s = %s" % (PARAMETER_LABELS.get(name, name), text))
     # Five parameters a line keeps the caption inside the figure's width.

@@ -69,6 +69,7 @@ TEST_P(BadInput, ExitCodeAndMessage) {
     command = replace_all(command, "{good_csv}", "'" + kBadDir + "/good/short.csv'");
     command = replace_all(command, "{truth}", "'" + kBadDir + "/good/truth.json'");
     command = replace_all(command, "{good_case}", "'" + kBadDir + "/good/case.toml'");
+    command = replace_all(command, "{bad}", kBadDir);
     command = replace_all(command, "{out}", "'" + path("out").string() + "'");
     r = run(command);
   }

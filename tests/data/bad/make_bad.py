@@ -165,6 +165,47 @@ write("fit-bad-gravity.toml", "[environment]\ngravity = \"wgs99\"\n")
 write("fit-negative-threads.toml", "[fit]\nthreads = -2\n")
 write("fit-binary-garbage.toml", bytes(rng.randrange(256) for _ in range(256)))
 
+# ---- telemetry dialects (issue 16): accepted with or without options, or refused with words
+def retime(rows_, fn):
+    out = []
+    for r in rows_:
+        t, rest = r.split(",", 1)
+        out.append(fn(t) + "," + rest)
+    return out
+import datetime as _dt
+def as_dt(t):
+    return _dt.datetime.strptime(t, "%Y-%m-%dT%H:%M:%S.%fZ").replace(tzinfo=_dt.timezone.utc)
+write("csv-semicolon.csv", csv([r.replace(",", ";") for r in short], hdr="time;h1;h2;h3"))
+write("csv-semicolon-decimal-comma.csv", csv([r.replace(",", ";").replace(".", ",").replace(",000Z", ".000Z") for r in short], hdr="time;h1;h2;h3"))
+write("csv-tab.csv", csv([r.replace(",", "\t") for r in short], hdr="time\th1\th2\th3"))
+write("csv-whitespace.csv", csv(["  ".join(r.split(",")) for r in short], hdr="time   h1   h2   h3"))
+write("csv-header-bxbybz.csv", csv(short, hdr="time,Bx,By,Bz"))
+write("csv-header-upper.csv", csv(short, hdr="TIME,H1,H2,H3"))
+write("csv-header-unit-suffix.csv", csv(short, hdr="time,h1 [nT],h2 [nT],h3 [nT]"))
+write("csv-header-unit-suffix-uT.csv", csv(scale_rows(short, 1e-3), hdr="time,h1 [uT],h2 [uT],h3 [uT]"))
+write("csv-unix-seconds.csv", csv(retime(short, lambda t: "%.3f" % as_dt(t).timestamp())))
+write("csv-basic-iso.csv", csv(retime(short, lambda t: as_dt(t).strftime("%Y%m%dT%H%M%S.%fZ"))))
+write("csv-year-day.csv", csv(retime(short, lambda t: as_dt(t).strftime("%Y-%jT%H:%M:%S.%fZ"))))
+write("csv-cr-only.csv", csv(short, eol="\r"))
+write("csv-mapped-columns-mG.csv", csv([r + ",1" for r in retime(scale_rows(short, 0.01), lambda t: t)],
+                                        hdr="epoch_utc,magnetometer_x,magnetometer_y,magnetometer_z,flag"))
+dup2 = list(short); dup2.insert(21, short[20].rsplit(",", 1)[0] + ",12345.0")
+write("csv-duplicate-time-different.csv", csv(dup2))
+rep = short[:100] + short[90:100] + short[100:]
+write("csv-replayed-block.csv", csv(rep))
+bad_rows = list(short); bad_rows[30] = bad_rows[30].rsplit(",", 1)[0]; bad_rows[60] = "garbage" + bad_rows[60][7:]
+write("csv-skip-bad-rows.csv", csv(bad_rows))
+write("csv-no-time-column.csv", csv(short, hdr="when,h1,h2,h3"))
+write("csv-scale-factor-2.csv", csv(scale_rows(short, 2.0)))
+two = tle[1][:2] + "39134" + tle[1][7:]
+two2 = tle[2][:2] + "39134" + tle[2][7:]
+write("tle-multi-object.tle", tle_text + "OTHER SAT\n" + fix(two) + "\n" + fix(two2) + "\n")
+write("fit-native-datetime.toml", "[fit]\nfrom = 2013-05-16T20:25:29Z\nto = 2013-05-16T21:00:00Z\n")
+write("fit-input-section.toml", "[input]\ncolumns = \"time=utc,h1=mag_x,h2=mag_y,h3=mag_z\"\nunits = \"mG\"\n")
+write("fit-fix-impossible.toml", "[fit]\nfix = \"mu=2\"\n")
+write("case-native-datetime.toml", case.replace('t1 = "2013-05-16T20:25:29Z"', "t1 = 2013-05-16T20:25:29Z"))
+write("case-tle-epoch-far.toml", case.replace('t1 = "2013-05-16T20:25:29Z"', 't1 = "2015-05-16T20:25:29Z"'))
+
 # ---- AEM (no command reads AEM: checked in process by the test, command "@parse_aem")
 aem = read(os.path.join(ROOT, "tests", "data", "aem", "ccsds_504_0_b_2_figure_g4.aem")).decode()
 write("aem-empty.aem", "")
