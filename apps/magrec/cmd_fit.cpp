@@ -297,7 +297,7 @@ void setup_fit(CLI::App& app) {
   cmd->add_option("--tle", a->tle, "TLE file (2- or 3-line sets; the set nearest the session's middle is used)")->required()->check(CLI::ExistingFile);
   cmd->add_option("--norad", a->norad, "Catalogue number of the satellite in a multi-object TLE file")->check(CLI::Range(1L, 999999999L));
   cmd->add_option("--name", a->name, "Name (or part of it) of the satellite in a multi-object TLE file");
-  cmd->add_option("--measurements", a->measurements, "Measurements CSV: time,h1,h2,h3 (ISO-8601 UTC, nT in the device frame)")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--measurements", a->measurements, "Measurements CSV: time,h1,h2,h3 or columns mapped by --columns (UTC; nT unless --units; device frame)")->required()->check(CLI::ExistingFile);
   cmd->add_option("--columns", a->columns, "Columns of the measurements file: 'time=utc,h1=mag_x,h2=mag_y,h3=mag_z'");
   cmd->add_option("--units", a->units, "Unit of h1..h3 in the measurements file: nT, uT, mG, G, T");
   cmd->add_option("--time-format", a->time_format, "Times of the measurements file: iso (extended, basic, year-day) or unix (seconds)");
@@ -305,7 +305,7 @@ void setup_fit(CLI::App& app) {
   cmd->add_option("--config", a->config, "FIT.toml with the options below and more (docs/cli.md)")->check(CLI::ExistingFile);
   cmd->add_option("--initial", a->initial, "Start from a report.json or truth.json instead of the global search")->check(CLI::ExistingFile);
   cmd->add_option("--out", a->out, "Output directory")->capture_default_str();
-  cmd->add_option("--fix", a->fix, "Hold parameters fixed: 'lambda=1.2,alpha=0' or bare names (at the initial value)");
+  cmd->add_option("--fix", a->fix, "Hold parameters fixed: 'lambda=1.2,alpha=0', or bare names at the --initial file's value");
   cmd->add_option("--from", a->from, "Use measurements from this UTC time on");
   cmd->add_option("--to", a->to, "Use measurements up to this UTC time");
   cmd->add_option("--max-iterations", a->max_iterations, "Trust-region iterations (0: evaluate at the initial values)");

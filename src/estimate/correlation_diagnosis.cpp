@@ -30,12 +30,6 @@ Cause cause_of(const std::string& a, const std::string& b) {
   return Cause::kOther;
 }
 
-std::string join(const std::set<std::string>& names) {
-  std::string out;
-  for (const std::string& n : names) out += (out.empty() ? "" : ", ") + n;
-  return out;
-}
-
 // Parameter names in the fit's own order (lambda, mu before gamma ...), for stable sentences.
 std::vector<std::string> ordered(const std::set<std::string>& names) {
   std::vector<std::string> v(names.begin(), names.end());
@@ -45,7 +39,7 @@ std::vector<std::string> ordered(const std::set<std::string>& names) {
   return v;
 }
 
-std::string join(const std::vector<std::string>& names) {
+std::string join_names(const std::vector<std::string>& names) {
   std::string out;
   for (const std::string& n : names) out += (out.empty() ? "" : ", ") + n;
   return out;
@@ -87,8 +81,8 @@ CorrelationDiagnosis diagnose_correlations(const FitResult& result, double thres
   CorrelationDiagnosis d;
   for (auto& [cause, g] : groups) {
     const std::string detail =
-        g.max_r > 0 ? fmt::format(" (|correlation| up to {:.4f} among {})", g.max_r, join(ordered(g.involved)))
-                    : fmt::format(" ({} not determined)", join(ordered(g.involved)));
+        g.max_r > 0 ? fmt::format(" (|correlation| up to {:.4f} among {})", g.max_r, join_names(ordered(g.involved)))
+                    : fmt::format(" ({} not determined)", join_names(ordered(g.involved)));
     std::string sentence;
     switch (cause) {
       case Cause::kInertia: {
@@ -96,7 +90,7 @@ CorrelationDiagnosis diagnose_correlations(const FitResult& result, double thres
         for (const std::string& n : g.involved)
           if (n == "lambda" || n == "mu") fix.insert(n);
         sentence = fmt::format("the span is too short to determine the inertia: fix {} or give a longer session{}",
-                               join(ordered(fix)), detail);
+                               join_names(ordered(fix)), detail);
         break;
       }
       case Cause::kSymmetryAxis: {
@@ -105,7 +99,7 @@ CorrelationDiagnosis diagnose_correlations(const FitResult& result, double thres
           if (is_device_angle(n)) fix.insert(n);
         sentence = fmt::format("the rotation about the symmetry axis is not determined: fix {} or give a longer "
                                "session{}",
-                               join(ordered(fix)), detail);
+                               join_names(ordered(fix)), detail);
         break;
       }
       case Cause::kTorque:

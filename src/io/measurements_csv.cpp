@@ -36,7 +36,7 @@ const std::array<std::vector<std::string_view>, 4>& role_aliases() {
   return aliases;
 }
 
-bool is_blank(char c) { return c == ' ' || c == '\t'; }
+bool is_blank_char(char c) { return c == ' ' || c == '\t'; }
 
 // A header name split into its base and an optional unit suffix: "h1 [nT]" -> ("h1", "nT").
 struct HeaderName {
@@ -81,10 +81,10 @@ std::vector<std::string_view> split_fields(std::string_view row, char sep, bool 
   std::size_t k = 0;
   while (k < row.size()) {
     std::size_t end = k;
-    while (end < row.size() && !is_blank(row[end])) ++end;
+    while (end < row.size() && !is_blank_char(row[end])) ++end;
     std::string_view token = row.substr(k, end - k);
     std::size_t next = end;
-    while (next < row.size() && is_blank(row[next])) ++next;
+    while (next < row.size() && is_blank_char(row[next])) ++next;
     if (header && !fields.empty() && (token.front() == '[' || token.front() == '(')) {
       // Extend the previous field up to the end of this token.
       const std::string_view prev = fields.back();
@@ -117,7 +117,7 @@ char detect_separator(std::string_view header) {
       const std::size_t at = rest.find('\t');
       const HeaderName h = split_unit_suffix(rest.substr(0, at));
       const std::string_view name = h.unit.empty() ? trim(h.full) : std::string_view(h.base);
-      if (std::any_of(name.begin(), name.end(), is_blank)) return ' ';
+      if (std::any_of(name.begin(), name.end(), is_blank_char)) return ' ';
       if (at == std::string_view::npos) break;
       rest.remove_prefix(at + 1);
     }

@@ -5,9 +5,11 @@
 // I1 = λ, I2 = 1 + λμ, I3 = 1 and the triangle inequalities.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <string>
+#include <tuple>
 
 #include "magrec/core/error.hpp"
 #include "magrec/estimate/correlation_diagnosis.hpp"

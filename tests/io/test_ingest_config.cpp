@@ -57,7 +57,7 @@ TEST(IngestConfig, NativeDateTimesAndFixChecks) {
   EXPECT_NE(config_error("[fit]\nfix = \"lambda=1,lambda=2\"\n").find("given twice"), std::string::npos);
 }
 
-fs::path fresh_directory() {
+fs::path fresh_out_directory() {
   std::string pattern = (fs::temp_directory_path() / "magrec_out_XXXXXX").string();
   if (mkdtemp(pattern.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
   return fs::path(pattern);
@@ -74,7 +74,7 @@ std::string path_error(void (*check)(const std::string&, std::string_view), cons
 }
 
 TEST(OutputPaths, CheckedBeforeAnyWork) {
-  const fs::path dir = fresh_directory();
+  const fs::path dir = fresh_out_directory();
   const std::string file = (dir / "a-file").string();
   std::ofstream(file) << "x";
   EXPECT_EQ(path_error(prepare_output_directory, (dir / "new" / "sub").string(), "--out"), "");
