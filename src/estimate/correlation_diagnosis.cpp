@@ -49,7 +49,7 @@ std::string join_names(const std::vector<std::string>& names) {
 
 CorrelationDiagnosis diagnose_correlations(const FitResult& result, double threshold) {
   struct Group {
-    std::set<std::string> involved, undetermined, fixable;
+    std::set<std::string> involved, undetermined, correlated;
     double max_r = 0.0;
   };
   std::map<Cause, Group> groups;
@@ -75,14 +75,19 @@ CorrelationDiagnosis diagnose_correlations(const FitResult& result, double thres
         Group& g = groups[cause_of(na, nb)];
         g.involved.insert(na);
         g.involved.insert(nb);
+        g.correlated.insert(na);
+        g.correlated.insert(nb);
         g.max_r = std::max(g.max_r, std::abs(r));
       }
   }
   CorrelationDiagnosis d;
   for (auto& [cause, g] : groups) {
-    const std::string detail =
-        g.max_r > 0 ? fmt::format(" (|correlation| up to {:.4f} among {})", g.max_r, join_names(ordered(g.involved)))
-                    : fmt::format(" ({} not determined)", join_names(ordered(g.involved)));
+    std::string detail;
+    if (!g.undetermined.empty()) detail = join_names(ordered(g.undetermined)) + " not determined";
+    if (g.max_r > 0)
+      detail += fmt::format("{}|correlation| up to {:.4f} among {}", detail.empty() ? "" : "; ", g.max_r,
+                            join_names(ordered(g.correlated)));
+    detail = " (" + detail + ")";
     std::string sentence;
     switch (cause) {
       case Cause::kInertia: {

@@ -194,16 +194,16 @@ void check_fixed_values(const FixedParameters& fixed, std::string_view source) {
   const std::string src(source);
   if (lambda && !(*lambda >= kLambdaMin && *lambda <= kLambdaMax))
     throw InputError(InputLocation{src, 0, "lambda"},
-                     fmt::format("lambda = {} is not a physical inertia ratio: lambda = I1/I3 must lie in {} .. {}",
+                     fmt::format("lambda = {:g} is not a physical inertia ratio: lambda = I1/I3 must lie in {} .. {}",
                                  *lambda, kLambdaMin, kLambdaMax));
   if (mu && !(*mu >= -1.0 && *mu <= 1.0))
     throw InputError(InputLocation{src, 0, "mu"},
-                     fmt::format("mu = {} is not a physical inertia ratio: mu = (I2 - I3)/I1 must lie in -1 .. 1", *mu));
+                     fmt::format("mu = {:g} is not a physical inertia ratio: mu = (I2 - I3)/I1 must lie in -1 .. 1", *mu));
   if (lambda && mu && !inertia_ratios_physical(*lambda, *mu)) {
     const auto [lo, hi] = physical_mu_range(*lambda);
     throw InputError(InputLocation{src, 0, "lambda, mu"},
-                     fmt::format("lambda = {}, mu = {} are not physical inertia ratios (I1 = lambda, I2 = 1 + lambda "
-                                 "mu, I3 = 1 violate a triangle inequality); with lambda = {}, mu must lie in {:.4g} .. {:.4g}",
+                     fmt::format("lambda = {:g}, mu = {:g} are not physical inertia ratios (I1 = lambda, I2 = 1 + lambda "
+                                 "mu, I3 = 1 violate a triangle inequality); with lambda = {:g}, mu must lie in {:.4g} .. {:.4g}",
                                  *lambda, *mu, *lambda, lo, hi));
   }
 }
@@ -214,7 +214,7 @@ void check_fixed_with_initial(const FixedParameters& fixed, const ModelParameter
   fixed.apply(state, p);
   if (!inertia_ratios_physical(p.lambda, p.mu))
     throw InputError(InputLocation{std::string(source), 0, "lambda, mu"},
-                     fmt::format("with the initial values, lambda = {}, mu = {} are not physical inertia ratios: fix "
+                     fmt::format("with the initial values, lambda = {:g}, mu = {:g} are not physical inertia ratios: fix "
                                  "both, or a value inside the range the other allows",
                                  p.lambda, p.mu));
 }

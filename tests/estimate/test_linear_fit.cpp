@@ -195,8 +195,10 @@ TEST(LinearFit, DegenerateAndCorrelatedColumnsAreReported) {
   const FitResult r = fit(model, h, perturbed(truth), options);
   bool p1_flag = false, p2_flag = false, corr_flag = false;
   for (const auto& w : r.warnings) {
-    if (w.find("'p1' is not determined") != std::string::npos) p1_flag = true;
-    if (w.find("'p2' is not determined") != std::string::npos) p2_flag = true;
+    // One sentence for the cause (correlation_diagnosis.hpp), naming what is not determined.
+    const bool undetermined = w.find("not determined") != std::string::npos;
+    if (undetermined && w.find("p1") != std::string::npos) p1_flag = true;
+    if (undetermined && w.find("p2") != std::string::npos) p2_flag = true;
     if (w.find("correlation") != std::string::npos && w.find("gamma") != std::string::npos &&
         w.find("alpha") != std::string::npos)
       corr_flag = true;

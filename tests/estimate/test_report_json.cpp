@@ -42,8 +42,8 @@ TEST(ReportJson, HasExactlyTheDesignKeys) {
   std::set<std::string> keys;
   for (const auto& [k, v] : j.items()) keys.insert(k);
   EXPECT_EQ(keys, (std::set<std::string>{"N", "t1", "tN", "sigma_nT", "bias_nT", "converged", "iterations",
-                                         "parameters", "initial_state", "parameter_order", "covariance", "correlation",
-                                         "tle", "warnings"}));
+                                         "parameters", "initial_state", "fixed", "undetermined", "parameter_order",
+                                         "covariance", "correlation", "tle", "warnings"}));
   std::set<std::string> params;
   for (const auto& [k, v] : j["parameters"].items()) {
     params.insert(k);
