@@ -194,8 +194,8 @@ const IgrfModel& IgrfModel::igrf14() {
 
 void IgrfModel::check_date(double decimal_year, const InputLocation& where, const std::string& label) const {
   if (decimal_year >= valid_from() && decimal_year <= valid_until()) return;
-  throw InputError(where, fmt::format("{} (decimal year {:.3f}) is outside the years of the field model, {:.1f}-{:.1f}",
-                                      label, decimal_year, valid_from(), valid_until()));
+  throw InputError(where, fmt::format("{} is outside the years of the field model, {:.1f}-{:.1f} (decimal year {:.3f})",
+                                      label, valid_from(), valid_until(), decimal_year));
 }
 
 IgrfSnapshot IgrfModel::at(double decimal_year) const {

@@ -585,8 +585,11 @@ void check_enough_measurements(const MeasurementSeries& all, std::size_t kept, b
   const auto count = [](std::size_t n) { return fmt::format("{} measurement{}", n, n == 1 ? "" : "s"); };
   if (interval_given && enough(all.size()))
     throw InputError(InputLocation{all.source, 0, "--from/--to"},
-                     fmt::format("only {} of the file's {} ({} .. {}) are in the interval", count(kept), all.size(),
+                     fmt::format("only {} of the file's {} ({} .. {}) are in the interval", kept, all.size(),
                                  readable(all.time.front()), readable(all.time.back())));
+  if (kept < 2)
+    throw InputError(InputLocation{all.source, 0, ""},
+                     fmt::format("the file holds only {}; a fit needs a session of many samples", count(all.size())));
   throw InputError(InputLocation{all.source, 0, ""},
                    fmt::format("{} (3N = {} residuals) are too few for {} free parameters and 3 biases; a fit needs a "
                                "session of many samples",
