@@ -42,7 +42,7 @@ void run_field(const FieldArgs& args) {
   std::string time_label;
   if (args.decimal_year) {
     year = finite(args.decimal_year, "--decimal-year");
-    time_label = fmt::format("decimal year {:.6f}", year);
+    time_label = "the date";  // check_date adds the decimal year
   } else {
     UtcInstant t;
     try {
@@ -51,12 +51,13 @@ void run_field(const FieldArgs& args) {
       throw InputError(InputLocation{"", 0, "--time"}, e.description());
     }
     year = t.decimal_year();
-    time_label = fmt::format("{} (decimal year {:.6f})", t.iso8601(3), year);
+    time_label = t.iso8601(3);
   }
 
   const double lat = finite(args.lat_deg, "--lat");
   const double lon = finite(args.lon_deg, "--lon");
   if (std::abs(lat) > 90.0) throw InputError(InputLocation{"", 0, "--lat"}, fmt::format("latitude {} is outside [-90, 90] deg", lat));
+  model.check_date(year, InputLocation{"", 0, args.decimal_year ? "--decimal-year" : "--time"}, time_label);
   const IgrfSnapshot snap = model.at(year);
 
   LocalField b;

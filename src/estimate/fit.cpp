@@ -3,6 +3,7 @@
 // IRLS robust loss, the formal errors at the minimum, and the default choice of the calibration.
 // Units: nT (device frame D), s since t1, parameters as in parameters.hpp.
 #include "magrec/estimate/fit.hpp"
+#include "magrec/estimate/correlation_diagnosis.hpp"
 
 #include <ceres/ceres.h>
 
@@ -16,6 +17,7 @@
 
 #include "attitude_manifold.hpp"
 #include "magrec/core/error.hpp"
+#include "magrec/core/robust_stats.hpp"
 #include "magrec/estimate/bias_projection.hpp"
 #include "magrec/estimate/covariance.hpp"
 #include "magrec/estimate/linear_terms.hpp"
@@ -112,7 +114,7 @@ SolveOutcome solve_weighted(const ForwardModel& model, const Eigen::Matrix3Xd& h
 }
 
 // The automatic scale of a robust loss: 3 robust σ per component of the residuals of the plain
-// fit, σ = median |r_n| / 1.5382 (the median of a χ with 3 degrees of freedom).
+// fit, σ = median |r_n| / kChi3Median (the median of a χ with 3 degrees of freedom).
 double automatic_robust_scale(const ForwardModel& model, const Eigen::Matrix3Xd& h,
                               const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumScalarBlocks, 1>& x) {
   RotationalState st;
@@ -124,9 +126,7 @@ double automatic_robust_scale(const ForwardModel& model, const Eigen::Matrix3Xd&
   project_out_bias(e, nullptr);
   std::vector<double> norms(static_cast<std::size_t>(e.cols()));
   for (std::size_t k = 0; k < norms.size(); ++k) norms[k] = e.col(static_cast<Eigen::Index>(k)).norm();
-  const auto mid = norms.begin() + static_cast<std::ptrdiff_t>(norms.size() / 2);
-  std::nth_element(norms.begin(), mid, norms.end());
-  return std::max(3.0 * *mid / 1.5382, 1e-9);
+  return std::max(3.0 * median_of(std::move(norms)) / kChi3Median, 1e-9);
 }
 
 double robust_weight(RobustLoss loss, double s) {
@@ -338,22 +338,9 @@ void evaluate_solution(const ForwardModel& model, const Eigen::Matrix3Xd& h, con
     }
   }
 
-  const auto& names = fit_parameter_names();
-  for (int c : cov.undetermined) {
-    result.warnings.push_back(
-        fmt::format("parameter '{}' is not determined by the data (rank {} of {})",
-                    names[static_cast<std::size_t>(result.free_indices[static_cast<std::size_t>(c)])], cov.rank, m));
-  }
-  for (int a = 0; a < m; ++a) {
-    for (int b = a + 1; b < m; ++b) {
-      const double r = cov.correlation(a, b);
-      if (std::isfinite(r) && std::abs(r) > options.correlation_warning) {
-        result.warnings.push_back(fmt::format("strong correlation {:.4f} between '{}' and '{}'", r,
-                                              result.parameter_order[static_cast<std::size_t>(a)],
-                                              result.parameter_order[static_cast<std::size_t>(b)]));
-      }
-    }
-  }
+  // Undetermined and correlated parameters: one sentence per cause (correlation_diagnosis.hpp).
+  for (const std::string& sentence : diagnose_correlations(result, options.correlation_warning).sentences)
+    result.warnings.push_back(sentence);
   if (std::isfinite(cov.condition_number) && cov.condition_number > 1e8 && cov.undetermined.empty()) {
     result.warnings.push_back(fmt::format("ill-conditioned problem: condition number {:.3g}", cov.condition_number));
   }

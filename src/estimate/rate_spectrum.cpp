@@ -8,6 +8,7 @@
 #include <numbers>
 
 #include "magrec/core/error.hpp"
+#include "magrec/core/robust_stats.hpp"
 
 namespace magrec {
 
@@ -17,8 +18,7 @@ RateSpectrum rate_spectrum(const std::vector<double>& times_s, const Eigen::Matr
   if (n < 4 || h_nT.cols() != static_cast<Eigen::Index>(n)) throw InputError("rate_spectrum: need >= 4 samples");
   std::vector<double> dt(n - 1);
   for (std::size_t k = 0; k + 1 < n; ++k) dt[k] = times_s[k + 1] - times_s[k];
-  std::nth_element(dt.begin(), dt.begin() + static_cast<std::ptrdiff_t>(dt.size() / 2), dt.end());
-  const double dt_median = dt[dt.size() / 2];
+  const double dt_median = median_of(std::move(dt));
   max_rate = std::min(max_rate, std::numbers::pi / dt_median);
   RateSpectrum out;
   if (!(min_rate > 0.0) || !(max_rate > min_rate)) return out;

@@ -181,6 +181,12 @@ const IgrfModel& IgrfModel::igrf14() {
   return model;
 }
 
+void IgrfModel::check_date(double decimal_year, const InputLocation& where, const std::string& label) const {
+  if (decimal_year >= valid_from() && decimal_year <= valid_until()) return;
+  throw InputError(where, fmt::format("{} is outside the years of the field model, {:.1f}-{:.1f} (decimal year {:.3f})",
+                                      label, valid_from(), valid_until(), decimal_year));
+}
+
 IgrfSnapshot IgrfModel::at(double decimal_year) const {
   if (!(decimal_year >= valid_from() && decimal_year <= valid_until()))
     throw InputError(InputLocation{source_, 0, ""},
