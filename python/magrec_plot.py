@@ -1100,6 +1100,68 @@ def read_gyro(report, motion_dir):
     return read_table(path, GYRO_COLUMNS, report["t1_s"])
 
 
+TREND_PARAMETERS = (("lambda", "λ = I₁/I₃", ""), ("mu", "μ = (I₂ − I₃)/I₁", ""),
+                    ("gamma_rad", "γ", "rad"), ("alpha_rad", "α", "rad"), ("beta_rad", "β", "rad"),
+                    ("p1", "p₁", "seed units"), ("p2", "p₂", "seed units"),
+                    ("p3", "p₃", "seed units"), ("sigma_nT", "σ of the fit", "nT"))
+
+
+def read_sessions_csv(path):
+    """sessions.csv of `magrec batch`: a list of dicts (strings), one per session."""
+    import csv
+    try:
+        with open(path, newline="") as f:
+            return list(csv.DictReader(f))
+    except OSError as e:
+        raise InputProblem("%s: cannot read: %s" % (path, e.strerror))
+
+
+def _sigma_column(column):
+    head, sep, unit = column.partition("_")
+    return head + "_sigma" + (sep + unit if sep else "")
+
+
+def draw_trends(sessions_csv, png_path):
+    """trends.png: each parameter with its σ bars against the session's start time (UTC)."""
+    import datetime
+    import matplotlib
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    rows = [r for r in read_sessions_csv(sessions_csv) if r.get("t1")]
+    if not rows:
+        raise InputProblem("%s: no session has a result to plot" % sessions_csv)
+    times = [datetime.datetime.strptime(r["t1"][:19], "%Y-%m-%dT%H:%M:%S") for r in rows]
+    fig = Figure(figsize=(11.0, 12.0), dpi=100)
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(len(TREND_PARAMETERS), 1, sharex=True)
+    for ax, (column, label, unit) in zip(axes, TREND_PARAMETERS):
+        for good in (True, False):
+            xs, ys, es = [], [], []
+            for t, r in zip(times, rows):
+                if (r.get("verdict") == "good") != good or not r.get(column):
+                    continue
+                xs.append(t)
+                ys.append(float(r[column]))
+                sigma = r.get(_sigma_column(column)) if column != "sigma_nT" else ""
+                es.append(float(sigma) if sigma else 0.0)
+            if xs:
+                ax.errorbar(xs, ys, yerr=es, fmt="o" if good else "x", ms=4, capsize=2,
+                            color="tab:blue" if good else "tab:red",
+                            label="good" if good else "suspect / not converged")
+        ax.set_ylabel(label + ("\n[%s]" % unit if unit else ""), fontsize=8)
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(fontsize=7, loc="best")
+    axes[0].set_title("magrec batch: %d sessions, %s to %s UTC (bars: 1σ)"
+                      % (len(rows), times[0].isoformat(" "), times[-1].isoformat(" ")), fontsize=9)
+    axes[-1].set_xlabel("session start t₁ (UTC)")
+    fig.autofmt_xdate()
+    tmp = png_path + ".tmp.png"
+    fig.savefig(tmp)
+    os.replace(tmp, png_path)
+    return png_path
+
+
 def main(argv):
     parser = argparse.ArgumentParser(
         prog="magrec_plot.py",
@@ -1114,6 +1176,8 @@ def main(argv):
                         help="also write the texts drawn on each figure to FILE.json")
     parser.add_argument("--timing", action="store_true",
                         help="print the time (CPU and wall) of each phase to standard error")
+    parser.add_argument("--trends", nargs=2, metavar=("SESSIONS.csv", "OUT.png"), default=None,
+                        help="draw trends.png of a `magrec batch` summary instead of a result's figures")
     parser.add_argument("--decimate-json", nargs=2, metavar=("IN.json", "OUT.json"), default=None,
                         help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
@@ -1123,6 +1187,20 @@ def main(argv):
         return EXIT_NO_MATPLOTLIB
     if args.decimate_json:
         return decimate_json(*args.decimate_json)
+    if args.trends:
+        try:
+            print(draw_trends(*args.trends))
+        except InputProblem as e:
+            print("magrec_plot: error: %s" % e, file=sys.stderr)
+            return EXIT_BAD_INPUT
+        except ImportError:
+            print("magrec_plot: error: matplotlib is not installed; install it with "
+                  "`apt-get install python3-matplotlib`", file=sys.stderr)
+            return EXIT_NO_MATPLOTLIB
+        except OSError as e:
+            print("magrec_plot: error: cannot write %s: %s" % (args.trends[1], e.strerror or e), file=sys.stderr)
+            return EXIT_FAILURE
+        return 0
     TIMER.enabled = args.timing
     TIMER.mark("python and numpy start")
     if args.dir is None:

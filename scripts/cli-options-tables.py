@@ -25,7 +25,7 @@ def options(exe, command):
     return [r for r in rows if r[0] != "--help"]
 
 exe = sys.argv[1] if len(sys.argv) > 1 else "build/bin/magrec"
-for command in ["", "fit", "simulate", "propagate", "field", "plot"]:
+for command in ["", "fit", "batch", "simulate", "propagate", "field", "plot"]:
     print("Options of `magrec%s` (as `--help` prints them):\n" % (" " + command if command else ""))
     print("| option | meaning |\n|---|---|")
     for name, text in options(exe, command):

@@ -4,7 +4,7 @@
 // MAGREC_COMMAND; main() calls the setups in `order` to build the CLI11 application. A setup adds
 // one subcommand with its options and a callback that does the work and may throw:
 // InputError -> exit 2, NumericalError and ExternalToolError -> exit 3, FitNotConverged -> exit 1,
-// FitSuspect -> exit 4 (see main.cpp).
+// FitSuspect -> exit 4, Interrupted -> exit 130 (see main.cpp).
 #pragma once
 
 #include <stdexcept>
@@ -20,7 +20,9 @@ using CommandSetup = void (*)(CLI::App& app);
 int register_command(int order, CommandSetup setup);
 
 // Exit codes of the program (documented in docs/cli.md).
-enum ExitCode : int { kExitOk = 0, kExitNotConverged = 1, kExitBadInput = 2, kExitInternal = 3, kExitSuspect = 4 };
+enum ExitCode : int {
+  kExitOk = 0, kExitNotConverged = 1, kExitBadInput = 2, kExitInternal = 3, kExitSuspect = 4, kExitInterrupted = 130
+};
 
 // Thrown by a command that finished its work (outputs written) but whose fit did not converge.
 class FitNotConverged : public std::runtime_error {
@@ -31,6 +33,12 @@ class FitNotConverged : public std::runtime_error {
 // Thrown by a command that wrote a solution whose residuals show it is not the minimum or that the
 // model does not fit the data (the "suspect" verdict of fit_diagnostics.hpp).
 class FitSuspect : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Thrown by a command stopped by Ctrl-C (SIGINT) after it left every output complete: exit 130.
+class Interrupted : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };

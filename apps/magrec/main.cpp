@@ -64,6 +64,9 @@ int main(int argc, char** argv) {
   } catch (const FitSuspect& e) {
     fmt::print(stderr, "magrec: {}\n", e.what());
     return kExitSuspect;
+  } catch (const Interrupted& e) {
+    fmt::print(stderr, "magrec: {}\n", e.what());
+    return kExitInterrupted;
   } catch (const ExternalToolError& e) {
     fmt::print(stderr, "magrec: error: {}\n", e.what());
     return kExitInternal;

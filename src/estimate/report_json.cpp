@@ -10,6 +10,7 @@
 #include "magrec/core/atomic_file.hpp"
 #include "magrec/estimate/correlation_diagnosis.hpp"
 #include "magrec/core/error.hpp"
+#include "magrec/core/read_file.hpp"
 #include "magrec/version.hpp"
 
 namespace magrec {
@@ -259,11 +260,7 @@ InitialValues parse_initial_json(std::string_view text, std::string_view source)
 }
 
 InitialValues read_initial_json(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(InputLocation{path, 0, ""}, "cannot open the file");
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  return parse_initial_json(buffer.str(), path);
+  return parse_initial_json(read_file_text(path, "initial file"), path);
 }
 
 }  // namespace magrec

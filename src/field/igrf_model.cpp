@@ -10,6 +10,7 @@
 
 #include "magrec/core/data_path.hpp"
 #include "magrec/core/error.hpp"
+#include "magrec/core/read_file.hpp"
 #include "magrec/core/text.hpp"
 #include "magrec/field/igrf.hpp"
 
@@ -92,11 +93,7 @@ int highest_nonzero_degree(const std::array<double, IgrfSnapshot::kCoefficientCo
 }  // namespace
 
 IgrfModel IgrfModel::from_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(InputLocation{path, 0, ""}, "cannot open the coefficient file");
-  std::ostringstream text;
-  text << in.rdbuf();
-  return from_text(text.str(), path);
+  return from_text(read_file_text(path, "coefficient file"), path);
 }
 
 IgrfModel IgrfModel::from_text(std::string_view text, const std::string& label) {

@@ -20,6 +20,7 @@
 #include "magrec/core/angle_units.hpp"
 #include "magrec/core/atomic_file.hpp"
 #include "magrec/core/error.hpp"
+#include "magrec/core/read_file.hpp"
 #include "magrec/core/text.hpp"
 
 namespace magrec {
@@ -416,15 +417,6 @@ class Parser {
   bool warned_span_ = false;
 };
 
-std::string read_text_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(InputLocation{path, 0, ""}, "cannot open for reading");
-  std::ostringstream s;
-  s << in.rdbuf();
-  if (in.bad()) throw InputError(InputLocation{path, 0, ""}, "read error");
-  return s.str();
-}
-
 bool names_body(const std::string& frame, const std::string& body_frame) { return to_upper(frame) == to_upper(body_frame); }
 
 // A KVN value: one line, no leading/trailing blanks.
@@ -468,7 +460,7 @@ std::string epoch_text(const UtcInstant& t, int decimals) {
 AemMessage parse_aem(std::string_view text, std::string_view source) { return Parser(text, source).run(); }
 
 AemMessage read_aem(const std::string& path) {
-  const std::string text = read_text_file(path);
+  const std::string text = read_file_text(path, "AEM file");
   return parse_aem(text, path);
 }
 

@@ -12,48 +12,13 @@
 #include <toml++/toml.h>
 
 #include "magrec/core/error.hpp"
+#include "magrec/core/read_file.hpp"
 #include "magrec/time/toml_instant.hpp"
 
+#include "toml_values.hpp"
+
 namespace magrec {
-namespace {
-
-int line_of(const toml::node& node) { return static_cast<int>(node.source().begin.line); }
-
-[[noreturn]] void fail(const std::string& source, const toml::node& node, const std::string& key, const std::string& what) {
-  throw InputError(InputLocation{source, line_of(node), key}, what);
-}
-
-double finite_number(const std::string& source, const toml::node& node, const std::string& key) {
-  const std::optional<double> v = node.value<double>();
-  if (!v || !std::isfinite(*v)) fail(source, node, key, "must be a finite number");
-  return *v;
-}
-
-long long integer(const std::string& source, const toml::node& node, const std::string& key, long long lo, long long hi) {
-  const std::optional<long long> v = node.value_exact<long long>();
-  if (!v) fail(source, node, key, "must be an integer");
-  if (*v < lo || *v > hi) fail(source, node, key, fmt::format("must be in {} .. {}", lo, hi));
-  return *v;
-}
-
-std::string string(const std::string& source, const toml::node& node, const std::string& key) {
-  const std::optional<std::string> v = node.value<std::string>();
-  if (!v) fail(source, node, key, "must be a string");
-  return *v;
-}
-
-UtcInstant instant(const std::string& source, const toml::node& node, const std::string& key) {
-  try {
-    if (const std::optional<UtcInstant> native = instant_from_toml(node)) return *native;
-    const std::optional<std::string> v = node.value<std::string>();
-    if (!v) fail(source, node, key, "must be a date-time (2013-05-16T20:25:29Z, quoted or not)");
-    return UtcInstant::parse(*v);
-  } catch (const InputError& e) {
-    fail(source, node, key, e.description());
-  }
-}
-
-}  // namespace
+namespace tv = toml_values;
 
 RobustLoss parse_robust_loss(const std::string& name, const InputLocation& where) {
   if (name == "none") return RobustLoss::kNone;
@@ -93,16 +58,16 @@ FitConfig parse_fit_config(const std::string& toml_text, const std::string& sour
   for (const auto& [section_key, section_node] : root) {
     const std::string section(section_key.str());
     const toml::table* table = section_node.as_table();
-    if (table == nullptr) fail(source, section_node, section, "must be a table ([fit], [integrator], [environment], [input], [orbit])");
+    if (table == nullptr) tv::fail(source, section_node, section, "must be a table ([fit], [integrator], [environment], [input], [orbit])");
     for (const auto& [k, node] : *table) {
       const std::string key = section + "." + std::string(k.str());
-      const InputLocation where{source, line_of(node), key};
+      const InputLocation where{source, tv::line_of(node), key};
       if (key == "fit.max_iterations") {
-        c.options.max_iterations = static_cast<int>(integer(source, node, key, 0, 100000));
+        c.options.max_iterations = static_cast<int>(tv::integer(source, node, key, 0, 100000));
       } else if (key == "fit.threads") {
-        c.options.threads = static_cast<int>(integer(source, node, key, 1, 256));
+        c.options.threads = static_cast<int>(tv::integer(source, node, key, 1, 256));
       } else if (key == "fit.seed") {
-        c.options.seed = static_cast<std::uint64_t>(integer(source, node, key, 0, std::numeric_limits<long long>::max()));
+        c.options.seed = static_cast<std::uint64_t>(tv::integer(source, node, key, 0, std::numeric_limits<long long>::max()));
       } else if (key == "fit.fix") {
         if (const toml::table* fix = node.as_table()) {
           for (const auto& [name, value] : *fix) {
@@ -110,81 +75,81 @@ FitConfig parse_fit_config(const std::string& toml_text, const std::string& sour
             if (value.is_boolean()) {
               if (value.value<bool>().value_or(false)) c.options.fixed.by_name[n] = std::nullopt;
             } else {
-              c.options.fixed.by_name[n] = finite_number(source, value, key + "." + n);
+              c.options.fixed.by_name[n] = tv::finite_number(source, value, key + "." + n);
             }
           }
         } else {
-          const FixedParameters parsed = FixedParameters::parse(string(source, node, key), source + " [fit.fix]");
+          const FixedParameters parsed = FixedParameters::parse(tv::string(source, node, key), source + " [fit.fix]");
           for (const auto& [n, v] : parsed.by_name) c.options.fixed.by_name[n] = v;
         }
         c.options.fixed.mask();  // validates the names now, with this file in the message
         try {
           check_fixed_values(c.options.fixed, source + " [fit.fix]");
         } catch (const InputError& e) {
-          fail(source, node, key, e.description());
+          tv::fail(source, node, key, e.description());
         }
       } else if (key == "input.columns") {
         c.input.columns_source = source + " [input.columns]";
         if (const toml::table* map = node.as_table()) {
           std::string text;
-          for (const auto& [role, name] : *map) text += std::string(role.str()) + "=" + string(source, name, key + "." + std::string(role.str())) + ",";
+          for (const auto& [role, name] : *map) text += std::string(role.str()) + "=" + tv::string(source, name, key + "." + std::string(role.str())) + ",";
           c.input.columns = parse_column_map(text, c.input.columns_source);
         } else {
           try {
-            c.input.columns = parse_column_map(string(source, node, key), c.input.columns_source);
+            c.input.columns = parse_column_map(tv::string(source, node, key), c.input.columns_source);
           } catch (const InputError& e) {
-            fail(source, node, key, e.description());
+            tv::fail(source, node, key, e.description());
           }
         }
       } else if (key == "input.units") {
-        c.input.unit = string(source, node, key);
+        c.input.unit = tv::string(source, node, key);
         c.input.unit_source = source + " [input.units]";
-        if (!field_unit_to_nT(c.input.unit)) fail(source, node, key, "must be one of nT, uT, mG, G, T");
+        if (!field_unit_to_nT(c.input.unit)) tv::fail(source, node, key, "must be one of nT, uT, mG, G, T");
       } else if (key == "input.time_format") {
         try {
-          c.input.time_format = parse_time_format(string(source, node, key), source);
+          c.input.time_format = parse_time_format(tv::string(source, node, key), source);
         } catch (const InputError& e) {
-          fail(source, node, key, e.description());
+          tv::fail(source, node, key, e.description());
         }
       } else if (key == "input.skip_bad_rows") {
         const std::optional<bool> v = node.value_exact<bool>();
-        if (!v) fail(source, node, key, "must be true or false");
+        if (!v) tv::fail(source, node, key, "must be true or false");
         c.input.skip_bad_rows = *v;
       } else if (key == "orbit.norad") {
-        c.orbit.norad = static_cast<long>(integer(source, node, key, 1, 999999999));
+        c.orbit.norad = static_cast<long>(tv::integer(source, node, key, 1, 999999999));
       } else if (key == "orbit.name") {
-        c.orbit.name = string(source, node, key);
-        if (c.orbit.name.empty()) fail(source, node, key, "must not be empty");
+        c.orbit.name = tv::string(source, node, key);
+        if (c.orbit.name.empty()) tv::fail(source, node, key, "must not be empty");
       } else if (key == "fit.from") {
-        c.from = instant(source, node, key);
+        c.from = tv::instant(source, node, key);
       } else if (key == "fit.to") {
-        c.to = instant(source, node, key);
+        c.to = tv::instant(source, node, key);
       } else if (key == "fit.robust_loss") {
-        c.options.robust_loss = parse_robust_loss(string(source, node, key), where);
+        c.options.robust_loss = parse_robust_loss(tv::string(source, node, key), where);
       } else if (key == "fit.robust_scale_nT") {
-        c.options.robust_scale_nT = finite_number(source, node, key);
-        if (c.options.robust_scale_nT <= 0) fail(source, node, key, "must be > 0");
+        c.options.robust_scale_nT = tv::finite_number(source, node, key);
+        if (c.options.robust_scale_nT <= 0) tv::fail(source, node, key, "must be > 0");
       } else if (key == "fit.calibration") {
-        c.calibration = parse_calibration_choice(string(source, node, key), where);
+        c.calibration = parse_calibration_choice(tv::string(source, node, key), where);
       } else if (key == "fit.bias_drift") {
         const std::optional<bool> v = node.value_exact<bool>();
-        if (!v) fail(source, node, key, "must be true or false");
+        if (!v) tv::fail(source, node, key, "must be true or false");
         c.options.bias_drift = *v;
       } else if (key == "integrator.relative_tolerance" || key == "integrator.absolute_tolerance") {
-        const double v = finite_number(source, node, key);
-        if (!(v > 0 && v < 1e-3)) fail(source, node, key, "must be in (0, 1e-3)");
+        const double v = tv::finite_number(source, node, key);
+        if (!(v > 0 && v < 1e-3)) tv::fail(source, node, key, "must be in (0, 1e-3)");
         (key == "integrator.relative_tolerance" ? c.integrator.relative_tolerance : c.integrator.absolute_tolerance) = v;
       } else if (key == "environment.dut1_s") {
-        c.dut1_s = finite_number(source, node, key);
-        if (std::abs(c.dut1_s) > 1.0) fail(source, node, key, "|UT1 - UTC| is below 0.9 s by definition");
+        c.dut1_s = tv::finite_number(source, node, key);
+        if (std::abs(c.dut1_s) > 1.0) tv::fail(source, node, key, "|UT1 - UTC| is below 0.9 s by definition");
       } else if (key == "environment.gravity") {
-        c.gravity = parse_gravity_model(string(source, node, key), where);
+        c.gravity = parse_gravity_model(tv::string(source, node, key), where);
       } else if (key == "environment.opsmode") {
-        c.opsmode = parse_opsmode(string(source, node, key), where);
+        c.opsmode = parse_opsmode(tv::string(source, node, key), where);
       } else if (key == "environment.igrf_coefficients") {
-        c.igrf_coefficients = string(source, node, key);
+        c.igrf_coefficients = tv::string(source, node, key);
       } else {
-        fail(source, node, key, "unknown key");
+        tv::fail(source, node, key, "unknown key");
       }
     }
   }
@@ -194,11 +159,7 @@ FitConfig parse_fit_config(const std::string& toml_text, const std::string& sour
 }
 
 FitConfig read_fit_config(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(InputLocation{path, 0, ""}, "cannot read the fit configuration");
-  std::ostringstream s;
-  s << in.rdbuf();
-  return parse_fit_config(s.str(), path);
+  return parse_fit_config(read_file_text(path, "fit configuration"), path);
 }
 
 }  // namespace magrec

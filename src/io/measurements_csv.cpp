@@ -18,6 +18,7 @@
 
 #include "magrec/core/atomic_file.hpp"
 #include "magrec/core/error.hpp"
+#include "magrec/core/read_file.hpp"
 #include "magrec/core/text.hpp"
 
 namespace magrec {
@@ -571,14 +572,7 @@ MeasurementSeries parse_measurements_csv(std::string_view text, std::string_view
 }
 
 MeasurementSeries read_measurements_csv(const std::string& path, const MeasurementsReadOptions& options) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in)
-    throw InputError(InputLocation{path, 0, ""},
-                     fmt::format("cannot open the measurements file: {}", std::strerror(errno)));
-  std::ostringstream buffer;
-  buffer << in.rdbuf();
-  if (in.bad()) throw InputError(InputLocation{path, 0, ""}, "cannot read the measurements file");
-  return parse_measurements_csv(buffer.str(), path, options);
+  return parse_measurements_csv(read_file_text(path, "measurements file"), path, options);
 }
 
 void check_enough_measurements(const MeasurementSeries& all, std::size_t kept, bool interval_given,

@@ -175,6 +175,24 @@ PlotRun run_plot_script(const std::string& result_dir, const std::string& out_pr
   return run;
 }
 
+PlotRun run_trends_script(const std::string& sessions_csv, const std::string& png_path) {
+  PlotRun run;
+  const std::string script = plot_script_path();
+  if (!is_executable(kPlotPython) || script.empty()) {
+    run.message = std::string("trends not drawn: ") + (script.empty() ? std::string(kScriptName) : std::string(kPlotPython)) +
+                  " not found; install python3-matplotlib (and magrec's share/ files)";
+    return run;
+  }
+  const ProcessResult r = run_process({kPlotPython, script, "--trends", sessions_csv, png_path});
+  run.output = r.output;
+  run.exit_code = r.exit_code;
+  run.ok = r.started && r.exit_code == 0;
+  if (!run.ok)
+    run.message = "trends not drawn (" + script + (r.started ? " exited with code " + std::to_string(r.exit_code) : ": " + r.error) +
+                  "): " + trim_trailing(r.output);
+  return run;
+}
+
 bool render_figures(const std::string& out_dir, std::string* message) {
   const PlotRun run = run_plot_script(out_dir);
   if (message != nullptr) *message = run.message;

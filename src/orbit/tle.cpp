@@ -15,6 +15,7 @@
 #include <fmt/format.h>
 
 #include "magrec/core/error.hpp"
+#include "magrec/core/read_file.hpp"
 #include "magrec/core/text.hpp"
 
 namespace magrec {
@@ -492,12 +493,7 @@ std::vector<Tle> parse_tle_text(std::string_view text, std::string_view source, 
 }
 
 std::vector<Tle> read_tle_file(const std::string& path, const TleParseOptions& options) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(InputLocation{path, 0, ""}, fmt::format("cannot open the TLE file: {}", std::strerror(errno)));
-  std::ostringstream buffer;
-  buffer << in.rdbuf();
-  if (in.bad()) throw InputError(InputLocation{path, 0, ""}, "cannot read the TLE file");
-  return parse_tle_text(buffer.str(), path, options);
+  return parse_tle_text(read_file_text(path, "TLE file"), path, options);
 }
 
 std::vector<Tle> select_tle_object(const std::vector<Tle>& sets, const TleSelector& selector, std::string_view source) {

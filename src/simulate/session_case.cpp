@@ -13,6 +13,7 @@
 #include <toml++/toml.h>
 
 #include "magrec/core/error.hpp"
+#include "magrec/core/read_file.hpp"
 #include "magrec/time/toml_instant.hpp"
 #include "magrec/estimate/parameters.hpp"
 
@@ -102,14 +103,6 @@ class CaseReader {
   std::string source_;
 };
 
-std::string read_text_file(const std::string& path, const std::string& what) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(InputLocation{path, 0, ""}, fmt::format("cannot read the {}", what));
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 }  // namespace
 
 SessionCase parse_session_case(const std::string& toml_text, const std::string& source, const std::string& base_dir) {
@@ -132,7 +125,7 @@ SessionCase parse_session_case(const std::string& toml_text, const std::string& 
   } else if (tle_file) {
     const std::filesystem::path p(*tle_file);
     const std::string path = p.is_absolute() ? p.string() : (std::filesystem::path(base_dir) / p).string();
-    c.tle_text = read_text_file(path, "TLE file named by satellite.tle_file");
+    c.tle_text = read_file_text(path, "TLE file named by satellite.tle_file");
     c.tle_source = path;
   } else {
     r.fail(nullptr, "satellite.tle", "missing: give satellite.tle (inline) or satellite.tle_file");
@@ -241,7 +234,7 @@ SessionCase parse_session_case(const std::string& toml_text, const std::string& 
 }
 
 SessionCase read_session_case(const std::string& path) {
-  const std::string text = read_text_file(path, "case file");
+  const std::string text = read_file_text(path, "case file");
   const std::filesystem::path p(path);
   return parse_session_case(text, path, p.has_parent_path() ? p.parent_path().string() : ".");
 }

@@ -58,7 +58,7 @@ TEST_F(DocsCli, EveryHelpOptionIsDocumentedWithTheSameText) {
   const std::string docs = slurp(std::string(MAGREC_TEST_DATA_DIR) + "/../../docs/cli.md");
   ASSERT_FALSE(docs.empty());
   std::size_t checked = 0;
-  for (const std::string command : {"", "fit", "simulate", "propagate", "field", "plot"}) {
+  for (const std::string command : {"", "fit", "batch", "simulate", "propagate", "field", "plot"}) {
     const CliResult r = run(command + " --help");
     ASSERT_EQ(r.exit_code, 0) << command << "\n" << r.err;
     const std::vector<HelpOption> options = parse_help(r.out);

@@ -40,6 +40,9 @@ PlotRun run_plot_script(const std::string& result_dir, const std::string& out_pr
 // python3-matplotlib`, then `magrec plot DIR`). On success `*message` lists the files written.
 bool render_figures(const std::string& out_dir, std::string* message);
 
+// Draws trends.png of a `magrec batch` summary (sessions.csv) with the same script.
+PlotRun run_trends_script(const std::string& sessions_csv, const std::string& png_path);
+
 // True when /usr/bin/python3 exists and can import matplotlib (the check render_figures() makes).
 bool matplotlib_available();
 

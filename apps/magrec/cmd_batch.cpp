@@ -1,0 +1,116 @@
+// `magrec batch MANIFEST`: every session of a manifest fitted (pipeline/batch.hpp), a summary
+// table sessions.csv and trends.png. Exit codes: 0 every session good, 2 bad manifest or
+// options, 4 at least one session not good (sessions.csv says which and why), 130 stopped by
+// Ctrl-C (the sessions finished so far are complete; a rerun resumes).
+#include <atomic>
+#include <csignal>
+#include <filesystem>
+#include <memory>
+
+#include <fmt/format.h>
+
+#include "command.hpp"
+#include "magrec/core/atomic_file.hpp"
+#include "magrec/core/error.hpp"
+#include "magrec/estimate/parameters.hpp"
+#include "magrec/io/output_paths.hpp"
+#include "magrec/io/plot_runner.hpp"
+#include "magrec/pipeline/batch.hpp"
+
+namespace magrec::cli {
+namespace {
+
+struct BatchArgs {
+  std::string manifest, out = "magrec-batch", fix;
+  int threads = 2;
+  bool chain = false, no_plot = false;
+  double chain_max_gap_s = 86400.0;
+};
+
+volatile std::sig_atomic_t batch_interrupts = 0;
+
+extern "C" void on_batch_interrupt(int) {
+  batch_interrupts = batch_interrupts + 1;
+  if (batch_interrupts > 1) {  // a second Ctrl-C: stop now (completed sessions stay complete)
+    std::signal(SIGINT, SIG_DFL);
+    std::raise(SIGINT);
+  }
+}
+
+void run_batch_command(const BatchArgs& a) {
+  const BatchManifest manifest = read_batch_manifest(a.manifest);
+  if (!a.fix.empty()) FixedParameters::parse(a.fix);  // bad names are bad input before any work
+  prepare_output_directory(a.out, "--out");
+  BatchOptions options;
+  options.out_dir = a.out;
+  options.threads = a.threads;
+  options.chain = a.chain;
+  options.chain_max_gap_s = a.chain_max_gap_s;
+  options.figures = !a.no_plot;
+  options.fix = a.fix;
+  options.stop_requested = [] { return batch_interrupts > 0; };
+  const bool quiet = global_options().quiet;
+  if (!quiet)
+    fmt::print("magrec batch: {} sessions from {} on {} thread{}{}\n", manifest.sessions.size(), a.manifest, a.threads,
+               a.threads == 1 ? "" : "s", a.chain ? " (chained, one session at a time)" : "");
+  std::signal(SIGINT, on_batch_interrupt);
+  std::size_t done = 0;
+  const std::vector<BatchSessionResult> results = run_batch(manifest, options, [&](const BatchSessionResult& r) {
+    ++done;
+    if (quiet) return;
+    const double sigma = r.report.is_object() ? r.report.value("sigma_nT", 0.0) : 0.0;
+    fmt::print("  [{}/{}] {:<16} exit {}  {}{}  {}\n", done, manifest.sessions.size(), r.id, r.exit_code,
+               r.report.is_object() ? fmt::format("sigma {:.1f} nT  ", sigma) : std::string(),
+               r.resumed ? "(kept from an earlier run)" : fmt::format("{:.1f} s", r.wall_s),
+               r.error.empty() ? r.start : r.error);
+    std::fflush(stdout);
+  });
+  std::signal(SIGINT, SIG_DFL);
+  const std::string csv = (std::filesystem::path(a.out) / "sessions.csv").string();
+  write_file_atomically(csv, format_sessions_csv(results));
+  std::size_t good = 0;
+  for (const BatchSessionResult& r : results) good += r.exit_code == 0 ? 1 : 0;
+  if (!a.no_plot) {
+    const PlotRun trends = run_trends_script(csv, (std::filesystem::path(a.out) / "trends.png").string());
+    if (!trends.ok && !quiet) fmt::print(stderr, "magrec: note: {}\n", trends.message);
+  }
+  if (!quiet) fmt::print("  wrote {} ({} of {} sessions good)\n", csv, good, results.size());
+  if (batch_interrupts > 0)
+    throw Interrupted(fmt::format("interrupted: {} of {} sessions done; run the same command again to do the rest",
+                                  done, results.size()));
+  if (good < results.size())
+    throw FitSuspect(fmt::format("{} of {} sessions are not good (suspect, not converged or failed): see {}",
+                                 results.size() - good, results.size(), csv));
+}
+
+void setup_batch(CLI::App& app) {
+  auto a = std::make_shared<BatchArgs>();
+  CLI::App* cmd = app.add_subcommand("batch", "Fit every session of a manifest, in parallel, with a summary table");
+  cmd->add_option("manifest", a->manifest, "Manifest: TOML ([[session]] id, measurements, tle, ...) or CSV (docs/cli.md)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--out", a->out, "Output directory: one directory per session, sessions.csv, trends.png")->capture_default_str();
+  cmd->add_option("--threads", a->threads, "Sessions fitted at once (with --chain: threads of each global search)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 256));
+  cmd->add_flag("--chain", a->chain, "Start each session from the previous good one (in manifest order) when the gap allows");
+  cmd->add_option("--chain-max-gap", a->chain_max_gap_s, "Largest gap [s] across which --chain carries a state (at most 3 days)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 3.0 * 86400.0));
+  cmd->add_option("--fix", a->fix, "Hold parameters fixed in every session (as magrec fit --fix; a session's own fix wins)");
+  cmd->add_flag("--no-plot", a->no_plot, "Do not draw the sessions' figures nor trends.png");
+  cmd->footer(
+      "Examples:\n"
+      "  magrec batch examples/mission/manifest.toml --out mission-out\n"
+      "  magrec batch sessions.csv --out out --threads 2 --chain\n"
+      "A rerun with the same manifest and --out skips the sessions already complete and redoes the rest.\n"
+      "Exit codes: 0 every session good, 2 bad manifest or options, 4 some session not good (sessions.csv),\n"
+      "  130 interrupted by Ctrl-C (completed sessions are kept; rerun to resume).");
+  cmd->callback([a] { run_batch_command(*a); });
+}
+
+}  // namespace
+
+MAGREC_COMMAND(45, setup_batch);
+
+}  // namespace magrec::cli
