@@ -104,7 +104,24 @@ file(GLOB MAGREC_APP_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/apps/magrec
 add_executable(magrec_cli ${MAGREC_APP_SOURCES})
 set_target_properties(magrec_cli PROPERTIES OUTPUT_NAME magrec RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 target_compile_options(magrec_cli PRIVATE ${MAGREC_WARNINGS})
-target_link_libraries(magrec_cli PRIVATE magrec CLI11::CLI11 tomlplusplus::tomlplusplus)
+target_link_libraries(magrec_cli PRIVATE magrec CLI11::CLI11 tomlplusplus::tomlplusplus ${CMAKE_DL_LIBS})
+
+# `magrec batch` over MPI ranks: a plugin the CLI loads with dlopen only when started by mpirun,
+# so that magrec itself never needs MPI at run time. Built when Open MPI's development files
+# (libopenmpi-dev) are found; without them `mpirun magrec batch` says how to get it.
+find_package(MPI COMPONENTS CXX QUIET)
+if(MPI_CXX_FOUND)
+  add_library(magrec_mpi MODULE ${PROJECT_SOURCE_DIR}/apps/magrec-mpi/mpi_batch.cpp)
+  set_target_properties(magrec_mpi PROPERTIES OUTPUT_NAME magrec_mpi LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin
+                                              CXX_VISIBILITY_PRESET hidden)
+  target_compile_options(magrec_mpi PRIVATE ${MAGREC_WARNINGS})
+  target_link_libraries(magrec_mpi PRIVATE magrec MPI::MPI_CXX)
+  add_dependencies(magrec_cli magrec_mpi)
+  set(MAGREC_HAVE_MPI ON)
+else()
+  message(STATUS "magrec: Open MPI not found (libopenmpi-dev): magrec batch runs on threads only")
+  set(MAGREC_HAVE_MPI OFF)
+endif()
 
 if(MAGREC_BUILD_TESTS)
   enable_testing()
@@ -133,6 +150,9 @@ if(MAGREC_INSTALL)
           ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
           RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
   install(TARGETS magrec_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  if(MAGREC_HAVE_MPI)
+    install(TARGETS magrec_mpi LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/magrec)
+  endif()
   install(DIRECTORY include/magrec ${PROJECT_BINARY_DIR}/include/magrec DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
   install(DIRECTORY data/ DESTINATION ${MAGREC_INSTALL_DATADIR})
   install(FILES python/magrec_plot.py DESTINATION ${MAGREC_INSTALL_DATADIR}/python)

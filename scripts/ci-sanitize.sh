@@ -11,9 +11,10 @@ JOBS=${JOBS:-$(nproc)}
 # it the global searches, 10-20x slower under ASan + UBSan than in Release (docs/validation.md).
 # The trust cases (tests/trust: seven blind fits through the CLI, 2-3 min of CPU each in Release,
 # 20-40 min each sanitized) are left out: they run the same library code as the recovery sessions,
-# which do run here, and they run in Release in `make test`.
+# which do run here, and they run in Release in `make test`. So is the mpirun test (BatchMpi):
+# LeakSanitizer reports Open MPI's own allocations, and it runs the batch code of the Batch tests.
 # MAGREC_SANITIZE_EXCLUDE=<ctest regex> replaces that exclusion (empty: run everything).
-EXCLUDE=${MAGREC_SANITIZE_EXCLUDE-^trust\.}
+EXCLUDE=${MAGREC_SANITIZE_EXCLUDE-^(trust\.|BatchMpi\.)}
 
 start=$(date +%s)
 SANITIZE_BUILD="$BUILD" JOBS="$JOBS" bash scripts/sanitized-build.sh

@@ -1,10 +1,12 @@
-// `magrec batch MANIFEST`: every session of a manifest fitted (pipeline/batch.hpp), a summary
-// table sessions.csv and trends.png. Exit codes: 0 every session good, 2 bad manifest or
+// `magrec batch MANIFEST`: every session of a manifest fitted (pipeline/batch.hpp) on threads, or
+// over MPI ranks when started by mpirun (mpi_plugin.hpp), a summary table sessions.csv and
+// trends.png. Exit codes: 0 every session good, 2 bad manifest or
 // options, 4 at least one session not good (sessions.csv says which and why), 130 stopped by
 // Ctrl-C (the sessions finished so far are complete; a rerun resumes).
 #include <atomic>
 #include <csignal>
 #include <filesystem>
+#include <functional>
 #include <memory>
 
 #include <fmt/format.h>
@@ -16,6 +18,7 @@
 #include "magrec/io/output_paths.hpp"
 #include "magrec/io/plot_runner.hpp"
 #include "magrec/pipeline/batch.hpp"
+#include "mpi_plugin.hpp"
 
 namespace magrec::cli {
 namespace {
@@ -49,13 +52,15 @@ void run_batch_command(const BatchArgs& a) {
   options.figures = !a.no_plot;
   options.fix = a.fix;
   options.stop_requested = [] { return batch_interrupts > 0; };
-  const bool quiet = global_options().quiet;
+  const int ranks = mpi_world_size_from_environment();
+  // Under mpirun only rank 0 prints; the rank is known once MPI is up, so until then all are quiet.
+  bool quiet = global_options().quiet || ranks > 1;
   if (!quiet)
     fmt::print("magrec batch: {} sessions from {} on {} thread{}{}\n", manifest.sessions.size(), a.manifest, a.threads,
                a.threads == 1 ? "" : "s", a.chain ? " (chained, one session at a time)" : "");
   std::signal(SIGINT, on_batch_interrupt);
   std::size_t done = 0;
-  const std::vector<BatchSessionResult> results = run_batch(manifest, options, [&](const BatchSessionResult& r) {
+  const std::function<void(const BatchSessionResult&)> on_done = [&](const BatchSessionResult& r) {
     ++done;
     if (quiet) return;
     const double sigma = r.report.is_object() ? r.report.value("sigma_nT", 0.0) : 0.0;
@@ -64,7 +69,19 @@ void run_batch_command(const BatchArgs& a) {
                r.resumed ? "(kept from an earlier run)" : fmt::format("{:.1f} s", r.wall_s),
                r.error.empty() ? r.start : r.error);
     std::fflush(stdout);
-  });
+  };
+  std::vector<BatchSessionResult> results;
+  if (ranks > 1) {
+    if (!global_options().quiet && mpi_rank_from_environment() == 0)
+      fmt::print("magrec batch: {} sessions from {} over {} MPI ranks (rank 0 hands them out){}\n", manifest.sessions.size(),
+                 a.manifest, ranks, a.chain ? "; --chain: rank 0 fits them in order" : "");
+    quiet = global_options().quiet;  // printing happens on rank 0 only (on_done runs there)
+    MpiBatchRun run = run_batch_over_mpi(manifest, options, on_done);
+    if (run.rank != 0) return;  // the workers' sessions are in rank 0's summary
+    results = std::move(run.results);
+  } else {
+    results = run_batch(manifest, options, on_done);
+  }
   std::signal(SIGINT, SIG_DFL);
   const std::string csv = (std::filesystem::path(a.out) / "sessions.csv").string();
   write_file_atomically(csv, format_sessions_csv(results));

@@ -219,8 +219,28 @@ std::vector<BatchSessionResult> run_batch(const BatchManifest& manifest, const B
     return results;
   }
 
+  const std::vector<std::size_t> order = batch_order_longest_first(manifest);
+  std::atomic<std::size_t> next{0};
+  const auto worker = [&] {
+    for (;;) {
+      if (stop()) return;
+      const std::size_t i = next.fetch_add(1);
+      if (i >= n) return;
+      finish(order[i], run_batch_session(manifest, order[i], options, 1));
+    }
+  };
+  const int workers = std::clamp(options.threads, 1, static_cast<int>(std::max<std::size_t>(n, 1)));
+  std::vector<std::thread> pool;
+  for (int w = 1; w < workers; ++w) pool.emplace_back(worker);
+  worker();
+  for (std::thread& t : pool) t.join();
+  return results;
+}
+
+std::vector<std::size_t> batch_order_longest_first(const BatchManifest& manifest) {
   // Longest sessions first (by the size of their measurements file), so that the last one to
   // finish is a short one.
+  const std::size_t n = manifest.sessions.size();
   std::vector<std::size_t> order(n);
   std::vector<std::uintmax_t> size(n, 0);
   for (std::size_t k = 0; k < n; ++k) {
@@ -230,21 +250,34 @@ std::vector<BatchSessionResult> run_batch(const BatchManifest& manifest, const B
     if (ec) size[k] = 0;
   }
   std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return size[a] > size[b]; });
-  std::atomic<std::size_t> next{0};
-  const auto worker = [&] {
-    for (;;) {
-      if (stop()) return;
-      const std::size_t i = next.fetch_add(1);
-      if (i >= n) return;
-      finish(order[i], fit_one_session(plan_of(order[i]), options, 1));
-    }
-  };
-  const int workers = std::clamp(options.threads, 1, static_cast<int>(std::max<std::size_t>(n, 1)));
-  std::vector<std::thread> pool;
-  for (int w = 1; w < workers; ++w) pool.emplace_back(worker);
-  worker();
-  for (std::thread& t : pool) t.join();
-  return results;
+  return order;
+}
+
+BatchSessionResult run_batch_session(const BatchManifest& manifest, std::size_t index, const BatchOptions& options,
+                                     int search_threads) {
+  const BatchManifestEntry& e = manifest.sessions.at(index);
+  PlannedSession plan;
+  plan.entry = &e;
+  plan.initial_path = e.initial_path;
+  plan.start = e.initial_path.empty() ? "global search" : "initial file " + e.initial_path;
+  return fit_one_session(plan, options, search_threads);
+}
+
+nlohmann::json batch_result_to_json(const BatchSessionResult& r) {
+  return {{"id", r.id},         {"exit_code", r.exit_code}, {"error", r.error}, {"start", r.start},
+          {"wall_s", r.wall_s}, {"resumed", r.resumed},     {"report", r.report}};
+}
+
+BatchSessionResult batch_result_from_json(const nlohmann::json& j) {
+  BatchSessionResult r;
+  r.id = j.at("id").get<std::string>();
+  r.exit_code = j.at("exit_code").get<int>();
+  r.error = j.at("error").get<std::string>();
+  r.start = j.at("start").get<std::string>();
+  r.wall_s = j.at("wall_s").get<double>();
+  r.resumed = j.at("resumed").get<bool>();
+  r.report = j.at("report");
+  return r;
 }
 
 std::string format_sessions_csv(const std::vector<BatchSessionResult>& results) {

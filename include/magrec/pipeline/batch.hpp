@@ -53,6 +53,19 @@ struct BatchSessionResult {
 std::vector<BatchSessionResult> run_batch(const BatchManifest& manifest, const BatchOptions& options,
                                           const std::function<void(const BatchSessionResult&)>& on_done = {});
 
+// One session of the manifest (no chaining), with resumption, into OUT/<id>: what each worker
+// of run_batch() and each MPI rank (apps/magrec/mpi_batch.cpp) runs. Never throws for the
+// session's own failures (they are the result's exit_code and error).
+BatchSessionResult run_batch_session(const BatchManifest& manifest, std::size_t index, const BatchOptions& options,
+                                     int search_threads);
+
+// The sessions in the order a pool should take them: the largest measurements file first.
+std::vector<std::size_t> batch_order_longest_first(const BatchManifest& manifest);
+
+// A result as JSON and back (to send it between MPI ranks).
+nlohmann::json batch_result_to_json(const BatchSessionResult& r);
+BatchSessionResult batch_result_from_json(const nlohmann::json& j);
+
 // sessions.csv (docs/cli.md "magrec batch"): id, t1, span_s, N, the 8 model parameters with
 // their σ (angles in rad, p in seed units), sigma_nT, noise_nT, verdict, exit_code, start,
 // wall_s, error.
