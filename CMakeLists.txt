@@ -32,6 +32,8 @@ find_package(CLI11 CONFIG REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(Boost 1.74 REQUIRED)
 find_package(Threads REQUIRED)
+# OpenSSL's libcrypto (Debian libssl-dev): SHA-256 of the input files recorded in report.json.
+find_package(OpenSSL 3 REQUIRED COMPONENTS Crypto)
 # ERFA (Debian liberfa-dev): the IAU precession-nutation, Earth-rotation and ephemeris routines
 # behind the TEME -> GCRF rotation and the Sun's position. pkg-config first, a plain search second.
 find_package(PkgConfig QUIET)
@@ -97,7 +99,8 @@ target_compile_definitions(magrec PRIVATE
 target_link_libraries(magrec PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json
                       PRIVATE Ceres::ceres tomlplusplus::tomlplusplus Boost::boost Threads::Threads
                               # Installed, the static library's users link -lerfa from the system paths.
-                              $<BUILD_INTERFACE:magrec_erfa> $<INSTALL_INTERFACE:erfa>)
+                              $<BUILD_INTERFACE:magrec_erfa> $<INSTALL_INTERFACE:erfa>
+                              $<BUILD_INTERFACE:OpenSSL::Crypto> $<INSTALL_INTERFACE:crypto>)
 
 # The command-line program, built as build/bin/magrec.
 file(GLOB MAGREC_APP_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/apps/magrec/*.cpp)
@@ -163,7 +166,7 @@ if(MAGREC_INSTALL)
   get_target_property(magrec_type magrec TYPE)
   if(magrec_type STREQUAL "STATIC_LIBRARY")
     set(MAGREC_STATIC_LIBRARY TRUE)
-    set(MAGREC_PC_REQUIRES_PRIVATE "tomlplusplus erfa")
+    set(MAGREC_PC_REQUIRES_PRIVATE "tomlplusplus erfa libcrypto")
     set(MAGREC_PC_LIBS_PRIVATE "-lceres -lglog -lgflags -pthread")
   else()
     set(MAGREC_STATIC_LIBRARY FALSE)

@@ -7,7 +7,7 @@ packages=(
   build-essential cmake ninja-build pkg-config git
   libeigen3-dev libceres-dev libboost-dev libboost-math-dev
   libcli11-dev nlohmann-json3-dev libfmt-dev libtomlplusplus-dev
-  libgtest-dev libgmock-dev libbenchmark-dev liberfa-dev
+  libgtest-dev libgmock-dev libbenchmark-dev liberfa-dev libssl-dev
   python3 python3-numpy python3-matplotlib python3-sgp4 python3-skyfield python3-scipy python3-astropy
   clang libclang-rt-14-dev clang-format
   pybind11-dev python3-dev python3-pytest

@@ -109,6 +109,7 @@ void run_fit(const FitArgs& a) {
   }
   fit_options.fix_source = a.fix.empty() ? a.config + " [fit.fix]" : "--fix";
   fit_options.initial_path = a.initial;
+  fit_options.config_path = a.config;
   if (!a.robust.empty()) options.robust_loss = parse_robust_loss(a.robust, InputLocation{"", 0, "--robust"});
   if (a.robust_scale_nT) options.robust_scale_nT = *a.robust_scale_nT;
   if (!a.calibration.empty()) config.calibration = parse_calibration_choice(a.calibration, InputLocation{"", 0, "--calibration"});

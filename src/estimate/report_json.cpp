@@ -90,6 +90,8 @@ nlohmann::json report_to_json(const FitResult& r, const ReportContext& context) 
   j["t1"] = r.t1.iso8601(3);
   j["tN"] = r.tN.iso8601(3);
   j["sigma_nT"] = number_or_null(r.sigma_nT);
+  j["phi_nT2"] = number_or_null(r.phi_nT2);
+  j["degrees_of_freedom"] = number_or_null(r.degrees_of_freedom);
   j["bias_nT"] = {r.bias_nT[0], r.bias_nT[1], r.bias_nT[2]};
   j["converged"] = r.converged;
   j["iterations"] = r.iterations;

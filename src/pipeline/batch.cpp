@@ -129,6 +129,7 @@ BatchSessionResult fit_one_session(const PlannedSession& plan, const BatchOption
     fit_options.config = batch_session_config(e, options, search_threads);
     fit_options.fix_source = !e.fix.empty() ? e.id + " fix" : (!options.fix.empty() ? "--fix" : e.config_path + " [fit.fix]");
     fit_options.initial_path = plan.initial_path;
+    fit_options.config_path = e.config_path;
     const Session session = Session::from_files(e.measurements_path, e.tle_path, fit_options.config);
     bool chained = false;
     if (plan.chain_tN) {

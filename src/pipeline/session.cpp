@@ -8,6 +8,8 @@
 #include <fmt/format.h>
 
 #include "magrec/core/error.hpp"
+#include "magrec/core/read_file.hpp"
+#include "magrec/core/sha256.hpp"
 #include "magrec/environment/field_scale.hpp"
 #include "magrec/core/robust_stats.hpp"
 
@@ -40,9 +42,20 @@ void check_session_field_units(const MeasurementSeries& m, const SessionEnvironm
 
 }  // namespace
 
+SessionInputFile describe_input_file(const std::string& role, const std::string& path) {
+  const std::string bytes = read_file_text(path, role == "tle" ? "TLE file" : role + " file");
+  return SessionInputFile{role, path, bytes.size(), sha256_hex(bytes)};
+}
+
 Session Session::from_files(const std::string& measurements_path, const std::string& tle_path, const FitConfig& config) {
-  MeasurementSeries all = read_measurements_csv(measurements_path, config.input);
-  return from_series(std::move(all), read_tle_file(tle_path), config, tle_path);
+  // Each file read once: parsed and fingerprinted from the same bytes.
+  const std::string measurements_text = read_file_text(measurements_path, "measurements file");
+  const std::string tle_text = read_file_text(tle_path, "TLE file");
+  MeasurementSeries all = parse_measurements_csv(measurements_text, measurements_path, config.input);
+  Session s = from_series(std::move(all), parse_tle_text(tle_text, tle_path), config, tle_path);
+  s.inputs_ = {{"measurements", measurements_path, measurements_text.size(), sha256_hex(measurements_text)},
+               {"tle", tle_path, tle_text.size(), sha256_hex(tle_text)}};
+  return s;
 }
 
 int Session::line_of(std::size_t index) const {

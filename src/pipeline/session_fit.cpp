@@ -99,6 +99,45 @@ SessionFit fit_session(const Session& session, const SessionFitOptions& options)
   return out;
 }
 
+nlohmann::json session_options_json(const SessionFitOptions& options) {
+  const FitConfig& c = options.config;
+  const FitOptions& f = c.options;
+  nlohmann::json fixed = nlohmann::json::object();
+  for (const auto& [name, value] : f.fixed.by_name) fixed[name] = value ? nlohmann::json(*value) : nlohmann::json("initial value");
+  const char* losses[] = {"none", "huber", "cauchy"};
+  const char* gravity[] = {"wgs72old", "wgs72", "wgs84"};
+  nlohmann::json columns = nlohmann::json::object();
+  for (const auto& [role, name] : c.input.columns) columns[role] = name;
+  return {
+      {"fix", fixed},
+      {"from", c.from ? nlohmann::json(c.from->iso8601(3)) : nlohmann::json(nullptr)},
+      {"to", c.to ? nlohmann::json(c.to->iso8601(3)) : nlohmann::json(nullptr)},
+      {"start", options.initial_path.empty() ? "global search" : "initial file"},
+      {"seed", f.seed},
+      {"max_iterations", f.max_iterations},
+      {"robust_loss", losses[static_cast<int>(f.robust_loss)]},
+      {"robust_scale_nT", f.robust_loss == RobustLoss::kNone ? nlohmann::json(nullptr)
+                                                              : (f.robust_scale_nT > 0 ? nlohmann::json(f.robust_scale_nT)
+                                                                                       : nlohmann::json("automatic"))},
+      {"calibration", c.calibration ? nlohmann::json(std::string(calibration_name(*c.calibration))) : nlohmann::json("auto")},
+      {"bias_drift", f.bias_drift},
+      {"search_budget_s", options.search_budget_s ? nlohmann::json(*options.search_budget_s) : nlohmann::json("automatic")},
+      {"search_rounds", options.max_search_rounds},
+      {"screen_outliers", options.screen_outliers},
+      {"integrator", {{"relative_tolerance", c.integrator.relative_tolerance}, {"absolute_tolerance", c.integrator.absolute_tolerance}}},
+      {"environment",
+       {{"dut1_s", c.dut1_s},
+        {"gravity", gravity[static_cast<int>(c.gravity)]},
+        {"opsmode", c.opsmode == OpsMode::kImproved ? "i" : "a"},
+        {"igrf_coefficients", c.igrf_coefficients.empty() ? nlohmann::json("IGRF-14 (bundled)") : nlohmann::json(c.igrf_coefficients)}}},
+      {"input",
+       {{"columns", columns},
+        {"units", c.input.unit.empty() ? nlohmann::json(nullptr) : nlohmann::json(c.input.unit)},
+        {"time_format", c.input.time_format == TimeFormat::kUnix ? "unix" : "iso"},
+        {"skip_bad_rows", c.input.skip_bad_rows}}},
+  };
+}
+
 nlohmann::json session_report_json(const Session& session, const SessionFit& fit, const SessionFitOptions& options) {
   const Reconstruction& rec = fit.reconstruction;
   ReportContext context;
@@ -122,6 +161,14 @@ nlohmann::json session_report_json(const Session& session, const SessionFit& fit
         {"budget_s", options.search_budget_s ? nlohmann::json(*options.search_budget_s) : nlohmann::json("automatic")},
         {"rounds", rounds}};
   }
+  nlohmann::json inputs = nlohmann::json::array();
+  std::vector<SessionInputFile> files = session.inputs();
+  if (!options.config_path.empty()) files.push_back(describe_input_file("config", options.config_path));
+  if (!options.initial_path.empty()) files.push_back(describe_input_file("initial", options.initial_path));
+  for (const SessionInputFile& f : files)
+    inputs.push_back({{"role", f.role}, {"path", f.path}, {"bytes", f.bytes}, {"sha256", f.sha256}});
+  context.extra["inputs"] = inputs;
+  context.extra["options"] = session_options_json(options);
   return report_to_json(rec.fit, context);
 }
 

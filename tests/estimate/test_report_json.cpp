@@ -3,6 +3,8 @@
 // report (round trip), and its errors with file, line and field. Units: rad, rad/s, seed, nT.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include <fstream>
 #include <set>
 
@@ -42,9 +44,13 @@ TEST(ReportJson, HasExactlyTheDesignKeys) {
   const nlohmann::json j = report_to_json(r, context);
   std::set<std::string> keys;
   for (const auto& [k, v] : j.items()) keys.insert(k);
-  EXPECT_EQ(keys, (std::set<std::string>{"magrec_version", "N", "t1", "tN", "sigma_nT", "bias_nT", "converged", "iterations",
+  EXPECT_EQ(keys, (std::set<std::string>{"magrec_version", "N", "t1", "tN", "sigma_nT", "phi_nT2", "degrees_of_freedom",
+                                         "bias_nT", "converged", "iterations",
                                          "parameters", "initial_state", "fixed", "undetermined", "parameter_order", "covariance",
                                          "correlation", "calibration", "tle", "warnings"}));
+  EXPECT_DOUBLE_EQ(j["phi_nT2"].get<double>(), r.phi_nT2);
+  EXPECT_DOUBLE_EQ(j["degrees_of_freedom"].get<double>(), r.degrees_of_freedom);
+  EXPECT_NEAR(j["sigma_nT"].get<double>(), std::sqrt(r.phi_nT2 / r.degrees_of_freedom), 1e-9 * r.sigma_nT);
   // The version of the program that wrote the report: project(VERSION) through magrec/version.hpp.
   EXPECT_EQ(j["magrec_version"], std::string(magrec::kVersionString));
   EXPECT_EQ(j["magrec_version"], std::to_string(magrec::kVersionMajor) + "." + std::to_string(magrec::kVersionMinor) + "." +

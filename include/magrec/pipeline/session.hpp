@@ -22,6 +22,16 @@
 
 namespace magrec {
 
+// An input file as report.json records it.
+struct SessionInputFile {
+  std::string role;  // "measurements", "tle", "config", "initial"
+  std::string path;
+  std::size_t bytes = 0;
+  std::string sha256;  // lower-case hex
+};
+// The record of a file read now (throws InputError when it cannot be read).
+SessionInputFile describe_input_file(const std::string& role, const std::string& path);
+
 class Session {
  public:
   // Reads the measurements (with config.input's dialect options) and the TLE file (config.orbit
@@ -45,6 +55,8 @@ class Session {
   const std::vector<std::string>& warnings() const { return warnings_; }
   // The input file's line of sample `index` of the window (0 when built without lines).
   int line_of(std::size_t index) const;
+  // The files the session was read from (none for from_series), with their SHA-256.
+  const std::vector<SessionInputFile>& inputs() const { return inputs_; }
   // The window's first sample as an index into the samples read.
   std::size_t first_row() const { return first_row_; }
 
@@ -61,6 +73,7 @@ class Session {
   const IgrfModel* field_ = nullptr;
   std::shared_ptr<SessionEnvironment> environment_;
   std::vector<std::string> warnings_;
+  std::vector<SessionInputFile> inputs_;
 };
 
 }  // namespace magrec

@@ -26,6 +26,7 @@ namespace magrec {
 struct SessionFitOptions {
   FitConfig config;          // fit options, calibration, integrator (the window is the Session's)
   std::string initial_path;  // a report.json or truth.json to start from; "": the global search
+  std::string config_path;   // the FIT.toml `config` came from ("": none), recorded in the report
   std::string fix_source = "--fix";  // names the fixed list in messages ("--fix", "FIT.toml [fit.fix]")
   std::optional<double> search_budget_s;  // nullopt: automatic (search_budget_for())
   int max_search_rounds = 8;
@@ -48,8 +49,11 @@ struct SessionFit {
 // or a bad initial file, NumericalError when the model cannot be evaluated.
 SessionFit fit_session(const Session& session, const SessionFitOptions& options);
 
-// The report of a fit: report_to_json() with the TLE, the session's warnings, "diagnostics" and
-// "search" (no wall times, so that reports are byte-identical across machines and threads).
+// The report of a fit: report_to_json() with the TLE, the session's warnings, "diagnostics",
+// "search" (no wall times, so that reports are byte-identical across machines and threads),
+// "inputs" (role, path, bytes, SHA-256 of every file read) and "options" (every option that
+// shapes the result, so that the report says how to reproduce it).
+nlohmann::json session_options_json(const SessionFitOptions& options);
 nlohmann::json session_report_json(const Session& session, const SessionFit& fit, const SessionFitOptions& options);
 
 // The motion at the samples (motion.csv's records).
