@@ -12,13 +12,13 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <mutex>
 
-#include "attitude_manifold.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/estimate/bias_projection.hpp"
 #include "magrec/estimate/covariance.hpp"
 #include "magrec/estimate/linear_terms.hpp"
+#include "fit_problem.hpp"
+#include "fit_statistics.hpp"
 #include "projected_residual_cost.hpp"
 
 namespace magrec {
@@ -50,53 +50,15 @@ SolveOutcome solve_weighted(const ForwardModel& model, const Eigen::Matrix3Xd& h
   ceres::Problem problem(problem_options);
   // With λ and μ both free the solver works in (k3, μ) (projected_residual_cost.hpp): the domain
   // is a box and the near-axisymmetric valley straight. `xs` holds the solver's coordinates.
-  const bool inertia_k3 = options.inertia_in_k1_k3 && !fixed[kLambda] && !fixed[kMu];
+  const bool inertia_k3 = detail::solve_inertia_in_k3(options, fixed);
   Eigen::Matrix<double, kNumScalarBlocks, 1> xs = x;
-  double* lambda = xs.data() + (kLambda - 3);
-  double* mu = xs.data() + (kMu - 3);
-  if (inertia_k3) {
-    *mu = std::min(*mu, 1.0 - 1e-6);
-    *lambda = std::clamp(detail::k3_from_lambda(*lambda, *mu), -1.0 + 1e-6, 1.0);
-  }
-  std::vector<double*> blocks;
-  blocks.push_back(q.data());
-  for (int b = 0; b < kNumScalarBlocks; ++b) blocks.push_back(xs.data() + b);
-  problem.AddResidualBlock(new ProjectedResidualCost(model, h, weights, cache, true, linear_spec(options), inertia_k3),
-                           nullptr, blocks);
-  problem.SetManifold(q.data(), new detail::BodyRotationManifold());
-  if (fixed[kTheta1]) problem.SetParameterBlockConstant(q.data());
-  for (int b = 0; b < kNumScalarBlocks; ++b) {
-    if (fixed[static_cast<std::size_t>(3 + b)]) problem.SetParameterBlockConstant(xs.data() + b);
-  }
-  if (inertia_k3) {
-    // The box of the physical domain, less the degenerate edges λ = 0 (k3 = −1) and λ = ∞ (μ = 1).
-    problem.SetParameterLowerBound(lambda, 0, -1.0 + 1e-6);
-    problem.SetParameterUpperBound(lambda, 0, 1.0);
-    problem.SetParameterLowerBound(mu, 0, -1.0);
-    problem.SetParameterUpperBound(mu, 0, 1.0 - 1e-6);
-  } else {
-    if (!fixed[kLambda]) problem.SetParameterLowerBound(lambda, 0, 1e-3);
-    if (!fixed[kMu]) {
-      problem.SetParameterLowerBound(mu, 0, -1.0);
-      problem.SetParameterUpperBound(mu, 0, 1.0);
-    }
-  }
-
-  ceres::Solver::Options solver_options;
-  solver_options.minimizer_type = ceres::TRUST_REGION;
-  solver_options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
-  solver_options.linear_solver_type = ceres::DENSE_QR;
-  solver_options.max_num_iterations = options.max_iterations;
-  solver_options.function_tolerance = options.function_tolerance;
-  solver_options.parameter_tolerance = options.parameter_tolerance;
-  solver_options.gradient_tolerance = options.gradient_tolerance;
-  solver_options.max_num_consecutive_invalid_steps = 20;
-  // With bounds Ceres would otherwise run a projected line search that evaluates the Jacobian at
-  // every trial point; the projected trust-region step is enough here.
-  solver_options.max_num_line_search_step_size_iterations = 0;
-  solver_options.num_threads = 1;
-  solver_options.logging_type = options.solver_progress_to_stdout ? ceres::PER_MINIMIZER_ITERATION : ceres::SILENT;
-  solver_options.minimizer_progress_to_stdout = options.solver_progress_to_stdout;
+  if (inertia_k3) detail::inertia_to_k3(xs[kLambda - 3], xs[kMu - 3]);
+  detail::ScalarBlocks blocks;
+  for (int b = 0; b < kNumScalarBlocks; ++b) blocks[static_cast<std::size_t>(b)] = xs.data() + b;
+  detail::add_session_residual_block(
+      problem, new ProjectedResidualCost(model, h, weights, cache, true, linear_spec(options), inertia_k3), q.data(),
+      blocks, fixed, inertia_k3);
+  const ceres::Solver::Options solver_options = detail::local_fit_solver_options(options, ceres::DENSE_QR);
   ceres::Solver::Summary summary;
   ceres::Solve(solver_options, &problem, &summary);
   x = xs;
@@ -183,180 +145,18 @@ void evaluate_solution(const ForwardModel& model, const Eigen::Matrix3Xd& h, con
                        const std::array<bool, kNumFitParameters>& fixed, const FitOptions& options,
                        const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumScalarBlocks, 1>& x,
                        EvaluationCache& cache, FitResult& result) {
-  RotationalState state;
-  ModelParameters params;
-  to_state(q, x, state, params);
-  Eigen::Matrix3Xd h_model;
-  Eigen::MatrixXd jac;
-  const bool want_jacobian = options.compute_covariance;
-  if (cache.valid && cache.q == q && cache.x == x) {
-    h_model = cache.h;
-    jac = cache.jacobian;
-  } else {
-    model.predict(state, params, h_model, want_jacobian ? &jac : nullptr);
-  }
-  const auto& times = model.times_s();
-  const Eigen::Index n = h.cols();
-  result.t1 = model.t1();
-  result.tN = model.t1().plus_seconds(times.back());
-  result.N = static_cast<int>(n);
-  result.initial_state = state;
-  result.parameters = params;
-  const auto packed = pack_parameters(state, params);
-  for (int j = 0; j < kNumFitParameters; ++j) {
-    result.free[static_cast<std::size_t>(j)] = !fixed[static_cast<std::size_t>(j)];
-    result.value[static_cast<std::size_t>(j)] = packed[j];
-    result.sigma[static_cast<std::size_t>(j)] = std::numeric_limits<double>::quiet_NaN();
-  }
-  Eigen::Matrix3Xd e = h - h_model;
   const LinearTermsSpec spec = linear_spec(options);
-  const LinearTerms terms(spec, times, weights, h_model);
-  const Eigen::VectorXd values = terms.eliminate(e);
-  const Eigen::Matrix3d s_matrix = terms.calibration_matrix(values);
-  const Eigen::Vector3d drift = terms.drift(values);
-  const bool bias_only = spec.calibration == Calibration::kNone && !spec.bias_drift;
-  result.bias_nT = terms.bias(values);
-  if (bias_only) {
-    result.h_model_nT = h_model;
-  } else {
-    result.h_model_nT = s_matrix * h_model;
-    for (Eigen::Index k = 0; k < n; ++k) result.h_model_nT.col(k) += drift * times[static_cast<std::size_t>(k)];
-  }
-  result.residual_nT = e;
-  result.weights = weights;
-  double phi = 0.0;
-  for (Eigen::Index k = 0; k < n; ++k) phi += weights[k] * e.col(k).squaredNorm();
-  result.phi_nT2 = phi;
-
-  result.free_indices.clear();
-  result.parameter_order.clear();
-  for (int j = 0; j < kNumFitParameters; ++j) {
-    if (!fixed[static_cast<std::size_t>(j)]) {
-      result.free_indices.push_back(j);
-      result.parameter_order.push_back(fit_parameter_names()[static_cast<std::size_t>(j)]);
-    }
-  }
-  const int m = static_cast<int>(result.free_indices.size());
-  result.num_free = m;
-  result.degrees_of_freedom = 3.0 * weights.sum() - m - terms.rank();
-  const double sigma2 =
-      result.degrees_of_freedom > 0.0 ? phi / result.degrees_of_freedom : std::numeric_limits<double>::quiet_NaN();
-  result.sigma_nT = std::sqrt(sigma2);
-
-  const double nan = std::numeric_limits<double>::quiet_NaN();
-  CalibrationResult& cal = result.calibration;
-  cal.mode = spec.calibration;
-  cal.bias_drift = spec.bias_drift;
-  cal.matrix = s_matrix;
-  cal.matrix_sigma = Eigen::Matrix3d::Constant(nan);
-  cal.drift_nT_s = drift;
-  cal.drift_sigma_nT_s = Eigen::Vector3d::Constant(nan);
-  cal.terms = terms.names();
-  cal.value = values;
-  const int num_terms = terms.size();
-  cal.held.assign(static_cast<std::size_t>(num_terms), true);
-  for (int k : terms.free_terms()) cal.held[static_cast<std::size_t>(k)] = false;
-  cal.sigma = Eigen::VectorXd::Constant(num_terms, nan);
-  cal.covariance = Eigen::MatrixXd::Constant(num_terms, num_terms, nan);
-  cal.correlation = Eigen::MatrixXd::Constant(num_terms, num_terms, nan);
-  cal.covariance_with_parameters = Eigen::MatrixXd::Constant(num_terms, m, nan);
-  cal.correlation_with_parameters = Eigen::MatrixXd::Constant(num_terms, m, nan);
-  if (!want_jacobian) return;
-
-  // The joint Gauss–Newton covariance of [x, c] from the stacked Jacobian [J̃, X̃] (J̃ = W^½ S ∂ĝ/∂x
-  // at fixed c): its x block is σ² (J̃ᵀ P⊥ J̃)⁻¹, the covariance of the projected Jacobian, and
-  // Cov c = σ² (X̃ᵀX̃)⁻¹ + B Cov_x Bᵀ, Cov(c, x) = −B Cov_x with B = X̃⁺ J̃ (docs/estimation.md).
-  Eigen::MatrixXd jp = jac;
-  const Eigen::MatrixXd b_all = terms.project_jacobian(jp, s_matrix);
-  const auto num_linear = static_cast<Eigen::Index>(terms.num_free());
-  Eigen::MatrixXd jf(jp.rows(), m);
-  Eigen::MatrixXd b_f(num_linear, m);
-  for (int c = 0; c < m; ++c) {
-    jf.col(c) = jp.col(result.free_indices[static_cast<std::size_t>(c)]);
-    b_f.col(c) = b_all.col(result.free_indices[static_cast<std::size_t>(c)]);
-  }
+  detail::SolutionJacobian jacobian;
+  detail::evaluate_fit_values(model, h, weights, fixed, spec, q, x, cache, result,
+                              options.compute_covariance ? &jacobian : nullptr);
+  if (!options.compute_covariance) return;
+  const int m = result.num_free;
+  Eigen::MatrixXd jf(jacobian.projected.rows(), m);
+  for (int c = 0; c < m; ++c) jf.col(c) = jacobian.projected.col(result.free_indices[static_cast<std::size_t>(c)]);
+  const double sigma2 = result.degrees_of_freedom > 0.0 ? result.phi_nT2 / result.degrees_of_freedom
+                                                       : std::numeric_limits<double>::quiet_NaN();
   const CovarianceAnalysis cov = analyse_covariance(jf, sigma2, options.rank_tolerance);
-  result.covariance = cov.covariance;
-  result.correlation = cov.correlation;
-  result.singular_values = cov.singular_values;
-  result.condition_number = cov.condition_number;
-  for (int c = 0; c < m; ++c) {
-    result.sigma[static_cast<std::size_t>(result.free_indices[static_cast<std::size_t>(c)])] = cov.sigma[c];
-  }
-  const Eigen::MatrixXd cov_cc =
-      sigma2 * terms.inverse_normal_matrix() + b_f * cov.covariance * b_f.transpose();
-  const Eigen::MatrixXd cov_cx = -b_f * cov.covariance;
-  const auto& free_terms = terms.free_terms();
-  for (Eigen::Index a = 0; a < num_linear; ++a) {
-    const auto ka = free_terms[static_cast<std::size_t>(a)];
-    cal.sigma[ka] = std::sqrt(std::max(cov_cc(a, a), 0.0));
-    if (std::isnan(cov_cc(a, a))) cal.sigma[ka] = nan;
-    for (Eigen::Index b = 0; b < num_linear; ++b) {
-      const auto kb = free_terms[static_cast<std::size_t>(b)];
-      cal.covariance(ka, kb) = cov_cc(a, b);
-      cal.correlation(ka, kb) = a == b ? 1.0 : cov_cc(a, b) / std::sqrt(cov_cc(a, a) * cov_cc(b, b));
-    }
-    for (int c = 0; c < m; ++c) {
-      cal.covariance_with_parameters(ka, c) = cov_cx(a, c);
-      cal.correlation_with_parameters(ka, c) = cov_cx(a, c) / std::sqrt(cov_cc(a, a) * cov.covariance(c, c));
-    }
-  }
-  const auto bias_index = static_cast<Eigen::Index>(num_calibration_terms(spec.calibration));
-  for (int i = 0; i < 3; ++i) result.bias_sigma_nT[i] = cal.sigma[bias_index + i];
-  for (int k = 0; k < num_terms; ++k) {
-    const std::string& name = cal.terms[static_cast<std::size_t>(k)];
-    if (name[0] == 'S') {
-      const int i = name[1] - '1', j = name[2] - '1';
-      cal.matrix_sigma(i, j) = cal.sigma[k];
-      if (spec.calibration == Calibration::kSymmetric) cal.matrix_sigma(j, i) = cal.sigma[k];
-    } else if (name.rfind("drift", 0) == 0) {
-      cal.drift_sigma_nT_s[name[5] - '1'] = cal.sigma[k];
-    }
-  }
-  if (terms.rank() < terms.num_free()) {
-    result.warnings.push_back(fmt::format("the linear terms (calibration, bias, drift) are not all determined by the "
-                                          "data (rank {} of {})",
-                                          terms.rank(), terms.num_free()));
-  }
-  // Strong correlations of the calibration and drift terms (the bias's are those of the seed).
-  for (Eigen::Index a = 0; a < num_linear; ++a) {
-    const auto ka = free_terms[static_cast<std::size_t>(a)];
-    const std::string& name = cal.terms[static_cast<std::size_t>(ka)];
-    if (name.rfind("bias", 0) == 0) continue;
-    for (int c = 0; c < m; ++c) {
-      const double r = cal.correlation_with_parameters(ka, c);
-      if (std::isfinite(r) && std::abs(r) > options.correlation_warning)
-        result.warnings.push_back(fmt::format("strong correlation {:.4f} between '{}' and '{}'", r, name,
-                                              result.parameter_order[static_cast<std::size_t>(c)]));
-    }
-    for (Eigen::Index b = a + 1; b < num_linear; ++b) {
-      const auto kb = free_terms[static_cast<std::size_t>(b)];
-      const double r = cal.correlation(ka, kb);
-      if (std::isfinite(r) && std::abs(r) > options.correlation_warning)
-        result.warnings.push_back(fmt::format("strong correlation {:.4f} between '{}' and '{}'", r, name,
-                                              cal.terms[static_cast<std::size_t>(kb)]));
-    }
-  }
-
-  const auto& names = fit_parameter_names();
-  for (int c : cov.undetermined) {
-    result.warnings.push_back(
-        fmt::format("parameter '{}' is not determined by the data (rank {} of {})",
-                    names[static_cast<std::size_t>(result.free_indices[static_cast<std::size_t>(c)])], cov.rank, m));
-  }
-  for (int a = 0; a < m; ++a) {
-    for (int b = a + 1; b < m; ++b) {
-      const double r = cov.correlation(a, b);
-      if (std::isfinite(r) && std::abs(r) > options.correlation_warning) {
-        result.warnings.push_back(fmt::format("strong correlation {:.4f} between '{}' and '{}'", r,
-                                              result.parameter_order[static_cast<std::size_t>(a)],
-                                              result.parameter_order[static_cast<std::size_t>(b)]));
-      }
-    }
-  }
-  if (std::isfinite(cov.condition_number) && cov.condition_number > 1e8 && cov.undetermined.empty()) {
-    result.warnings.push_back(fmt::format("ill-conditioned problem: condition number {:.3g}", cov.condition_number));
-  }
+  detail::fill_fit_statistics(cov, sigma2, m, jacobian, spec, options.correlation_warning, result);
 }
 
 }  // namespace
