@@ -12,96 +12,13 @@
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
+#include "case_reader.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/estimate/parameters.hpp"
 
-namespace magrec {
-namespace {
+namespace magrec::detail {
 
-class CaseReader {
- public:
-  CaseReader(const toml::table& root, std::string source) : root_(root), source_(std::move(source)) {}
-
-  [[noreturn]] void fail(const toml::node* node, const std::string& key, const std::string& what) const {
-    const int line = node != nullptr ? static_cast<int>(node->source().begin.line) : 0;
-    throw InputError(InputLocation{source_, line, key}, what);
-  }
-
-  const toml::node* find(const std::string& key) const { return root_.at_path(key).node(); }
-
-  double number(const std::string& key, std::optional<double> fallback = std::nullopt) const {
-    const toml::node* node = find(key);
-    if (node == nullptr) {
-      if (fallback) return *fallback;
-      fail(nullptr, key, "missing (required)");
-    }
-    const std::optional<double> v = node->value<double>();
-    if (!v) fail(node, key, "must be a number");
-    if (!std::isfinite(*v)) fail(node, key, fmt::format("must be finite, got {}", *v));
-    return *v;
-  }
-
-  std::vector<double> numbers(const std::string& key, std::optional<std::size_t> size, bool required) const {
-    const toml::node* node = find(key);
-    if (node == nullptr) {
-      if (required) fail(nullptr, key, "missing (required)");
-      return {};
-    }
-    const toml::array* array = node->as_array();
-    if (array == nullptr) fail(node, key, "must be an array of numbers");
-    std::vector<double> out;
-    for (const toml::node& item : *array) {
-      const std::optional<double> v = item.value<double>();
-      if (!v || !std::isfinite(*v)) fail(&item, key, "every element must be a finite number");
-      out.push_back(*v);
-    }
-    if (size && out.size() != *size) fail(node, key, fmt::format("must have {} elements, has {}", *size, out.size()));
-    return out;
-  }
-
-  std::optional<std::string> string(const std::string& key) const {
-    const toml::node* node = find(key);
-    if (node == nullptr) return std::nullopt;
-    const std::optional<std::string> v = node->value<std::string>();
-    if (!v) fail(node, key, "must be a string");
-    return v;
-  }
-
-  std::optional<long long> integer(const std::string& key) const {
-    const toml::node* node = find(key);
-    if (node == nullptr) return std::nullopt;
-    const std::optional<long long> v = node->value_exact<long long>();
-    if (!v) fail(node, key, "must be an integer");
-    return v;
-  }
-
-  const toml::node* node(const std::string& key) const { return find(key); }
-
-  // A 3x3 matrix as three rows of three numbers; nullopt when absent.
-  std::optional<Eigen::Matrix3d> matrix3(const std::string& key) const {
-    const toml::node* node = find(key);
-    if (node == nullptr) return std::nullopt;
-    const toml::array* rows = node->as_array();
-    if (rows == nullptr || rows->size() != 3) fail(node, key, "must be 3 rows of 3 numbers: [[..], [..], [..]]");
-    Eigen::Matrix3d m;
-    for (std::size_t i = 0; i < 3; ++i) {
-      const toml::array* row = (*rows)[i].as_array();
-      if (row == nullptr || row->size() != 3) fail(&(*rows)[i], key, "must be 3 rows of 3 numbers: [[..], [..], [..]]");
-      for (std::size_t j = 0; j < 3; ++j) {
-        const std::optional<double> v = (*row)[j].value<double>();
-        if (!v || !std::isfinite(*v)) fail(&(*row)[j], key, "every element must be a finite number");
-        m(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) = *v;
-      }
-    }
-    return m;
-  }
-
- private:
-  const toml::table& root_;
-  std::string source_;
-};
-
-std::string read_text_file(const std::string& path, const std::string& what) {
+std::string read_case_text_file(const std::string& path, const std::string& what) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(InputLocation{path, 0, ""}, fmt::format("cannot read the {}", what));
   std::ostringstream s;
@@ -109,16 +26,17 @@ std::string read_text_file(const std::string& path, const std::string& what) {
   return s.str();
 }
 
-}  // namespace
-
-SessionCase parse_session_case(const std::string& toml_text, const std::string& source, const std::string& base_dir) {
-  toml::table root;
+toml::table parse_case_toml(const std::string& toml_text, const std::string& source) {
   try {
-    root = toml::parse(toml_text, source);
+    return toml::parse(toml_text, source);
   } catch (const toml::parse_error& e) {
     throw InputError(InputLocation{source, static_cast<int>(e.source().begin.line), ""},
                      std::string(e.description()));
   }
+}
+
+SessionCase session_case_from_table(const toml::table& root, const std::string& source, const std::string& base_dir,
+                                    const std::vector<std::string>& extra_sections) {
   const CaseReader r(root, source);
   SessionCase c;
 
@@ -131,7 +49,7 @@ SessionCase parse_session_case(const std::string& toml_text, const std::string& 
   } else if (tle_file) {
     const std::filesystem::path p(*tle_file);
     const std::string path = p.is_absolute() ? p.string() : (std::filesystem::path(base_dir) / p).string();
-    c.tle_text = read_text_file(path, "TLE file named by satellite.tle_file");
+    c.tle_text = read_case_text_file(path, "TLE file named by satellite.tle_file");
     c.tle_source = path;
   } else {
     r.fail(nullptr, "satellite.tle", "missing: give satellite.tle (inline) or satellite.tle_file");
@@ -219,6 +137,8 @@ SessionCase parse_session_case(const std::string& toml_text, const std::string& 
       {"noise", {"sigma_nT", "bias_nT", "bias_drift_nT_s", "outlier_fraction", "seed"}},
       {"sensor", {"calibration"}}};
   for (const auto& [section, node] : root) {
+    if (std::find(extra_sections.begin(), extra_sections.end(), std::string(section.str())) != extra_sections.end())
+      continue;
     const auto known = kKnown.find(std::string(section.str()));
     if (known == kKnown.end()) r.fail(&node, std::string(section.str()), "unknown section");
     const toml::table* table = node.as_table();
@@ -232,8 +152,16 @@ SessionCase parse_session_case(const std::string& toml_text, const std::string& 
   return c;
 }
 
+}  // namespace magrec::detail
+
+namespace magrec {
+
+SessionCase parse_session_case(const std::string& toml_text, const std::string& source, const std::string& base_dir) {
+  return detail::session_case_from_table(detail::parse_case_toml(toml_text, source), source, base_dir);
+}
+
 SessionCase read_session_case(const std::string& path) {
-  const std::string text = read_text_file(path, "case file");
+  const std::string text = detail::read_case_text_file(path, "case file");
   const std::filesystem::path p(path);
   return parse_session_case(text, path, p.has_parent_path() ? p.parent_path().string() : ".");
 }
