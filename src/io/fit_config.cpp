@@ -11,6 +11,7 @@
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
+#include "fit_config_table.hpp"
 #include "magrec/core/error.hpp"
 
 namespace magrec {
@@ -85,6 +86,10 @@ FitConfig parse_fit_config(const std::string& toml_text, const std::string& sour
   } catch (const toml::parse_error& e) {
     throw InputError(InputLocation{source, static_cast<int>(e.source().begin.line), ""}, std::string(e.description()));
   }
+  return detail::fit_config_from_table(root, source);
+}
+
+FitConfig detail::fit_config_from_table(const toml::table& root, const std::string& source) {
   FitConfig c;
   for (const auto& [section_key, section_node] : root) {
     const std::string section(section_key.str());
