@@ -1,5 +1,7 @@
 // `magrec simulate --config CASE.toml --out DIR`: a synthetic session with known truth
-// (measurements.csv, satellite.tle, truth.json), deterministic for the case's seed.
+// (measurements.csv, satellite.tle, truth.json), deterministic for the case's seed; with
+// `--mission CASE.toml [--sessions K]` a simulated mission: one such folder per session and the
+// batch manifest.toml (simulate/mission.hpp, docs/design.md §4.9).
 #include <filesystem>
 
 #include <fmt/format.h>
@@ -10,8 +12,9 @@
 #include "magrec/core/error.hpp"
 #include "magrec/environment/session_environment.hpp"
 #include "magrec/estimate/parameters.hpp"
-#include "magrec/io/measurements_csv.hpp"
+#include "magrec/io/simulation_files.hpp"
 #include "magrec/orbit/tle.hpp"
+#include "magrec/simulate/mission.hpp"
 #include "magrec/simulate/simulate_session.hpp"
 
 namespace magrec::cli {
@@ -19,49 +22,12 @@ namespace {
 
 struct SimulateArgs {
   std::string config;
+  std::string mission;
+  int sessions = 0;  // 0: the case's [mission] sessions
   std::string out = "magrec-sim";
 };
 
-nlohmann::json truth_json(const SessionCase& c, const Tle& tle, const SimulatedSession& s) {
-  nlohmann::json params = nlohmann::json::object();
-  const ModelParameters& t = c.truth;
-  const std::pair<const char*, double> values[] = {{"lambda", t.lambda},    {"mu", t.mu},
-                                                   {"gamma", t.gamma_rad},  {"alpha", t.alpha_rad},
-                                                   {"beta", t.beta_rad},    {"p1", t.p_seed[0]},
-                                                   {"p2", t.p_seed[1]},     {"p3", t.p_seed[2]}};
-  for (const auto& [name, value] : values)
-    params[name] = {{"value", value}, {"unit", fit_parameter_units()[static_cast<std::size_t>(fit_parameter_index(name))]}};
-  const auto vec = [](const auto& v) {
-    std::vector<double> out(static_cast<std::size_t>(v.size()));
-    for (Eigen::Index i = 0; i < v.size(); ++i) out[static_cast<std::size_t>(i)] = v[i];
-    return out;
-  };
-  nlohmann::json states = {{"t_s", s.t_s}, {"omega_rad_s", nlohmann::json::array()}, {"quaternion", nlohmann::json::array()}};
-  for (const RotationalState& st : s.states) {
-    states["omega_rad_s"].push_back(vec(st.omega_body_rad_s));
-    states["quaternion"].push_back(vec(st.q_body_to_teme));
-  }
-  return {{"simulated", true},
-          {"N", s.t_s.size()},
-          {"t1", s.time.front().iso8601(3)},
-          {"tN", s.time.back().iso8601(3)},
-          {"parameters", params},
-          {"initial_state",
-           {{"t1", s.time.front().iso8601(3)},
-            {"omega_rad_s", vec(c.initial.omega_body_rad_s)},
-            {"quaternion", vec(c.initial.q_body_to_teme)}}},
-          {"sigma_nT", c.sigma_nT},
-          {"bias_nT", vec(c.bias_nT)},
-          {"calibration",
-           {{"matrix", {vec(c.calibration.row(0)), vec(c.calibration.row(1)), vec(c.calibration.row(2))}},
-            {"bias_drift_nT_s", vec(c.bias_drift_nT_s)}}},
-          {"outlier_fraction", c.outlier_fraction},
-          {"seed", c.seed},
-          {"tle", {{"name", tle.name}, {"line1", tle.line1}, {"line2", tle.line2.substr(0, 69)}, {"epoch", tle.epoch.iso8601(3)}}},
-          {"states", states}};
-}
-
-void run_simulate(const SimulateArgs& args) {
+void run_simulate_session(const SimulateArgs& args) {
   const SessionCase c = read_session_case(args.config);
   const std::vector<Tle> sets = parse_tle_text(c.tle_text, c.tle_source);
   const std::vector<double> times = session_sample_times(c);
@@ -71,30 +37,53 @@ void run_simulate(const SimulateArgs& args) {
       std::make_shared<SessionEnvironment>(Sgp4(tle), IgrfModel::igrf14(), c.t1, std::max(times.back(), 1.0));
   const MeasurementModel model(environment, times);
   const SimulatedSession s = simulate_session(c, model);
-
-  std::filesystem::create_directories(args.out);
-  MeasurementSeries series;
-  series.time = s.time;
-  series.h_device_nT = s.h_device_nT;
-  write_measurements_csv((std::filesystem::path(args.out) / "measurements.csv").string(), series);
-  std::string tle_text;
-  if (!tle.name.empty()) tle_text += tle.name + "\n";
-  tle_text += tle.line1 + "\n" + tle.line2.substr(0, 69) + "\n";
-  write_file_atomically((std::filesystem::path(args.out) / "satellite.tle").string(), tle_text);
-  write_file_atomically((std::filesystem::path(args.out) / "truth.json").string(), truth_json(c, tle, s).dump(1) + "\n");
+  write_simulated_session(args.out, c, tle, s);
   if (!global_options().quiet)
     fmt::print("simulated {} samples over {:.1f} min from {} (sigma {} nT) into {}/\n", s.t_s.size(), times.back() / 60.0,
                s.time.front().iso8601(3), c.sigma_nT, args.out);
+}
+
+void run_simulate_mission(const SimulateArgs& args) {
+  const MissionCase mission = read_mission_case(args.mission);
+  std::optional<int> count;
+  if (args.sessions > 0) count = args.sessions;
+  const std::vector<SimulatedMissionSession> sessions = simulate_mission(mission, count);
+  const std::string manifest = write_simulated_mission(args.out, mission, sessions);
+  if (global_options().quiet) return;
+  for (const SimulatedMissionSession& s : sessions)
+    fmt::print("{}: {} samples over {:.1f} min from {}, TLE epoch {}\n", s.plan.id, s.data.t_s.size(),
+               s.data.t_s.back() / 60.0, s.data.time.front().iso8601(3), s.plan.tle.epoch.iso8601(3));
+  fmt::print("simulated a mission of {} sessions (sigma {} nT) into {}/ ({})\n", sessions.size(),
+             mission.base.sigma_nT, args.out, manifest);
+}
+
+void run_simulate(const SimulateArgs& args) {
+  if (args.config.empty() == args.mission.empty())
+    throw InputError(InputLocation{"", 0, "--config/--mission"}, "give exactly one of --config CASE.toml and --mission CASE.toml");
+  if (args.sessions != 0 && args.mission.empty())
+    throw InputError(InputLocation{"", 0, "--sessions"}, "only with --mission");
+  if (!args.mission.empty()) {
+    run_simulate_mission(args);
+  } else {
+    run_simulate_session(args);
+  }
 }
 
 void setup_simulate(CLI::App& app) {
   auto args = std::make_shared<SimulateArgs>();
   CLI::App* cmd = app.add_subcommand("simulate", "Make a synthetic session with known truth (measurements.csv, satellite.tle, truth.json)");
   cmd->add_option("--config", args->config, "Case file (TOML: [satellite], [session], [truth], [noise]; see docs/cli.md)")
-      ->required()
       ->check(CLI::ExistingFile);
+  cmd->add_option("--mission", args->mission,
+                  "Mission case: a case file with an optional [mission] table; writes one folder per session and "
+                  "manifest.toml (docs/cli.md)")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--sessions", args->sessions, "With --mission: number of sessions K (overrides [mission] sessions)")
+      ->check(CLI::Range(1, 1000));
   cmd->add_option("--out", args->out, "Output directory (created if missing)")->capture_default_str();
-  cmd->footer("Example:\n  magrec simulate --config examples/aist-2013-05-16/case.toml --out /tmp/aist-sim");
+  cmd->footer(
+      "Examples:\n  magrec simulate --config examples/aist-2013-05-16/case.toml --out /tmp/aist-sim\n"
+      "  magrec simulate --mission examples/mission/case.toml --sessions 10 --out /tmp/mission");
   cmd->callback([args] { run_simulate(*args); });
 }
 
