@@ -6,8 +6,8 @@
 //
 // Structure: one Ceres residual block per session (its 3N_k projected residuals, the cost of
 // fit()), on the session's own parameter blocks and the shared ones, so the Jacobian is
-// block-sparse (an "arrow": each session's rows touch its ≤ 10 own columns and the ≤ 8 shared
-// ones) and the normal equations are solved by sparse Cholesky; the sessions' integrations with
+// block-sparse (an "arrow": each session's rows touch its own columns, 9 with the default sharing,
+// and the shared ones) and the normal equations are solved by sparse Cholesky; the sessions' integrations with
 // sensitivities, the cost of an iteration, run in parallel before each evaluation
 // (FitOptions::threads), each session writing only its own slot: the result is bit-identical for
 // any number of threads. Cost per iteration grows linearly in K (docs/performance.md).
