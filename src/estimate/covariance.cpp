@@ -37,9 +37,20 @@ CovarianceAnalysis analyse_covariance(const Eigen::MatrixXd& jacobian, double si
   } else {
     r = scaled;
   }
-  Eigen::JacobiSVD<Eigen::MatrixXd> svd(r, Eigen::ComputeFullV);
-  const Eigen::VectorXd& s = svd.singularValues();
-  const Eigen::MatrixXd& v = svd.matrixV();
+  // One-sided Jacobi for a single session's ≤ 14 columns (accurate, and the figures of every fit
+  // so far); divide and conquer for the hundreds of a joint fit, where Jacobi's sweeps dominated
+  // its statistics (0.1 s at 185 columns, measured).
+  Eigen::VectorXd s;
+  Eigen::MatrixXd v;
+  if (m <= 32) {
+    const Eigen::JacobiSVD<Eigen::MatrixXd> svd(r, Eigen::ComputeFullV);
+    s = svd.singularValues();
+    v = svd.matrixV();
+  } else {
+    const Eigen::BDCSVD<Eigen::MatrixXd> svd(r, Eigen::ComputeFullV);
+    s = svd.singularValues();
+    v = svd.matrixV();
+  }
   out.singular_values.head(s.size()) = s;
   const double s_max = s.size() > 0 ? s[0] : 0.0;
   const double s_min = s.size() == m ? s[m - 1] : 0.0;
