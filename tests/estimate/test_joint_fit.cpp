@@ -118,6 +118,33 @@ TEST(JointFit, OneSessionIsTheSingleSessionFit) {
             << sparse_worst << " (sparse); lambda " << sparse.shared_value[0] << " +- " << sparse.shared_sigma[0] << "\n";
 }
 
+// The same with each session's linear terms beyond the bias (a symmetric S and a drift): the joint
+// fit eliminates them per session as fit() does, with their covariance.
+TEST(JointFit, OneSessionWithCalibrationIsTheSingleSessionFit) {
+  const test::ExampleSession s = joint_test_session(1);
+  const InitialGuess start = joint_start_off_truth(s.truth);
+  FitOptions calibrated;
+  calibrated.calibration = Calibration::kSymmetric;
+  calibrated.bias_drift = true;
+  const FitResult single = fit(*s.model, s.h_nT, start, calibrated);
+  ASSERT_TRUE(single.converged) << single.termination;
+  JointFitOptions options;
+  options.linear_solver = JointLinearSolver::kDenseQr;
+  options.fit = calibrated;
+  const JointFitResult joint = joint_fit({joint_session(s, start)}, options);
+  ASSERT_TRUE(joint.converged) << joint.termination;
+  const FitResult& r = joint.sessions.front();
+  expect_same_joint_fit(single, r, 1e-8);
+  ASSERT_EQ(single.calibration.terms, r.calibration.terms);
+  for (Eigen::Index k = 0; k < single.calibration.value.size(); ++k) {
+    EXPECT_LT(joint_relative_difference(single.calibration.value[k], r.calibration.value[k], 1e-12), 1e-8)
+        << single.calibration.terms[static_cast<std::size_t>(k)];
+    EXPECT_LT(joint_relative_difference(single.calibration.sigma[k], r.calibration.sigma[k]), 1e-6)
+        << single.calibration.terms[static_cast<std::size_t>(k)];
+  }
+  EXPECT_EQ(joint.degrees_of_freedom, single.degrees_of_freedom);
+}
+
 // Central differences of the stacked residuals against the assembled Jacobian, at a point off the
 // minimum of two sessions with λ, μ, γ, α, β shared and p each session's own (every column kind:
 // θ, ω, p own, the five shared). Tight integration tolerances make the differences accurate.
@@ -247,6 +274,36 @@ TEST(JointFit, StationaryAndBitIdenticalWhateverTheNumberOfThreads) {
   EXPECT_LT(worst, 1e-5);
   std::cout << "three sessions: " << one.iterations << " iterations, worst cosine at the solution " << worst
             << ", lambda " << one.shared_value[0] << " +- " << one.shared_sigma[0] << "\n";
+}
+
+// λ shared and μ each session's own (the solver then stays in (λ, μ)), γ held for all at a given
+// value: the held value is kept exactly and has no σ, the free ones recover the truth.
+TEST(JointFit, MixedSharingAndAHeldSharedParameter) {
+  std::vector<test::ExampleSession> examples;
+  std::vector<JointSession> sessions;
+  for (int v = 0; v < 2; ++v) examples.push_back(joint_test_session(v));
+  for (int v = 0; v < 2; ++v) {
+    const test::ExampleSession& e = examples[static_cast<std::size_t>(v)];
+    sessions.push_back(joint_session(e, joint_start_off_truth(e.truth)));
+  }
+  JointFitOptions options;
+  options.shared = {"lambda", "gamma", "alpha", "beta"};
+  options.fit.fixed = FixedParameters::parse("gamma=0.024");
+  const JointFitResult r = joint_fit(sessions, options);
+  ASSERT_TRUE(r.converged) << r.termination;
+  ASSERT_EQ(r.shared_names, (std::vector<std::string>{"lambda", "gamma", "alpha", "beta"}));
+  EXPECT_FALSE(r.shared_free[1]);
+  EXPECT_EQ(r.shared_value[1], 0.024);
+  EXPECT_TRUE(std::isnan(r.shared_sigma[1]));
+  EXPECT_EQ(r.parameter_order.size(), 3u + 2u * 10u);  // λ, α, β; per session θ, ω, p, μ
+  const ModelParameters& truth = examples.front().truth.parameters;
+  EXPECT_LT(std::abs(r.shared_value[0] - truth.lambda), 3.0 * r.shared_sigma[0]);
+  for (const FitResult& s : r.sessions) {
+    EXPECT_EQ(s.parameters.gamma_rad, 0.024);
+    EXPECT_FALSE(s.free[kGamma]);
+    EXPECT_TRUE(s.free[kMu]);
+    EXPECT_LT(std::abs(s.value[kMu] - truth.mu), 3.0 * s.sigma[kMu]);
+  }
 }
 
 TEST(JointFit, RefusesBadInput) {
