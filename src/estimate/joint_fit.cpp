@@ -115,7 +115,14 @@ Setup build_setup(const std::vector<JointSession>& sessions, const JointFitOptio
   std::vector<RotationalState> states(sessions.size());
   std::vector<ModelParameters> params(sessions.size());
   std::set<std::string> ids;
-  const int num_linear = static_cast<int>(linear_term_names(s.spec).size() - s.spec.held.size());
+  const std::vector<std::string> term_names = linear_term_names(s.spec);
+  for (const auto& [name, value] : s.spec.held) {
+    if (std::find(term_names.begin(), term_names.end(), name) == term_names.end() || !std::isfinite(value))
+      throw InputError(InputLocation{"", 0, "held_linear_terms"},
+                       fmt::format("'{}' is not a linear term of calibration '{}'{}, or its value is not finite", name,
+                                   calibration_name(s.spec.calibration), s.spec.bias_drift ? " with drift" : ""));
+  }
+  const int num_linear = static_cast<int>(term_names.size() - s.spec.held.size());
   for (std::size_t k = 0; k < sessions.size(); ++k) {
     const JointSession& in = sessions[k];
     SessionState st;

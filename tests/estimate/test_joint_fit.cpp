@@ -319,6 +319,9 @@ TEST(JointFit, RefusesBadInput) {
   options.shared = {"inertia"};
   options.fit.robust_loss = RobustLoss::kHuber;
   EXPECT_THROW(joint_fit({a}, options), InputError);
+  JointFitOptions held_term;
+  held_term.fit.held_linear_terms = {{"S12", 0.0}};  // no calibration: S12 is not a term
+  EXPECT_THROW(joint_fit({a}, held_term), InputError);
   JointSession held = a;
   held.fixed = FixedParameters::parse("lambda");
   EXPECT_THROW(joint_fit({held}, JointFitOptions{}), InputError);  // a shared name held per session
