@@ -1,6 +1,6 @@
-// `magrec fit`: reconstruct the motion of one session — read the TLE and the measurements, find
-// the global minimum of the seed's functional (or start from --initial), fit, and write
-// report.json, motion.csv, the figures and optionally a CCSDS AEM.
+// `magrec fit`: reconstruct the motion of one session. A thin client of the library's pipeline
+// (pipeline/session.hpp, pipeline/session_fit.hpp): the options parsed and merged with FIT.toml,
+// the session built and fitted there, the summary printed and the figures drawn here.
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -10,25 +10,20 @@
 #include <fmt/format.h>
 
 #include "command.hpp"
-#include "magrec/core/atomic_file.hpp"
 #include "magrec/core/error.hpp"
-#include "magrec/environment/session_environment.hpp"
-#include "magrec/estimate/fit.hpp"
-#include "magrec/estimate/global_search.hpp"
-#include "magrec/estimate/reconstruct.hpp"
-#include "magrec/estimate/report_json.hpp"
-#include "magrec/io/aem.hpp"
 #include "magrec/io/fit_config.hpp"
-#include "magrec/io/measurements_csv.hpp"
-#include "magrec/io/motion_csv.hpp"
+#include "magrec/io/output_paths.hpp"
 #include "magrec/io/plot_runner.hpp"
-#include "magrec/orbit/tle.hpp"
+#include "magrec/pipeline/session_fit.hpp"
 
 namespace magrec::cli {
 namespace {
 
 struct FitArgs {
   std::string tle, measurements, config, initial, out = "magrec-out", fix, from, to, robust, aem, frame = "TEME", calibration;
+  std::string columns, units, time_format, name;  // measurements dialect; TLE object name
+  std::optional<long> norad;
+  bool skip_bad_rows = false;
   std::optional<int> max_iterations, threads;
   std::optional<double> step_s;
   std::optional<std::uint64_t> seed;
@@ -39,81 +34,6 @@ struct FitArgs {
 
 void info(const std::string& text) {
   if (!global_options().quiet) fmt::print("{}", text);
-}
-
-void warn(std::vector<std::string>& warnings, const std::string& text) {
-  warnings.push_back(text);
-  fmt::print(stderr, "magrec: warning: {}\n", text);
-}
-
-// The measured magnitude against IGRF's: a factor of ~1e-9, 1e-5 or 1e-3 is a unit error.
-void check_field_units(const MeasurementSeries& m, const SessionEnvironment& env, const std::vector<double>& t_s) {
-  std::vector<double> measured, model;
-  for (std::size_t n = 0; n < t_s.size(); ++n) {
-    Eigen::Vector3d r, h;
-    env.evaluate(t_s[n], r, h);
-    measured.push_back(m.h_device_nT.col(static_cast<Eigen::Index>(n)).norm());
-    model.push_back(h.norm());
-  }
-  const auto median = [](std::vector<double> v) {
-    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
-    return v[v.size() / 2];
-  };
-  const double ratio = median(measured) / median(model);
-  if (ratio > 0.1 && ratio < 10.0) return;
-  std::string guess;
-  if (ratio > 3e-10 && ratio < 3e-9) guess = " — the values look like tesla; give nT";
-  else if (ratio > 3e-6 && ratio < 3e-5) guess = " — the values look like gauss; give nT (1 G = 1e5 nT)";
-  else if (ratio > 3e-4 && ratio < 3e-3) guess = " — the values look like microtesla; give nT (1 uT = 1000 nT)";
-  else if (ratio > 3e-3 && ratio < 3e-2) guess = " — the values look like milligauss; give nT (1 mG = 100 nT)";
-  else if (ratio > 300 && ratio < 3000) guess = " — the values look like picotesla; give nT";
-  throw InputError(InputLocation{m.source, 0, "h1,h2,h3"},
-                   fmt::format("the measured field magnitude (median {:.4g}) is {:.3g} times IGRF's along the orbit "
-                               "(median {:.0f} nT){}",
-                               median(measured), ratio, median(model), guess));
-}
-
-// The state of an --initial file given at `from` (before the first measurement `to`, e.g. the
-// report of an earlier part of the session), carried forward with its own parameters. Backwards
-// is refused: the integrator runs forward only, and a report's motion.csv already holds the
-// states inside its own interval.
-RotationalState propagate_initial_state(const UtcInstant& from, const UtcInstant& to, const InitialGuess& guess,
-                                        const Tle& tle, const IgrfModel& field, const FitConfig& config,
-                                        const std::string& source) {
-  const double dt_s = to.seconds_since(from);
-  if (dt_s < 0)
-    throw InputError(InputLocation{source, 0, "initial_state.t1"},
-                     fmt::format("is {}, after the first measurement in the interval ({}); the state can only be "
-                                 "carried forward: use --from {} or later, or start from the global search",
-                                 from.iso8601(3), to.iso8601(3), from.iso8601(3)));
-  if (dt_s > 3.0 * 86400.0)
-    throw InputError(InputLocation{source, 0, "initial_state.t1"},
-                     fmt::format("is {:.1f} days before the first measurement ({}); carrying an attitude that far "
-                                 "is not meaningful: start from the global search",
-                                 dt_s / 86400.0, to.iso8601(3)));
-  SessionEnvironmentOptions env_options;
-  env_options.dut1_s = config.dut1_s;
-  auto environment = std::make_shared<SessionEnvironment>(Sgp4(tle, config.gravity, config.opsmode), field, from,
-                                                          dt_s, env_options);
-  const MeasurementModel carry(environment, {0.0, dt_s}, config.integrator);
-  return carry.propagate(guess.state, guess.parameters).back();
-}
-
-// A value no magnetometer reads (> 1e8 nT = 0.1 T) is a corrupted row, not an outlier to
-// down-weight: refuse the file, naming the line.
-void check_absurd_values(const MeasurementSeries& m, const std::vector<int>& lines, const std::string& file,
-                         std::size_t first_row) {
-  constexpr double kAbsurd_nT = 1e8;
-  for (Eigen::Index k = 0; k < m.h_device_nT.cols(); ++k) {
-    const double peak = m.h_device_nT.col(k).cwiseAbs().maxCoeff();
-    if (peak > kAbsurd_nT) {
-      const std::size_t row = first_row + static_cast<std::size_t>(k);
-      throw InputError(InputLocation{file, lines.empty() ? 0 : lines[row], "h1,h2,h3"},
-                       fmt::format("a component of {:.4g} nT is beyond any magnetometer's range (|h| > {:.0e} nT): "
-                                   "a corrupted row; remove it or fix its value",
-                                   peak, kAbsurd_nT));
-    }
-  }
 }
 
 void print_diagnostics(const Reconstruction& rec, const std::vector<RejectedRecord>& rejected) {
@@ -143,7 +63,8 @@ void print_summary(const FitResult& r) {
   fmt::print("  {:<8} {:>16} {:>14}  {}\n", "param", "value", "sigma", "unit");
   const auto row = [](const std::string& name, int i, const FitResult& res) {
     const double v = res.value[static_cast<std::size_t>(i)], s = res.sigma[static_cast<std::size_t>(i)];
-    fmt::print("  {:<8} {:>16.6g} {:>14}  {}\n", name, v, res.free[static_cast<std::size_t>(i)] && std::isfinite(s) ? fmt::format("{:.3g}", s) : "fixed",
+    const bool is_free = res.free[static_cast<std::size_t>(i)];
+    fmt::print("  {:<8} {:>16.6g} {:>14}  {}\n", name, v, is_free && std::isfinite(s) ? fmt::format("{:.3g}", s) : is_free ? "undetermined" : "fixed",
                fit_parameter_units()[static_cast<std::size_t>(i)]);
   };
   for (int i : report_parameter_indices()) row(fit_parameter_names()[static_cast<std::size_t>(i)], i, r);
@@ -175,162 +96,81 @@ void print_calibration(const FitResult& r) {
 }
 
 void run_fit(const FitArgs& a) {
-  FitConfig config = a.config.empty() ? FitConfig{} : read_fit_config(a.config);
+  SessionFitOptions fit_options;
+  FitConfig& config = fit_options.config;
+  if (!a.config.empty()) config = read_fit_config(a.config);
   FitOptions& options = config.options;
   if (a.max_iterations) options.max_iterations = *a.max_iterations;
   if (a.threads) options.threads = *a.threads;
   if (a.seed) options.seed = *a.seed;
-  if (!a.fix.empty())
-    for (const auto& [name, value] : FixedParameters::parse(a.fix).by_name) options.fixed.by_name[name] = value;
-  options.fixed.mask();
+  if (!a.fix.empty()) {  // the command line replaces the file's list
+    FixedParameters from_cli = FixedParameters::parse(a.fix);
+    options.fixed.by_name.swap(from_cli.by_name);
+  }
+  fit_options.fix_source = a.fix.empty() ? a.config + " [fit.fix]" : "--fix";
+  fit_options.initial_path = a.initial;
   if (!a.robust.empty()) options.robust_loss = parse_robust_loss(a.robust, InputLocation{"", 0, "--robust"});
   if (a.robust_scale_nT) options.robust_scale_nT = *a.robust_scale_nT;
-  if (options.robust_loss != RobustLoss::kNone && options.robust_scale_nT < 0)
-    throw InputError(InputLocation{"", 0, "--robust-scale"}, "must be > 0 nT (omit it for the automatic scale)");
   if (!a.calibration.empty()) config.calibration = parse_calibration_choice(a.calibration, InputLocation{"", 0, "--calibration"});
   if (a.bias_drift) options.bias_drift = true;
-  if (!a.from.empty()) config.from = UtcInstant::parse(a.from);
-  if (!a.to.empty()) config.to = UtcInstant::parse(a.to);
-  std::vector<std::string> warnings;
-
-  // Measurements, restricted to [from, to].
-  MeasurementSeries all = read_measurements_csv(a.measurements);
-  for (const std::string& w : all.warnings) warn(warnings, w);
-  const IndexRange range = select_interval(all.time, config.from ? &*config.from : nullptr, config.to ? &*config.to : nullptr);
-  MeasurementSeries m;
-  m.source = all.source;
-  m.time.assign(all.time.begin() + static_cast<std::ptrdiff_t>(range.begin), all.time.begin() + static_cast<std::ptrdiff_t>(range.end));
-  m.h_device_nT = all.h_device_nT.middleCols(static_cast<Eigen::Index>(range.begin), static_cast<Eigen::Index>(range.end - range.begin));
-  if (m.size() < 2) throw InputError(InputLocation{a.measurements, 0, "--from/--to"}, fmt::format("only {} measurements in the interval", m.size()));
-  // A gap of days inside one session is a clock jump, not telemetry: refuse it before it is
-  // mistaken for an orbit problem.
-  for (std::size_t k = 1; k < m.size(); ++k) {
-    const double gap_s = m.time[k].seconds_since(m.time[k - 1]);
-    if (gap_s > 86400.0) {
-      const std::size_t row = range.begin + k;
-      throw InputError(InputLocation{a.measurements, all.line.empty() ? 0 : all.line[row], "time"},
-                       fmt::format("the times jump by {:.1f} days (a gap of {} to {}): a clock jump, or two sessions "
-                                   "in one file; fit them separately with --from/--to",
-                                   gap_s / 86400.0, m.time[k - 1].iso8601(3), m.time[k].iso8601(3)));
-    }
+  if (!a.from.empty()) config.from = parse_utc_option(a.from, "--from");
+  if (!a.to.empty()) config.to = parse_utc_option(a.to, "--to");
+  MeasurementsReadOptions& read_options = config.input;
+  if (!a.columns.empty()) {
+    read_options.columns = parse_column_map(a.columns, "--columns");
+    read_options.columns_source = "--columns";
   }
-  const UtcInstant t1 = m.time.front();
-  std::vector<double> t_s;
-  for (const UtcInstant& t : m.time) t_s.push_back(t.seconds_since(t1));
-
-  // The orbit: the element set nearest the middle of the session.
-  const std::vector<Tle> sets = read_tle_file(a.tle);
-  const Tle& tle = nearest_tle(sets, t1.plus_seconds(0.5 * t_s.back()));
-  const double age_days = std::abs(t1.plus_seconds(0.5 * t_s.back()).seconds_since(tle.epoch)) / 86400.0;
-  if (age_days > 30.0)
-    throw InputError(InputLocation{a.tle, tle.line_number, "epoch"},
-                     fmt::format("the nearest element set (epoch {}) is {:.1f} days from the session; SGP4 is not "
-                                 "meaningful that far (get elements within a few days)",
-                                 tle.epoch.iso8601(3), age_days));
-  if (age_days > 3.0)
-    warn(warnings, fmt::format("TLE epoch {} is {:.1f} days from the middle of the session (more than 3 days)",
-                               tle.epoch.iso8601(0), age_days));
-  const IgrfModel field_owned =
-      config.igrf_coefficients.empty() ? IgrfModel{} : IgrfModel::from_file(config.igrf_coefficients);
-  const IgrfModel& field = config.igrf_coefficients.empty() ? IgrfModel::igrf14() : field_owned;
-  SessionEnvironmentOptions env_options;
-  env_options.dut1_s = config.dut1_s;
-  auto environment = std::make_shared<SessionEnvironment>(Sgp4(tle, config.gravity, config.opsmode), field, t1,
-                                                          std::max(t_s.back(), 1.0), env_options);
-  check_field_units(m, *environment, t_s);
-  info(fmt::format("magrec fit: {} measurements over {:.1f} min from {}; TLE {} (epoch {}, {:.2f} d away)\n", m.size(),
-                   t_s.back() / 60.0, t1.iso8601(3), tle.name.empty() ? tle.catalog_number : tle.name,
-                   tle.epoch.iso8601(0), age_days));
-
-  check_absurd_values(m, all.line, a.measurements, range.begin);
-  std::optional<InitialGuess> start;
-  ReconstructOptions reconstruct_options;
-  if (!a.initial.empty()) {
-    InitialGuess guess;
-    const InitialValues init = read_initial_json(a.initial);
-    guess = init.guess;
-    if (!inertia_ratios_physical(guess.parameters.lambda, guess.parameters.mu))
-      throw InputError(InputLocation{a.initial, 0, "parameters.lambda"},
-                       fmt::format("lambda = {}, mu = {} are not physical inertia ratios (I1 = lambda, I2 = 1 + "
-                                   "lambda mu, I3 = 1 must be positive and obey the triangle inequalities)",
-                                   guess.parameters.lambda, guess.parameters.mu));
-    if (!init.has_initial_state)
-      throw InputError(InputLocation{a.initial, 0, "initial_state"},
-                       "needs omega_rad_s and quaternion to start a fit from it (or omit --initial for the global search)");
-    if (init.t1 && std::abs(init.t1->seconds_since(t1)) > 1e-3) {
-      guess.state = propagate_initial_state(*init.t1, t1, guess, tle, field, config, a.initial);
-      info(fmt::format("  initial state propagated from {} to the first measurement {} ({:.1f} s)\n",
-                       init.t1->iso8601(3), t1.iso8601(3), t1.seconds_since(*init.t1)));
-    }
-    start = guess;
-  } else {
-    GlobalSearchOptions& search = reconstruct_options.search;
-    search.threads = options.threads;
-    search.seed = options.seed;
-    if (!global_options().quiet) {
-      // On a terminal one line is rewritten in place; in a log, one line per stage.
-      const bool terminal = isatty(STDERR_FILENO) != 0;
-      search.progress = [terminal, last = std::string()](const std::string& stage, double fraction) mutable {
-        if (terminal) {
-          fmt::print(stderr, "\r  global search: {:<44} {:5.1f} %", stage, 100.0 * fraction);
-          if (fraction >= 1.0) fmt::print(stderr, "\n");
-        } else if (stage != last) {
-          fmt::print(stderr, "  global search: {} ({:.0f} %)\n", stage, 100.0 * fraction);
-        }
-        last = stage;
-      };
-    }
+  if (!a.units.empty()) {
+    read_options.unit = a.units;
+    read_options.unit_source = "--units";
   }
-  reconstruct_options.fit = options;
-  reconstruct_options.calibration = config.calibration;
-  if (a.search_budget_s) reconstruct_options.search_budget_s = *a.search_budget_s;
-  if (a.search_rounds) reconstruct_options.max_search_rounds = *a.search_rounds;
-  reconstruct_options.screen_outliers = !a.keep_outliers;
-  const Reconstruction rec = reconstruct(environment, t_s, m.h_device_nT, config.integrator, start, reconstruct_options);
+  if (!a.time_format.empty()) read_options.time_format = parse_time_format(a.time_format, "--time-format");
+  if (a.skip_bad_rows) read_options.skip_bad_rows = true;
+  if (a.norad) config.orbit.norad = a.norad;
+  if (!a.name.empty()) config.orbit.name = a.name;
+  fit_options.search_budget_s = a.search_budget_s;
+  if (a.search_rounds) fit_options.max_search_rounds = *a.search_rounds;
+  fit_options.screen_outliers = !a.keep_outliers;
+  check_session_fit_options(fit_options);
+  // Outputs are checked before any work: a bad path is bad input, not a failure after the fit.
+  prepare_output_directory(a.out, "--out");
+  if (!a.aem.empty()) check_output_file(a.aem, "--aem");
+
+  const Session session = Session::from_files(a.measurements, a.tle, config);
+  for (const std::string& w : session.warnings())
+    if (!global_options().quiet) fmt::print(stderr, "magrec: warning: {}\n", w);
+  const Tle& tle = session.tle();
+  info(fmt::format("magrec fit: {} measurements over {:.1f} min from {}; TLE {} (epoch {}, {:.2f} d away)\n",
+                   session.measurements().size(), session.t_s().back() / 60.0, session.t1().iso8601(3),
+                   tle.name.empty() ? tle.catalog_number : tle.name, tle.epoch.iso8601(0), session.tle_age_days()));
+  if (a.initial.empty() && !global_options().quiet) {
+    // On a terminal one line is rewritten in place; in a log, one line per stage.
+    const bool terminal = isatty(STDERR_FILENO) != 0;
+    fit_options.progress = [terminal, last = std::string()](const std::string& stage, double fraction) mutable {
+      if (terminal) {
+        fmt::print(stderr, "\r  global search: {:<44} {:5.1f} %", stage, 100.0 * fraction);
+        if (fraction >= 1.0) fmt::print(stderr, "\n");
+      } else if (stage != last) {
+        fmt::print(stderr, "  global search: {} ({:.0f} %)\n", stage, 100.0 * fraction);
+      }
+      last = stage;
+    };
+  }
+  const SessionFit fit = fit_session(session, fit_options);
+  for (const std::string& note : fit.notes) info("  " + note + "\n");
+  const Reconstruction& rec = fit.reconstruction;
   const FitResult& result = rec.fit;
-  const MeasurementModel& model = *rec.model;
-  std::vector<RejectedRecord> rejected;
-  for (const RejectedSample& r : rec.rejected) {
-    const std::size_t row = range.begin + r.index;
-    rejected.push_back({m.time[r.index], all.line.empty() ? 0 : all.line[row], r.reason});
-  }
 
-  // Outputs.
-  std::filesystem::create_directories(a.out);
-  const auto out = [&](const char* name) { return (std::filesystem::path(a.out) / name).string(); };
-  ReportContext context;
-  context.tle = &tle;
-  context.extra_warnings = warnings;
-  context.extra["diagnostics"] = diagnostics_to_json(rec.diagnostics, rejected);
-  if (rec.rounds.empty()) {
-    context.extra["search"] = nullptr;
-  } else {
-    nlohmann::json rounds = nlohmann::json::array();
-    for (const SearchRound& sr : rec.rounds)
-      rounds.push_back({{"round", sr.round},
-                        {"seed", sr.seed},
-                        {"schedule", sr.schedule},
-                        {"sigma_nT", sr.sigma_nT},
-                        {"verdict", sr.suspect ? "suspect" : "good"}});
-    // No wall times here: the report is byte-identical whatever the machine and the threads. The
-    // budget only decides how many rounds run while the verdict stays suspect; the rounds say
-    // which ran (`--search-rounds` repeats them).
-    context.extra["search"] = {
-        {"budget_s", a.search_budget_s ? nlohmann::json(*a.search_budget_s) : nlohmann::json("automatic")},
-        {"rounds", rounds}};
-  }
-  write_report_json(out("report.json"), result, context);
-  const std::vector<MotionRecord> motion = reconstruct_motion(*environment, model, result);
-  write_file_atomically(out("motion.csv"), format_motion_csv(motion));
-  std::vector<MotionRecord> grid;
-  if (a.step_s) {
-    grid = reconstruct_motion_on_grid(environment, result, *a.step_s, t_s.back(), config.integrator);
-    write_file_atomically(out("motion-grid.csv"), format_motion_csv(grid, false));
-  }
-  if (!a.aem.empty()) write_aem(a.aem, aem_export(a.step_s ? grid : motion, aem_reference_frame_from_name(a.frame), tle));
+  SessionOutputOptions output;
+  output.directory = a.out;
+  output.step_s = a.step_s;
+  output.aem_path = a.aem;
+  output.aem_frame = aem_reference_frame_from_name(a.frame);
+  write_session_outputs(session, fit, fit_options, output);
   print_summary(result);
-  print_diagnostics(rec, rejected);
+  print_diagnostics(rec, fit.rejected);
   print_calibration(result);
+  if (a.no_plot) remove_stale_figures(a.out);
   if (!a.no_plot) {
     std::string message;
     if (render_figures(a.out, &message)) info(fmt::format("  figures: {}/fit.png, fit.pdf, correlation.png\n", a.out));
@@ -350,11 +190,17 @@ void setup_fit(CLI::App& app) {
   auto a = std::make_shared<FitArgs>();
   CLI::App* cmd = app.add_subcommand("fit", "Reconstruct the rotation of one session and estimate its parameters with sigmas");
   cmd->add_option("--tle", a->tle, "TLE file (2- or 3-line sets; the set nearest the session's middle is used)")->required()->check(CLI::ExistingFile);
-  cmd->add_option("--measurements", a->measurements, "Measurements CSV: time,h1,h2,h3 (ISO-8601 UTC, nT in the device frame)")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--norad", a->norad, "Catalogue number of the satellite in a multi-object TLE file")->check(CLI::Range(1L, 999999999L));
+  cmd->add_option("--name", a->name, "Name (or part of it) of the satellite in a multi-object TLE file");
+  cmd->add_option("--measurements", a->measurements, "Measurements CSV: time,h1,h2,h3 or columns mapped by --columns (UTC; nT unless --units; device frame)")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--columns", a->columns, "Columns of the measurements file: 'time=utc,h1=mag_x,h2=mag_y,h3=mag_z'");
+  cmd->add_option("--units", a->units, "Unit of h1..h3 in the measurements file: nT, uT, mG, G, T");
+  cmd->add_option("--time-format", a->time_format, "Times of the measurements file: iso (extended, basic, year-day) or unix (seconds)");
+  cmd->add_flag("--skip-bad-rows", a->skip_bad_rows, "Drop unreadable rows of the measurements file (counted in a warning)");
   cmd->add_option("--config", a->config, "FIT.toml with the options below and more (docs/cli.md)")->check(CLI::ExistingFile);
   cmd->add_option("--initial", a->initial, "Start from a report.json or truth.json instead of the global search")->check(CLI::ExistingFile);
   cmd->add_option("--out", a->out, "Output directory")->capture_default_str();
-  cmd->add_option("--fix", a->fix, "Hold parameters fixed: 'lambda=1.2,alpha=0' or bare names (at the initial value)");
+  cmd->add_option("--fix", a->fix, "Hold parameters fixed: 'lambda=1.2,alpha=0', or bare names at the --initial file's value");
   cmd->add_option("--from", a->from, "Use measurements from this UTC time on");
   cmd->add_option("--to", a->to, "Use measurements up to this UTC time");
   cmd->add_option("--max-iterations", a->max_iterations, "Trust-region iterations (0: evaluate at the initial values)");
@@ -370,7 +216,7 @@ void setup_fit(CLI::App& app) {
   cmd->add_option("--search-rounds", a->search_rounds, "Rounds of the global search at most (default 8)")
       ->check(CLI::Range(1, 100));
   cmd->add_flag("--keep-outliers", a->keep_outliers,
-                "Do not exclude gross outliers (zero rows, |h| far from IGRF's) or residuals beyond 6 robust sigma");
+                "Do not exclude gross outliers (zero rows, field magnitudes far from IGRF's) or residuals beyond 6 robust sigma");
   cmd->add_option("--frame", a->frame, "Reference frame of the AEM attitude: TEME or GCRF")->capture_default_str()->check(CLI::IsMember({"TEME", "GCRF"}, CLI::ignore_case));
   cmd->add_option("--step", a->step_s, "Also write motion-grid.csv (and the AEM) on a uniform grid of this step [s]")->check(CLI::PositiveNumber);
   cmd->add_option("--calibration", a->calibration, "Magnetometer calibration S in h = S A h + bias: auto (default: chosen from the data), none, scale, symmetric, full")->check(CLI::IsMember({"auto", "none", "scale", "symmetric", "full"}));

@@ -14,6 +14,7 @@
 #include <limits>
 
 #include "magrec/core/error.hpp"
+#include "magrec/core/robust_stats.hpp"
 #include "magrec/estimate/bias_projection.hpp"
 #include "magrec/estimate/covariance.hpp"
 #include "magrec/estimate/linear_terms.hpp"
@@ -74,7 +75,7 @@ SolveOutcome solve_weighted(const ForwardModel& model, const Eigen::Matrix3Xd& h
 }
 
 // The automatic scale of a robust loss: 3 robust σ per component of the residuals of the plain
-// fit, σ = median |r_n| / 1.5382 (the median of a χ with 3 degrees of freedom).
+// fit, σ = median |r_n| / kChi3Median (the median of a χ with 3 degrees of freedom).
 double automatic_robust_scale(const ForwardModel& model, const Eigen::Matrix3Xd& h,
                               const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumScalarBlocks, 1>& x) {
   RotationalState st;
@@ -86,9 +87,7 @@ double automatic_robust_scale(const ForwardModel& model, const Eigen::Matrix3Xd&
   project_out_bias(e, nullptr);
   std::vector<double> norms(static_cast<std::size_t>(e.cols()));
   for (std::size_t k = 0; k < norms.size(); ++k) norms[k] = e.col(static_cast<Eigen::Index>(k)).norm();
-  const auto mid = norms.begin() + static_cast<std::ptrdiff_t>(norms.size() / 2);
-  std::nth_element(norms.begin(), mid, norms.end());
-  return std::max(3.0 * *mid / 1.5382, 1e-9);
+  return std::max(3.0 * median_of(std::move(norms)) / kChi3Median, 1e-9);
 }
 
 double robust_weight(RobustLoss loss, double s) {
@@ -156,7 +155,7 @@ void evaluate_solution(const ForwardModel& model, const Eigen::Matrix3Xd& h, con
   const double sigma2 = result.degrees_of_freedom > 0.0 ? result.phi_nT2 / result.degrees_of_freedom
                                                        : std::numeric_limits<double>::quiet_NaN();
   const CovarianceAnalysis cov = analyse_covariance(jf, sigma2, options.rank_tolerance);
-  detail::fill_fit_statistics(cov, sigma2, m, jacobian, spec, options.correlation_warning, result);
+  detail::fill_fit_statistics(cov, sigma2, jacobian, spec, options.correlation_warning, result);
 }
 
 }  // namespace

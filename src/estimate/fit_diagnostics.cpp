@@ -9,6 +9,7 @@
 #include <cmath>
 #include <limits>
 
+#include "magrec/core/robust_stats.hpp"
 #include "magrec/estimate/fit.hpp"
 
 namespace magrec {
@@ -18,7 +19,6 @@ namespace {
 constexpr int kMaxDifferenceOrder = 16;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // MAD of a normal variable in units of its standard deviation.
-constexpr double kMadToSigma = 1.482602218505602;
 
 // [begin, end) index ranges of evenly sampled runs: a run ends where the step changes by more than
 // 1 % (a gap, a change of rate, a dropped sample).
@@ -49,12 +49,6 @@ double binomial(int n, int k) {
   return c;
 }
 
-double median_in_place(std::vector<double>& v) {
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
-}
-
 // Robust σ of white noise from its d-th differences inside the even runs; NaN if too few.
 double sigma_from_differences(const Eigen::VectorXd& x, const std::vector<std::pair<Eigen::Index, Eigen::Index>>& runs,
                               int d) {
@@ -71,9 +65,9 @@ double sigma_from_differences(const Eigen::VectorXd& x, const std::vector<std::p
   // High orders need long even runs: with randomly thinned sampling they may hold few values,
   // whose MAD would scatter by tens of %.
   if (diffs.size() < 50) return kNaN;
-  const double centre = median_in_place(diffs);
+  const double centre = median_of(diffs);
   for (double& v : diffs) v = std::abs(v - centre);
-  return kMadToSigma * median_in_place(diffs) / std::sqrt(binomial(2 * d, d));
+  return kMadToSigma * median_of(diffs) / std::sqrt(binomial(2 * d, d));
 }
 
 double autocorrelation(const Eigen::VectorXd& centred, Eigen::Index lag, double variance_sum) {
@@ -114,7 +108,7 @@ NoiseEstimate estimate_noise(const std::vector<double>& times_s, const Eigen::Ma
       std::vector<double> plateau;
       for (int d = best_d; d <= std::min(best_d + 4, kMaxDifferenceOrder); ++d)
         if (std::isfinite(by_order[static_cast<std::size_t>(d)])) plateau.push_back(by_order[static_cast<std::size_t>(d)]);
-      best = median_in_place(plateau);
+      best = median_of(plateau);
       // An unresolved rotation keeps shrinking slowly with the order instead of levelling off.
       const double tail_12 = by_order[12], tail_16 = by_order[16];
       if (std::isfinite(tail_12) && std::isfinite(tail_16) && tail_12 > 1.1 * tail_16) out.resolved = false;
@@ -161,7 +155,7 @@ FitDiagnostics diagnose_fit(const std::vector<double>& times_s, const Eigen::Mat
   if (times_s.size() >= 2) {
     std::vector<double> steps;
     for (std::size_t k = 1; k < times_s.size(); ++k) steps.push_back(times_s[k] - times_s[k - 1]);
-    if (fit.initial_state.omega_body_rad_s.norm() * median_in_place(steps) > 1.2) d.noise.resolved = false;
+    if (fit.initial_state.omega_body_rad_s.norm() * median_of(steps) > 1.2) d.noise.resolved = false;
   }
   d.sigma_ratio = std::isfinite(d.noise.value_nT) && d.noise.value_nT > 0.0 ? fit.sigma_nT / d.noise.value_nT : kNaN;
   d.samples_rejected = rejected;

@@ -10,6 +10,7 @@
 #include <limits>
 #include <mutex>
 
+#include "magrec/estimate/correlation_diagnosis.hpp"
 #include "magrec/estimate/linear_terms.hpp"
 
 namespace magrec::detail {
@@ -108,7 +109,7 @@ void evaluate_fit_values(const ForwardModel& model, const Eigen::Matrix3Xd& h, c
   jacobian->rank = terms.rank();
 }
 
-void fill_fit_statistics(const CovarianceAnalysis& cov, double sigma2, int rank_of, const SolutionJacobian& jacobian,
+void fill_fit_statistics(const CovarianceAnalysis& cov, double sigma2, const SolutionJacobian& jacobian,
                          const LinearTermsSpec& spec, double correlation_warning, FitResult& result) {
   // The joint Gauss–Newton covariance of [x, c] from the stacked Jacobian [J̃, X̃] (J̃ = W^½ S ∂ĝ/∂x
   // at fixed c): its x block is σ² (J̃ᵀ P⊥ J̃)⁻¹, the covariance of the projected Jacobian, and
@@ -181,23 +182,9 @@ void fill_fit_statistics(const CovarianceAnalysis& cov, double sigma2, int rank_
     }
   }
 
-  const auto& names = fit_parameter_names();
-  for (int c : cov.undetermined) {
-    result.warnings.push_back(
-        fmt::format("parameter '{}' is not determined by the data (rank {} of {})",
-                    names[static_cast<std::size_t>(result.free_indices[static_cast<std::size_t>(c)])], cov.rank,
-                    rank_of));
-  }
-  for (int a = 0; a < m; ++a) {
-    for (int b = a + 1; b < m; ++b) {
-      const double r = cov.correlation(a, b);
-      if (std::isfinite(r) && std::abs(r) > correlation_warning) {
-        result.warnings.push_back(fmt::format("strong correlation {:.4f} between '{}' and '{}'", r,
-                                              result.parameter_order[static_cast<std::size_t>(a)],
-                                              result.parameter_order[static_cast<std::size_t>(b)]));
-      }
-    }
-  }
+  // Undetermined and correlated parameters: one sentence per cause (correlation_diagnosis.hpp).
+  for (const std::string& sentence : diagnose_correlations(result, correlation_warning).sentences)
+    result.warnings.push_back(sentence);
   if (std::isfinite(cov.condition_number) && cov.condition_number > 1e8 && cov.undetermined.empty()) {
     result.warnings.push_back(fmt::format("ill-conditioned problem: condition number {:.3g}", cov.condition_number));
   }

@@ -35,11 +35,10 @@ void evaluate_fit_values(const ForwardModel& model, const Eigen::Matrix3Xd& h, c
                          EvaluationCache& cache, FitResult& result, SolutionJacobian* jacobian);
 
 // Step 2: `cov` is the analysis of the covariance of result.free_indices (in that order) and
-// `sigma2` the residual variance it was scaled with; `rank_of` the number of parameters its rank
-// refers to (the message of an undetermined parameter). Fills covariance, correlation, σ's, the
-// linear terms' covariance and the warnings (undetermined parameters, |correlation| above
-// `correlation_warning`, condition number above 10⁸).
-void fill_fit_statistics(const CovarianceAnalysis& cov, double sigma2, int rank_of, const SolutionJacobian& jacobian,
+// `sigma2` the residual variance it was scaled with. Fills covariance, correlation, σ's, the
+// linear terms' covariance and the warnings (undetermined and correlated parameters above
+// `correlation_warning`, correlation_diagnosis.hpp; condition number above 10⁸).
+void fill_fit_statistics(const CovarianceAnalysis& cov, double sigma2, const SolutionJacobian& jacobian,
                          const LinearTermsSpec& spec, double correlation_warning, FitResult& result);
 
 }  // namespace magrec::detail

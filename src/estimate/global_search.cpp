@@ -12,8 +12,10 @@
 #include <numbers>
 #include <optional>
 #include <random>
+#include <tuple>
 
 #include "magrec/core/error.hpp"
+#include "magrec/core/robust_stats.hpp"
 #include "magrec/estimate/body_frame_convention.hpp"
 #include "magrec/estimate/kinematic_model.hpp"
 #include "magrec/estimate/kinematic_start.hpp"
@@ -151,7 +153,7 @@ FixedParameters fixed_for(const std::array<bool, kNumFitParameters>& stage_free,
 }
 
 // The session's data and derived quantities shared by the stages.
-struct Session {
+struct SearchSession {
   const std::vector<double>& t;
   const Eigen::Matrix3Xd& h;
   Eigen::Matrix3Xd field;  // TEME field at every time
@@ -171,7 +173,7 @@ struct Session {
 };
 
 // The first window for a rate magnitude: about `turns` turns, at least 20 samples, at most the span.
-double first_window(const Session& s, double rate, double turns, double slow_window) {
+double first_window(const SearchSession& s, double rate, double turns, double slow_window) {
   const double w = rate > 0.0 ? turns * 2.0 * std::numbers::pi / rate : slow_window;
   return std::clamp(w, std::min(20.0 * s.dt, s.span), s.span);
 }
@@ -197,14 +199,21 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
   ModelParameters base_params;  // user-fixed values, defaults (A = I, p = 0) elsewhere
   RotationalState base_state;
   options.fit.fixed.apply(base_state, base_params);
+  // One of λ, μ fixed: the other starts inside the physical range the fixed one leaves (λ = 3.5
+  // with the default μ = 0 is not a body).
+  const std::vector<std::pair<double, double>> lm_grid_given_fixed = lambda_mu_grid_given_fixed(
+      user_fixed[kLambda] ? std::optional<double>(base_params.lambda) : std::nullopt,
+      user_fixed[kMu] ? std::optional<double>(base_params.mu) : std::nullopt,
+      options.lambda_mu_grid.empty() ? default_lambda_mu_grid() : options.lambda_mu_grid);
+  if (!inertia_ratios_physical(base_params.lambda, base_params.mu))
+    std::tie(base_params.lambda, base_params.mu) = lm_grid_given_fixed[lm_grid_given_fixed.size() / 2];
 
-  Session session{times_s, h_measured_nT, Eigen::Matrix3Xd(3, static_cast<Eigen::Index>(n))};
+  SearchSession session{times_s, h_measured_nT, Eigen::Matrix3Xd(3, static_cast<Eigen::Index>(n))};
   session.span = times_s.back() - times_s.front();
   {
     std::vector<double> steps(n - 1);
     for (std::size_t k = 0; k + 1 < n; ++k) steps[k] = times_s[k + 1] - times_s[k];
-    std::nth_element(steps.begin(), steps.begin() + static_cast<std::ptrdiff_t>(steps.size() / 2), steps.end());
-    session.dt = steps[steps.size() / 2];
+    session.dt = median_of(std::move(steps));
     Eigen::Vector3d r_km, h_teme;
     for (std::size_t k = 0; k < n; ++k) {
       environment.evaluate(times_s[k], r_km, h_teme);
@@ -372,9 +381,7 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
                   grid.front().score, grid.front().window_s));
 
   // 3. Continuation of the dynamic fit from every kinematic candidate × (λ, μ) grid point.
-  std::vector<std::pair<double, double>> lm_grid =
-      options.lambda_mu_grid.empty() ? default_lambda_mu_grid() : options.lambda_mu_grid;
-  if (user_fixed[kLambda] && user_fixed[kMu]) lm_grid = {{base_params.lambda, base_params.mu}};
+  const std::vector<std::pair<double, double>>& lm_grid = lm_grid_given_fixed;
   std::vector<Candidate> candidates;
   for (const Candidate& k : grid) {
     for (const auto& [lambda, mu] : lm_grid) {

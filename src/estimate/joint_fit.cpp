@@ -541,7 +541,7 @@ JointFitResult joint_fit(const std::vector<JointSession>& sessions, const JointF
       // The spectrum and conditioning belong to the joint problem (in JointFitResult).
       sub.condition_number = nan;
       sub.rank = cov.rank;
-      detail::fill_fit_statistics(sub, sigma2, m, jacobians[k], s.spec, fo.correlation_warning, r);
+      detail::fill_fit_statistics(sub, sigma2, jacobians[k], s.spec, fo.correlation_warning, r);
     }
 
     // Joint-level warnings: the shared parameters, and pairs across sessions.

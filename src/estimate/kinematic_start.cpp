@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "magrec/core/robust_stats.hpp"
 #include "magrec/estimate/kinematic_model.hpp"
 
 namespace magrec {
@@ -101,8 +102,7 @@ Eigen::Vector3d chord_rate_estimate(const std::vector<double>& times_s, const Ei
     const double angle = std::atan2(std::abs(s), a.dot(b));
     rates.push_back(2.0 * angle / (times_s[k + 2] - times_s[k]));
   }
-  std::nth_element(rates.begin(), rates.begin() + static_cast<std::ptrdiff_t>(rates.size() / 2), rates.end());
-  const double rate = rates[rates.size() / 2];
+  const double rate = median_of(std::move(rates));
   // The field turns by −ω in the body frame: a positive turn about `axis` means ω along −axis.
   return (turn > 0.0 ? -rate : rate) * axis;
 }

@@ -8,7 +8,9 @@
 #include <sstream>
 
 #include "magrec/core/atomic_file.hpp"
+#include "magrec/estimate/correlation_diagnosis.hpp"
 #include "magrec/core/error.hpp"
+#include "magrec/core/read_file.hpp"
 #include "magrec/version.hpp"
 
 namespace magrec {
@@ -112,6 +114,12 @@ nlohmann::json report_to_json(const FitResult& r, const ReportContext& context) 
                         {"omega_rad_s", {w[0], w[1], w[2]}},
                         {"quaternion", {q[0], q[1], q[2], q[3]}},
                         {"omega_sigma_rad_s", omega_sigma}};
+  // What was held fixed and what the data could not determine (both have "sigma": null).
+  j["fixed"] = fixed_parameter_names(r);
+  nlohmann::json undetermined = nlohmann::json::array();
+  for (const UndeterminedParameter& u : diagnose_correlations(r, FitOptions{}.correlation_warning).undetermined)
+    undetermined.push_back({{"name", u.name}, {"reason", u.reason}});
+  j["undetermined"] = undetermined;
   j["parameter_order"] = r.parameter_order;
   j["covariance"] = matrix_json(r.covariance);
   j["correlation"] = matrix_json(r.correlation);
@@ -252,11 +260,7 @@ InitialValues parse_initial_json(std::string_view text, std::string_view source)
 }
 
 InitialValues read_initial_json(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(InputLocation{path, 0, ""}, "cannot open the file");
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  return parse_initial_json(buffer.str(), path);
+  return parse_initial_json(read_file_text(path, "initial file"), path);
 }
 
 }  // namespace magrec

@@ -1,183 +1,180 @@
-// manifest.toml reader (toml++): the sessions of a batch with their files, windows and FIT.toml
-// options ([defaults.*] under each [session.*]), every error naming the file, the line and the key.
-// See batch_manifest.hpp. Times UTC.
+// The `magrec batch` manifest reader, TOML and CSV (io/batch_manifest.hpp).
 #include "magrec/io/batch_manifest.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <filesystem>
-#include <fstream>
+#include <limits>
 #include <set>
-#include <sstream>
 
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
-#include "fit_config_table.hpp"
 #include "magrec/core/error.hpp"
+#include "magrec/core/read_file.hpp"
+#include "magrec/core/text.hpp"
+
+#include "toml_values.hpp"
 
 namespace magrec {
+namespace {
 
-namespace batch_manifest_internal {
-
-const std::vector<std::string>& fit_tables() {
-  static const std::vector<std::string> names = {"fit", "integrator", "environment"};
-  return names;
+std::string resolve_manifest_path(const std::string& manifest, const std::string& path) {
+  if (path.empty() || std::filesystem::path(path).is_absolute()) return path;
+  return (std::filesystem::path(manifest).parent_path() / path).lexically_normal().string();
 }
 
-class ManifestReader {
- public:
-  ManifestReader(std::string source, std::string base_dir) : source_(std::move(source)), base_(std::move(base_dir)) {}
-
-  [[noreturn]] void fail(const toml::node* node, const std::string& key, const std::string& what) const {
-    throw InputError(InputLocation{source_, node != nullptr ? static_cast<int>(node->source().begin.line) : 0, key},
-                     what);
-  }
-
-  std::string string(const toml::table& t, const std::string& name, const std::string& key, bool required) const {
-    const toml::node* node = t.get(name);
-    if (node == nullptr) {
-      if (required) fail(&t, key, "missing (required)");
-      return "";
-    }
-    const std::optional<std::string> v = node->value<std::string>();
-    if (!v) fail(node, key, "must be a string");
-    if (v->empty()) fail(node, key, "must not be empty");
-    return *v;
-  }
-
-  std::string path(const toml::table& t, const std::string& name, const std::string& key, bool required) const {
-    const std::string p = string(t, name, key, required);
-    if (p.empty()) return p;
-    const std::filesystem::path fp(p);
-    return fp.is_absolute() ? p : (std::filesystem::path(base_) / fp).string();
-  }
-
-  std::optional<UtcInstant> instant(const toml::table& t, const std::string& name, const std::string& key) const {
-    const std::string s = string(t, name, key, false);
-    if (s.empty()) return std::nullopt;
-    try {
-      return UtcInstant::parse(s);
-    } catch (const InputError& e) {
-      fail(t.get(name), key, e.description());
-    }
-  }
-
-  const std::string& source() const { return source_; }
-
- private:
-  std::string source_, base_;
-};
-
-// The FIT.toml tables of a session: the defaults' with the session's keys over them.
-toml::table merged_fit_tables(const toml::table* defaults, const toml::table& session) {
-  toml::table merged;
-  for (const std::string& name : fit_tables()) {
-    toml::table t;
-    for (const toml::table* from : {defaults, &session}) {
-      if (from == nullptr) continue;
-      if (const toml::table* part = (*from)[name].as_table())
-        for (const auto& [key, value] : *part) t.insert_or_assign(key, value);
-    }
-    if (!t.empty()) merged.insert_or_assign(name, std::move(t));
-  }
-  return merged;
+void check_manifest_entry(const BatchManifestEntry& e, const std::string& source, std::set<std::string>& ids) {
+  const auto bad = [&](const char* key, const std::string& what) { throw InputError(InputLocation{source, e.line, key}, what); };
+  if (e.id.empty()) bad("id", "is required");
+  if (e.id.front() == '.') bad("id", fmt::format("{} must not start with a dot (it names the session's directory)", quoted_text(e.id)));
+  for (const char c : e.id)
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '_' || c == '-'))
+      bad("id", fmt::format("{} may hold only letters, digits, '.', '_' and '-' (it names the session's directory)",
+                            quoted_text(e.id)));
+  if (!ids.insert(e.id).second) bad("id", fmt::format("{} names two sessions", quoted_text(e.id)));
+  if (e.measurements_path.empty()) bad("measurements", "is required");
+  if (e.tle_path.empty()) bad("tle", "is required");
+  if (e.from && e.to && !(e.to->seconds_since(*e.from) > 0)) bad("to", "must be after from");
 }
 
-}  // namespace batch_manifest_internal
+}  // namespace
 
-BatchManifest parse_batch_manifest(const std::string& toml_text, const std::string& source,
-                                   const std::string& base_dir) {
-  using namespace batch_manifest_internal;
+BatchManifest parse_batch_manifest_toml(const std::string& text, const std::string& source) {
+  namespace tv = toml_values;
   toml::table root;
   try {
-    root = toml::parse(toml_text, source);
+    root = toml::parse(text, source);
   } catch (const toml::parse_error& e) {
     throw InputError(InputLocation{source, static_cast<int>(e.source().begin.line), ""}, std::string(e.description()));
   }
-  const ManifestReader r(source, base_dir);
   BatchManifest m;
-  for (const auto& [key, node] : root) {
-    const std::string k(key.str());
-    if (k != "manifest_version" && k != "mission" && k != "defaults" && k != "session")
-      r.fail(&node, k, "unknown key (manifest_version, [mission], [defaults], [[session]])");
+  m.source = source;
+  std::string default_config;
+  for (const auto& [k, node] : root) {
+    const std::string key(k.str());
+    if (key == "config") {
+      default_config = resolve_manifest_path(source, tv::string(source, node, key));
+    } else if (key == "session") {
+      const toml::array* sessions = node.as_array();
+      if (sessions == nullptr) tv::fail(source, node, key, "must be an array of tables ([[session]])");
+      for (const toml::node& s : *sessions) {
+        const toml::table* t = s.as_table();
+        if (t == nullptr) tv::fail(source, s, key, "must be an array of tables ([[session]])");
+        BatchManifestEntry e;
+        e.line = tv::line_of(s);
+        for (const auto& [sk, v] : *t) {
+          const std::string name(sk.str());
+          const std::string full = "session." + name;
+          if (name == "id") e.id = tv::string(source, v, full);
+          else if (name == "measurements") e.measurements_path = resolve_manifest_path(source, tv::string(source, v, full));
+          else if (name == "tle") e.tle_path = resolve_manifest_path(source, tv::string(source, v, full));
+          else if (name == "from") e.from = tv::instant(source, v, full);
+          else if (name == "to") e.to = tv::instant(source, v, full);
+          else if (name == "config") e.config_path = resolve_manifest_path(source, tv::string(source, v, full));
+          else if (name == "initial") e.initial_path = resolve_manifest_path(source, tv::string(source, v, full));
+          else if (name == "fix") e.fix = tv::string(source, v, full);
+          else if (name == "seed")
+            e.seed = static_cast<std::uint64_t>(tv::integer(source, v, full, 0, std::numeric_limits<long long>::max()));
+          else tv::fail(source, v, full, "unknown key (id, measurements, tle, from, to, config, initial, fix, seed)");
+        }
+        m.sessions.push_back(std::move(e));
+      }
+    } else {
+      tv::fail(source, node, key, "unknown key (config, [[session]])");
+    }
   }
-  if (const toml::node* v = root.get("manifest_version")) {
-    const std::optional<long long> version = v->value_exact<long long>();
-    if (!version || *version != 1) r.fail(v, "manifest_version", "must be 1 (the only version this magrec reads)");
+  std::set<std::string> ids;
+  for (BatchManifestEntry& e : m.sessions) {
+    if (e.config_path.empty()) e.config_path = default_config;
+    check_manifest_entry(e, source, ids);
   }
-  if (const toml::node* node = root.get("mission")) {
-    const toml::table* mission = node->as_table();
-    if (mission == nullptr) r.fail(node, "mission", "must be a table");
-    for (const auto& [key, value] : *mission) {
-      const std::string k(key.str());
-      if (k == "name") {
-        m.name = r.string(*mission, "name", "mission.name", false);
-      } else if (k == "simulated") {
-        const std::optional<bool> b = value.value_exact<bool>();
-        if (!b) r.fail(&value, "mission.simulated", "must be true or false");
-        m.simulated = *b;
-      } else if (k != "truth") {
-        r.fail(&value, "mission." + k, "unknown key (name, simulated, [mission.truth])");
+  if (m.sessions.empty()) throw InputError(InputLocation{source, 0, "session"}, "the manifest lists no session ([[session]])");
+  return m;
+}
+
+BatchManifest parse_batch_manifest_csv(const std::string& text, const std::string& source) {
+  BatchManifest m;
+  m.source = source;
+  std::vector<std::string> columns;
+  std::set<std::string> ids;
+  int line_number = 0;
+  std::size_t begin = 0;
+  while (begin < text.size()) {
+    std::size_t end = text.find('\n', begin);
+    if (end == std::string::npos) end = text.size();
+    const std::string line(trim(std::string_view(text).substr(begin, end - begin)));
+    begin = end + 1;
+    ++line_number;
+    if (line.empty() || line.front() == '#') continue;
+    std::vector<std::string> cells;
+    std::size_t from = 0;
+    while (true) {
+      const std::size_t comma = line.find(',', from);
+      cells.emplace_back(trim(std::string_view(line).substr(from, comma == std::string::npos ? std::string::npos : comma - from)));
+      if (comma == std::string::npos) break;
+      from = comma + 1;
+    }
+    if (columns.empty()) {
+      columns = cells;
+      for (const std::string& c : columns)
+        if (c != "id" && c != "measurements" && c != "tle" && c != "from" && c != "to" && c != "config" && c != "initial" &&
+            c != "fix" && c != "seed")
+          throw InputError(InputLocation{source, line_number, c},
+                           "unknown column (id, measurements, tle, from, to, config, initial, fix, seed)");
+      continue;
+    }
+    if (cells.size() > columns.size())
+      throw InputError(InputLocation{source, line_number, ""},
+                       fmt::format("{} cells, but the header names {} columns (a --fix list with commas: use the TOML "
+                                   "manifest)",
+                                   cells.size(), columns.size()));
+    BatchManifestEntry e;
+    e.line = line_number;
+    for (std::size_t c = 0; c < cells.size(); ++c) {
+      const std::string& v = cells[c];
+      if (v.empty()) continue;
+      const std::string& name = columns[c];
+      const InputLocation where{source, line_number, name};
+      if (name == "id") e.id = v;
+      else if (name == "measurements") e.measurements_path = resolve_manifest_path(source, v);
+      else if (name == "tle") e.tle_path = resolve_manifest_path(source, v);
+      else if (name == "from" || name == "to") {
+        try {
+          (name == "from" ? e.from : e.to) = UtcInstant::parse(v);
+        } catch (const InputError& err) {
+          throw InputError(where, err.description());
+        }
+      } else if (name == "config") e.config_path = resolve_manifest_path(source, v);
+      else if (name == "initial") e.initial_path = resolve_manifest_path(source, v);
+      else if (name == "fix") e.fix = v;
+      else if (name == "seed") {
+        std::size_t used = 0;
+        unsigned long long seed = 0;
+        try {
+          seed = std::stoull(v, &used);
+        } catch (const std::exception&) {
+          used = 0;
+        }
+        if (used != v.size() || v.front() == '-') throw InputError(where, fmt::format("{} is not a non-negative integer", quoted_text(v)));
+        e.seed = seed;
       }
     }
+    check_manifest_entry(e, source, ids);
+    m.sessions.push_back(std::move(e));
   }
-  const toml::table* defaults = nullptr;
-  if (const toml::node* node = root.get("defaults")) {
-    defaults = node->as_table();
-    if (defaults == nullptr) r.fail(node, "defaults", "must be a table");
-    for (const auto& [key, value] : *defaults) {
-      const std::string k(key.str());
-      if (std::find(fit_tables().begin(), fit_tables().end(), k) == fit_tables().end())
-        r.fail(&value, "defaults." + k, "unknown table (fit, integrator, environment: FIT.toml's)");
-    }
-  }
-  const toml::node* sessions_node = root.get("session");
-  if (sessions_node == nullptr) r.fail(nullptr, "session", "no [[session]] in the manifest");
-  const toml::array* sessions = sessions_node->as_array();
-  if (sessions == nullptr || sessions->empty()) r.fail(sessions_node, "session", "must be one or more [[session]] tables");
-  std::set<std::string> ids;
-  for (std::size_t i = 0; i < sessions->size(); ++i) {
-    const toml::table* t = (*sessions)[i].as_table();
-    const std::string where = fmt::format("session[{}]", i + 1);
-    if (t == nullptr) r.fail(&(*sessions)[i], where, "must be a table");
-    BatchManifestSession s;
-    for (const auto& [key, value] : *t) {
-      const std::string k(key.str());
-      static const std::vector<std::string> kKeys = {"id", "measurements", "tle", "from", "to", "truth"};
-      if (std::find(kKeys.begin(), kKeys.end(), k) == kKeys.end() &&
-          std::find(fit_tables().begin(), fit_tables().end(), k) == fit_tables().end())
-        r.fail(&value, where + "." + k, "unknown key (id, measurements, tle, from, to, truth, [session.fit], ...)");
-    }
-    s.id = r.string(*t, "id", where + ".id", true);
-    s.line = static_cast<int>(t->get("id")->source().begin.line);
-    const bool plain = std::all_of(s.id.begin(), s.id.end(), [](char c) {
-      return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' || c == '-' ||
-             c == '.';
-    });
-    if (!plain || s.id == "." || s.id == "..")
-      r.fail(t->get("id"), where + ".id", "must be letters, digits, '_', '-' or '.' (it names the output folder)");
-    if (!ids.insert(s.id).second) r.fail(t->get("id"), where + ".id", fmt::format("duplicate id '{}'", s.id));
-    s.measurements = r.path(*t, "measurements", where + ".measurements", true);
-    s.tle = r.path(*t, "tle", where + ".tle", true);
-    s.truth = r.path(*t, "truth", where + ".truth", false);
-    s.from = r.instant(*t, "from", where + ".from");
-    s.to = r.instant(*t, "to", where + ".to");
-    if (s.from && s.to && !(*s.from < *s.to)) r.fail(t->get("to"), where + ".to", "must be after 'from'");
-    s.config = detail::fit_config_from_table(merged_fit_tables(defaults, *t), source);
-    if (s.from) s.config.from = s.from;
-    if (s.to) s.config.to = s.to;
-    m.sessions.push_back(std::move(s));
-  }
+  if (columns.empty()) throw InputError(InputLocation{source, 0, ""}, "empty manifest: a header row (id,measurements,tle,...) and one row per session");
+  for (const char* required : {"id", "measurements", "tle"})
+    if (std::find(columns.begin(), columns.end(), required) == columns.end())
+      throw InputError(InputLocation{source, 1, required}, "the header has no such column (id, measurements and tle are required)");
+  if (m.sessions.empty()) throw InputError(InputLocation{source, 0, ""}, "the manifest lists no session");
   return m;
 }
 
 BatchManifest read_batch_manifest(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(InputLocation{path, 0, ""}, "cannot read the manifest");
-  std::ostringstream s;
-  s << in.rdbuf();
-  const std::filesystem::path p(path);
-  return parse_batch_manifest(s.str(), path, p.has_parent_path() ? p.parent_path().string() : ".");
+  const std::string text = read_file_text(path, "batch manifest");
+  const bool toml_form = path.size() >= 5 && to_lower(path.substr(path.size() - 5)) == ".toml";
+  return toml_form ? parse_batch_manifest_toml(text, path) : parse_batch_manifest_csv(text, path);
 }
 
 }  // namespace magrec

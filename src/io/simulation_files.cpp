@@ -96,21 +96,22 @@ std::string write_simulated_mission(const std::string& dir, const MissionCase& m
   std::filesystem::create_directories(out);
   const ModelParameters& t = mission.base.truth;
   const MissionSpec& m = mission.mission;
+  // The manifest of `magrec batch` (io/batch_manifest.hpp); what is simulated goes in comments,
+  // which the batch ignores.
   std::string text = fmt::format(
-      "# magrec batch manifest (docs/design.md §4.9). A SIMULATED mission written by `magrec simulate --mission`:\n"
-      "# {} sessions of one satellite, {} days apart (±{} h); each session's truth is in its truth.json.\n"
-      "manifest_version = 1\n\n"
-      "[mission]\nname = \"simulated mission\"\nsimulated = true\n\n"
-      "[mission.truth]  # the constants of every session (rad for the angles)\n"
-      "lambda = {}\nmu = {}\ngamma = {}\nalpha = {}\nbeta = {}\nsigma_nT = {}\n",
+      "# magrec batch manifest (docs/cli.md, magrec batch). A SIMULATED mission written by\n"
+      "# `magrec simulate --mission`: {} sessions of one satellite, {} days apart (±{} h).\n"
+      "# The constants of every session (the truth of a joint fit): lambda = {}, mu = {},\n"
+      "# gamma = {} rad, alpha = {} rad, beta = {} rad; noise sigma = {} nT.\n"
+      "# Each session's own truth (initial state, dipole, bias, states) is in <id>/truth.json.\n",
       sessions.size(), m.interval_days, m.jitter_h, t.lambda, t.mu, t.gamma_rad, t.alpha_rad, t.beta_rad,
       mission.base.sigma_nT);
   for (const SimulatedMissionSession& s : sessions) {
     write_simulated_session((out / s.plan.id).string(), s.plan.session_case, s.plan.tle, s.data);
-    text += fmt::format(
-        "\n[[session]]\nid = {}\nmeasurements = {}\ntle = {}\nfrom = \"{}\"\nto = \"{}\"\ntruth = {}\n",
-        toml_string(s.plan.id), toml_string(s.plan.id + "/measurements.csv"), toml_string(s.plan.id + "/satellite.tle"),
-        s.data.time.front().iso8601(3), s.data.time.back().iso8601(3), toml_string(s.plan.id + "/truth.json"));
+    text += fmt::format("\n[[session]]\nid = {}\nmeasurements = {}\ntle = {}\nfrom = \"{}\"\nto = \"{}\"\n",
+                        toml_string(s.plan.id), toml_string(s.plan.id + "/measurements.csv"),
+                        toml_string(s.plan.id + "/satellite.tle"), s.data.time.front().iso8601(3),
+                        s.data.time.back().iso8601(3));
   }
   const std::string path = (out / "manifest.toml").string();
   write_file_atomically(path, text);

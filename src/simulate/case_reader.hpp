@@ -100,9 +100,6 @@ class CaseReader {
   std::string source_;
 };
 
-// Reads a whole text file; InputError naming `path` and `what` when it cannot.
-std::string read_case_text_file(const std::string& path, const std::string& what);
-
 // Parses a CASE.toml's text into its table (InputError with the line for bad TOML).
 toml::table parse_case_toml(const std::string& toml_text, const std::string& source);
 

@@ -14,6 +14,7 @@
 #include "case_reader.hpp"
 #include "magrec/core/angle_units.hpp"
 #include "magrec/core/error.hpp"
+#include "magrec/core/read_file.hpp"
 #include "magrec/field/igrf.hpp"
 #include "magrec/orbit/sgp4.hpp"
 
@@ -103,7 +104,7 @@ MissionCase parse_mission_case(const std::string& toml_text, const std::string& 
 }
 
 MissionCase read_mission_case(const std::string& path) {
-  const std::string text = detail::read_case_text_file(path, "mission case file");
+  const std::string text = read_file_text(path, "mission case file");
   const std::filesystem::path p(path);
   return parse_mission_case(text, path, p.has_parent_path() ? p.parent_path().string() : ".");
 }

@@ -14,17 +14,11 @@
 
 #include "case_reader.hpp"
 #include "magrec/core/error.hpp"
+#include "magrec/core/read_file.hpp"
+#include "magrec/time/toml_instant.hpp"
 #include "magrec/estimate/parameters.hpp"
 
 namespace magrec::detail {
-
-std::string read_case_text_file(const std::string& path, const std::string& what) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(InputLocation{path, 0, ""}, fmt::format("cannot read the {}", what));
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 toml::table parse_case_toml(const std::string& toml_text, const std::string& source) {
   try {
@@ -49,18 +43,25 @@ SessionCase session_case_from_table(const toml::table& root, const std::string& 
   } else if (tle_file) {
     const std::filesystem::path p(*tle_file);
     const std::string path = p.is_absolute() ? p.string() : (std::filesystem::path(base_dir) / p).string();
-    c.tle_text = read_case_text_file(path, "TLE file named by satellite.tle_file");
+    c.tle_text = read_file_text(path, "TLE file named by satellite.tle_file");
     c.tle_source = path;
   } else {
     r.fail(nullptr, "satellite.tle", "missing: give satellite.tle (inline) or satellite.tle_file");
   }
 
-  const auto t1 = r.string("session.t1");
-  if (!t1) r.fail(nullptr, "session.t1", "missing (required)");
+  // session.t1: a quoted ISO-8601 string or a TOML native date-time.
+  const toml::node* t1_node = r.node("session.t1");
+  if (t1_node == nullptr) r.fail(nullptr, "session.t1", "missing (required)");
   try {
-    c.t1 = UtcInstant::parse(*t1);
+    if (const std::optional<UtcInstant> native = instant_from_toml(*t1_node)) {
+      c.t1 = *native;
+    } else {
+      const auto t1 = t1_node->value<std::string>();
+      if (!t1) r.fail(t1_node, "session.t1", "must be a date-time (2013-05-16T20:25:29Z, quoted or not)");
+      c.t1 = UtcInstant::parse(*t1);
+    }
   } catch (const InputError& e) {
-    r.fail(r.node("session.t1"), "session.t1", e.description());
+    r.fail(t1_node, "session.t1", e.description());
   }
   const double span_min = r.number("session.span_min");
   if (!(span_min > 0.0)) r.fail(r.node("session.span_min"), "session.span_min", "must be > 0");
@@ -161,7 +162,7 @@ SessionCase parse_session_case(const std::string& toml_text, const std::string& 
 }
 
 SessionCase read_session_case(const std::string& path) {
-  const std::string text = detail::read_case_text_file(path, "case file");
+  const std::string text = read_file_text(path, "case file");
   const std::filesystem::path p(path);
   return parse_session_case(text, path, p.has_parent_path() ? p.parent_path().string() : ".");
 }

@@ -43,8 +43,8 @@ TEST(ReportJson, HasExactlyTheDesignKeys) {
   std::set<std::string> keys;
   for (const auto& [k, v] : j.items()) keys.insert(k);
   EXPECT_EQ(keys, (std::set<std::string>{"magrec_version", "N", "t1", "tN", "sigma_nT", "bias_nT", "converged", "iterations",
-                                         "parameters", "initial_state", "parameter_order", "covariance", "correlation",
-                                         "calibration", "tle", "warnings"}));
+                                         "parameters", "initial_state", "fixed", "undetermined", "parameter_order", "covariance",
+                                         "correlation", "calibration", "tle", "warnings"}));
   // The version of the program that wrote the report: project(VERSION) through magrec/version.hpp.
   EXPECT_EQ(j["magrec_version"], std::string(magrec::kVersionString));
   EXPECT_EQ(j["magrec_version"], std::to_string(magrec::kVersionMajor) + "." + std::to_string(magrec::kVersionMinor) + "." +

@@ -82,8 +82,8 @@ TEST(FieldCli, BadInputExitsWithCode2AndAMessage) {
     const char* args;
     const char* message;
   };
-  for (const Case& c : {Case{"field --time 1899-12-31T00:00:00Z --lat 0 --lon 0 --alt 0", "outside the model's range 1900.0-2030.0"},
-                        Case{"field --time 2030-02-01 --lat 0 --lon 0 --alt 0", "outside the model's range"},
+  for (const Case& c : {Case{"field --time 1899-12-31T00:00:00Z --lat 0 --lon 0 --alt 0", "1899-12-31T00:00:00.000Z is outside the years of the field model, 1900.0-2030.0 (decimal year 1899.997)"},
+                        Case{"field --time 2030-02-01 --lat 0 --lon 0 --alt 0", "outside the years of the field model"},
                         Case{"field --time 2020-13-01 --lat 0 --lon 0 --alt 0", "--time"},
                         Case{"field --time 2020-01-01 --lat 91 --lon 0 --alt 0", "--lat"},
                         Case{"field --time 2020-01-01 --lat 10 --lon 0", "--alt"},

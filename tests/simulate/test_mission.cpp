@@ -1,7 +1,8 @@
 // Simulated missions (simulate/mission.hpp) and the joint fit on them: the plan is deterministic
 // and session k does not depend on how many follow; the element sets moved to each session keep
-// the orbit SGP4 propagates (the plane within 0.005° per day of the move); bad [mission] tables are refused; the
-// manifest written with the sessions reads back (io/batch_manifest.hpp); and on missions of K = 5,
+// the orbit SGP4 propagates (the plane within 0.005° per day of the move); bad [mission] tables
+// are refused; the manifest written with the sessions reads back (io/batch_manifest.hpp, magrec
+// batch's reader); and on missions of K = 5,
 // 10 and 20 similar sessions the joint fit's shared parameters stay within 3σ of the truth while
 // their σ falls as 1/√K, as the sum of the sessions' own information predicts. The bundled
 // example (examples/mission/) is what `magrec simulate --mission` writes from its case.
@@ -142,8 +143,7 @@ TEST(Mission, RefusesBadMissionTables) {
   }
 }
 
-// Written with the sessions, read back: ids, files, windows; FIT.toml tables from [defaults]
-// under each session's own.
+// Written with the sessions, read back by magrec batch's reader: ids, files, windows.
 TEST(Mission, ManifestReadsBack) {
   const std::filesystem::path dir = std::filesystem::temp_directory_path() / "magrec_mission_manifest_test";
   std::filesystem::remove_all(dir);
@@ -151,38 +151,20 @@ TEST(Mission, ManifestReadsBack) {
   const std::vector<SimulatedMissionSession> sims = simulate_mission(mission, 2);
   const std::string path = write_simulated_mission(dir.string(), mission, sims);
   const BatchManifest m = read_batch_manifest(path);
-  EXPECT_TRUE(m.simulated);
   ASSERT_EQ(m.sessions.size(), 2u);
   for (std::size_t k = 0; k < 2; ++k) {
-    const BatchManifestSession& s = m.sessions[k];
+    const BatchManifestEntry& s = m.sessions[k];
     EXPECT_EQ(s.id, sims[k].plan.id);
-    EXPECT_TRUE(std::filesystem::exists(s.measurements)) << s.measurements;
-    EXPECT_TRUE(std::filesystem::exists(s.tle)) << s.tle;
-    EXPECT_TRUE(std::filesystem::exists(s.truth)) << s.truth;
+    EXPECT_TRUE(std::filesystem::exists(s.measurements_path)) << s.measurements_path;
+    EXPECT_TRUE(std::filesystem::exists(s.tle_path)) << s.tle_path;
+    EXPECT_TRUE(std::filesystem::exists(std::filesystem::path(s.measurements_path).parent_path() / "truth.json"));
     ASSERT_TRUE(s.from && s.to);
     EXPECT_EQ(*s.from, sims[k].data.time.front());
     EXPECT_EQ(*s.to, sims[k].data.time.back());
-    EXPECT_EQ(s.config.from, s.from);
   }
   // The session's files are those `magrec simulate` writes for its case.
-  const std::vector<Tle> tle = read_tle_file(m.sessions[1].tle);
+  const std::vector<Tle> tle = read_tle_file(m.sessions[1].tle_path);
   EXPECT_EQ(tle.front().line1, sims[1].plan.tle.line1);
-
-  std::ifstream in(path);
-  std::stringstream text;
-  text << in.rdbuf();
-  const std::string extra = "\n[defaults.fit]\nmax_iterations = 50\nfix = \"p\"\n";
-  std::string edited = text.str();
-  edited.insert(edited.find("\n[[session]]"), extra);
-  edited += "[session.fit]\nmax_iterations = 7\n";
-  const BatchManifest e = parse_batch_manifest(edited, "edited.toml", dir.string());
-  EXPECT_EQ(e.sessions[0].config.options.max_iterations, 50);
-  EXPECT_EQ(e.sessions[1].config.options.max_iterations, 7);
-  EXPECT_TRUE(e.sessions[1].config.options.fixed.mask()[kP1]);  // the default kept
-  EXPECT_THROW(parse_batch_manifest(edited + "colour = 1\n", "bad.toml", dir.string()), InputError);
-  std::string duplicate = text.str();
-  duplicate.replace(duplicate.find("id = \"s02\""), 10, "id = \"s01\"");
-  EXPECT_THROW(parse_batch_manifest(duplicate, "dup.toml", dir.string()), InputError);
   std::filesystem::remove_all(dir);
 }
 
@@ -310,6 +292,8 @@ TEST_F(MissionCli, BundledExampleIsWhatSimulateWrites) {
   const test::CliResult ten = run("--quiet simulate --mission " + example + "/case.toml --sessions 7 --out " + path("k").string());
   ASSERT_EQ(ten.exit_code, 0) << ten.err;
   EXPECT_EQ(read_batch_manifest(path("k/manifest.toml").string()).sessions.size(), 7u);
+  // magrec batch takes the example's manifest as it is (its reader refuses unknown keys).
+  EXPECT_EQ(read_batch_manifest(example + "/manifest.toml").sessions.size(), 5u);
 }
 
 }  // namespace mission_test

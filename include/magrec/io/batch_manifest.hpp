@@ -1,56 +1,53 @@
-// manifest.toml: the list of sessions of a batch (`magrec batch`, docs/design.md §4.9), and its
-// reader. Schema (paths relative to the manifest's folder; unknown keys are errors):
+// The manifest of `magrec batch` (docs/cli.md "magrec batch"): one entry per session with its
+// measurements, its TLE (one element set or a catalogue), optionally its window, FIT.toml,
+// initial file, --fix list and seed. Two forms:
 //
-//   manifest_version = 1
-//   [mission]                        # optional, descriptive
-//   name = "..."                     # free text
-//   simulated = true                 # the sessions are simulated (truth files below)
-//   [mission.truth]                  # optional: the simulated constants (lambda, mu, ..., sigma_nT)
-//   [defaults.fit]                   # optional: FIT.toml's [fit] keys for every session
-//   [defaults.integrator]            #   ... its [integrator] and [environment] keys
-//   [[session]]
-//   id = "s01"                       # unique: [A-Za-z0-9_.-]+, the session's output folder name
-//   measurements = "s01/measurements.csv"
-//   tle = "s01/satellite.tle"        # one element set or a catalogue (the nearest is used)
-//   from = "2013-05-16T20:25:29Z"    # optional window (UTC), overrides [fit] from/to
-//   to = "2013-05-16T20:55:29Z"
-//   truth = "s01/truth.json"         # optional: truth of a simulated session
-//   [session.fit]                    # optional per-session FIT.toml tables, over the defaults
-//   fix = "p"
+//   manifest.toml                               manifest.csv
+//   config = "fit.toml"      # every session    id,measurements,tle,from,to,config,initial,fix,seed
+//   [[session]]                                 s01,s01/measurements.csv,sat.tle,,,,,,
+//   id = "s01"                                  (a header row naming the columns; id,
+//   measurements = "s01/measurements.csv"        measurements and tle are required, empty
+//   tle = "sat.tle"                              cells mean "not given")
+//   from = 2013-05-16T20:30:00Z   # optional
+//   to = 2013-05-16T22:00:00Z     # optional
+//   config = "s01/fit.toml"       # optional, replaces the default
+//   initial = "s00/report.json"   # optional
+//   fix = "lambda=1.2"            # optional, replaces the config's
+//   seed = 3                      # optional
 //
-// Units: times UTC (ISO 8601), the FIT.toml keys' own units.
+// Relative paths are relative to the manifest's directory. Ids must be unique and usable as a
+// directory name ([A-Za-z0-9._-], not starting with a dot). Errors are InputError naming the
+// manifest, the line and the key.
 #pragma once
 
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
 
-#include "magrec/io/fit_config.hpp"
 #include "magrec/time/utc_instant.hpp"
 
 namespace magrec {
 
-struct BatchManifestSession {
+struct BatchManifestEntry {
   std::string id;
-  std::string measurements;  // path resolved against the manifest's folder
-  std::string tle;           // path resolved against the manifest's folder
+  std::string measurements_path, tle_path;  // resolved against the manifest's directory
   std::optional<UtcInstant> from, to;
-  std::string truth;         // empty when absent
-  FitConfig config;          // [defaults.*] with the session's own tables over them, from/to applied
-  int line = 0;              // line of the session's id in the manifest, for messages
+  std::string config_path;   // FIT.toml ("" : none)
+  std::string initial_path;  // report.json / truth.json to start from ("" : the global search)
+  std::string fix;           // as --fix ("" : the config's)
+  std::optional<std::uint64_t> seed;
+  int line = 0;  // of the entry in the manifest
 };
 
 struct BatchManifest {
-  int version = 1;
-  std::string name;
-  bool simulated = false;
-  std::vector<BatchManifestSession> sessions;
+  std::string source;  // the manifest's path
+  std::vector<BatchManifestEntry> sessions;
 };
 
-// Throws InputError naming the manifest, the line and the key (`sessions[3].tle`), or for a
-// session's FIT tables the session and the key.
-BatchManifest parse_batch_manifest(const std::string& toml_text, const std::string& source,
-                                   const std::string& base_dir = ".");
+// Reads a manifest: TOML when the name ends in .toml, CSV otherwise. Throws InputError.
 BatchManifest read_batch_manifest(const std::string& path);
+BatchManifest parse_batch_manifest_toml(const std::string& text, const std::string& source);
+BatchManifest parse_batch_manifest_csv(const std::string& text, const std::string& source);
 
 }  // namespace magrec

@@ -1,0 +1,66 @@
+// Session: one pass of measurements made ready for a fit — the samples inside the window, the
+// element set nearest their middle, the orbit and IGRF field along them — with every input check
+// that `magrec fit` makes (too few samples, clock jumps, a TLE too far from the session, dates
+// outside IGRF, field units, absurd values, the scale-error test) and the warnings it gives.
+//
+// The top layer of the library (docs/design.md §5): the CLI, the Python module and `magrec batch`
+// build their sessions here, so that all three refuse and warn with the same words.
+//
+// Units: times in s since t1 (the first sample in the window), field in nT (device frame D).
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "magrec/environment/session_environment.hpp"
+#include "magrec/estimate/fit.hpp"
+#include "magrec/field/igrf.hpp"
+#include "magrec/io/fit_config.hpp"
+#include "magrec/io/measurements_csv.hpp"
+#include "magrec/orbit/tle.hpp"
+
+namespace magrec {
+
+class Session {
+ public:
+  // Reads the measurements (with config.input's dialect options) and the TLE file (config.orbit
+  // selects the object), then as from_series().
+  static Session from_files(const std::string& measurements_path, const std::string& tle_path, const FitConfig& config);
+  // A session from measurements already in memory (`all.line` may be empty: messages then give
+  // line 0) and the element sets of one satellite or a catalogue (`tle_source` names them).
+  // Uses config.from/to, config.orbit, the IGRF table, the SGP4 constants and dut1.
+  static Session from_series(MeasurementSeries all, const std::vector<Tle>& sets, const FitConfig& config,
+                             const std::string& tle_source);
+
+  const MeasurementSeries& measurements() const { return window_; }  // the samples inside [from, to]
+  const std::vector<double>& t_s() const { return t_s_; }            // s since t1, per sample
+  const UtcInstant& t1() const { return window_.time.front(); }
+  const Tle& tle() const { return tle_; }
+  const std::string& tle_source() const { return tle_source_; }
+  double tle_age_days() const { return tle_age_days_; }  // |middle of the session − TLE epoch|
+  const IgrfModel& field() const { return *field_; }
+  std::shared_ptr<SessionEnvironment> environment() const { return environment_; }
+  // Every warning of reading and checking, in the order they arose.
+  const std::vector<std::string>& warnings() const { return warnings_; }
+  // The input file's line of sample `index` of the window (0 when built without lines).
+  int line_of(std::size_t index) const;
+  // The window's first sample as an index into the samples read.
+  std::size_t first_row() const { return first_row_; }
+
+ private:
+  Session() = default;
+  MeasurementSeries window_;
+  std::vector<int> lines_;  // of every sample read
+  std::size_t first_row_ = 0;
+  std::vector<double> t_s_;
+  Tle tle_;
+  std::string tle_source_;
+  double tle_age_days_ = 0.0;
+  std::shared_ptr<const IgrfModel> field_owned_;  // another coefficient table, when one is given
+  const IgrfModel* field_ = nullptr;
+  std::shared_ptr<SessionEnvironment> environment_;
+  std::vector<std::string> warnings_;
+};
+
+}  // namespace magrec
