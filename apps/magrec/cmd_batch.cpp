@@ -18,13 +18,14 @@
 #include "magrec/io/output_paths.hpp"
 #include "magrec/io/plot_runner.hpp"
 #include "magrec/pipeline/batch.hpp"
+#include "magrec/pipeline/batch_joint.hpp"
 #include "mpi_plugin.hpp"
 
 namespace magrec::cli {
 namespace {
 
 struct BatchArgs {
-  std::string manifest, out = "magrec-batch", fix;
+  std::string manifest, out = "magrec-batch", fix, joint;
   int threads = 2;
   bool chain = false, no_plot = false;
   double chain_max_gap_s = 86400.0;
@@ -43,6 +44,7 @@ extern "C" void on_batch_interrupt(int) {
 void run_batch_command(const BatchArgs& a) {
   const BatchManifest manifest = read_batch_manifest(a.manifest);
   if (!a.fix.empty()) FixedParameters::parse(a.fix);  // bad names are bad input before any work
+  if (!a.joint.empty()) parse_shared_parameters(a.joint, "--joint");
   prepare_output_directory(a.out, "--out");
   BatchOptions options;
   options.out_dir = a.out;
@@ -92,6 +94,22 @@ void run_batch_command(const BatchArgs& a) {
     if (!trends.ok && !quiet) fmt::print(stderr, "magrec: note: {}\n", trends.message);
   }
   if (!quiet) fmt::print("  wrote {} ({} of {} sessions good)\n", csv, good, results.size());
+  if (!a.joint.empty() && batch_interrupts == 0) {
+    const BatchJointFit joint = run_batch_joint_fit(manifest, results, options, a.joint);
+    const std::string path = (std::filesystem::path(a.out) / "joint.json").string();
+    write_file_atomically(path, batch_joint_to_json(joint).dump(1) + "\n");
+    if (!quiet) {
+      const JointFitResult& r = joint.result;
+      fmt::print("  joint fit of {} sessions: sigma {:.1f} nT, {} after {} iterations\n", joint.ids.size(), r.sigma_nT,
+                 r.converged ? "converged" : "NOT converged", r.iterations);
+      for (std::size_t k = 0; k < r.shared_names.size(); ++k)
+        fmt::print("    {:<8} {:>14.8g} +- {:.3g}\n", r.shared_names[k], r.shared_value[static_cast<Eigen::Index>(k)],
+                   r.shared_sigma[static_cast<Eigen::Index>(k)]);
+      for (const std::string& w : joint.warnings) fmt::print(stderr, "magrec: warning: {}\n", w);
+      fmt::print("  wrote {}\n", path);
+    }
+    if (!joint.result.converged) throw FitNotConverged("the joint fit did not converge; joint.json written with \"converged\": false");
+  }
   if (batch_interrupts > 0)
     throw Interrupted(fmt::format("interrupted: {} of {} sessions done; run the same command again to do the rest",
                                   done, results.size()));
@@ -115,11 +133,14 @@ void setup_batch(CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::Range(0.0, 3.0 * 86400.0));
   cmd->add_option("--fix", a->fix, "Hold parameters fixed in every session (as magrec fit --fix; a session's own fix wins)");
+  cmd->add_option("--joint", a->joint,
+                  "Also fit the good sessions jointly with these parameters shared (e.g. lambda,mu,gamma,alpha,beta): joint.json");
   cmd->add_flag("--no-plot", a->no_plot, "Do not draw the sessions' figures nor trends.png");
   cmd->footer(
       "Examples:\n"
       "  magrec batch examples/mission/manifest.toml --out mission-out\n"
       "  magrec batch sessions.csv --out out --threads 2 --chain\n"
+      "  magrec batch examples/mission/manifest.toml --out mission-out --joint lambda,mu,gamma,alpha,beta\n"
       "A rerun with the same manifest and --out skips the sessions already complete and redoes the rest.\n"
       "Exit codes: 0 every session good, 2 bad manifest or options, 4 some session not good (sessions.csv),\n"
       "  130 interrupted by Ctrl-C (completed sessions are kept; rerun to resume).");

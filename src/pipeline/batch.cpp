@@ -48,17 +48,6 @@ struct PlannedSession {
   std::optional<UtcInstant> chain_tN;
 };
 
-FitConfig batch_session_config(const BatchManifestEntry& e, const BatchOptions& options, int search_threads) {
-  FitConfig config;
-  if (!e.config_path.empty()) config = read_fit_config(e.config_path);
-  const std::string& fix = !e.fix.empty() ? e.fix : options.fix;
-  if (!fix.empty()) config.options.fixed = FixedParameters::parse(fix, e.fix.empty() ? "--fix" : "manifest fix");
-  if (e.seed) config.options.seed = *e.seed;
-  if (e.from) config.from = e.from;
-  if (e.to) config.to = e.to;
-  config.options.threads = search_threads;  // the results do not depend on it
-  return config;
-}
 
 std::string fingerprint_of(const BatchManifestEntry& e, const std::string& initial_path, const BatchOptions& options) {
   BatchFingerprint f;
@@ -236,6 +225,18 @@ std::vector<BatchSessionResult> run_batch(const BatchManifest& manifest, const B
   worker();
   for (std::thread& t : pool) t.join();
   return results;
+}
+
+FitConfig batch_session_config(const BatchManifestEntry& e, const BatchOptions& options, int search_threads) {
+  FitConfig config;
+  if (!e.config_path.empty()) config = read_fit_config(e.config_path);
+  const std::string& fix = !e.fix.empty() ? e.fix : options.fix;
+  if (!fix.empty()) config.options.fixed = FixedParameters::parse(fix, e.fix.empty() ? "--fix" : "manifest fix");
+  if (e.seed) config.options.seed = *e.seed;
+  if (e.from) config.from = e.from;
+  if (e.to) config.to = e.to;
+  config.options.threads = search_threads;  // the results do not depend on it
+  return config;
 }
 
 std::vector<std::size_t> batch_order_longest_first(const BatchManifest& manifest) {

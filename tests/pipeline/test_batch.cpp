@@ -259,3 +259,37 @@ TEST_F(Batch, CommandWritesTheSummaryAndExitsByTheWorstSession) {
 
 }  // namespace
 }  // namespace magrec
+
+namespace magrec {
+namespace {
+
+// `magrec batch --joint` on the bundled simulated mission: the shared parameters within 3σ of the
+// simulation's truth (truth.json), σ below every session's own, and the session list complete.
+TEST_F(Batch, JointFitOfTheExampleMissionRecoversTheTruth) {
+  const std::string mission = std::string(MAGREC_SOURCE_DATA_DIR) + "/../examples/mission";
+  const auto r = run("batch " + mission + "/manifest.toml --no-plot --out " + path("out").string() +
+                     " --joint lambda,mu,gamma,alpha,beta");
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  const nlohmann::json joint = nlohmann::json::parse(test::slurp(path("out/joint.json")));
+  const nlohmann::json truth = nlohmann::json::parse(test::slurp(mission + "/s01/truth.json"));
+  ASSERT_EQ(joint["sessions"].size(), 5u);
+  EXPECT_TRUE(joint["converged"].get<bool>());
+  for (const char* p : {"lambda", "mu", "gamma", "alpha", "beta"}) {
+    const double value = joint["shared"][p]["value"].get<double>();
+    const double sigma = joint["shared"][p]["sigma"].get<double>();
+    EXPECT_LT(std::abs(value - truth["parameters"][p]["value"].get<double>()), 3.0 * sigma) << p;
+    for (const char* id : {"s01", "s02", "s03", "s04", "s05"}) {
+      const nlohmann::json own = nlohmann::json::parse(test::slurp(path(std::string("out/") + id + "/report.json")));
+      EXPECT_LT(sigma, own["parameters"][p]["sigma"].get<double>()) << p << " " << id;
+    }
+  }
+  EXPECT_EQ(joint["parameter_order"][0], "lambda");
+  EXPECT_EQ(joint["covariance"].size(), joint["parameter_order"].size());
+  // A name that cannot be shared is bad input before any work.
+  const auto bad = run("batch " + mission + "/manifest.toml --no-plot --out " + path("bad").string() + " --joint omega1");
+  EXPECT_EQ(bad.exit_code, 2) << bad.err;
+  EXPECT_FALSE(fs::exists(path("bad")));
+}
+
+}  // namespace
+}  // namespace magrec

@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "magrec/io/batch_manifest.hpp"
+#include "magrec/io/fit_config.hpp"
 
 namespace magrec {
 
@@ -58,6 +59,10 @@ std::vector<BatchSessionResult> run_batch(const BatchManifest& manifest, const B
 // session's own failures (they are the result's exit_code and error).
 BatchSessionResult run_batch_session(const BatchManifest& manifest, std::size_t index, const BatchOptions& options,
                                      int search_threads);
+
+// The FitConfig a session of the manifest is fitted with: its FIT.toml, then the manifest's fix
+// (or the batch's), seed and window.
+FitConfig batch_session_config(const BatchManifestEntry& entry, const BatchOptions& options, int search_threads);
 
 // The sessions in the order a pool should take them: the largest measurements file first.
 std::vector<std::size_t> batch_order_longest_first(const BatchManifest& manifest);

@@ -1,0 +1,34 @@
+// The joint fit of a batch (`magrec batch --joint lambda,mu,...`): the good sessions of a batch
+// fitted together with the named parameters shared (estimate/joint_fit.hpp), each started from
+// its own fit, and the result as joint.json.
+//
+// Each session is rebuilt from its files with the options it was fitted with, on the samples its
+// own fit used (the ones its report lists as rejected are left out), with the calibration mode
+// of its fit when all sessions agree (else none, with a warning). Sessions that are not good
+// (suspect, not converged, failed) are left out and named in the warnings.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "magrec/estimate/joint_fit.hpp"
+#include "magrec/pipeline/batch.hpp"
+
+namespace magrec {
+
+struct BatchJointFit {
+  JointFitResult result;
+  std::vector<std::string> ids;  // the sessions fitted jointly, in manifest order
+  std::vector<std::string> warnings;
+};
+
+// Throws InputError when fewer than one good session remain or the names are not shareable.
+BatchJointFit run_batch_joint_fit(const BatchManifest& manifest, const std::vector<BatchSessionResult>& results,
+                                  const BatchOptions& options, const std::string& shared);
+
+// joint.json (docs/cli.md "magrec batch"): the shared parameters with σ, then each session's
+// own, the fit's Φ, degrees of freedom, σ, convergence, the full covariance and the warnings.
+nlohmann::json batch_joint_to_json(const BatchJointFit& joint);
+
+}  // namespace magrec

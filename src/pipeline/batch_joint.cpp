@@ -1,0 +1,131 @@
+// The joint fit of a batch's good sessions and joint.json (pipeline/batch_joint.hpp).
+#include "magrec/pipeline/batch_joint.hpp"
+
+#include <cmath>
+#include <filesystem>
+#include <set>
+
+#include <fmt/format.h>
+
+#include "magrec/core/error.hpp"
+#include "magrec/estimate/report_json.hpp"
+#include "magrec/pipeline/session.hpp"
+
+namespace magrec {
+namespace {
+
+nlohmann::json joint_number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+}  // namespace
+
+BatchJointFit run_batch_joint_fit(const BatchManifest& manifest, const std::vector<BatchSessionResult>& results,
+                                  const BatchOptions& options, const std::string& shared) {
+  BatchJointFit out;
+  JointFitOptions joint_options;
+  const std::vector<int> shared_indices = parse_shared_parameters(shared, "--joint");
+  joint_options.shared.clear();
+  for (const int i : shared_indices) joint_options.shared.push_back(fit_parameter_names()[static_cast<std::size_t>(i)]);
+  joint_options.fit.threads = std::max(1, options.threads);
+
+  std::vector<JointSession> sessions;
+  std::set<std::string> modes;
+  bool drift = false;
+  for (std::size_t k = 0; k < results.size() && k < manifest.sessions.size(); ++k) {
+    const BatchSessionResult& r = results[k];
+    if (r.exit_code != 0 || !r.report.is_object()) {
+      out.warnings.push_back(fmt::format("session {} left out of the joint fit: not good (exit {})", r.id, r.exit_code));
+      continue;
+    }
+    const BatchManifestEntry& e = manifest.sessions[k];
+    const FitConfig config = batch_session_config(e, options, 1);
+    const Session s = Session::from_files(e.measurements_path, e.tle_path, config);
+    std::set<std::string> rejected;
+    if (const auto d = r.report.find("diagnostics"); d != r.report.end() && d->is_object())
+      for (const nlohmann::json& x : d->value("rejected", nlohmann::json::array())) rejected.insert(x.value("time", ""));
+    std::vector<double> t_s;
+    std::vector<Eigen::Index> columns;
+    for (std::size_t n = 0; n < s.t_s().size(); ++n)
+      if (!rejected.count(s.measurements().time[n].iso8601(3))) {
+        t_s.push_back(s.t_s()[n]);
+        columns.push_back(static_cast<Eigen::Index>(n));
+      }
+    Eigen::Matrix3Xd h(3, static_cast<Eigen::Index>(columns.size()));
+    for (std::size_t c = 0; c < columns.size(); ++c) h.col(static_cast<Eigen::Index>(c)) = s.measurements().h_device_nT.col(columns[c]);
+    const std::filesystem::path report_path = std::filesystem::path(options.out_dir) / r.id / "report.json";
+    const InitialValues start = read_initial_json(report_path.string());
+    auto model = std::make_shared<MeasurementForwardModel>(std::make_unique<MeasurementModel>(s.environment(), t_s, config.integrator));
+    sessions.push_back(JointSession{r.id, model, h, start.guess, config.options.fixed});
+    out.ids.push_back(r.id);
+    const nlohmann::json calibration = r.report.value("calibration", nlohmann::json::object());
+    modes.insert(calibration.value("mode", std::string("none")));
+    drift = drift || calibration.value("bias_drift", false);
+  }
+  if (sessions.empty()) throw InputError(InputLocation{manifest.source, 0, "--joint"}, "no good session to fit jointly");
+  // Shared names are not each session's own fixed ones.
+  for (JointSession& js : sessions)
+    for (const std::string& name : joint_options.shared) js.fixed.by_name.erase(name);
+  if (modes.size() == 1) {
+    const std::string mode = *modes.begin();
+    for (Calibration c : {Calibration::kNone, Calibration::kScale, Calibration::kSymmetric, Calibration::kFull})
+      if (mode == calibration_name(c)) joint_options.fit.calibration = c;
+  } else {
+    out.warnings.push_back("the sessions' fits chose different calibrations; the joint fit uses none");
+  }
+  joint_options.fit.bias_drift = drift;
+  out.result = joint_fit(sessions, joint_options);
+  for (const std::string& w : out.result.warnings) out.warnings.push_back(w);
+  return out;
+}
+
+nlohmann::json batch_joint_to_json(const BatchJointFit& joint) {
+  const JointFitResult& r = joint.result;
+  const auto& units = fit_parameter_units();
+  nlohmann::json shared = nlohmann::json::object();
+  for (std::size_t k = 0; k < r.shared_names.size(); ++k)
+    shared[r.shared_names[k]] = {{"value", joint_number(r.shared_value[static_cast<Eigen::Index>(k)])},
+                                 {"sigma", joint_number(r.shared_sigma[static_cast<Eigen::Index>(k)])},
+                                 {"unit", units[static_cast<std::size_t>(r.shared_indices[k])]},
+                                 {"held", !r.shared_free[k]}};
+  nlohmann::json sessions = nlohmann::json::array();
+  for (std::size_t s = 0; s < r.sessions.size(); ++s) {
+    const FitResult& f = r.sessions[s];
+    nlohmann::json own = nlohmann::json::object();
+    for (const int i : report_parameter_indices()) {
+      const auto u = static_cast<std::size_t>(i);
+      if (std::find(r.shared_indices.begin(), r.shared_indices.end(), i) != r.shared_indices.end()) continue;
+      own[fit_parameter_names()[u]] = {{"value", joint_number(f.value[u])}, {"sigma", joint_number(f.sigma[u])}, {"unit", units[u]}};
+    }
+    sessions.push_back({{"id", joint.ids[s]},
+                        {"t1", f.t1.iso8601(3)},
+                        {"N", f.N},
+                        {"sigma_nT", joint_number(f.sigma_nT)},
+                        {"omega_rad_s", {f.initial_state.omega_body_rad_s[0], f.initial_state.omega_body_rad_s[1], f.initial_state.omega_body_rad_s[2]}},
+                        {"quaternion", {f.initial_state.q_body_to_teme[0], f.initial_state.q_body_to_teme[1], f.initial_state.q_body_to_teme[2], f.initial_state.q_body_to_teme[3]}},
+                        {"bias_nT", {f.bias_nT[0], f.bias_nT[1], f.bias_nT[2]}},
+                        {"parameters", own}});
+  }
+  const auto matrix = [](const Eigen::MatrixXd& m) {
+    nlohmann::json rows = nlohmann::json::array();
+    for (Eigen::Index i = 0; i < m.rows(); ++i) {
+      nlohmann::json row = nlohmann::json::array();
+      for (Eigen::Index j = 0; j < m.cols(); ++j) row.push_back(joint_number(m(i, j)));
+      rows.push_back(row);
+    }
+    return rows;
+  };
+  return {{"shared", shared},
+          {"sessions", sessions},
+          {"N_total", r.N_total},
+          {"phi_nT2", joint_number(r.phi_nT2)},
+          {"degrees_of_freedom", joint_number(r.degrees_of_freedom)},
+          {"sigma_nT", joint_number(r.sigma_nT)},
+          {"converged", r.converged},
+          {"iterations", r.iterations},
+          {"termination", r.termination},
+          {"parameter_order", r.parameter_order},
+          {"covariance", matrix(r.covariance)},
+          {"correlation", matrix(r.correlation)},
+          {"warnings", joint.warnings}};
+}
+
+}  // namespace magrec
