@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <limits>
+#include <utility>
 
 #include <Eigen/Geometry>
 #include <fmt/format.h>
@@ -76,12 +77,27 @@ std::vector<MotionRecord> reconstruct_motion_on_grid(std::shared_ptr<const Sessi
   grid_s.reserve(static_cast<std::size_t>(count));
   for (std::size_t k = 0; k < static_cast<std::size_t>(count); ++k) grid_s.push_back(std::min(static_cast<double>(k) * step_s, end_s));
   if (grid_s.size() > 1 && grid_s.back() <= grid_s[grid_s.size() - 2]) grid_s.pop_back();
-  const MeasurementModel grid_model(environment, grid_s, options);
-  const std::vector<RotationalState> states = grid_model.propagate(result.initial_state, result.parameters);
+  return reconstruct_motion_at(std::move(environment), result, grid_s, options, where);
+}
+
+std::vector<MotionRecord> reconstruct_motion_at(std::shared_ptr<const SessionEnvironment> environment,
+                                                const FitResult& result, const std::vector<double>& times_s,
+                                                const IntegratorOptions& options, const InputLocation& where) {
+  // The environment is interpolated on [0, span] (plus a margin kept for the integrator's steps).
+  const double span_s = environment->span_s();
+  for (std::size_t k = 0; k < times_s.size(); ++k) {
+    if (!std::isfinite(times_s[k]) || times_s[k] < 0.0 || times_s[k] > span_s)
+      throw InputError(where, fmt::format("time {} s after t1 is outside the session [0, {} s]", times_s[k], span_s));
+    if (k > 0 && !(times_s[k] > times_s[k - 1]))
+      throw InputError(where, fmt::format("times must increase ({} s follows {} s)", times_s[k], times_s[k - 1]));
+  }
+  if (times_s.empty()) return {};
+  const MeasurementModel at_model(environment, times_s, options);
+  const std::vector<RotationalState> states = at_model.propagate(result.initial_state, result.parameters);
   std::vector<MotionRecord> out;
-  out.reserve(grid_s.size());
-  for (std::size_t k = 0; k < grid_s.size(); ++k)
-    out.push_back(attitude_record(*environment, grid_s[k], states[k], result.parameters.p_seed));
+  out.reserve(times_s.size());
+  for (std::size_t k = 0; k < times_s.size(); ++k)
+    out.push_back(attitude_record(*environment, times_s[k], states[k], result.parameters.p_seed));
   return out;
 }
 

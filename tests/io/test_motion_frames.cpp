@@ -1,10 +1,12 @@
 // motion.csv's frame columns and the uniform-grid motion of `magrec fit --step`
 // (io/motion_csv.hpp), against independent constructions: the GCRF quaternion as the Hamilton
 // product q(R_teme→gcrf) ∘ q_teme, the LVLH quaternion from axes built here from r and v, the grid
-// states against the per-sample states at coinciding times and against integrations that stop
-// exactly at each grid time (no dense output), and the AEM export in both frames.
+// states (and those at irregular times) against the per-sample states at coinciding times and
+// against integrations that stop exactly at each time (no dense output), and the AEM export in
+// both frames.
 #include <cmath>
 #include <memory>
+#include <vector>
 
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
@@ -130,6 +132,42 @@ TEST(MotionFrames, GridEqualsSamplesAtCoincidingTimesAndDirectIntegrationBetween
             "q_lvlh2,q_lvlh3");
   EXPECT_THROW(reconstruct_motion_on_grid(s.environment, s.result, 0.0, 600.0, IntegratorOptions{}), InputError);
   EXPECT_THROW(reconstruct_motion_on_grid(s.environment, s.result, 1e-5, 600.0, IntegratorOptions{}), InputError);
+}
+
+// Irregular times (the Python module's attitude_at): at a sample time the state of the fit, between
+// samples the state of an integration that ends exactly there; times outside [0, span] or not
+// increasing are refused with the caller's field name.
+TEST(MotionFrames, MotionAtIrregularTimesEqualsSamplesAndDirectIntegration) {
+  const Session s = make_session();
+  const std::vector<MotionRecord> motion = reconstruct_motion(*s.environment, *s.model, s.result);
+  const std::vector<double> times_s = {0.0, 3.0, 17.25, 212.0, 401.7, 600.0};
+  const std::vector<MotionRecord> at =
+      reconstruct_motion_at(s.environment, s.result, times_s, IntegratorOptions{}, InputLocation{"", 0, "times"});
+  ASSERT_EQ(at.size(), times_s.size());
+  for (std::size_t k = 0; k < times_s.size(); ++k) {
+    EXPECT_TRUE(std::isnan(at[k].residual_nT[0]));
+    if (times_s[k] == std::floor(times_s[k])) {
+      const MotionRecord& m = motion[static_cast<std::size_t>(times_s[k])];
+      for (int i = 0; i < 4; ++i) EXPECT_NEAR(at[k].q_body_to_teme[i], m.q_body_to_teme[i], 1e-9) << k;
+      for (int i = 0; i < 3; ++i) EXPECT_NEAR(at[k].euler313_rad[i], m.euler313_rad[i], 1e-9) << k;
+    } else {
+      const MeasurementModel direct(s.environment, {times_s[k]});
+      const RotationalState state = direct.propagate(s.result.initial_state, s.result.parameters).front();
+      for (int i = 0; i < 4; ++i) EXPECT_NEAR(at[k].q_body_to_teme[i], state.q_body_to_teme[i], 1e-9) << k;
+      for (int i = 0; i < 3; ++i) EXPECT_NEAR(at[k].omega_body_rad_s[i], state.omega_body_rad_s[i], 1e-11) << k;
+    }
+  }
+  const InputLocation where{"", 0, "times"};
+  for (const std::vector<double>& bad : {std::vector<double>{-1.0}, std::vector<double>{600.5},
+                                         std::vector<double>{5.0, 5.0}, std::vector<double>{std::nan("")}}) {
+    try {
+      (void)reconstruct_motion_at(s.environment, s.result, bad, IntegratorOptions{}, where);
+      ADD_FAILURE() << "accepted " << bad.back();
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.where().field, "times");
+    }
+  }
+  EXPECT_TRUE(reconstruct_motion_at(s.environment, s.result, {}, IntegratorOptions{}, where).empty());
 }
 
 TEST(MotionFrames, AemExportInGcrfCarriesTheGcrfQuaternion) {

@@ -15,6 +15,7 @@
 
 #include <Eigen/Core>
 
+#include "magrec/core/error.hpp"
 #include "magrec/dynamics/measurement_model.hpp"
 #include "magrec/environment/session_environment.hpp"
 #include "magrec/estimate/fit.hpp"
@@ -49,6 +50,14 @@ std::vector<MotionRecord> reconstruct_motion(const SessionEnvironment& environme
 std::vector<MotionRecord> reconstruct_motion_on_grid(std::shared_ptr<const SessionEnvironment> environment,
                                                      const FitResult& result, double step_s, double end_s,
                                                      const IntegratorOptions& options);
+
+// The fitted motion at any times (seconds since t1, strictly increasing, within [0, span of the
+// environment]) from the integrator's dense output, as on the grid above (the Python module's
+// attitude_at). h_model_device_nT and residual_nT are NaN. Throws InputError naming `where` for
+// times that are not finite, not increasing or outside the session.
+std::vector<MotionRecord> reconstruct_motion_at(std::shared_ptr<const SessionEnvironment> environment,
+                                                const FitResult& result, const std::vector<double>& times_s,
+                                                const IntegratorOptions& options, const InputLocation& where);
 
 // The CSV text; `measurement_columns` false drops h*_model and res* (motion-grid.csv).
 std::string format_motion_csv(const std::vector<MotionRecord>& records, bool measurement_columns = true);
