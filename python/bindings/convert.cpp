@@ -2,6 +2,7 @@
 #include "convert.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 
 #include "magrec/core/error.hpp"
@@ -63,6 +64,44 @@ bool is_numeric(const py::handle& obj) {
 py::object to_datetime64(const UtcInstant& t) {
   const py::module_ np = py::module_::import("numpy");
   return np.attr("datetime64")(t.ns_since_2000() + kNsFrom1970To2000, "ns");
+}
+
+py::array to_datetime64_array(const std::vector<UtcInstant>& t) {
+  py::array_t<std::int64_t> ns(static_cast<py::ssize_t>(t.size()));
+  std::int64_t* out = ns.mutable_data();
+  for (std::size_t i = 0; i < t.size(); ++i) out[i] = t[i].ns_since_2000() + kNsFrom1970To2000;
+  return ns.attr("view")("datetime64[ns]");
+}
+
+py::array_t<double> to_unix_seconds_array(const std::vector<UtcInstant>& t) {
+  py::array_t<double> s(static_cast<py::ssize_t>(t.size()));
+  double* out = s.mutable_data();
+  // Whole seconds and the fraction separately: the sum is then the double nearest the time.
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    const std::int64_t ns = t[i].ns_since_2000() + kNsFrom1970To2000;
+    const std::int64_t whole = ns >= 0 ? ns / 1'000'000'000 : -((-ns + 999'999'999) / 1'000'000'000);
+    out[i] = static_cast<double>(whole) + static_cast<double>(ns - whole * 1'000'000'000) * 1e-9;
+  }
+  return s;
+}
+
+Instants to_instants_any(const py::handle& times, const char* what) {
+  if (!is_numeric(times)) return to_instants(times, what);
+  const py::module_ np = py::module_::import("numpy");
+  const py::array array = np.attr("asarray")(times, "float64");
+  Instants out;
+  for (py::ssize_t i = 0; i < array.ndim(); ++i) out.shape.push_back(array.shape(i));
+  const py::array_t<double, py::array::c_style | py::array::forcecast> flat = array.attr("ravel")();
+  const double* s = flat.data();
+  for (py::ssize_t i = 0; i < flat.size(); ++i) {
+    // |t| <= 9e9 s (years 1685-2255) keeps the microseconds exact in a double and the ns in an int64.
+    if (!std::isfinite(s[i]) || std::abs(s[i]) > 9e9)
+      throw InputError(InputLocation{"", 0, out.shape.empty() ? std::string(what) : std::string(what) + "[" + std::to_string(i) + "]"},
+                       "not a finite unix time in seconds");
+    const auto us = static_cast<std::int64_t>(std::llround(s[i] * 1e6));
+    out.values.push_back(UtcInstant::from_ns_since_2000(us * 1000 - kNsFrom1970To2000));
+  }
+  return out;
 }
 
 py::array_t<double> make_array(const std::vector<double>& data, std::vector<py::ssize_t> shape,

@@ -30,6 +30,15 @@ bool is_numeric(const py::handle& obj);
 
 // numpy.datetime64 (ns) for an instant.
 py::object to_datetime64(const UtcInstant& t);
+// Arrays of instants: datetime64[ns], and float seconds since 1970-01-01T00:00:00 UTC.
+py::array to_datetime64_array(const std::vector<UtcInstant>& t);
+py::array_t<double> to_unix_seconds_array(const std::vector<UtcInstant>& t);
+
+// Times given as ISO-8601 strings, datetime64 or numbers of seconds since 1970-01-01T00:00:00 UTC
+// (unix time, no leap seconds). Unix seconds are rounded to the microsecond: a double near 1.4e9
+// is spaced 2.4e-7 s apart, so ns cannot be represented, and any time that was a whole
+// microsecond is recovered exactly.
+Instants to_instants_any(const py::handle& times, const char* what);
 
 // A new float64 array of shape `shape` + `tail`, copied from `data` (row-major).
 py::array_t<double> make_array(const std::vector<double>& data, std::vector<py::ssize_t> shape,
