@@ -1,5 +1,6 @@
 # The Python module `magrec` (pybind11 from Debian, for /usr/bin/python3), built as
-# build/python/magrec*.so, and its pytest tests (python/tests/) registered with CTest.
+# build/python/magrec*.so, its pytest tests (python/tests/) and the example notebook
+# (examples/notebook.ipynb, executed with Debian's nbconvert) registered with CTest.
 # Use from the build tree: PYTHONPATH=build/python /usr/bin/python3 -c "import magrec".
 file(GLOB MAGREC_PYTHON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bindings/*.cpp)
 # NO_EXTRAS: no LTO (a slow link on 2 cores for no measured gain in a thin binding layer).

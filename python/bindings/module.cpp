@@ -1,6 +1,7 @@
 // The Python module `magrec` (pybind11): errors mapped to Python exceptions with the CLI's
-// messages, the version, and the bindings of each layer (orbit.cpp, field.cpp). Import from the
-// build tree with PYTHONPATH=build/python.
+// messages, the version, and the bindings of each layer (orbit.cpp, field.cpp, simulate.cpp; the
+// fit's result in result.cpp, sessions and fit() in session.cpp). Import from the build tree with
+// PYTHONPATH=build/python.
 #include <pybind11/pybind11.h>
 
 #include "magrec/core/error.hpp"
@@ -11,10 +12,9 @@ namespace py = pybind11;
 namespace magrec::python {
 void define_orbit(py::module_& m);
 void define_field(py::module_& m);
-// Still to come (issue 15, item 2), once the library's pipeline API exists: simulate(),
-// Session.from_files / from_arrays and fit() returning parameters, covariance, diagnostics and
-// motion, with the GIL released during the fit. They go in python/bindings/pipeline.cpp, with a
-// define_pipeline(m) called below.
+void define_simulate(py::module_& m);
+void define_result(py::module_& m);
+void define_session(py::module_& m);
 }  // namespace magrec::python
 
 PYBIND11_MODULE(magrec, m) {
@@ -28,4 +28,7 @@ PYBIND11_MODULE(magrec, m) {
 
   magrec::python::define_orbit(m);
   magrec::python::define_field(m);
+  magrec::python::define_simulate(m);
+  magrec::python::define_result(m);
+  magrec::python::define_session(m);
 }
