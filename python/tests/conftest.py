@@ -19,3 +19,9 @@ def cli():
     if not path:
         pytest.skip('MAGREC_CLI not set (run through ctest)')
     return path
+
+
+@pytest.fixture(scope='session')
+def example_dir():
+    """The bundled simulated session (examples/aist-2013-05-16)."""
+    return HERE.parents[1] / 'examples' / 'aist-2013-05-16'
