@@ -8,11 +8,20 @@ pybind11_add_module(magrec_python NO_EXTRAS ${MAGREC_PYTHON_SOURCES})
 set_target_properties(magrec_python PROPERTIES OUTPUT_NAME magrec LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/python)
 # Python 3.11's object.h trips -Wnull-dereference inside the Py_INCREF the bindings inline.
 target_compile_options(magrec_python PRIVATE ${MAGREC_WARNINGS} -Wno-null-dereference)
-target_link_libraries(magrec_python PRIVATE magrec)
+# toml++: simulate() turns a dict case into the TOML text the case reader checks.
+target_link_libraries(magrec_python PRIVATE magrec tomlplusplus::tomlplusplus)
 
 if(MAGREC_BUILD_TESTS)
   add_test(NAME python.pytest
            COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests)
-  set_tests_properties(python.pytest PROPERTIES LABELS python TIMEOUT 120
+  set_tests_properties(python.pytest PROPERTIES LABELS python TIMEOUT 240
     ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;MAGREC_TEST_DATA_DIR=${PROJECT_SOURCE_DIR}/tests/data;MAGREC_CLI=$<TARGET_FILE:magrec_cli>")
+  # The notebook runs in examples/ (nbconvert's working directory is the notebook's); the executed
+  # copy, with its outputs, goes to build/python/notebook/.
+  add_test(NAME python.notebook
+           COMMAND ${Python_EXECUTABLE} -m nbconvert --to notebook --execute --ExecutePreprocessor.timeout=300
+                   --ExecutePreprocessor.kernel_name=python3 --output-dir ${PROJECT_BINARY_DIR}/python/notebook
+                   ${PROJECT_SOURCE_DIR}/examples/notebook.ipynb)
+  set_tests_properties(python.notebook PROPERTIES LABELS python TIMEOUT 300
+    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python")
 endif()

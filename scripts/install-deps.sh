@@ -11,6 +11,8 @@ packages=(
   python3 python3-numpy python3-matplotlib python3-sgp4 python3-skyfield python3-scipy python3-astropy
   clang libclang-rt-14-dev clang-format
   pybind11-dev python3-dev python3-pytest
+  # examples/notebook.ipynb, executed by the tests: nbconvert with the Python kernel, pandas tables.
+  python3-nbconvert python3-ipykernel python3-pandas
 )
 
 SUDO=""
