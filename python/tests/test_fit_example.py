@@ -150,3 +150,50 @@ def test_write_and_plot(fits, tmp_path):
         assert (tmp_path / p.rsplit('/', 1)[1]).stat().st_size > 1000
     assert (tmp_path / 'report.json').read_text() == (fits['out'] / 'report.json').read_text()
     assert (tmp_path / 'motion.csv').read_text() == (fits['out'] / 'motion.csv').read_text()
+
+
+# Options given to fit() and Session.from_files give the report of the same `magrec fit` options,
+# byte for byte (a 5-min session from its truth: no search, a fraction of a second each).
+OPTION_CASES = [
+    ([], {}, {}),
+    (['--fix', 'lambda=1.226,mu'], {}, {'fix': {'lambda': 1.226, 'mu': None}}),
+    (['--fix', 'gamma,alpha,beta'], {}, {'fix': ['gamma', 'alpha', 'beta']}),
+    (['--robust', 'huber'], {}, {'robust': 'huber'}),
+    (['--robust', 'cauchy', '--robust-scale', '1500'], {}, {'robust': 'cauchy', 'robust_scale_nT': 1500.0}),
+    (['--calibration', 'scale', '--bias-drift'], {}, {'calibration': 'scale', 'bias_drift': True}),
+    (['--from', '2013-05-16T20:26:00Z', '--to', '2013-05-16T20:29:30.5Z'],
+     {'from_': '2013-05-16T20:26:00Z', 'to': np.datetime64('2013-05-16T20:29:30.500', 'ns')}, {}),
+    (['--max-iterations', '3', '--keep-outliers'], {}, {'max_iterations': 3, 'keep_outliers': True}),
+]
+
+
+@pytest.mark.parametrize('cli_options,session_options,fit_options', OPTION_CASES)
+def test_options_as_on_the_command_line(cli, data_dir, tmp_path, cli_options, session_options, fit_options):
+    good = data_dir / 'bad' / 'good'
+    tle, measurements, truth = str(good / 'satellite.tle'), str(good / 'short.csv'), str(good / 'truth.json')
+    run = subprocess.run([cli, '--quiet', 'fit', '--tle', tle, '--measurements', measurements, '--initial', truth,
+                          '--out', str(tmp_path), '--no-plot', *cli_options], capture_output=True, text=True, timeout=60)
+    assert run.returncode in (0, 1, 4), run.stderr
+    session = magrec.Session.from_files(measurements=measurements, tle=tle, **session_options)
+    result = magrec.fit(session, initial=truth, **fit_options)
+    assert result.report_json() == (tmp_path / 'report.json').read_text()
+    # The same start given as a dict, or as the Reconstruction it produced, is the same start.
+    if not cli_options:
+        again = magrec.fit(session, initial=json.loads(open(truth).read()))
+        assert again.report_json() == result.report_json()
+        from_result = magrec.fit(session, initial=result, max_iterations=0)
+        assert from_result.parameters['lambda'].value == result.parameters['lambda'].value
+
+
+def test_search_options_as_on_the_command_line(cli, data_dir, tmp_path):
+    # A blind fit of the 5-min session with the search's options: its report, rounds and seeds included.
+    good = data_dir / 'bad' / 'good'
+    tle, measurements = str(good / 'satellite.tle'), str(good / 'short.csv')
+    run = subprocess.run([cli, '--quiet', 'fit', '--tle', tle, '--measurements', measurements, '--out', str(tmp_path),
+                          '--no-plot', '--seed', '3', '--search-rounds', '1', '--threads', '2'],
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode in (0, 4), run.stderr
+    session = magrec.Session.from_files(measurements=measurements, tle=tle)
+    result = magrec.fit(session, seed=3, search_rounds=1, threads=2)
+    assert result.report_json() == (tmp_path / 'report.json').read_text()
+    assert result.report()['search']['rounds'][0]['seed'] == 3
