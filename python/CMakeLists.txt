@@ -23,5 +23,6 @@ if(MAGREC_BUILD_TESTS)
                    --ExecutePreprocessor.kernel_name=python3 --output-dir ${PROJECT_BINARY_DIR}/python/notebook
                    ${PROJECT_SOURCE_DIR}/examples/notebook.ipynb)
   set_tests_properties(python.notebook PROPERTIES LABELS python TIMEOUT 300
-    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python")
+    # PYDEVD_...: ipykernel 6.17 warns on stderr that its debugger sees frozen modules.
+    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;PYDEVD_DISABLE_FILE_VALIDATION=1")
 endif()
