@@ -23,6 +23,7 @@
 #include "magrec/core/atomic_file.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/estimate/parameters.hpp"
+#include "magrec/io/aem.hpp"
 #include "magrec/io/plot_runner.hpp"
 
 namespace magrec::python {
@@ -124,20 +125,25 @@ py::dict attitude_at(const FitOutcome& o, const py::object& times) {
 
 std::string out_file(const std::string& dir, const char* name) { return (std::filesystem::path(dir) / name).string(); }
 
-// report.json and motion.csv (and motion-grid.csv for a step) into `dir`, as `magrec fit --out`.
-void write_outputs(const FitOutcome& o, const std::string& dir, const std::optional<double>& step_s) {
+// report.json and motion.csv (and motion-grid.csv for a step) into `dir`, and an AEM of the motion
+// (on the grid when there is one), as `magrec fit --out dir [--step s] [--aem file --frame f]`.
+void write_outputs(const FitOutcome& o, const std::string& dir, const std::optional<double>& step_s,
+                   const std::string& aem_path, const std::string& frame_name) {
+  // The frame's name is checked before anything is written.
+  const AemReferenceFrame frame = aem_path.empty() ? AemReferenceFrame::kTeme : aem_reference_frame_from_name(frame_name);
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec || !std::filesystem::is_directory(dir))
     throw InputError(InputLocation{dir, 0, ""}, "cannot create the output directory" + (ec ? ": " + ec.message() : ""));
   write_file_atomically(out_file(dir, "report.json"), o.report_json);
   write_file_atomically(out_file(dir, "motion.csv"), format_motion_csv(o.motion));
+  std::vector<MotionRecord> grid;
   if (step_s) {
-    const std::vector<MotionRecord> grid = reconstruct_motion_on_grid(
-        o.environment, o.reconstruction.fit, *step_s, o.reconstruction.fit.tN.seconds_since(o.environment->t1()),
-        o.integrator);
+    grid = reconstruct_motion_on_grid(o.environment, o.reconstruction.fit, *step_s,
+                                      o.reconstruction.fit.tN.seconds_since(o.environment->t1()), o.integrator);
     write_file_atomically(out_file(dir, "motion-grid.csv"), format_motion_csv(grid, false));
   }
+  if (!aem_path.empty()) write_aem(aem_path, aem_export(step_s ? grid : o.motion, frame, o.tle));
 }
 
 }  // namespace
@@ -235,13 +241,18 @@ Returns the columns of `motion` without the model field and residuals.)")
            "report.json as a dict.")
       .def(
           "write",
-          [](const FitOutcome& o, const py::object& out_dir, const std::optional<double>& step_s) {
+          [](const FitOutcome& o, const py::object& out_dir, const std::optional<double>& step_s, const py::object& aem,
+             const std::string& frame) {
             const std::string dir = py::str(py::module_::import("os").attr("fspath")(out_dir));
+            const std::string aem_path = aem.is_none() ? "" : py::str(py::module_::import("os").attr("fspath")(aem));
             py::gil_scoped_release no_gil;
-            write_outputs(o, dir, step_s);
+            write_outputs(o, dir, step_s, aem_path, frame);
           },
-          py::arg("out_dir"), py::kw_only(), py::arg("step_s") = py::none(),
-          "Writes report.json and motion.csv (and motion-grid.csv with step_s) into out_dir, as `magrec fit --out`.")
+          py::arg("out_dir"), py::kw_only(), py::arg("step_s") = py::none(), py::arg("aem") = py::none(),
+          py::arg("frame") = "TEME",
+          R"(Writes report.json and motion.csv into out_dir, as `magrec fit --out out_dir`; with step_s also
+motion-grid.csv (the motion every step_s seconds, as --step), with aem also a CCSDS AEM of the attitude
+relative to frame "TEME" or "GCRF" (on the grid when step_s is given), as --aem and --frame.)")
       .def(
           "plot",
           [](const FitOutcome& o, const py::object& out_dir) {
@@ -249,7 +260,7 @@ Returns the columns of `motion` without the model field and residuals.)")
             PlotRun run;
             {
               py::gil_scoped_release no_gil;
-              write_outputs(o, dir, std::nullopt);
+              write_outputs(o, dir, std::nullopt, "", "TEME");
               run = run_plot_script(dir);
             }
             if (!run.ok) {

@@ -177,8 +177,20 @@ def test_options_as_on_the_command_line(cli, data_dir, tmp_path, cli_options, se
     session = magrec.Session.from_files(measurements=measurements, tle=tle, **session_options)
     result = magrec.fit(session, initial=truth, **fit_options)
     assert result.report_json() == (tmp_path / 'report.json').read_text()
-    # The same start given as a dict, or as the Reconstruction it produced, is the same start.
+    # The same start given as a dict, or as the Reconstruction it produced, is the same start; the
+    # grid of --step and the AEM of --aem from write().
     if not cli_options:
+        grid = subprocess.run([cli, '--quiet', 'fit', '--tle', tle, '--measurements', measurements, '--initial',
+                               truth, '--out', str(tmp_path / 'grid'), '--no-plot', '--step', '7.5', '--aem',
+                               str(tmp_path / 'grid.aem'), '--frame', 'GCRF'], capture_output=True, text=True, timeout=60)
+        assert grid.returncode in (0, 4), grid.stderr
+        result.write(tmp_path / 'py-grid', step_s=7.5, aem=tmp_path / 'py.aem', frame='GCRF')
+        for name in ('report.json', 'motion.csv', 'motion-grid.csv'):
+            assert (tmp_path / 'py-grid' / name).read_text() == (tmp_path / 'grid' / name).read_text(), name
+        # The AEM differs in its CREATION_DATE line only.
+        def body(path):
+            return [line for line in path.read_text().splitlines() if not line.startswith('CREATION_DATE')]
+        assert body(tmp_path / 'py.aem') == body(tmp_path / 'grid.aem')
         again = magrec.fit(session, initial=json.loads(open(truth).read()))
         assert again.report_json() == result.report_json()
         from_result = magrec.fit(session, initial=result, max_iterations=0)
