@@ -28,11 +28,39 @@ def substitute(command, name, out):
     return [word.replace('{file}', str(BAD / name)).replace('{good_tle}', str(BAD / 'good' / 'satellite.tle'))
             .replace('{good_csv}', str(BAD / 'good' / 'short.csv')).replace('{truth}', str(BAD / 'good' / 'truth.json'))
             .replace('{good_case}', str(BAD / 'good' / 'case.toml')).replace('{out}', str(out))
+            .replace('{bad}', str(BAD))
             for word in command.split()]
 
 
-def option(args, name):
-    return args[args.index(name) + 1]
+# `magrec fit` options -> (keyword, conversion) of Session.from_files or fit(); None: a flag.
+SESSION_OPTIONS = {'--measurements': ('measurements', str), '--tle': ('tle', str), '--from': ('from_', str),
+                   '--to': ('to', str), '--config': ('config', str), '--columns': ('columns', str),
+                   '--units': ('units', str), '--time-format': ('time_format', str), '--norad': ('norad', int),
+                   '--name': ('name', str), '--skip-bad-rows': ('skip_bad_rows', None)}
+FIT_OPTIONS = {'--initial': ('initial', str), '--max-iterations': ('max_iterations', int), '--fix': ('fix', str),
+               '--robust': ('robust', str), '--robust-scale': ('robust_scale_nT', float),
+               '--calibration': ('calibration', str), '--seed': ('seed', int), '--threads': ('threads', int),
+               '--search-rounds': ('search_rounds', int), '--search-budget': ('search_budget_s', float),
+               '--bias-drift': ('bias_drift', None), '--keep-outliers': ('keep_outliers', None)}
+IGNORED = {'--out': str, '--no-plot': None}  # outputs: Reconstruction.write / plot
+
+
+def python_call(args):
+    """magrec.simulate, or Session.from_files + fit, with the keywords of a `magrec` command line."""
+    if args[0] == 'simulate':
+        magrec.simulate(args[args.index('--config') + 1])
+        return
+    session_kwargs, fit_kwargs = {}, {}
+    words = iter(args[1:])
+    for name in words:
+        if name in IGNORED:
+            if IGNORED[name] is not None:
+                next(words)
+            continue
+        kwargs = session_kwargs if name in SESSION_OPTIONS else fit_kwargs
+        keyword, convert = SESSION_OPTIONS.get(name) or FIT_OPTIONS[name]
+        kwargs[keyword] = True if convert is None else convert(next(words))
+    magrec.fit(magrec.Session.from_files(**session_kwargs), **fit_kwargs)
 
 
 @pytest.mark.parametrize('name,command', refused_cases())
@@ -43,13 +71,7 @@ def test_same_message_as_cli(cli, tmp_path, name, command):
     expected = run.stderr.strip().splitlines()[-1]
     assert expected.startswith('magrec: error: ')
     with pytest.raises(magrec.InputError) as caught:
-        if args[0] == 'simulate':
-            magrec.simulate(option(args, '--config'))
-        else:
-            config = option(args, '--config') if '--config' in args else None
-            session = magrec.Session.from_files(measurements=option(args, '--measurements'), tle=option(args, '--tle'),
-                                                config=config)
-            magrec.fit(session, initial=option(args, '--initial'), max_iterations=int(option(args, '--max-iterations')))
+        python_call(args)
     assert str(caught.value) == expected[len('magrec: error: '):]
 
 
