@@ -35,6 +35,8 @@ GlobalOptions& global_options() {
 int main(int argc, char** argv) {
   using namespace magrec::cli;
   CLI::App app{"magrec: reconstruct the uncontrolled rotation of a satellite from magnetometer data and its TLE", "magrec"};
+  // Wide enough for "--config TEXT:FILE REQUIRED" and a gap: docs/cli.md's tables are read from --help.
+  app.get_formatter()->column_width(36);
   app.set_version_flag("--version", std::string("magrec ") + magrec::kVersionString);
   app.add_flag("-q,--quiet", global_options().quiet, "Print nothing but errors");
   app.require_subcommand(1);

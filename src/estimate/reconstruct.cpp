@@ -9,6 +9,7 @@
 #include <cmath>
 
 #include "magrec/core/error.hpp"
+#include "magrec/core/robust_stats.hpp"
 
 namespace magrec {
 
@@ -18,13 +19,6 @@ using Clock = std::chrono::steady_clock;
 
 double seconds_since(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
-}
-
-double median_of(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
 }
 
 // One fit from `guess` on the samples `used`, with residual outliers rejected and refitted.
@@ -87,7 +81,7 @@ Attempt fit_and_screen(const std::shared_ptr<const Environment>& environment, co
     }
     std::vector<double> norms(static_cast<std::size_t>(a.fit.residual_nT.cols()));
     for (std::size_t k = 0; k < norms.size(); ++k) norms[k] = a.fit.residual_nT.col(static_cast<Eigen::Index>(k)).norm();
-    const double robust_sigma = median_of(norms) / 1.5382;
+    const double robust_sigma = median_of(norms) / kChi3Median;
     std::vector<bool> drop(used.size(), false);
     for (std::size_t k : out) {
       drop[k] = true;
@@ -138,7 +132,7 @@ std::vector<RejectedSample> screen_gross_outliers(const Eigen::Matrix3Xd& h_nT, 
   const double centre = median_of(excess);
   std::vector<double> deviation(excess.size());
   for (std::size_t k = 0; k < excess.size(); ++k) deviation[k] = std::abs(excess[k] - centre);
-  const double robust_sigma = 1.482602218505602 * median_of(deviation);
+  const double robust_sigma = kMadToSigma * median_of(deviation);
   const double field = median_of(std::vector<double>(field_magnitude_nT.data(), field_magnitude_nT.data() + n));
   const double limit = std::max(10.0 * robust_sigma, 0.2 * field);
   for (Eigen::Index k = 0; k < n; ++k) {
@@ -158,7 +152,7 @@ std::vector<std::size_t> residual_outliers(const Eigen::Matrix3Xd& residual_nT, 
   const Eigen::Index n = residual_nT.cols();
   std::vector<double> norms(static_cast<std::size_t>(n));
   for (Eigen::Index j = 0; j < n; ++j) norms[static_cast<std::size_t>(j)] = residual_nT.col(j).norm();
-  const double robust_sigma = median_of(norms) / 1.5382;
+  const double robust_sigma = median_of(norms) / kChi3Median;
   std::vector<std::size_t> out;
   if (!(robust_sigma > 0.0)) return out;
   for (std::size_t j = 0; j < norms.size(); ++j)

@@ -166,7 +166,8 @@ TEST_F(FitCli, OutputsAreByteIdenticalWhateverTheNumberOfThreads) {
 }
 
 TEST_F(FitCli, ExitTwoOnBadInputWithFileAndLine) {
-  write("bad.csv", "time,h1,h2,h3\n2013-05-16T20:25:29Z,1,2,3\n2013-05-16T20:25:29Z,1,2,3\n");
+  // Two different rows of one time (identical ones are dropped with a warning).
+  write("bad.csv", "time,h1,h2,h3\n2013-05-16T20:25:29Z,1,2,3\n2013-05-16T20:25:29Z,4,5,6\n");
   auto r = run("fit --no-plot --tle " + kSession + "/satellite.tle --measurements " + path("bad.csv").string());
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("bad.csv:3"), std::string::npos) << r.err;
@@ -192,7 +193,7 @@ TEST_F(FitCli, ExitThreeOnNumericalFailure) {
         "1 99998U 24001A   24100.50000000  .50000000  00000-0  50000-1 0  9994\n"
         "2 99998  51.6000  10.0000 0010000  90.0000 270.0000 16.40000000    10\n");
   std::string csv = "time,h1,h2,h3\n";
-  for (int hour = 0; hour < 24; hour += 6)
+  for (int hour = 0; hour < 24; ++hour)  // enough samples for the 17 unknowns, so that the orbit fails first
     csv += "2024-04-12T" + std::string(hour < 10 ? "0" : "") + std::to_string(hour) + ":00:00Z,30000,1000,-20000\n";
   write("decay.csv", csv);
   const auto r = run("fit --no-plot --tle " + path("decay.tle").string() + " --measurements " + path("decay.csv").string());

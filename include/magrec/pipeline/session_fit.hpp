@@ -1,0 +1,72 @@
+// fit_session(): the whole estimation of one Session as `magrec fit` runs it — the options
+// checked once, the start (the global search, or a report.json / truth.json carried forward to
+// the session's first sample), reconstruct() (estimate/reconstruct.hpp), the samples it rejected
+// mapped back to times and file lines — and the outputs of a fit: report.json (with its
+// diagnostics and search blocks), motion.csv, motion-grid.csv and the CCSDS AEM.
+//
+// The CLI, the Python module and `magrec batch` call these, so that a fit gives the same numbers
+// and the same report whichever of them ran it.
+#pragma once
+
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "magrec/estimate/reconstruct.hpp"
+#include "magrec/estimate/report_json.hpp"
+#include "magrec/io/aem.hpp"
+#include "magrec/io/fit_config.hpp"
+#include "magrec/io/motion_csv.hpp"
+#include "magrec/pipeline/session.hpp"
+
+namespace magrec {
+
+struct SessionFitOptions {
+  FitConfig config;          // fit options, calibration, integrator (the window is the Session's)
+  std::string initial_path;  // a report.json or truth.json to start from; "": the global search
+  std::string fix_source = "--fix";  // names the fixed list in messages ("--fix", "FIT.toml [fit.fix]")
+  std::optional<double> search_budget_s;  // nullopt: automatic (search_budget_for())
+  int max_search_rounds = 8;
+  bool screen_outliers = true;
+  // Progress of the global search: stage name and fraction done (may be empty).
+  std::function<void(const std::string& stage, double fraction)> progress;
+};
+
+// Checks the options alone (fixed values in range, a robust scale only with a robust loss, values
+// for every fixed parameter when there is no initial file). Throws InputError naming the option.
+void check_session_fit_options(const SessionFitOptions& options);
+
+struct SessionFit {
+  Reconstruction reconstruction;
+  std::vector<RejectedRecord> rejected;  // the rejected samples with their times and file lines
+  std::vector<std::string> notes;        // what was done beyond the plain fit (an --initial state carried forward)
+};
+
+// Checks the options, builds the start and runs reconstruct(). Throws InputError for bad options
+// or a bad initial file, NumericalError when the model cannot be evaluated.
+SessionFit fit_session(const Session& session, const SessionFitOptions& options);
+
+// The report of a fit: report_to_json() with the TLE, the session's warnings, "diagnostics" and
+// "search" (no wall times, so that reports are byte-identical across machines and threads).
+nlohmann::json session_report_json(const Session& session, const SessionFit& fit, const SessionFitOptions& options);
+
+// The motion at the samples (motion.csv's records).
+std::vector<MotionRecord> session_motion(const Session& session, const SessionFit& fit);
+// The motion on a uniform grid of `step_s` from t1 to the last sample (motion-grid.csv's records).
+std::vector<MotionRecord> session_motion_on_grid(const Session& session, const SessionFit& fit, double step_s,
+                                                 const IntegratorOptions& integrator);
+
+struct SessionOutputOptions {
+  std::string directory;         // report.json, motion.csv (and motion-grid.csv) go here; must exist
+  std::optional<double> step_s;  // also motion-grid.csv on this grid (and the AEM on it)
+  std::string aem_path;          // "": no AEM
+  AemReferenceFrame aem_frame = AemReferenceFrame::kTeme;
+};
+
+// Writes the outputs, each atomically (core/atomic_file.hpp).
+void write_session_outputs(const Session& session, const SessionFit& fit, const SessionFitOptions& fit_options,
+                           const SessionOutputOptions& output);
+
+}  // namespace magrec

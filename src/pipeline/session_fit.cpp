@@ -1,0 +1,152 @@
+// fit_session() and the outputs of a fit (pipeline/session_fit.hpp).
+#include "magrec/pipeline/session_fit.hpp"
+
+#include <cmath>
+#include <filesystem>
+
+#include <fmt/format.h>
+
+#include "magrec/core/atomic_file.hpp"
+#include "magrec/core/error.hpp"
+
+namespace magrec {
+namespace {
+
+// The state of an initial file given at `from` (before the session's first sample `to`, e.g. the
+// report of an earlier part of the session), carried forward with its own parameters. Backwards
+// is refused: the integrator runs forward only, and a report's motion.csv already holds the
+// states inside its own interval.
+RotationalState carry_initial_state(const UtcInstant& from, const UtcInstant& to, const InitialGuess& guess,
+                                    const Session& session, const FitConfig& config, const std::string& source) {
+  const double dt_s = to.seconds_since(from);
+  if (dt_s < 0)
+    throw InputError(InputLocation{source, 0, "initial_state.t1"},
+                     fmt::format("is {}, after the first measurement in the interval ({}); the state can only be "
+                                 "carried forward: use --from {} or later, or start from the global search",
+                                 from.iso8601(3), to.iso8601(3), from.iso8601(3)));
+  if (dt_s > 3.0 * 86400.0)
+    throw InputError(InputLocation{source, 0, "initial_state.t1"},
+                     fmt::format("is {:.1f} days before the first measurement ({}); carrying an attitude that far "
+                                 "is not meaningful: start from the global search",
+                                 dt_s / 86400.0, to.iso8601(3)));
+  SessionEnvironmentOptions env_options;
+  env_options.dut1_s = config.dut1_s;
+  auto environment = std::make_shared<SessionEnvironment>(Sgp4(session.tle(), config.gravity, config.opsmode),
+                                                          session.field(), from, dt_s, env_options);
+  const MeasurementModel carry(environment, {0.0, dt_s}, config.integrator);
+  return carry.propagate(guess.state, guess.parameters).back();
+}
+
+// The start from an initial file, checked against the fixed set and carried to t1.
+InitialGuess initial_guess_from_file(const Session& session, const SessionFitOptions& options, std::vector<std::string>& notes) {
+  const std::string& path = options.initial_path;
+  const InitialValues init = read_initial_json(path);
+  InitialGuess guess = init.guess;
+  if (!inertia_ratios_physical(guess.parameters.lambda, guess.parameters.mu))
+    throw InputError(InputLocation{path, 0, "parameters.lambda"},
+                     fmt::format("lambda = {}, mu = {} are not physical inertia ratios (I1 = lambda, I2 = 1 + "
+                                 "lambda mu, I3 = 1 must be positive and obey the triangle inequalities)",
+                                 guess.parameters.lambda, guess.parameters.mu));
+  check_fixed_with_initial(options.config.options.fixed, guess.parameters, options.fix_source);
+  if (!init.has_initial_state)
+    throw InputError(InputLocation{path, 0, "initial_state"},
+                     "needs omega_rad_s and quaternion to start a fit from it (or omit --initial for the global search)");
+  if (init.t1 && std::abs(init.t1->seconds_since(session.t1())) > 1e-3) {
+    guess.state = carry_initial_state(*init.t1, session.t1(), guess, session, options.config, path);
+    notes.push_back(fmt::format("initial state propagated from {} to the first measurement {} ({:.1f} s)",
+                                init.t1->iso8601(3), session.t1().iso8601(3), session.t1().seconds_since(*init.t1)));
+  }
+  return guess;
+}
+
+}  // namespace
+
+void check_session_fit_options(const SessionFitOptions& options) {
+  const FitOptions& fit = options.config.options;
+  fit.fixed.mask();
+  check_fixed_values(fit.fixed, options.fix_source);
+  if (options.initial_path.empty()) require_fixed_values(fit.fixed, options.fix_source);
+  if (fit.robust_loss == RobustLoss::kNone && fit.robust_scale_nT != 0.0)
+    throw InputError(InputLocation{"", 0, "--robust-scale"}, "has no effect without a robust loss: add --robust huber or --robust cauchy");
+  if (fit.robust_loss != RobustLoss::kNone && !(fit.robust_scale_nT >= 0.0))
+    throw InputError(InputLocation{"", 0, "--robust-scale"}, "must be > 0 nT (omit it for the automatic scale)");
+  if (options.search_budget_s && !(*options.search_budget_s > 0.0))
+    throw InputError(InputLocation{"", 0, "--search-budget"}, "must be > 0 s");
+  if (options.max_search_rounds < 1) throw InputError(InputLocation{"", 0, "--search-rounds"}, "must be at least 1");
+}
+
+SessionFit fit_session(const Session& session, const SessionFitOptions& options) {
+  check_session_fit_options(options);
+  SessionFit out;
+  std::optional<InitialGuess> start;
+  ReconstructOptions reconstruct_options;
+  if (!options.initial_path.empty()) {
+    start = initial_guess_from_file(session, options, out.notes);
+  } else {
+    reconstruct_options.search.threads = options.config.options.threads;
+    reconstruct_options.search.seed = options.config.options.seed;
+    reconstruct_options.search.progress = options.progress;
+  }
+  reconstruct_options.fit = options.config.options;
+  reconstruct_options.calibration = options.config.calibration;
+  if (options.search_budget_s) reconstruct_options.search_budget_s = *options.search_budget_s;
+  reconstruct_options.max_search_rounds = options.max_search_rounds;
+  reconstruct_options.screen_outliers = options.screen_outliers;
+  out.reconstruction = reconstruct(session.environment(), session.t_s(), session.measurements().h_device_nT,
+                                   options.config.integrator, start, reconstruct_options);
+  for (const RejectedSample& r : out.reconstruction.rejected)
+    out.rejected.push_back({session.measurements().time[r.index], session.line_of(r.index), r.reason});
+  return out;
+}
+
+nlohmann::json session_report_json(const Session& session, const SessionFit& fit, const SessionFitOptions& options) {
+  const Reconstruction& rec = fit.reconstruction;
+  ReportContext context;
+  context.tle = &session.tle();
+  context.extra_warnings = session.warnings();
+  context.extra["diagnostics"] = diagnostics_to_json(rec.diagnostics, fit.rejected);
+  if (rec.rounds.empty()) {
+    context.extra["search"] = nullptr;
+  } else {
+    nlohmann::json rounds = nlohmann::json::array();
+    for (const SearchRound& sr : rec.rounds)
+      rounds.push_back({{"round", sr.round},
+                        {"seed", sr.seed},
+                        {"schedule", sr.schedule},
+                        {"sigma_nT", sr.sigma_nT},
+                        {"verdict", sr.suspect ? "suspect" : "good"}});
+    // No wall times here: the report is byte-identical whatever the machine and the threads. The
+    // budget only decides how many rounds run while the verdict stays suspect; the rounds say
+    // which ran (`--search-rounds` repeats them).
+    context.extra["search"] = {
+        {"budget_s", options.search_budget_s ? nlohmann::json(*options.search_budget_s) : nlohmann::json("automatic")},
+        {"rounds", rounds}};
+  }
+  return report_to_json(rec.fit, context);
+}
+
+std::vector<MotionRecord> session_motion(const Session& session, const SessionFit& fit) {
+  return reconstruct_motion(*session.environment(), *fit.reconstruction.model, fit.reconstruction.fit);
+}
+
+std::vector<MotionRecord> session_motion_on_grid(const Session& session, const SessionFit& fit, double step_s,
+                                                 const IntegratorOptions& integrator) {
+  return reconstruct_motion_on_grid(session.environment(), fit.reconstruction.fit, step_s, session.t_s().back(), integrator);
+}
+
+void write_session_outputs(const Session& session, const SessionFit& fit, const SessionFitOptions& fit_options,
+                           const SessionOutputOptions& output) {
+  const auto path = [&](const char* name) { return (std::filesystem::path(output.directory) / name).string(); };
+  write_file_atomically(path("report.json"), session_report_json(session, fit, fit_options).dump(1) + "\n");
+  const std::vector<MotionRecord> motion = session_motion(session, fit);
+  write_file_atomically(path("motion.csv"), format_motion_csv(motion));
+  std::vector<MotionRecord> grid;
+  if (output.step_s) {
+    grid = session_motion_on_grid(session, fit, *output.step_s, fit_options.config.integrator);
+    write_file_atomically(path("motion-grid.csv"), format_motion_csv(grid, false));
+  }
+  if (!output.aem_path.empty())
+    write_aem(output.aem_path, aem_export(output.step_s ? grid : motion, output.aem_frame, session.tle()));
+}
+
+}  // namespace magrec
