@@ -24,6 +24,7 @@
 #include "magrec/core/error.hpp"
 #include "magrec/estimate/parameters.hpp"
 #include "magrec/io/aem.hpp"
+#include "magrec/io/output_paths.hpp"
 #include "magrec/io/plot_runner.hpp"
 
 namespace magrec::python {
@@ -93,8 +94,8 @@ py::array_t<double> matrix_array(const Eigen::MatrixXd& m) {
 // The motion at arbitrary times (any order, repeats allowed), inside [t1, tN] of the fit.
 py::dict attitude_at(const FitOutcome& o, const py::object& times) {
   const Instants t = to_instants_any(times, "times");
-  const UtcInstant t1 = o.environment->t1();
-  const FitResult& fit = o.reconstruction.fit;
+  const UtcInstant t1 = o.session->t1();
+  const FitResult& fit = o.fit.reconstruction.fit;
   std::vector<double> t_s(t.values.size());
   for (std::size_t k = 0; k < t.values.size(); ++k) {
     if (t.values[k] < fit.t1 || fit.tN < t.values[k])
@@ -116,7 +117,8 @@ py::dict attitude_at(const FitOutcome& o, const py::object& times) {
   std::vector<MotionRecord> distinct;
   {
     py::gil_scoped_release no_gil;
-    distinct = reconstruct_motion_at(o.environment, fit, distinct_s, o.integrator, InputLocation{"", 0, "times"});
+    distinct = reconstruct_motion_at(o.session->environment(), fit, distinct_s, o.options.config.integrator,
+                                     InputLocation{"", 0, "times"});
   }
   std::vector<MotionRecord> records(t_s.size());
   for (std::size_t k = 0; k < t_s.size(); ++k) records[k] = distinct[slot[k]];
@@ -129,21 +131,16 @@ std::string out_file(const std::string& dir, const char* name) { return (std::fi
 // (on the grid when there is one), as `magrec fit --out dir [--step s] [--aem file --frame f]`.
 void write_outputs(const FitOutcome& o, const std::string& dir, const std::optional<double>& step_s,
                    const std::string& aem_path, const std::string& frame_name) {
+  SessionOutputOptions output;
+  output.directory = dir;
+  output.step_s = step_s;
+  output.aem_path = aem_path;
   // The frame's name is checked before anything is written.
-  const AemReferenceFrame frame = aem_path.empty() ? AemReferenceFrame::kTeme : aem_reference_frame_from_name(frame_name);
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec || !std::filesystem::is_directory(dir))
-    throw InputError(InputLocation{dir, 0, ""}, "cannot create the output directory" + (ec ? ": " + ec.message() : ""));
-  write_file_atomically(out_file(dir, "report.json"), o.report_json);
-  write_file_atomically(out_file(dir, "motion.csv"), format_motion_csv(o.motion));
-  std::vector<MotionRecord> grid;
-  if (step_s) {
-    grid = reconstruct_motion_on_grid(o.environment, o.reconstruction.fit, *step_s,
-                                      o.reconstruction.fit.tN.seconds_since(o.environment->t1()), o.integrator);
-    write_file_atomically(out_file(dir, "motion-grid.csv"), format_motion_csv(grid, false));
-  }
-  if (!aem_path.empty()) write_aem(aem_path, aem_export(step_s ? grid : o.motion, frame, o.tle));
+  if (!aem_path.empty()) output.aem_frame = aem_reference_frame_from_name(frame_name);
+  // Named as the CLI's options, so that the messages are the CLI's.
+  prepare_output_directory(dir, "--out");
+  if (!aem_path.empty()) check_output_file(aem_path, "--aem");
+  write_session_outputs(*o.session, o.fit, o.options, output);
 }
 
 }  // namespace
@@ -175,7 +172,7 @@ attitude_at(times): the same columns at any times in [t1, tN] (no model field or
 report_json(): the report.json text `magrec fit` writes; write(dir) / plot(dir): its files and figures.)")
       .def_property_readonly("parameters",
                              [](const FitOutcome& o) {
-                               const FitResult& r = o.reconstruction.fit;
+                               const FitResult& r = o.fit.reconstruction.fit;
                                py::dict out;
                                for (int index : report_parameter_indices()) {
                                  const auto k = static_cast<std::size_t>(index);
@@ -193,23 +190,23 @@ report_json(): the report.json text `magrec fit` writes; write(dir) / plot(dir):
       .def_property_readonly("calibration",
                              [](const FitOutcome& o) { return json_to_python(nlohmann::json::parse(o.report_json)["calibration"]); },
                              "The report's calibration block: S, bias and drift with their sigmas.")
-      .def_property_readonly("parameter_order", [](const FitOutcome& o) { return o.reconstruction.fit.parameter_order; })
-      .def_property_readonly("covariance", [](const FitOutcome& o) { return matrix_array(o.reconstruction.fit.covariance); })
-      .def_property_readonly("correlation", [](const FitOutcome& o) { return matrix_array(o.reconstruction.fit.correlation); })
-      .def_property_readonly("sigma_nT", [](const FitOutcome& o) { return o.reconstruction.fit.sigma_nT; })
+      .def_property_readonly("parameter_order", [](const FitOutcome& o) { return o.fit.reconstruction.fit.parameter_order; })
+      .def_property_readonly("covariance", [](const FitOutcome& o) { return matrix_array(o.fit.reconstruction.fit.covariance); })
+      .def_property_readonly("correlation", [](const FitOutcome& o) { return matrix_array(o.fit.reconstruction.fit.correlation); })
+      .def_property_readonly("sigma_nT", [](const FitOutcome& o) { return o.fit.reconstruction.fit.sigma_nT; })
       .def_property_readonly("bias_nT",
                              [](const FitOutcome& o) {
-                               const Eigen::Vector3d& b = o.reconstruction.fit.bias_nT;
+                               const Eigen::Vector3d& b = o.fit.reconstruction.fit.bias_nT;
                                return make_array({b[0], b[1], b[2]}, {3}, {});
                              })
-      .def_property_readonly("converged", [](const FitOutcome& o) { return o.reconstruction.fit.converged; })
-      .def_property_readonly("iterations", [](const FitOutcome& o) { return o.reconstruction.fit.iterations; })
-      .def_property_readonly("N", [](const FitOutcome& o) { return o.reconstruction.fit.N; })
-      .def_property_readonly("t1", [](const FitOutcome& o) { return to_datetime64(o.reconstruction.fit.t1); })
-      .def_property_readonly("tN", [](const FitOutcome& o) { return to_datetime64(o.reconstruction.fit.tN); })
+      .def_property_readonly("converged", [](const FitOutcome& o) { return o.fit.reconstruction.fit.converged; })
+      .def_property_readonly("iterations", [](const FitOutcome& o) { return o.fit.reconstruction.fit.iterations; })
+      .def_property_readonly("N", [](const FitOutcome& o) { return o.fit.reconstruction.fit.N; })
+      .def_property_readonly("t1", [](const FitOutcome& o) { return to_datetime64(o.fit.reconstruction.fit.t1); })
+      .def_property_readonly("tN", [](const FitOutcome& o) { return to_datetime64(o.fit.reconstruction.fit.tN); })
       .def_property_readonly("used",
                              [](const FitOutcome& o) {
-                               const std::vector<std::size_t>& u = o.reconstruction.used;
+                               const std::vector<std::size_t>& u = o.fit.reconstruction.used;
                                py::array_t<std::int64_t> out(static_cast<py::ssize_t>(u.size()));
                                std::copy(u.begin(), u.end(), out.mutable_data());
                                return out;
@@ -220,14 +217,14 @@ report_json(): the report.json text `magrec fit` writes; write(dir) / plot(dir):
       .def_property_readonly("diagnostics",
                              [](const FitOutcome& o) {
                                py::dict d = json_to_python(nlohmann::json::parse(o.report_json)["diagnostics"]);
-                               d["sigma_fit_nT"] = o.reconstruction.fit.sigma_nT;
-                               d["sigma_noise_nT"] = o.reconstruction.diagnostics.noise.value_nT;
-                               d["converged"] = o.reconstruction.fit.converged;
+                               d["sigma_fit_nT"] = o.fit.reconstruction.fit.sigma_nT;
+                               d["sigma_noise_nT"] = o.fit.reconstruction.diagnostics.noise.value_nT;
+                               d["converged"] = o.fit.reconstruction.fit.converged;
                                return d;
                              })
-      .def_property_readonly("suspect", [](const FitOutcome& o) { return o.reconstruction.diagnostics.suspect; })
+      .def_property_readonly("suspect", [](const FitOutcome& o) { return o.fit.reconstruction.diagnostics.suspect; })
       .def_property_readonly(
-          "motion", [](const FitOutcome& o) { return motion_columns(o.motion, o.environment->t1(), true); },
+          "motion", [](const FitOutcome& o) { return motion_columns(o.motion, o.session->t1(), true); },
           "Motion at the samples used: time, t_s, q0..q3 (B -> TEME), omega1..3_rad_s (B), psi/theta/phi_rad "
           "(3-1-3 of B relative to the orbit frame), delta_rad, h1..3_model_nT (D, bias included), res1..3_nT, "
           "q_gcrf0..3, q_lvlh0..3.")
@@ -275,10 +272,10 @@ relative to frame "TEME" or "GCRF" (on the grid when step_s is given), as --aem 
           R"(Writes report.json, motion.csv and the figures fit.png, fit.pdf, correlation.png into out_dir
 (python/magrec_plot.py with /usr/bin/python3 and matplotlib, as `magrec plot`); returns the figures' paths.)")
       .def("__repr__", [](const FitOutcome& o) {
-        const FitResult& r = o.reconstruction.fit;
+        const FitResult& r = o.fit.reconstruction.fit;
         return "<magrec.Reconstruction N=" + std::to_string(r.N) + " sigma=" +
                py::repr(py::float_(r.sigma_nT)).cast<std::string>() + " nT " +
-               (o.reconstruction.diagnostics.suspect ? "suspect" : "good") + (r.converged ? "" : " not converged") + ">";
+               (o.fit.reconstruction.diagnostics.suspect ? "suspect" : "good") + (r.converged ? "" : " not converged") + ">";
       });
 }
 

@@ -1,7 +1,8 @@
-// What a fit made through Python keeps (magrec.Reconstruction): the library's Reconstruction, the
-// session environment it was fitted on (for attitude_at: the motion at other times from the
-// integrator's dense output), the element set used and the report.json text exactly as the CLI
-// writes it. Units: those of report.json and motion.csv (docs/design.md §4), seconds since t1.
+// What a fit made through Python keeps (magrec.Reconstruction): the Session it was fitted on (its
+// environment serves attitude_at: the motion at other times from the integrator's dense output),
+// the library's SessionFit with the options it ran with, the report.json text exactly as the CLI
+// writes it, and the motion at the samples. Units: those of report.json and motion.csv
+// (docs/design.md §4), seconds since t1.
 #pragma once
 
 #include <pybind11/pybind11.h>
@@ -10,25 +11,20 @@
 #include <string>
 #include <vector>
 
-#include "magrec/dynamics/measurement_model.hpp"
-#include "magrec/environment/session_environment.hpp"
-#include "magrec/estimate/reconstruct.hpp"
-#include "magrec/field/igrf.hpp"
 #include "magrec/io/motion_csv.hpp"
-#include "magrec/orbit/tle.hpp"
+#include "magrec/pipeline/session.hpp"
+#include "magrec/pipeline/session_fit.hpp"
 
 namespace magrec::python {
 
 namespace py = pybind11;
 
 struct FitOutcome {
-  std::shared_ptr<const IgrfModel> field;  // a custom coefficient table the environment points to (else null)
-  std::shared_ptr<const SessionEnvironment> environment;
-  Reconstruction reconstruction;
-  IntegratorOptions integrator;
-  Tle tle;
-  std::string report_json;            // the report.json text the CLI writes for the same fit
-  std::vector<MotionRecord> motion;   // at the samples used (motion.csv)
+  std::shared_ptr<const Session> session;
+  SessionFitOptions options;
+  SessionFit fit;
+  std::string report_json;           // session_report_json(), as `magrec fit` writes it
+  std::vector<MotionRecord> motion;  // session_motion(): at the samples used (motion.csv)
 };
 
 void define_result(py::module_& m);

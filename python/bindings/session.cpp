@@ -1,17 +1,17 @@
 // Python bindings of a measurement session and of the fit: magrec.Session.from_files /
-// from_arrays (every check `magrec fit` makes, with its messages) and magrec.fit(session, ...)
-// with the options of `magrec fit`, returning a magrec.Reconstruction (result.cpp). Python
-// arguments are converted here; the checks, the search and the fit run without the GIL
-// (session_bridge.hpp). Units: h in nT (device frame D), times UTC.
+// from_arrays (the library's Session, pipeline/session.hpp: every check `magrec fit` makes, with
+// its messages) and magrec.fit(session, ...) with the options of `magrec fit`
+// (pipeline/session_fit.hpp), returning a magrec.Reconstruction (result.cpp). Only the Python
+// arguments are converted here; reading, the checks, the search and the fit run without the GIL.
+// Units: h in nT (device frame D), times UTC.
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
 #include <cmath>
-#include <fstream>
+#include <map>
 #include <memory>
 #include <optional>
-#include <sstream>
 #include <string>
 #include <tuple>
 #include <utility>
@@ -25,7 +25,9 @@
 #include "magrec/io/measurements_csv.hpp"
 #include "magrec/orbit/tle.hpp"
 #include "result.hpp"
-#include "session_bridge.hpp"
+#include "magrec/io/output_paths.hpp"
+#include "magrec/pipeline/session.hpp"
+#include "magrec/pipeline/session_fit.hpp"
 
 namespace magrec::python {
 
@@ -37,11 +39,14 @@ constexpr const char* kTleTextSource = "<tle>";
 
 std::string path_string(const py::handle& path) { return py::str(py::module_::import("os").attr("fspath")(path)); }
 
-std::optional<UtcInstant> optional_instant(const py::object& value, const char* what) {
+// from_ / to: a string is read as the CLI reads --from / --to (same messages); datetime64 and unix
+// seconds as everywhere else.
+std::optional<UtcInstant> optional_instant(const py::object& value, const char* option) {
   if (value.is_none()) return std::nullopt;
-  const Instants t = to_instants_any(value, what);
+  if (py::isinstance<py::str>(value)) return parse_utc_option(value.cast<std::string>(), option);
+  const Instants t = to_instants_any(value, option);
   if (!t.shape.empty() || t.values.size() != 1)
-    throw InputError(InputLocation{"", 0, what}, "expected one time (an ISO-8601 UTC string, datetime64 or unix seconds)");
+    throw InputError(InputLocation{"", 0, option}, "expected one time (an ISO-8601 UTC string, datetime64 or unix seconds)");
   return t.values.front();
 }
 
@@ -95,30 +100,28 @@ MeasurementSeries series_from_arrays(const py::object& times, const py::object& 
   return m;
 }
 
-FitConfig config_with_interval(const py::object& config, const py::object& from, const py::object& to) {
+// A Session with the options it was made with: fit() starts from the same FIT.toml.
+struct PythonSession {
+  std::shared_ptr<const Session> session;
+  FitConfig config;
+  std::string config_path;  // "" without a FIT.toml
+};
+
+FitConfig session_config(const py::object& config, const py::object& from, const py::object& to) {
   FitConfig c = config.is_none() ? FitConfig{} : read_fit_config(path_string(config));
-  if (auto f = optional_instant(from, "from_")) c.from = f;
-  if (auto t = optional_instant(to, "to")) c.to = t;
+  if (auto f = optional_instant(from, "--from")) c.from = f;
+  if (auto t = optional_instant(to, "--to")) c.to = t;
   return c;
 }
 
-std::shared_ptr<CheckedSession> checked(SessionInputs inputs) {
-  std::shared_ptr<CheckedSession> s;
-  {
-    py::gil_scoped_release no_gil;
-    s = std::make_shared<CheckedSession>(check_session(std::move(inputs)));
-  }
+PythonSession made(Session session, FitConfig config, const py::object& config_path) {
+  PythonSession out;
+  out.session = std::make_shared<const Session>(std::move(session));
+  out.config = std::move(config);
+  out.config_path = config_path.is_none() ? "" : path_string(config_path);
   // The CLI prints its warnings on stderr; Python users get them as warnings.
-  for (const std::string& w : s->warnings) PyErr_WarnEx(PyExc_UserWarning, w.c_str(), 1);
-  return s;
-}
-
-std::string read_text(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(InputLocation{path, 0, ""}, "cannot read the file");
-  std::ostringstream text;
-  text << in.rdbuf();
-  return text.str();
+  for (const std::string& w : out.session->warnings()) PyErr_WarnEx(PyExc_UserWarning, w.c_str(), 1);
+  return out;
 }
 
 // `fix`: "lambda=1.2,mu" as on the command line, a list of names, or a dict name -> value or None.
@@ -141,7 +144,7 @@ std::string fix_text(const py::object& fix) {
 }  // namespace
 
 void define_session(py::module_& m) {
-  py::class_<CheckedSession, std::shared_ptr<CheckedSession>>(m, "Session", R"(A measurement session ready to fit.
+  py::class_<PythonSession>(m, "Session", R"(A measurement session ready to fit.
 
 Session.from_files(measurements, tle, ...) reads the files as `magrec fit` does; Session.from_arrays(times,
 h_device_nT, tle) takes numpy arrays. Both make every check of `magrec fit` (raising magrec.InputError with
@@ -149,95 +152,130 @@ its message) and issue its warnings as Python warnings.)")
       .def_static(
           "from_files",
           [](const py::object& measurements, const py::object& tle, const py::object& from, const py::object& to,
-             const py::object& config) {
-            SessionInputs in;
-            in.config = config_with_interval(config, from, to);
+             const py::object& config, const py::object& columns, const std::optional<std::string>& units,
+             const std::optional<std::string>& time_format, bool skip_bad_rows, const std::optional<long>& norad,
+             const std::optional<std::string>& name) {
+            FitConfig c = session_config(config, from, to);
+            MeasurementsReadOptions& read = c.input;
+            if (!columns.is_none()) {
+              read.columns = py::isinstance<py::dict>(columns) ? columns.cast<std::map<std::string, std::string>>()
+                                                               : parse_column_map(columns.cast<std::string>(), "--columns");
+              read.columns_source = "--columns";
+            }
+            if (units) {
+              read.unit = *units;
+              read.unit_source = "--units";
+            }
+            if (time_format) read.time_format = parse_time_format(*time_format, "--time-format");
+            if (skip_bad_rows) read.skip_bad_rows = true;
+            if (norad) c.orbit.norad = norad;
+            if (name) c.orbit.name = *name;
             const std::string measurements_path = path_string(measurements), tle_path = path_string(tle);
+            std::optional<Session> session;
             {
               py::gil_scoped_release no_gil;
-              in.all = read_measurements_csv(measurements_path);
+              session.emplace(Session::from_files(measurements_path, tle_path, c));
             }
-            in.tle_source = tle_path;
-            in.read_tle_source = true;
-            return checked(std::move(in));
+            return made(std::move(*session), std::move(c), config);
           },
           py::arg("measurements"), py::arg("tle"), py::kw_only(), py::arg("from_") = py::none(),
-          py::arg("to") = py::none(), py::arg("config") = py::none(),
-          R"(A session from a measurements CSV (time,h1,h2,h3: UTC, nT, device frame) and a TLE file.
+          py::arg("to") = py::none(), py::arg("config") = py::none(), py::arg("columns") = py::none(),
+          py::arg("units") = py::none(), py::arg("time_format") = py::none(), py::arg("skip_bad_rows") = false,
+          py::arg("norad") = py::none(), py::arg("name") = py::none(),
+          R"(A session from a measurements CSV and a TLE file, read and checked as `magrec fit` does.
 
 from_, to: use the samples in [from_, to] only (ISO-8601 UTC strings, datetime64 or unix seconds);
-config: a FIT.toml whose [fit] interval, [environment] and [integrator] settings apply (its fit
-options apply in magrec.fit). The element set nearest the middle of the session is used.)")
+config: a FIT.toml (its fit options apply in magrec.fit); columns ("time=utc,h1=mag_x,..." or a
+dict), units ("nT", "uT", "mG", "G", "T"), time_format ("iso", "unix") and skip_bad_rows: the
+measurements dialect, as --columns, --units, --time-format, --skip-bad-rows; norad, name: which
+object of a multi-object TLE file. The element set nearest the middle of the session is used.)")
       .def_static(
           "from_arrays",
           [](const py::object& times, const py::object& h_device_nT, const py::object& tle, const py::object& from,
              const py::object& to, const py::object& config) {
-            SessionInputs in;
-            in.config = config_with_interval(config, from, to);
-            in.all = series_from_arrays(times, h_device_nT);
-            std::tie(in.sets, in.tle_source) = element_sets(tle);
-            return checked(std::move(in));
+            FitConfig c = session_config(config, from, to);
+            MeasurementSeries all = series_from_arrays(times, h_device_nT);
+            auto [sets, tle_source] = element_sets(tle);
+            std::optional<Session> session;
+            {
+              py::gil_scoped_release no_gil;
+              session.emplace(Session::from_series(std::move(all), sets, c, tle_source));
+            }
+            return made(std::move(*session), std::move(c), config);
           },
           py::arg("times"), py::arg("h_device_nT"), py::arg("tle"), py::kw_only(), py::arg("from_") = py::none(),
           py::arg("to") = py::none(), py::arg("config") = py::none(),
           R"(A session from arrays: times (N: unix seconds t_unix_s, ISO-8601 UTC strings or datetime64; unix
 seconds are rounded to the microsecond), h_device_nT (N x 3, nT, device frame) and the element sets
-(TLE text, its lines, a magrec.Tle or a list of them). Other arguments as from_files.)")
-      .def_property_readonly("time", [](const CheckedSession& s) { return to_datetime64_array(s.selected.time); },
+(TLE text, its lines, a magrec.Tle or a list of them). from_, to and config as from_files.)")
+      .def_property_readonly("time", [](const PythonSession& s) { return to_datetime64_array(s.session->measurements().time); },
                              "The sample times used (inside from_/to), datetime64[ns] UTC.")
-      .def_property_readonly("t_s", [](const CheckedSession& s) { return make_array(s.t_s, {static_cast<py::ssize_t>(s.t_s.size())}, {}); },
+      .def_property_readonly("t_s", [](const PythonSession& s) {
+                               const std::vector<double>& t = s.session->t_s();
+                               return make_array(t, {static_cast<py::ssize_t>(t.size())}, {});
+                             },
                              "Seconds since the first sample.")
       .def_property_readonly("h_device_nT",
-                             [](const CheckedSession& s) {
-                               const Eigen::Matrix3Xd& h = s.selected.h_device_nT;
+                             [](const PythonSession& s) {
+                               const Eigen::Matrix3Xd& h = s.session->measurements().h_device_nT;
                                py::array_t<double> out({static_cast<py::ssize_t>(h.cols()), py::ssize_t{3}});
                                std::copy(h.data(), h.data() + h.size(), out.mutable_data());
                                return out;
                              })
-      .def_property_readonly("N", [](const CheckedSession& s) { return s.selected.size(); })
-      .def_property_readonly("tle", [](const CheckedSession& s) { return s.tle; }, "The element set used.")
-      .def_property_readonly("tle_age_days", [](const CheckedSession& s) { return s.tle_age_days; })
-      .def_property_readonly("warnings", [](const CheckedSession& s) { return s.warnings; })
-      .def("__repr__", [](const CheckedSession& s) {
-        return "<magrec.Session " + std::to_string(s.selected.size()) + " samples from " +
-               s.selected.time.front().iso8601(3) + fmt::format(" over {:.1f} min, TLE epoch ", s.t_s.back() / 60.0) +
-               s.tle.epoch.iso8601(0) + ">";
+      .def_property_readonly("N", [](const PythonSession& s) { return s.session->measurements().size(); })
+      .def_property_readonly("tle", [](const PythonSession& s) { return s.session->tle(); }, "The element set used.")
+      .def_property_readonly("tle_age_days", [](const PythonSession& s) { return s.session->tle_age_days(); })
+      .def_property_readonly("warnings", [](const PythonSession& s) { return s.session->warnings(); })
+      .def("__repr__", [](const PythonSession& p) {
+        const Session& s = *p.session;
+        return "<magrec.Session " + std::to_string(s.measurements().size()) + " samples from " + s.t1().iso8601(3) +
+               fmt::format(" over {:.1f} min, TLE epoch ", s.t_s().back() / 60.0) + s.tle().epoch.iso8601(0) + ">";
       });
 
   m.def(
       "fit",
-      [](const CheckedSession& session, const py::object& fix, const std::optional<std::string>& calibration,
+      [](const PythonSession& session, const py::object& fix, const std::optional<std::string>& calibration,
          const std::optional<std::string>& robust, const std::optional<double>& robust_scale_nT,
          const std::optional<std::uint64_t>& seed, const std::optional<int>& search_rounds,
          const std::optional<double>& search_budget_s, const py::object& initial, const std::optional<int>& threads,
          const std::optional<int>& max_iterations, bool keep_outliers, bool bias_drift) {
-        FitRequest request;
-        request.fix = fix_text(fix);
-        request.calibration = calibration;
-        request.robust = robust;
-        request.robust_scale_nT = robust_scale_nT;
-        request.seed = seed;
-        request.search_rounds = search_rounds;
-        request.search_budget_s = search_budget_s;
-        request.threads = threads;
-        request.max_iterations = max_iterations;
-        request.keep_outliers = keep_outliers;
-        request.bias_drift = bias_drift;
-        if (py::isinstance<FitOutcome>(initial)) {
-          request.initial_text = initial.cast<const FitOutcome&>().report_json;
-          request.initial_source = "<Reconstruction>";
-        } else if (py::isinstance<py::dict>(initial)) {
-          request.initial_text = py::module_::import("json").attr("dumps")(initial).cast<std::string>();
-          request.initial_source = "<initial>";
-        } else if (!initial.is_none()) {
-          request.initial_source = path_string(initial);
+        // As `magrec fit` merges its command line into FIT.toml's options.
+        SessionFitOptions o;
+        o.config = session.config;
+        FitOptions& options = o.config.options;
+        if (max_iterations) options.max_iterations = *max_iterations;
+        if (threads) options.threads = *threads;
+        if (seed) options.seed = *seed;
+        const std::string fix_list = fix_text(fix);
+        if (!fix_list.empty()) {  // replaces the file's list
+          FixedParameters given = FixedParameters::parse(fix_list, "--fix");
+          options.fixed.by_name.swap(given.by_name);
         }
-        std::shared_ptr<FitOutcome> out;
+        o.fix_source = fix_list.empty() ? session.config_path + " [fit.fix]" : "--fix";
+        if (robust) options.robust_loss = parse_robust_loss(*robust, InputLocation{"", 0, "--robust"});
+        if (robust_scale_nT) options.robust_scale_nT = *robust_scale_nT;
+        if (calibration) o.config.calibration = parse_calibration_choice(*calibration, InputLocation{"", 0, "--calibration"});
+        if (bias_drift) options.bias_drift = true;
+        o.search_budget_s = search_budget_s;
+        if (search_rounds) o.max_search_rounds = *search_rounds;
+        o.screen_outliers = !keep_outliers;
+        if (py::isinstance<FitOutcome>(initial)) {
+          o.initial_path = "<Reconstruction>";
+          o.initial_text = initial.cast<const FitOutcome&>().report_json;
+        } else if (py::isinstance<py::dict>(initial)) {
+          o.initial_path = "<initial>";
+          o.initial_text = py::module_::import("json").attr("dumps")(initial).cast<std::string>();
+        } else if (!initial.is_none()) {
+          o.initial_path = path_string(initial);
+        }
+        auto out = std::make_shared<FitOutcome>();
+        out->session = session.session;
+        out->options = std::move(o);
         {
           py::gil_scoped_release no_gil;
-          if (!request.initial_text && !request.initial_source.empty())
-            request.initial_text = read_text(request.initial_source);
-          out = fit_session(session, request);
+          out->fit = fit_session(*out->session, out->options);
+          out->report_json = session_report_json(*out->session, out->fit, out->options).dump(1) + "\n";
+          out->motion = session_motion(*out->session, out->fit);
         }
         return out;
       },

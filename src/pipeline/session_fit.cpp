@@ -40,7 +40,7 @@ RotationalState carry_initial_state(const UtcInstant& from, const UtcInstant& to
 // The start from an initial file, checked against the fixed set and carried to t1.
 InitialGuess initial_guess_from_file(const Session& session, const SessionFitOptions& options, std::vector<std::string>& notes) {
   const std::string& path = options.initial_path;
-  const InitialValues init = read_initial_json(path);
+  const InitialValues init = options.initial_text ? parse_initial_json(*options.initial_text, path) : read_initial_json(path);
   InitialGuess guess = init.guess;
   if (!inertia_ratios_physical(guess.parameters.lambda, guess.parameters.mu))
     throw InputError(InputLocation{path, 0, "parameters.lambda"},

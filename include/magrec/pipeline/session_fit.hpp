@@ -26,6 +26,9 @@ namespace magrec {
 struct SessionFitOptions {
   FitConfig config;          // fit options, calibration, integrator (the window is the Session's)
   std::string initial_path;  // a report.json or truth.json to start from; "": the global search
+  // The initial file's text when the caller has it already (the Python module's dict or earlier
+  // result); `initial_path` then only names it in messages.
+  std::optional<std::string> initial_text;
   std::string fix_source = "--fix";  // names the fixed list in messages ("--fix", "FIT.toml [fit.fix]")
   std::optional<double> search_budget_s;  // nullopt: automatic (search_budget_for())
   int max_search_rounds = 8;
