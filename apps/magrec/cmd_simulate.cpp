@@ -8,7 +8,6 @@
 #include "command.hpp"
 #include "magrec/core/atomic_file.hpp"
 #include "magrec/core/error.hpp"
-#include "magrec/environment/session_environment.hpp"
 #include "magrec/estimate/parameters.hpp"
 #include "magrec/io/measurements_csv.hpp"
 #include "magrec/orbit/tle.hpp"
@@ -63,15 +62,9 @@ nlohmann::json truth_json(const SessionCase& c, const Tle& tle, const SimulatedS
 
 void run_simulate(const SimulateArgs& args) {
   const SessionCase c = read_session_case(args.config);
-  const std::vector<Tle> sets = parse_tle_text(c.tle_text, c.tle_source);
-  const std::vector<double> times = session_sample_times(c);
-  const UtcInstant middle = c.t1.plus_seconds(0.5 * times.back());
-  const Tle& tle = nearest_tle(sets, middle);
-  check_tle_epoch_near(tle, middle);  // as `fit` does: a session it would refuse is not made
-  auto environment =
-      std::make_shared<SessionEnvironment>(Sgp4(tle), IgrfModel::igrf14(), c.t1, std::max(times.back(), 1.0));
-  const MeasurementModel model(environment, times);
-  const SimulatedSession s = simulate_session(c, model);
+  const SimulatedCase simulated = simulate_case(c);  // refuses a TLE too far from the session, as `fit` does
+  const Tle& tle = simulated.tle;
+  const SimulatedSession& s = simulated.session;
 
   std::filesystem::create_directories(args.out);
   MeasurementSeries series;
@@ -84,7 +77,7 @@ void run_simulate(const SimulateArgs& args) {
   write_file_atomically((std::filesystem::path(args.out) / "satellite.tle").string(), tle_text);
   write_file_atomically((std::filesystem::path(args.out) / "truth.json").string(), truth_json(c, tle, s).dump(1) + "\n");
   if (!global_options().quiet)
-    fmt::print("simulated {} samples over {:.1f} min from {} (sigma {} nT) into {}/\n", s.t_s.size(), times.back() / 60.0,
+    fmt::print("simulated {} samples over {:.1f} min from {} (sigma {} nT) into {}/\n", s.t_s.size(), s.t_s.back() / 60.0,
                s.time.front().iso8601(3), c.sigma_nT, args.out);
 }
 

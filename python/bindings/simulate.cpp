@@ -20,7 +20,6 @@
 
 #include "convert.hpp"
 #include "magrec/core/error.hpp"
-#include "magrec/environment/session_environment.hpp"
 #include "magrec/estimate/parameters.hpp"
 #include "magrec/orbit/tle.hpp"
 #include "magrec/simulate/session_case.hpp"
@@ -168,20 +167,12 @@ void define_simulate(py::module_& m) {
             throw InputError(InputLocation{"", 0, "case"}, "expected a CASE.toml path or a dict");
           c = read_session_case(path.cast<std::string>());
         }
-        const std::vector<Tle> sets = parse_tle_text(c.tle_text, c.tle_source);
-        SimulatedSession s;
-        const Tle* tle = nullptr;
+        SimulatedCase simulated;
         {
           py::gil_scoped_release no_gil;
-          const std::vector<double> times = session_sample_times(c);
-          tle = &nearest_tle(sets, c.t1.plus_seconds(0.5 * times.back()));
-          // As `magrec simulate`: the bundled IGRF-14, default SGP4 and environment settings.
-          auto environment = std::make_shared<SessionEnvironment>(Sgp4(*tle), IgrfModel::igrf14(), c.t1,
-                                                                  std::max(times.back(), 1.0));
-          const MeasurementModel model(environment, times);
-          s = simulate_session(c, model);
+          simulated = simulate_case(c);
         }
-        return simulation_dict(c, *tle, s);
+        return simulation_dict(c, simulated.tle, simulated.session);
       },
       py::arg("case"), py::kw_only(), py::arg("base_dir") = py::none(),
       R"(A synthetic session with known truth, as `magrec simulate` makes it (the same case gives the same numbers).

@@ -3,11 +3,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <random>
 
 #include <fmt/format.h>
 
 #include "magrec/core/error.hpp"
+#include "magrec/environment/session_environment.hpp"
+#include "magrec/field/igrf.hpp"
 
 namespace magrec {
 namespace {
@@ -99,6 +102,20 @@ SimulatedSession simulate_session(const SessionCase& c, const MeasurementModel& 
     for (int k = 0; k < 3; ++k) s.h_device_nT(k, static_cast<Eigen::Index>(i)) += sign(rng) ? size_nT : -size_nT;
   }
   return s;
+}
+
+SimulatedCase simulate_case(const SessionCase& c) {
+  const std::vector<Tle> sets = parse_tle_text(c.tle_text, c.tle_source);
+  const std::vector<double> times = session_sample_times(c);
+  const UtcInstant middle = c.t1.plus_seconds(0.5 * times.back());
+  SimulatedCase out;
+  out.tle = nearest_tle(sets, middle);
+  check_tle_epoch_near(out.tle, middle);
+  auto environment =
+      std::make_shared<SessionEnvironment>(Sgp4(out.tle), IgrfModel::igrf14(), c.t1, std::max(times.back(), 1.0));
+  const MeasurementModel model(environment, times);
+  out.session = simulate_session(c, model);
+  return out;
 }
 
 }  // namespace magrec

@@ -8,6 +8,7 @@
 #include <Eigen/Core>
 
 #include "magrec/dynamics/measurement_model.hpp"
+#include "magrec/orbit/tle.hpp"
 #include "magrec/simulate/session_case.hpp"
 
 namespace magrec {
@@ -27,5 +28,14 @@ std::vector<double> session_sample_times(const SessionCase& c);
 // Integrates the truth with `model` (built on the case's environment and session_sample_times())
 // and adds bias, Gaussian noise and outliers from the case's seed.
 SimulatedSession simulate_session(const SessionCase& c, const MeasurementModel& model);
+
+// A case simulated as `magrec simulate` makes it (the CLI and the Python module call this): the
+// element set of the case nearest the middle of the session (an InputError beyond 30 days, as
+// `fit` would refuse it), SGP4 with its default constants, the bundled IGRF-14.
+struct SimulatedCase {
+  Tle tle;  // the element set used
+  SimulatedSession session;
+};
+SimulatedCase simulate_case(const SessionCase& c);
 
 }  // namespace magrec
