@@ -1,7 +1,7 @@
 """Every malformed input of tests/data/bad/cases.tsv that `magrec fit` or `magrec simulate` refuses
 (exit 2) is refused by Session.from_files + fit (or magrec.simulate) with magrec.InputError whose
-text is exactly what the CLI prints after "magrec: error: "; checks of from_arrays name the array
-element."""
+text is exactly what the CLI prints after "magrec: error: " (bytes of a binary input that it quotes,
+not UTF-8, as \\xNN); checks of from_arrays name the array element."""
 import pathlib
 import subprocess
 
@@ -42,37 +42,45 @@ FIT_OPTIONS = {'--initial': ('initial', str), '--max-iterations': ('max_iteratio
                '--calibration': ('calibration', str), '--seed': ('seed', int), '--threads': ('threads', int),
                '--search-rounds': ('search_rounds', int), '--search-budget': ('search_budget_s', float),
                '--bias-drift': ('bias_drift', None), '--keep-outliers': ('keep_outliers', None)}
-IGNORED = {'--out': str, '--no-plot': None}  # outputs: Reconstruction.write / plot
+WRITE_OPTIONS = {'--out': ('out_dir', str), '--aem': ('aem', str), '--step': ('step_s', float),
+                 '--frame': ('frame', str), '--no-plot': (None, None)}  # Reconstruction.write
 
 
 def python_call(args):
-    """magrec.simulate, or Session.from_files + fit, with the keywords of a `magrec` command line."""
+    """magrec.simulate, or Session.from_files + fit + write, with the keywords of a `magrec` command line."""
     if args[0] == 'simulate':
         magrec.simulate(args[args.index('--config') + 1])
         return
-    session_kwargs, fit_kwargs = {}, {}
+    session_kwargs, fit_kwargs, write_kwargs = {}, {}, {}
     words = iter(args[1:])
     for name in words:
-        if name in IGNORED:
-            if IGNORED[name] is not None:
-                next(words)
-            continue
-        kwargs = session_kwargs if name in SESSION_OPTIONS else fit_kwargs
-        keyword, convert = SESSION_OPTIONS.get(name) or FIT_OPTIONS[name]
-        kwargs[keyword] = True if convert is None else convert(next(words))
-    magrec.fit(magrec.Session.from_files(**session_kwargs), **fit_kwargs)
+        for options, kwargs in ((SESSION_OPTIONS, session_kwargs), (FIT_OPTIONS, fit_kwargs),
+                                (WRITE_OPTIONS, write_kwargs)):
+            if name in options:
+                keyword, convert = options[name]
+                value = True if convert is None else convert(next(words))
+                if keyword is not None:
+                    kwargs[keyword] = value
+                break
+        else:
+            raise AssertionError(f'no Python keyword for {name}')
+    result = magrec.fit(magrec.Session.from_files(**session_kwargs), **fit_kwargs)
+    result.write(write_kwargs.pop('out_dir'), **write_kwargs)
 
 
 @pytest.mark.parametrize('name,command', refused_cases())
 def test_same_message_as_cli(cli, tmp_path, name, command):
     args = substitute(command, name, tmp_path / 'out')
-    run = subprocess.run([cli, '--quiet', *args], capture_output=True, text=True, timeout=60)
-    assert run.returncode == 2, run.stderr
-    expected = run.stderr.strip().splitlines()[-1]
-    assert expected.startswith('magrec: error: ')
+    # Bytes of a binary input quoted in a message are \xNN in Python (str(e) is always printable).
+    run = subprocess.run([cli, '--quiet', *args], capture_output=True, timeout=60)
+    stderr = run.stderr.decode('utf-8', 'backslashreplace')
+    assert run.returncode == 2, stderr
+    prefix = 'magrec: error: '
+    assert prefix in stderr, stderr
+    expected = stderr[stderr.rindex(prefix) + len(prefix):].rstrip('\n')
     with pytest.raises(magrec.InputError) as caught:
         python_call(args)
-    assert str(caught.value) == expected[len('magrec: error: '):]
+    assert str(caught.value) == expected
 
 
 def test_from_arrays_checks_name_the_element():
