@@ -4,6 +4,7 @@ text is exactly what the CLI prints after "magrec: error: " (bytes of a binary i
 not UTF-8, as \\xNN); checks of from_arrays name the array element."""
 import pathlib
 import subprocess
+import warnings
 
 import numpy as np
 import pytest
@@ -13,15 +14,19 @@ import magrec
 BAD = pathlib.Path(__file__).resolve().parents[2] / 'tests' / 'data' / 'bad'
 
 
-def refused_cases():
+def corpus_cases(exit_code, commands):
     cases = []
-    for line in (BAD / 'cases.tsv').read_text().splitlines():
+    for number, line in enumerate((BAD / 'cases.tsv').read_text().splitlines(), 1):
         if line.startswith('#') or line.startswith('file\t'):
             continue
         name, command, code = line.split('\t')[:3]
-        if code == '2' and command.split()[0] in ('fit', 'simulate'):
-            cases.append(pytest.param(name, command, id=name))
+        if code == exit_code and command.split()[0] in commands:
+            cases.append(pytest.param(name, command, id=f'{name}:{number}'))
     return cases
+
+
+def refused_cases():
+    return corpus_cases('2', ('fit', 'simulate'))
 
 
 def substitute(command, name, out):
@@ -66,6 +71,7 @@ def python_call(args):
             raise AssertionError(f'no Python keyword for {name}')
     result = magrec.fit(magrec.Session.from_files(**session_kwargs), **fit_kwargs)
     result.write(write_kwargs.pop('out_dir'), **write_kwargs)
+    return result
 
 
 @pytest.mark.parametrize('name,command', refused_cases())
@@ -81,6 +87,20 @@ def test_same_message_as_cli(cli, tmp_path, name, command):
     with pytest.raises(magrec.InputError) as caught:
         python_call(args)
     assert str(caught.value) == expected
+
+
+@pytest.mark.parametrize('name,command', corpus_cases('0', ('fit',)))
+def test_accepted_inputs_give_the_cli_report(cli, tmp_path, name, command):
+    # The dialects, duplicates and options the CLI accepts (with --max-iterations 0 from the truth):
+    # the same report.json, warnings included.
+    run = subprocess.run([cli, '--quiet', *substitute(command, name, tmp_path / 'cli')], capture_output=True,
+                         timeout=60)
+    assert run.returncode == 0, run.stderr
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore')
+        result = python_call(substitute(command, name, tmp_path / 'python'))
+    assert result.report_json() == (tmp_path / 'cli' / 'report.json').read_text()
+    assert (tmp_path / 'python' / 'motion.csv').read_text() == (tmp_path / 'cli' / 'motion.csv').read_text()
 
 
 def test_from_arrays_checks_name_the_element():
