@@ -222,6 +222,8 @@ report_json(): the report.json text `magrec fit` writes; write(dir) / plot(dir):
                                d["converged"] = o.fit.reconstruction.fit.converged;
                                return d;
                              })
+      .def_property_readonly("notes", [](const FitOutcome& o) { return o.fit.notes; },
+                             "What was done beyond the plain fit (an initial state carried forward to t1).")
       .def_property_readonly("suspect", [](const FitOutcome& o) { return o.fit.reconstruction.diagnostics.suspect; })
       .def_property_readonly(
           "motion", [](const FitOutcome& o) { return motion_columns(o.motion, o.session->t1(), true); },
