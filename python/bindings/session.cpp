@@ -120,7 +120,9 @@ PythonSession made(Session session, FitConfig config, const py::object& config_p
   out.config = std::move(config);
   out.config_path = config_path.is_none() ? "" : path_string(config_path);
   // The CLI prints its warnings on stderr; Python users get them as warnings.
-  for (const std::string& w : out.session->warnings()) PyErr_WarnEx(PyExc_UserWarning, w.c_str(), 1);
+  // Under `-W error` a warning is an exception: raise it.
+  for (const std::string& w : out.session->warnings())
+    if (PyErr_WarnEx(PyExc_UserWarning, w.c_str(), 1) != 0) throw py::error_already_set();
   return out;
 }
 

@@ -121,3 +121,16 @@ def test_from_arrays_checks_name_the_element():
         magrec.Session.from_arrays(swapped, h, tle)
     with pytest.raises(magrec.InputError, match=r'^times\[2\]: '):
         magrec.Session.from_arrays(['2013-05-16T20:25:29Z', '2013-05-16T20:25:34Z', 'yesterday'], h[:3], tle)
+
+
+def test_warnings_are_python_warnings(data_dir):
+    # An extra column is ignored with a warning: a UserWarning in Python (an error under -W error).
+    good = data_dir / 'bad' / 'good'
+    kwargs = {'measurements': BAD / 'csv-extra-column.csv', 'tle': good / 'satellite.tle'}
+    with pytest.warns(UserWarning, match='temperature_C'):
+        session = magrec.Session.from_files(**kwargs)
+    assert any('temperature_C' in w for w in session.warnings)
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        with pytest.raises(UserWarning, match='temperature_C'):
+            magrec.Session.from_files(**kwargs)
