@@ -126,6 +126,9 @@ PythonSession made(Session session, FitConfig config, const py::object& config_p
   return out;
 }
 
+// Thrown through the search when Python has a pending signal (Ctrl-C).
+struct SearchInterrupted {};
+
 // `fix`: "lambda=1.2,mu" as on the command line, a list of names, or a dict name -> value or None.
 std::string fix_text(const py::object& fix) {
   if (fix.is_none()) return "";
@@ -270,15 +273,24 @@ seconds are rounded to the microsecond), h_device_nT (N x 3, nT, device frame) a
         } else if (!initial.is_none()) {
           o.initial_path = path_string(initial);
         }
+        // Ctrl-C stops a global search at its next stage (the search calls `progress` between its
+        // parallel stages, from the calling thread): the KeyboardInterrupt is raised here.
+        o.progress = [](const std::string&, double) {
+          const py::gil_scoped_acquire gil;
+          if (PyErr_CheckSignals() != 0) throw SearchInterrupted{};
+        };
         auto out = std::make_shared<FitOutcome>();
         out->session = session.session;
         out->options = std::move(o);
-        {
+        try {
           py::gil_scoped_release no_gil;
           out->fit = fit_session(*out->session, out->options);
           out->report_json = session_report_json(*out->session, out->fit, out->options).dump(1) + "\n";
           out->motion = session_motion(*out->session, out->fit);
+        } catch (const SearchInterrupted&) {
+          throw py::error_already_set();  // the signal's exception, set by PyErr_CheckSignals
         }
+        out->options.progress = nullptr;  // holds no Python state, but the result needs no callback
         return out;
       },
       py::arg("session"), py::kw_only(), py::arg("fix") = py::none(), py::arg("calibration") = py::none(),
@@ -293,7 +305,8 @@ fix ("lambda=1.2,mu", a list of names, or a dict name -> value or None for the i
 calibration ("auto", "none", "scale", "symmetric", "full"), robust ("none", "huber", "cauchy") with
 robust_scale_nT, seed and threads of the search, search_rounds, search_budget_s, initial (a
 report.json / truth.json path, a dict of the same form, or a Reconstruction), max_iterations,
-keep_outliers, bias_drift. Returns a magrec.Reconstruction; the GIL is released during the fit.
+keep_outliers, bias_drift. Returns a magrec.Reconstruction; the GIL is released during the fit, and
+Ctrl-C stops a global search at its next stage (KeyboardInterrupt).
 Raises magrec.InputError with the CLI's messages, magrec.NumericalError when the model cannot be
 evaluated. A fit that did not converge or is suspect is returned (see .converged, .diagnostics).)");
 }

@@ -3,6 +3,7 @@ against `magrec fit` on the same files: report.json byte for byte, every paramet
 covariance and the initial state compared number by number with ==; the motion against motion.csv
 to the digits the CSV prints; attitude_at() at the sample times against the motion at the samples.
 The two fits run once for the module (each takes ~4-8 s in Release)."""
+import _thread
 import csv
 import json
 import math
@@ -140,6 +141,21 @@ def test_gil_released_during_a_fit(fits):
         time.sleep(0.001)
     worker.join()
     assert ticks > 5
+
+
+def test_ctrl_c_stops_a_blind_fit(fits):
+    # A simulated Ctrl-C 0.3 s into the example's search (which takes seconds) stops it at the next
+    # stage with KeyboardInterrupt; the session stays usable.
+    timer = threading.Timer(0.3, _thread.interrupt_main)
+    started = time.perf_counter()
+    timer.start()
+    returned = False
+    with pytest.raises(KeyboardInterrupt):
+        magrec.fit(fits['session'])
+        returned = True
+        time.sleep(5)  # the interrupt would land here had the fit ended first
+    assert not returned and time.perf_counter() - started < 3.0
+    assert magrec.fit(fits['session'], initial=fits['result'], max_iterations=0).N == fits['result'].N
 
 
 def test_write_and_plot(fits, tmp_path):
