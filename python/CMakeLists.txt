@@ -17,12 +17,12 @@ if(MAGREC_BUILD_TESTS)
   set_tests_properties(python.pytest PROPERTIES LABELS python TIMEOUT 240
     ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;MAGREC_TEST_DATA_DIR=${PROJECT_SOURCE_DIR}/tests/data;MAGREC_CLI=$<TARGET_FILE:magrec_cli>")
   # The notebook runs in examples/ (nbconvert's working directory is the notebook's); the executed
-  # copy, with its outputs, goes to build/python/notebook/.
+  # copy, with its outputs, and the figures it writes go to build/python/notebook/.
   add_test(NAME python.notebook
            COMMAND ${Python_EXECUTABLE} -m nbconvert --to notebook --execute --ExecutePreprocessor.timeout=300
                    --ExecutePreprocessor.kernel_name=python3 --output-dir ${PROJECT_BINARY_DIR}/python/notebook
                    ${PROJECT_SOURCE_DIR}/examples/notebook.ipynb)
   set_tests_properties(python.notebook PROPERTIES LABELS python TIMEOUT 300
     # PYDEVD_...: ipykernel 6.17 warns on stderr that its debugger sees frozen modules.
-    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;PYDEVD_DISABLE_FILE_VALIDATION=1")
+    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;PYDEVD_DISABLE_FILE_VALIDATION=1;MAGREC_NOTEBOOK_OUT=${PROJECT_BINARY_DIR}/python/notebook/magrec-out")
 endif()
