@@ -158,14 +158,11 @@ def test_ctrl_c_stops_a_blind_fit(fits):
     assert magrec.fit(fits['session'], initial=fits['result'], max_iterations=0).N == fits['result'].N
 
 
-def test_write_and_plot(fits, tmp_path):
-    result = fits['result']
-    figures = result.plot(tmp_path)
-    assert [p.rsplit('/', 1)[1] for p in figures] == ['fit.png', 'fit.pdf', 'correlation.png']
-    for p in figures:
-        assert (tmp_path / p.rsplit('/', 1)[1]).stat().st_size > 1000
-    assert (tmp_path / 'report.json').read_text() == (fits['out'] / 'report.json').read_text()
-    assert (tmp_path / 'motion.csv').read_text() == (fits['out'] / 'motion.csv').read_text()
+def test_write_gives_the_cli_files(fits, tmp_path):
+    # plot() is write() and then python/magrec_plot.py: the notebook runs it (4 s of drawing, once).
+    fits['result'].write(tmp_path / 'out')
+    for name in ('report.json', 'motion.csv'):
+        assert (tmp_path / 'out' / name).read_text() == (fits['out'] / name).read_text(), name
 
 
 # Options given to fit() and Session.from_files give the report of the same `magrec fit` options,
