@@ -12,15 +12,12 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <limits>
 #include <numeric>
 #include <optional>
-#include <system_error>
 
 #include <nlohmann/json.hpp>
 
 #include "convert.hpp"
-#include "magrec/core/atomic_file.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/estimate/parameters.hpp"
 #include "magrec/io/aem.hpp"

@@ -13,7 +13,6 @@
 #include <memory>
 #include <optional>
 #include <string>
-#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -24,10 +23,10 @@
 #include "magrec/io/fit_config.hpp"
 #include "magrec/io/measurements_csv.hpp"
 #include "magrec/orbit/tle.hpp"
-#include "result.hpp"
-#include "magrec/io/output_paths.hpp"
 #include "magrec/pipeline/session.hpp"
 #include "magrec/pipeline/session_fit.hpp"
+#include "magrec/time/utc_instant.hpp"
+#include "result.hpp"
 
 namespace magrec::python {
 
