@@ -32,6 +32,8 @@ find_package(CLI11 CONFIG REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(Boost 1.74 REQUIRED)
 find_package(Threads REQUIRED)
+# OpenSSL's libcrypto (Debian libssl-dev): SHA-256 of the input files recorded in report.json.
+find_package(OpenSSL 3 REQUIRED COMPONENTS Crypto)
 # ERFA (Debian liberfa-dev): the IAU precession-nutation, Earth-rotation and ephemeris routines
 # behind the TEME -> GCRF rotation and the Sun's position. pkg-config first, a plain search second.
 find_package(PkgConfig QUIET)
@@ -97,14 +99,32 @@ target_compile_definitions(magrec PRIVATE
 target_link_libraries(magrec PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json
                       PRIVATE Ceres::ceres tomlplusplus::tomlplusplus Boost::boost Threads::Threads
                               # Installed, the static library's users link -lerfa from the system paths.
-                              $<BUILD_INTERFACE:magrec_erfa> $<INSTALL_INTERFACE:erfa>)
+                              $<BUILD_INTERFACE:magrec_erfa> $<INSTALL_INTERFACE:erfa>
+                              $<BUILD_INTERFACE:OpenSSL::Crypto> $<INSTALL_INTERFACE:crypto>)
 
 # The command-line program, built as build/bin/magrec.
 file(GLOB MAGREC_APP_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/apps/magrec/*.cpp)
 add_executable(magrec_cli ${MAGREC_APP_SOURCES})
 set_target_properties(magrec_cli PROPERTIES OUTPUT_NAME magrec RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 target_compile_options(magrec_cli PRIVATE ${MAGREC_WARNINGS})
-target_link_libraries(magrec_cli PRIVATE magrec CLI11::CLI11 tomlplusplus::tomlplusplus)
+target_link_libraries(magrec_cli PRIVATE magrec CLI11::CLI11 tomlplusplus::tomlplusplus ${CMAKE_DL_LIBS})
+
+# `magrec batch` over MPI ranks: a plugin the CLI loads with dlopen only when started by mpirun,
+# so that magrec itself never needs MPI at run time. Built when Open MPI's development files
+# (libopenmpi-dev) are found; without them `mpirun magrec batch` says how to get it.
+find_package(MPI COMPONENTS CXX QUIET)
+if(MPI_CXX_FOUND)
+  add_library(magrec_mpi MODULE ${PROJECT_SOURCE_DIR}/apps/magrec-mpi/mpi_batch.cpp)
+  set_target_properties(magrec_mpi PROPERTIES OUTPUT_NAME magrec_mpi LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin
+                                              CXX_VISIBILITY_PRESET hidden)
+  target_compile_options(magrec_mpi PRIVATE ${MAGREC_WARNINGS})
+  target_link_libraries(magrec_mpi PRIVATE magrec MPI::MPI_CXX)
+  add_dependencies(magrec_cli magrec_mpi)
+  set(MAGREC_HAVE_MPI ON)
+else()
+  message(STATUS "magrec: Open MPI not found (libopenmpi-dev): magrec batch runs on threads only")
+  set(MAGREC_HAVE_MPI OFF)
+endif()
 
 if(MAGREC_BUILD_TESTS)
   enable_testing()
@@ -133,6 +153,9 @@ if(MAGREC_INSTALL)
           ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
           RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
   install(TARGETS magrec_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  if(MAGREC_HAVE_MPI)
+    install(TARGETS magrec_mpi LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/magrec)
+  endif()
   install(DIRECTORY include/magrec ${PROJECT_BINARY_DIR}/include/magrec DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
   install(DIRECTORY data/ DESTINATION ${MAGREC_INSTALL_DATADIR})
   install(FILES python/magrec_plot.py DESTINATION ${MAGREC_INSTALL_DATADIR}/python)
@@ -143,7 +166,7 @@ if(MAGREC_INSTALL)
   get_target_property(magrec_type magrec TYPE)
   if(magrec_type STREQUAL "STATIC_LIBRARY")
     set(MAGREC_STATIC_LIBRARY TRUE)
-    set(MAGREC_PC_REQUIRES_PRIVATE "tomlplusplus erfa")
+    set(MAGREC_PC_REQUIRES_PRIVATE "tomlplusplus erfa libcrypto")
     set(MAGREC_PC_LIBS_PRIVATE "-lceres -lglog -lgflags -pthread")
   else()
     set(MAGREC_STATIC_LIBRARY FALSE)

@@ -256,6 +256,7 @@ seconds are rounded to the microsecond), h_device_nT (N x 3, nT, device frame) a
           options.fixed.by_name.swap(given.by_name);
         }
         o.fix_source = fix_list.empty() ? session.config_path + " [fit.fix]" : "--fix";
+        o.config_path = session.config_path;
         if (robust) options.robust_loss = parse_robust_loss(*robust, InputLocation{"", 0, "--robust"});
         if (robust_scale_nT) options.robust_scale_nT = *robust_scale_nT;
         if (calibration) o.config.calibration = parse_calibration_choice(*calibration, InputLocation{"", 0, "--calibration"});
