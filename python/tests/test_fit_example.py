@@ -205,7 +205,12 @@ def test_options_as_on_the_command_line(cli, data_dir, tmp_path, cli_options, se
             return [line for line in path.read_text().splitlines() if not line.startswith('CREATION_DATE')]
         assert body(tmp_path / 'py.aem') == body(tmp_path / 'grid.aem')
         again = magrec.fit(session, initial=json.loads(open(truth).read()))
-        assert again.report_json() == result.report_json()
+        from_dict, from_path = again.report(), result.report()
+        # report.json records where the start came from: the dict by its own bytes, as "<initial>".
+        initial = [f for f in from_dict.pop('inputs') if f['role'] == 'initial']
+        assert [f['path'] for f in initial] == ['<initial>'] and len(initial[0]['sha256']) == 64
+        from_path.pop('inputs')
+        assert from_dict == from_path
         from_result = magrec.fit(session, initial=result, max_iterations=0)
         assert from_result.parameters['lambda'].value == result.parameters['lambda'].value
 
