@@ -8,6 +8,7 @@
 
 #include "magrec/core/atomic_file.hpp"
 #include "magrec/core/error.hpp"
+#include "magrec/core/sha256.hpp"
 
 namespace magrec {
 namespace {
@@ -40,7 +41,7 @@ RotationalState carry_initial_state(const UtcInstant& from, const UtcInstant& to
 // The start from an initial file, checked against the fixed set and carried to t1.
 InitialGuess initial_guess_from_file(const Session& session, const SessionFitOptions& options, std::vector<std::string>& notes) {
   const std::string& path = options.initial_path;
-  const InitialValues init = read_initial_json(path);
+  const InitialValues init = options.initial_text ? parse_initial_json(*options.initial_text, path) : read_initial_json(path);
   InitialGuess guess = init.guess;
   if (!inertia_ratios_physical(guess.parameters.lambda, guess.parameters.mu))
     throw InputError(InputLocation{path, 0, "parameters.lambda"},
@@ -164,7 +165,10 @@ nlohmann::json session_report_json(const Session& session, const SessionFit& fit
   nlohmann::json inputs = nlohmann::json::array();
   std::vector<SessionInputFile> files = session.inputs();
   if (!options.config_path.empty()) files.push_back(describe_input_file("config", options.config_path));
-  if (!options.initial_path.empty()) files.push_back(describe_input_file("initial", options.initial_path));
+  if (options.initial_text)  // given as text (Python): recorded from the bytes that were used
+    files.push_back({"initial", options.initial_path, options.initial_text->size(), sha256_hex(*options.initial_text)});
+  else if (!options.initial_path.empty())
+    files.push_back(describe_input_file("initial", options.initial_path));
   for (const SessionInputFile& f : files)
     inputs.push_back({{"role", f.role}, {"path", f.path}, {"bytes", f.bytes}, {"sha256", f.sha256}});
   context.extra["inputs"] = inputs;
