@@ -42,12 +42,7 @@ void check_manifest_entry(const BatchManifestEntry& e, const std::string& source
 
 BatchManifest parse_batch_manifest_toml(const std::string& text, const std::string& source) {
   namespace tv = toml_values;
-  toml::table root;
-  try {
-    root = toml::parse(text, source);
-  } catch (const toml::parse_error& e) {
-    throw InputError(InputLocation{source, static_cast<int>(e.source().begin.line), ""}, std::string(e.description()));
-  }
+  const toml::table root = tv::parse_document(text, source);
   BatchManifest m;
   m.source = source;
   std::string default_config;

@@ -48,12 +48,7 @@ OpsMode parse_opsmode(const std::string& name, const InputLocation& where) {
 }
 
 FitConfig parse_fit_config(const std::string& toml_text, const std::string& source) {
-  toml::table root;
-  try {
-    root = toml::parse(toml_text, source);
-  } catch (const toml::parse_error& e) {
-    throw InputError(InputLocation{source, static_cast<int>(e.source().begin.line), ""}, std::string(e.description()));
-  }
+  const toml::table root = tv::parse_document(toml_text, source);
   FitConfig c;
   for (const auto& [section_key, section_node] : root) {
     const std::string section(section_key.str());

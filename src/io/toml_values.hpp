@@ -16,6 +16,15 @@
 
 namespace magrec::toml_values {
 
+// The parsed document; a syntax error is an InputError naming the file and line.
+inline toml::table parse_document(const std::string& text, const std::string& source) {
+  try {
+    return toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    throw InputError(InputLocation{source, static_cast<int>(e.source().begin.line), ""}, std::string(e.description()));
+  }
+}
+
 inline int line_of(const toml::node& node) { return static_cast<int>(node.source().begin.line); }
 
 [[noreturn]] inline void fail(const std::string& source, const toml::node& node, const std::string& key, const std::string& what) {

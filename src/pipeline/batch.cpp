@@ -48,6 +48,15 @@ struct PlannedSession {
   std::optional<UtcInstant> chain_tN;
 };
 
+// A session started as the manifest says (its initial file, or the global search).
+PlannedSession plan_for(const BatchManifestEntry& e) {
+  PlannedSession plan;
+  plan.entry = &e;
+  plan.initial_path = e.initial_path;
+  plan.start = e.initial_path.empty() ? "global search" : "initial file " + e.initial_path;
+  return plan;
+}
+
 
 std::string fingerprint_of(const BatchManifestEntry& e, const std::string& initial_path, const BatchOptions& options) {
   BatchFingerprint f;
@@ -186,18 +195,10 @@ std::vector<BatchSessionResult> run_batch(const BatchManifest& manifest, const B
     if (on_done) on_done(results[k]);
   };
   const auto stop = [&] { return options.stop_requested && options.stop_requested(); };
-  const auto plan_of = [&](std::size_t k) {
-    const BatchManifestEntry& e = manifest.sessions[k];
-    PlannedSession plan;
-    plan.entry = &e;
-    plan.initial_path = e.initial_path;
-    plan.start = e.initial_path.empty() ? "global search" : "initial file " + e.initial_path;
-    return plan;
-  };
 
   if (options.chain) {
     for (std::size_t k = 0; k < n && !stop(); ++k) {
-      PlannedSession plan = plan_of(k);
+      PlannedSession plan = plan_for(manifest.sessions[k]);
       const BatchSessionResult* previous = k > 0 ? &results[k - 1] : nullptr;
       if (previous != nullptr && plan.initial_path.empty() && previous->exit_code == 0 && previous->report.is_object()) {
         plan.chain_report_path = (fs::path(options.out_dir) / previous->id / "report.json").string();
@@ -257,12 +258,7 @@ std::vector<std::size_t> batch_order_longest_first(const BatchManifest& manifest
 
 BatchSessionResult run_batch_session(const BatchManifest& manifest, std::size_t index, const BatchOptions& options,
                                      int search_threads) {
-  const BatchManifestEntry& e = manifest.sessions.at(index);
-  PlannedSession plan;
-  plan.entry = &e;
-  plan.initial_path = e.initial_path;
-  plan.start = e.initial_path.empty() ? "global search" : "initial file " + e.initial_path;
-  return fit_one_session(plan, options, search_threads);
+  return fit_one_session(plan_for(manifest.sessions.at(index)), options, search_threads);
 }
 
 nlohmann::json batch_result_to_json(const BatchSessionResult& r) {
