@@ -145,8 +145,7 @@ BatchSessionResult fit_one_session(const PlannedSession& plan, const BatchOption
       r.start += ", then global search (the chained start was " +
                  std::string(fit.reconstruction.fit.converged ? "suspect" : "not converged") + ")";
     }
-    write_session_outputs(session, fit, fit_options, SessionOutputOptions{partial.string(), std::nullopt, "", {}});
-    r.report = session_report_json(session, fit, fit_options);
+    r.report = write_session_outputs(session, fit, fit_options, SessionOutputOptions{partial.string(), std::nullopt, "", {}});
     const Reconstruction& rec = fit.reconstruction;
     r.exit_code = !rec.fit.converged ? 1 : (rec.diagnostics.suspect ? 4 : 0);
     if (r.exit_code == 1) r.error = "the fit did not converge (" + rec.fit.termination + ")";

@@ -185,10 +185,11 @@ std::vector<MotionRecord> session_motion_on_grid(const Session& session, const S
   return reconstruct_motion_on_grid(session.environment(), fit.reconstruction.fit, step_s, session.t_s().back(), integrator);
 }
 
-void write_session_outputs(const Session& session, const SessionFit& fit, const SessionFitOptions& fit_options,
-                           const SessionOutputOptions& output) {
+nlohmann::json write_session_outputs(const Session& session, const SessionFit& fit, const SessionFitOptions& fit_options,
+                                     const SessionOutputOptions& output) {
   const auto path = [&](const char* name) { return (std::filesystem::path(output.directory) / name).string(); };
-  write_file_atomically(path("report.json"), session_report_json(session, fit, fit_options).dump(1) + "\n");
+  nlohmann::json report = session_report_json(session, fit, fit_options);
+  write_file_atomically(path("report.json"), report.dump(1) + "\n");
   const std::vector<MotionRecord> motion = session_motion(session, fit);
   write_file_atomically(path("motion.csv"), format_motion_csv(motion));
   std::vector<MotionRecord> grid;
@@ -198,6 +199,7 @@ void write_session_outputs(const Session& session, const SessionFit& fit, const 
   }
   if (!output.aem_path.empty())
     write_aem(output.aem_path, aem_export(output.step_s ? grid : motion, output.aem_frame, session.tle()));
+  return report;
 }
 
 }  // namespace magrec

@@ -72,8 +72,8 @@ struct SessionOutputOptions {
   AemReferenceFrame aem_frame = AemReferenceFrame::kTeme;
 };
 
-// Writes the outputs, each atomically (core/atomic_file.hpp).
-void write_session_outputs(const Session& session, const SessionFit& fit, const SessionFitOptions& fit_options,
-                           const SessionOutputOptions& output);
+// Writes the outputs, each atomically (core/atomic_file.hpp); returns the report written.
+nlohmann::json write_session_outputs(const Session& session, const SessionFit& fit, const SessionFitOptions& fit_options,
+                                     const SessionOutputOptions& output);
 
 }  // namespace magrec
