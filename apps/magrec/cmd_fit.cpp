@@ -22,6 +22,7 @@ namespace {
 struct FitArgs {
   std::string tle, measurements, config, initial, out = "magrec-out", fix, from, to, robust, aem, frame = "TEME", calibration;
   std::string columns, units, time_format, name;  // measurements dialect; TLE object name
+  std::string bias_regressors, bias_eclipse_relax;
   std::optional<long> norad;
   bool skip_bad_rows = false;
   std::optional<int> max_iterations, threads;
@@ -29,7 +30,7 @@ struct FitArgs {
   std::optional<std::uint64_t> seed;
   std::optional<double> robust_scale_nT, search_budget_s;
   std::optional<int> search_rounds;
-  bool no_plot = false, keep_outliers = false, bias_drift = false;
+  bool no_plot = false, keep_outliers = false, bias_drift = false, bias_eclipse = false;
 };
 
 void info(const std::string& text) {
@@ -93,6 +94,13 @@ void print_calibration(const FitResult& r) {
   if (c.bias_drift)
     fmt::print("    bias drift = ({:.4g} +- {:.2g}, {:.4g} +- {:.2g}, {:.4g} +- {:.2g}) nT/s\n", c.drift_nT_s[0],
                c.drift_sigma_nT_s[0], c.drift_nT_s[1], c.drift_sigma_nT_s[1], c.drift_nT_s[2], c.drift_sigma_nT_s[2]);
+  const auto first = static_cast<Eigen::Index>(c.terms.size() - 3 * c.regressors.size());
+  for (std::size_t k = 0; k < c.regressors.size(); ++k) {
+    const Eigen::Index at = first + 3 * static_cast<Eigen::Index>(k);
+    fmt::print("    bias per {} [nT per {}] = ({:.4g} +- {:.2g}, {:.4g} +- {:.2g}, {:.4g} +- {:.2g})\n", c.regressors[k].first,
+               c.regressors[k].second, c.value[at], c.sigma[at], c.value[at + 1], c.sigma[at + 1], c.value[at + 2],
+               c.sigma[at + 2]);
+  }
 }
 
 void run_fit(const FitArgs& a) {
@@ -114,6 +122,11 @@ void run_fit(const FitArgs& a) {
   if (a.robust_scale_nT) options.robust_scale_nT = *a.robust_scale_nT;
   if (!a.calibration.empty()) config.calibration = parse_calibration_choice(a.calibration, InputLocation{"", 0, "--calibration"});
   if (a.bias_drift) options.bias_drift = true;
+  if (!a.bias_regressors.empty())
+    config.bias.columns = parse_bias_regressor_columns(a.bias_regressors, "--bias-regressors");
+  if (a.bias_eclipse) config.bias.eclipse = true;
+  if (!a.bias_eclipse_relax.empty())
+    config.bias.eclipse_relax_s = parse_relaxation_times(a.bias_eclipse_relax, "--bias-eclipse-relax");
   if (!a.from.empty()) config.from = parse_utc_option(a.from, "--from");
   if (!a.to.empty()) config.to = parse_utc_option(a.to, "--to");
   MeasurementsReadOptions& read_options = config.input;
@@ -222,6 +235,11 @@ void setup_fit(CLI::App& app) {
   cmd->add_option("--step", a->step_s, "Also write motion-grid.csv (and the AEM) on a uniform grid of this step [s]")->check(CLI::PositiveNumber);
   cmd->add_option("--calibration", a->calibration, "Magnetometer calibration S in h = S A h + bias: auto (default: chosen from the data), none, scale, symmetric, full")->check(CLI::IsMember({"auto", "none", "scale", "symmetric", "full"}));
   cmd->add_flag("--bias-drift", a->bias_drift, "Also estimate a linear drift of the bias [nT/s]");
+  cmd->add_option("--bias-regressors", a->bias_regressors,
+                  "Columns of the measurements file the bias follows linearly: 'sun2,sun3' (nT per unit of each, per axis)");
+  cmd->add_flag("--bias-eclipse", a->bias_eclipse, "Also fit a bias step in the Earth's shadow (eclipse indicator from the orbit and the Sun)");
+  cmd->add_option("--bias-eclipse-relax", a->bias_eclipse_relax,
+                  "Also fit first-order responses of the eclipse indicator with these time constants [s]: '600,1800'");
   cmd->add_flag("--no-plot", a->no_plot, "Do not draw fit.png / fit.pdf / correlation.png");
   cmd->footer(
       "Examples:\n"

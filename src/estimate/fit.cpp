@@ -32,7 +32,7 @@ using detail::ProjectedResidualCost;
 using detail::to_state;
 
 LinearTermsSpec linear_spec(const FitOptions& options) {
-  return LinearTermsSpec{options.calibration, options.bias_drift, options.held_linear_terms};
+  return LinearTermsSpec{options.calibration, options.bias_drift, options.held_linear_terms, options.bias_regressors};
 }
 
 struct SolveOutcome {
@@ -278,10 +278,9 @@ FitResult fit_choosing_calibration(const ForwardModel& model, const Eigen::Matri
                                  "than 10 per unknown, {} unknowns)",
                                  n_eff, unknowns));
   }
-  // Φ with a symmetric S eliminated at the none minimum (no refit: ĝ = ĥ − Δ' t there, S = I).
-  Eigen::Matrix3Xd g = r0.h_model_nT;
+  // Φ with a symmetric S eliminated at the none minimum (no refit: ĝ = ĥ − Δ' t − Σ k r there, S = I).
   const auto& times = model.times_s();
-  for (Eigen::Index k = 0; k < g.cols(); ++k) g.col(k) -= r0.calibration.drift_nT_s * times[static_cast<std::size_t>(k)];
+  Eigen::Matrix3Xd g = r0.h_model_nT - varying_bias_nT(linear_spec(none), times, r0.calibration.value);
   Eigen::Matrix3Xd e = h_measured_nT - g;
   LinearTerms(linear_spec(symmetric), times, r0.weights, g).eliminate(e);
   double phi_symmetric = 0.0;

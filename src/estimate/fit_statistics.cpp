@@ -53,13 +53,12 @@ void evaluate_fit_values(const ForwardModel& model, const Eigen::Matrix3Xd& h, c
   const Eigen::VectorXd values = terms.eliminate(e);
   const Eigen::Matrix3d s_matrix = terms.calibration_matrix(values);
   const Eigen::Vector3d drift = terms.drift(values);
-  const bool bias_only = spec.calibration == Calibration::kNone && !spec.bias_drift;
+  const bool bias_only = spec.calibration == Calibration::kNone && !spec.bias_drift && spec.regressors.empty();
   result.bias_nT = terms.bias(values);
   if (bias_only) {
     result.h_model_nT = h_model;
   } else {
-    result.h_model_nT = s_matrix * h_model;
-    for (Eigen::Index k = 0; k < n; ++k) result.h_model_nT.col(k) += drift * times[static_cast<std::size_t>(k)];
+    result.h_model_nT = s_matrix * h_model + varying_bias_nT(spec, times, values);
   }
   result.residual_nT = e;
   result.weights = weights;
@@ -90,6 +89,8 @@ void evaluate_fit_values(const ForwardModel& model, const Eigen::Matrix3Xd& h, c
   cal.matrix_sigma = Eigen::Matrix3d::Constant(nan);
   cal.drift_nT_s = drift;
   cal.drift_sigma_nT_s = Eigen::Vector3d::Constant(nan);
+  cal.regressors.clear();
+  for (const BiasRegressor& r : spec.regressors) cal.regressors.emplace_back(r.name, r.unit);
   cal.terms = terms.names();
   cal.value = values;
   const int num_terms = terms.size();
@@ -117,7 +118,6 @@ void fill_fit_statistics(const CovarianceAnalysis& cov, double sigma2, const Sol
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const int m = result.num_free;
   CalibrationResult& cal = result.calibration;
-  const int num_terms = static_cast<int>(cal.terms.size());
   const auto num_linear = static_cast<Eigen::Index>(jacobian.free_terms.size());
   Eigen::MatrixXd b_f(num_linear, m);
   for (int c = 0; c < m; ++c) b_f.col(c) = jacobian.b_all.col(result.free_indices[static_cast<std::size_t>(c)]);
@@ -147,26 +147,25 @@ void fill_fit_statistics(const CovarianceAnalysis& cov, double sigma2, const Sol
   }
   const auto bias_index = static_cast<Eigen::Index>(num_calibration_terms(spec.calibration));
   for (int i = 0; i < 3; ++i) result.bias_sigma_nT[i] = cal.sigma[bias_index + i];
-  for (int k = 0; k < num_terms; ++k) {
+  for (int k = 0; k < static_cast<int>(bias_index); ++k) {
     const std::string& name = cal.terms[static_cast<std::size_t>(k)];
-    if (name[0] == 'S') {
-      const int i = name[1] - '1', j = name[2] - '1';
-      cal.matrix_sigma(i, j) = cal.sigma[k];
-      if (spec.calibration == Calibration::kSymmetric) cal.matrix_sigma(j, i) = cal.sigma[k];
-    } else if (name.rfind("drift", 0) == 0) {
-      cal.drift_sigma_nT_s[name[5] - '1'] = cal.sigma[k];
-    }
+    const int i = name[1] - '1', j = name[2] - '1';
+    cal.matrix_sigma(i, j) = cal.sigma[k];
+    if (spec.calibration == Calibration::kSymmetric) cal.matrix_sigma(j, i) = cal.sigma[k];
   }
+  if (spec.bias_drift)
+    for (int i = 0; i < 3; ++i) cal.drift_sigma_nT_s[i] = cal.sigma[bias_index + 3 + i];
   if (jacobian.rank < static_cast<int>(num_linear)) {
     result.warnings.push_back(fmt::format("the linear terms (calibration, bias, drift) are not all determined by the "
                                           "data (rank {} of {})",
                                           jacobian.rank, num_linear));
   }
-  // Strong correlations of the calibration and drift terms (the bias's are those of the seed).
+  // Strong correlations of the calibration, drift and regressor terms (the bias's are those of the
+  // seed).
   for (Eigen::Index a = 0; a < num_linear; ++a) {
     const auto ka = free_terms[static_cast<std::size_t>(a)];
     const std::string& name = cal.terms[static_cast<std::size_t>(ka)];
-    if (name.rfind("bias", 0) == 0) continue;
+    if (ka >= bias_index && ka < bias_index + 3) continue;
     for (int c = 0; c < m; ++c) {
       const double r = cal.correlation_with_parameters(ka, c);
       if (std::isfinite(r) && std::abs(r) > correlation_warning)

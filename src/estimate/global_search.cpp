@@ -499,6 +499,7 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
     // the final fit's valley but change which basin short windows fall into (measured: the
     // recovery case sso_0p013dps_torqued is lost with them), so the stages keep (λ, μ).
     stage_options.inertia_in_k1_k3 = false;
+    if (level >= kMaxLevel) stage_options.calibration = options.stage_calibration;
     std::size_t fits = 0;
     for (const Candidate& c : candidates) fits += c.finished ? 0 : 1;
     detail::parallel_for(static_cast<int>(candidates.size()), threads, [&](int i) {
@@ -510,8 +511,14 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
       try {
         const std::unique_ptr<ForwardModel> model =
             factory(std::vector<double>(times_s.begin(), times_s.begin() + static_cast<std::ptrdiff_t>(count)));
+        FitOptions window_options = stage_options;
+        if (level >= kMaxLevel) {
+          for (const BiasRegressor& b : options.stage_regressors)
+            window_options.bias_regressors.push_back(
+                BiasRegressor{b.name, b.unit, std::vector<double>(b.values.begin(), b.values.begin() + static_cast<std::ptrdiff_t>(count))});
+        }
         const FitResult r =
-            fit(*model, h_measured_nT.leftCols(static_cast<Eigen::Index>(count)), c.guess, stage_options);
+            fit(*model, h_measured_nT.leftCols(static_cast<Eigen::Index>(count)), c.guess, window_options);
         c.guess.state = r.initial_state;
         c.guess.parameters = r.parameters;
         if (level >= 1 && may_relabel) canonicalise_body_frame(c.guess.state, c.guess.parameters);
@@ -530,6 +537,13 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
             factory(std::vector<double>(times_s.begin(), times_s.begin() + static_cast<std::ptrdiff_t>(trial_count)));
         Eigen::Matrix3Xd h_model;
         longer->predict(c.guess.state, c.guess.parameters, h_model, nullptr);
+        h_model = r.calibration.matrix * h_model;  // S = I but in a calibrated continuation
+        const auto regressors_at = static_cast<Eigen::Index>(r.calibration.terms.size() - 3 * window_options.bias_regressors.size());
+        for (std::size_t j = 0; j < window_options.bias_regressors.size(); ++j) {
+          const Eigen::Vector3d k = r.calibration.value.segment<3>(regressors_at + 3 * static_cast<Eigen::Index>(j));
+          const std::vector<double>& values = options.stage_regressors[j].values;
+          for (Eigen::Index t = 0; t < h_model.cols(); ++t) h_model.col(t) += k * values[static_cast<std::size_t>(t)];
+        }
         const Eigen::Matrix3Xd e = h_measured_nT.leftCols(static_cast<Eigen::Index>(trial_count)) - h_model;
         const Eigen::Vector3d bias = e.leftCols(static_cast<Eigen::Index>(count)).rowwise().mean();
         // The extrapolation may drift by 3 σ_w, or, once everything is free, by a small fraction

@@ -93,7 +93,7 @@ Setup build_setup(const std::vector<JointSession>& sessions, const JointFitOptio
     throw InputError(InputLocation{"", 0, "robust_loss"}, "a robust loss is not supported by the joint fit");
   if (fo.max_iterations < 0) throw InputError(InputLocation{"", 0, "max_iterations"}, "must be >= 0");
   Setup s;
-  s.spec = LinearTermsSpec{fo.calibration, fo.bias_drift, fo.held_linear_terms};
+  s.spec = LinearTermsSpec{fo.calibration, fo.bias_drift, fo.held_linear_terms, fo.bias_regressors};
   for (const std::string& item : options.shared)
     for (int j : parse_shared_parameters(item, "shared")) s.shared[static_cast<std::size_t>(j)] = true;
   for (const auto& [name, value] : options.shared_initial) {

@@ -71,7 +71,27 @@ std::vector<std::string> linear_term_names(const LinearTermsSpec& spec) {
   for (int i = 0; i < 3; ++i) names.push_back(fmt::format("bias{}", i + 1));
   if (spec.bias_drift)
     for (int i = 0; i < 3; ++i) names.push_back(fmt::format("drift{}", i + 1));
+  for (const BiasRegressor& r : spec.regressors)
+    for (int i = 0; i < 3; ++i) names.push_back(fmt::format("{}_{}", r.name, i + 1));
   return names;
+}
+
+Eigen::Matrix3Xd varying_bias_nT(const LinearTermsSpec& spec, const std::vector<double>& times_s,
+                                 const Eigen::VectorXd& values) {
+  const auto n = static_cast<Eigen::Index>(times_s.size());
+  Eigen::Matrix3Xd out = Eigen::Matrix3Xd::Zero(3, n);
+  int k = num_calibration_terms(spec.calibration) + 3;
+  if (spec.bias_drift) {
+    const Eigen::Vector3d rate = values.segment<3>(k);
+    for (Eigen::Index t = 0; t < n; ++t) out.col(t) += rate * times_s[static_cast<std::size_t>(t)];
+    k += 3;
+  }
+  for (const BiasRegressor& r : spec.regressors) {
+    const Eigen::Vector3d coefficient = values.segment<3>(k);
+    for (Eigen::Index t = 0; t < n; ++t) out.col(t) += coefficient * r.values[static_cast<std::size_t>(t)];
+    k += 3;
+  }
+  return out;
 }
 
 LinearTerms::LinearTerms(const LinearTermsSpec& spec, const std::vector<double>& times_s,
@@ -95,6 +115,22 @@ LinearTerms::LinearTerms(const LinearTermsSpec& spec, const std::vector<double>&
       entry_.emplace_back(i, i);
     }
   }
+  regressor_offset_ = static_cast<int>(kind_.size());
+  for (std::size_t j = 0; j < spec.regressors.size(); ++j) {
+    const BiasRegressor& r = spec.regressors[j];
+    if (r.values.size() != times_s.size())
+      throw NumericalError(fmt::format("LinearTerms: bias regressor '{}' has {} values for {} times", r.name,
+                                       r.values.size(), times_s.size()));
+    for (double v : r.values)
+      if (!std::isfinite(v))
+        throw InputError(InputLocation{"", 0, "bias regressors"},
+                         fmt::format("bias regressor '{}' has a non-finite value", r.name));
+    for (int i = 0; i < 3; ++i) {
+      kind_.push_back(Kind::kRegressor);
+      entry_.emplace_back(i, static_cast<int>(j));
+    }
+    regressors_.push_back(r.values);
+  }
   const int total = size();
   held_value_ = Eigen::VectorXd::Constant(total, std::numeric_limits<double>::quiet_NaN());
   for (const auto& [name, value] : spec.held) {
@@ -115,7 +151,8 @@ LinearTerms::LinearTerms(const LinearTermsSpec& spec, const std::vector<double>&
   const Eigen::Index n = g_nT.cols();
   if (weights.size() != n || static_cast<Eigen::Index>(times_s.size()) != n)
     throw NumericalError("LinearTerms: times, weights and model differ in size");
-  mean_only_ = spec.calibration == Calibration::kNone && !spec.bias_drift && spec.held.empty();
+  mean_only_ =
+      spec.calibration == Calibration::kNone && !spec.bias_drift && spec.held.empty() && spec.regressors.empty();
   if (mean_only_) {
     rank_ = 3;
     return;
@@ -168,6 +205,11 @@ void LinearTerms::fill_column(int term, const Eigen::Matrix3Xd& g, Eigen::Ref<Ei
     case Kind::kDrift:
       for (Eigen::Index k = 0; k < n; ++k) column[3 * k + i] = times_[static_cast<std::size_t>(k)];
       break;
+    case Kind::kRegressor: {
+      const std::vector<double>& r = regressors_[static_cast<std::size_t>(j)];
+      for (Eigen::Index k = 0; k < n; ++k) column[3 * k + i] = r[static_cast<std::size_t>(k)];
+      break;
+    }
   }
 }
 

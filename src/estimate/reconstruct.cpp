@@ -59,13 +59,19 @@ Attempt fit_and_screen(const std::shared_ptr<const Environment>& environment, co
   for (int pass = 0;; ++pass) {
     Subset s = subset(t, h, used);
     a.model = std::make_unique<MeasurementModel>(environment, s.t, integrator);
+    FitOptions fit_options = options.fit;
+    for (const BiasRegressor& r : options.bias_regressors) {
+      BiasRegressor& used_r = fit_options.bias_regressors.emplace_back(BiasRegressor{r.name, r.unit, {}});
+      used_r.values.reserve(used.size());
+      for (std::size_t k : used) used_r.values.push_back(r.values[k]);
+    }
     if (options.calibration) {
-      FitOptions calibrated = options.fit;
+      FitOptions calibrated = fit_options;
       calibrated.calibration = *options.calibration;
       a.fit = fit(*a.model, s.h, guess, calibrated);
       a.fit.calibration.chosen_by = "requested (--calibration or fit.calibration)";
     } else {
-      a.fit = fit_choosing_calibration(MeasurementForwardModel(*a.model), s.h, guess, options.fit);
+      a.fit = fit_choosing_calibration(MeasurementForwardModel(*a.model), s.h, guess, fit_options);
     }
     if (!options.screen_outliers || pass + 1 == kMaxPasses) {
       a.used = used;
@@ -171,6 +177,9 @@ Reconstruction reconstruct(std::shared_ptr<const Environment> environment, const
   if (options.max_search_rounds < 1) throw InputError(InputLocation{"", 0, "max_search_rounds"}, "must be >= 1");
   if (options.search_budget_s < 0.0) throw InputError(InputLocation{"", 0, "search budget"}, "must be >= 0 s");
 
+  for (const BiasRegressor& r : options.bias_regressors)
+    if (r.values.size() != n)
+      throw InputError(fmt::format("bias regressor '{}' has {} values for {} samples", r.name, r.values.size(), n));
   Reconstruction out;
   std::vector<bool> gross(n, false);
   if (options.screen_outliers) {
@@ -217,6 +226,26 @@ Reconstruction reconstruct(std::shared_ptr<const Environment> environment, const
       search.fit = options.fit;
       search.fit.calibration = Calibration::kNone;  // the search runs with S = I; the fits calibrate
       search.fit.bias_drift = false;
+      // Its long-window fits carry a calibration once one was asked for or a fit of an earlier
+      // round chose one: with S = I, the 10-20 % scale errors of a real magnetometer pull those
+      // fits into wrong basins as the window grows (SUCHAI-3, 15 min: σ 1440 nT without, 428 nT
+      // with; docs/estimation.md §4).
+      Calibration continuation = options.calibration ? *options.calibration : Calibration::kNone;
+      if (!options.calibration && best) {
+        const CalibrationResult& c = best->fit.calibration;
+        // Chosen, or preferred by the criterion although its refit from a wrong basin failed.
+        continuation = c.mode != Calibration::kNone || c.selection_statistic > c.selection_threshold
+                           ? Calibration::kSymmetric
+                           : Calibration::kNone;
+      }
+      if (continuation == Calibration::kFull) continuation = Calibration::kSymmetric;  // the search keeps A free
+      search.stage_calibration = continuation;
+      for (const BiasRegressor& r : options.bias_regressors) {
+        BiasRegressor& at_used = search.stage_regressors.emplace_back(BiasRegressor{r.name, r.unit, {}});
+        for (std::size_t k : used) at_used.values.push_back(r.values[k]);
+      }
+      if (continuation != Calibration::kNone)
+        record.schedule += fmt::format(", continuation with a {} calibration", calibration_name(continuation));
       if (options.search.progress && round > 0) {
         search.progress = [&, round](const std::string& stage, double fraction) {
           options.search.progress(fmt::format("round {}: {}", round + 1, stage), fraction);

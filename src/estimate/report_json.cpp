@@ -65,6 +65,16 @@ nlohmann::json calibration_json(const FitResult& r) {
   j["bias_drift_nT_s"] = c.bias_drift ? vector3(c.drift_nT_s) : nlohmann::json(nullptr);
   j["bias_drift_sigma_nT_s"] = c.bias_drift ? vector3(c.drift_sigma_nT_s) : nlohmann::json(nullptr);
   j["bias_sigma_nT"] = vector3(r.bias_sigma_nT);
+  nlohmann::json regressors = nlohmann::json::array();
+  const auto first = static_cast<Eigen::Index>(c.terms.size() - 3 * c.regressors.size());
+  for (std::size_t k = 0; k < c.regressors.size(); ++k) {
+    const Eigen::Index at = first + 3 * static_cast<Eigen::Index>(k);
+    regressors.push_back({{"name", c.regressors[k].first},
+                          {"unit", c.regressors[k].second},
+                          {"coefficient_nT_per_unit", vector3(c.value.segment<3>(at))},
+                          {"sigma_nT_per_unit", vector3(c.sigma.segment<3>(at))}});
+  }
+  j["bias_regressors"] = regressors;
   j["terms"] = c.terms;
   j["held"] = c.held;
   j["values"] = vector_json(c.value);

@@ -1,6 +1,8 @@
 // FIT.toml reader (toml++), every error naming file, line and key.
 #include "magrec/io/fit_config.hpp"
 
+#include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <fstream>
 #include <limits>
@@ -13,6 +15,7 @@
 
 #include "magrec/core/error.hpp"
 #include "magrec/core/read_file.hpp"
+#include "magrec/core/text.hpp"
 #include "magrec/time/toml_instant.hpp"
 
 #include "toml_values.hpp"
@@ -47,13 +50,40 @@ OpsMode parse_opsmode(const std::string& name, const InputLocation& where) {
   throw InputError(where, fmt::format("unknown SGP4 opsmode '{}' (i, a)", name));
 }
 
+std::vector<std::string> parse_bias_regressor_columns(std::string_view text, std::string_view source) {
+  std::vector<std::string> names;
+  for (const std::string& item : split_trimmed(text, ',')) {
+    if (item.empty())
+      throw InputError(InputLocation{"", 0, std::string(source)}, fmt::format("empty column name in '{}'", text));
+    if (std::find(names.begin(), names.end(), item) != names.end())
+      throw InputError(InputLocation{"", 0, std::string(source)}, fmt::format("column '{}' named twice", item));
+    names.push_back(item);
+  }
+  return names;
+}
+
+std::vector<double> parse_relaxation_times(std::string_view text, std::string_view source) {
+  std::vector<double> out;
+  for (const std::string& item : split_trimmed(text, ',')) {
+    double v = 0.0;
+    const auto [end, ec] = std::from_chars(item.data(), item.data() + item.size(), v);
+    if (ec != std::errc() || end != item.data() + item.size() || !std::isfinite(v))
+      throw InputError(InputLocation{"", 0, std::string(source)}, fmt::format("'{}' is not a number of seconds", item));
+    if (!(v >= 1.0 && v <= 1e7))
+      throw InputError(InputLocation{"", 0, std::string(source)},
+                       fmt::format("relaxation time {} s outside [1, 1e7] s", item));
+    out.push_back(v);
+  }
+  return out;
+}
+
 FitConfig parse_fit_config(const std::string& toml_text, const std::string& source) {
   const toml::table root = tv::parse_document(toml_text, source);
   FitConfig c;
   for (const auto& [section_key, section_node] : root) {
     const std::string section(section_key.str());
     const toml::table* table = section_node.as_table();
-    if (table == nullptr) tv::fail(source, section_node, section, "must be a table ([fit], [integrator], [environment], [input], [orbit])");
+    if (table == nullptr) tv::fail(source, section_node, section, "must be a table ([fit], [bias], [integrator], [environment], [input], [orbit])");
     for (const auto& [k, node] : *table) {
       const std::string key = section + "." + std::string(k.str());
       const InputLocation where{source, tv::line_of(node), key};
@@ -130,6 +160,36 @@ FitConfig parse_fit_config(const std::string& toml_text, const std::string& sour
         const std::optional<bool> v = node.value_exact<bool>();
         if (!v) tv::fail(source, node, key, "must be true or false");
         c.options.bias_drift = *v;
+      } else if (key == "bias.regressors") {
+        std::string text;
+        if (const toml::array* list = node.as_array()) {
+          for (const toml::node& item : *list) text += tv::string(source, item, key) + ",";
+          if (!text.empty()) text.pop_back();
+        } else {
+          text = tv::string(source, node, key);
+        }
+        try {
+          c.bias.columns = parse_bias_regressor_columns(text, source + " [bias.regressors]");
+        } catch (const InputError& e) {
+          tv::fail(source, node, key, e.description());
+        }
+      } else if (key == "bias.eclipse") {
+        const std::optional<bool> v = node.value_exact<bool>();
+        if (!v) tv::fail(source, node, key, "must be true or false");
+        c.bias.eclipse = *v;
+      } else if (key == "bias.eclipse_relax_s") {
+        std::string text;
+        if (const toml::array* list = node.as_array()) {
+          for (const toml::node& item : *list) text += fmt::format("{},", tv::finite_number(source, item, key));
+          if (!text.empty()) text.pop_back();
+        } else {
+          text = fmt::format("{}", tv::finite_number(source, node, key));
+        }
+        try {
+          c.bias.eclipse_relax_s = parse_relaxation_times(text, source + " [bias.eclipse_relax_s]");
+        } catch (const InputError& e) {
+          tv::fail(source, node, key, e.description());
+        }
       } else if (key == "integrator.relative_tolerance" || key == "integrator.absolute_tolerance") {
         const double v = tv::finite_number(source, node, key);
         if (!(v > 0 && v < 1e-3)) tv::fail(source, node, key, "must be in (0, 1e-3)");

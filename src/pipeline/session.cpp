@@ -51,7 +51,11 @@ Session Session::from_files(const std::string& measurements_path, const std::str
   // Each file read once: parsed and fingerprinted from the same bytes.
   const std::string measurements_text = read_file_text(measurements_path, "measurements file");
   const std::string tle_text = read_file_text(tle_path, "TLE file");
-  MeasurementSeries all = parse_measurements_csv(measurements_text, measurements_path, config.input);
+  MeasurementsReadOptions read = config.input;
+  for (const std::string& name : config.bias.columns)
+    if (std::find(read.extra_columns.begin(), read.extra_columns.end(), name) == read.extra_columns.end())
+      read.extra_columns.push_back(name);
+  MeasurementSeries all = parse_measurements_csv(measurements_text, measurements_path, read);
   Session s = from_series(std::move(all), parse_tle_text(tle_text, tle_path), config, tle_path);
   s.inputs_ = {{"measurements", measurements_path, measurements_text.size(), sha256_hex(measurements_text)},
                {"tle", tle_path, tle_text.size(), sha256_hex(tle_text)}};

@@ -1,5 +1,6 @@
 // fit_session() and the outputs of a fit (pipeline/session_fit.hpp).
 #include "magrec/pipeline/session_fit.hpp"
+#include "magrec/pipeline/bias_regressors.hpp"
 
 #include <cmath>
 #include <filesystem>
@@ -90,6 +91,7 @@ SessionFit fit_session(const Session& session, const SessionFitOptions& options)
   }
   reconstruct_options.fit = options.config.options;
   reconstruct_options.calibration = options.config.calibration;
+  reconstruct_options.bias_regressors = session_bias_regressors(session, options.config.bias, options.config.dut1_s);
   if (options.search_budget_s) reconstruct_options.search_budget_s = *options.search_budget_s;
   reconstruct_options.max_search_rounds = options.max_search_rounds;
   reconstruct_options.screen_outliers = options.screen_outliers;
@@ -122,6 +124,10 @@ nlohmann::json session_options_json(const SessionFitOptions& options) {
                                                                                        : nlohmann::json("automatic"))},
       {"calibration", c.calibration ? nlohmann::json(std::string(calibration_name(*c.calibration))) : nlohmann::json("auto")},
       {"bias_drift", f.bias_drift},
+      {"bias_regressors",
+       {{"columns", c.bias.columns},
+        {"eclipse", c.bias.eclipse || !c.bias.eclipse_relax_s.empty()},
+        {"eclipse_relax_s", c.bias.eclipse_relax_s}}},
       {"search_budget_s", options.search_budget_s ? nlohmann::json(*options.search_budget_s) : nlohmann::json("automatic")},
       {"search_rounds", options.max_search_rounds},
       {"screen_outliers", options.screen_outliers},

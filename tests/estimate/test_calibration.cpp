@@ -122,7 +122,7 @@ TEST(LinearTerms, EliminationEqualsExplicitWeightedLeastSquares) {
       const Eigen::VectorXd c = ldlt.solve(x.transpose() * w3.asDiagonal() * flat_h);
       const Eigen::MatrixXd inverse = ldlt.solve(Eigen::MatrixXd::Identity(x.cols(), x.cols()));
 
-      const LinearTerms terms(LinearTermsSpec{mode, drift, {}}, t, w, g);
+      const LinearTerms terms(LinearTermsSpec{mode, drift, {}, {}}, t, w, g);
       ASSERT_EQ(terms.size(), x.cols());
       Eigen::Matrix3Xd e = h - g;
       const Eigen::VectorXd values = terms.eliminate(e);
@@ -145,7 +145,7 @@ TEST(LinearTerms, EliminationEqualsExplicitWeightedLeastSquares) {
     }
   }
   // A held term: its column moves to the data side.
-  LinearTermsSpec spec{Calibration::kSymmetric, true, {{"S12", 0.05}}};
+  LinearTermsSpec spec{Calibration::kSymmetric, true, {{"S12", 0.05}}, {}};
   const LinearTerms held(spec, t, w, g);
   EXPECT_EQ(held.num_free(), 11);
   Eigen::Matrix3Xd e = h - g;
@@ -165,7 +165,7 @@ TEST(LinearTerms, EliminationEqualsExplicitWeightedLeastSquares) {
   EXPECT_NEAR(values[3], c[2], 1e-9);
   EXPECT_NEAR(values[6], c[5], 1e-6);
   EXPECT_NEAR(values[9], c[8], 1e-7);
-  EXPECT_THROW(LinearTerms(LinearTermsSpec{Calibration::kScale, false, {{"S12", 0.0}}}, t, w, g), InputError);
+  EXPECT_THROW(LinearTerms(LinearTermsSpec{Calibration::kScale, false, {{"S12", 0.0}}, {}}, t, w, g), InputError);
   EXPECT_THROW(parse_calibration("diagonal", "--calibration"), InputError);
   EXPECT_EQ(parse_calibration("full", "--calibration"), Calibration::kFull);
 }
@@ -203,7 +203,7 @@ TEST(ProjectedResidualCost, CalibratedJacobianMatchesFiniteDifferences) {
   model.predict(s, p, g_true, nullptr);
   const Eigen::Matrix3Xd h = calibrated(g_true, model.times_s(), true_calibration(), kTrueBias, kTrueDrift, 100.0, 3);
   const Eigen::VectorXd weights = Eigen::VectorXd::LinSpaced(n, 0.5, 1.0);
-  const LinearTermsSpec spec{Calibration::kSymmetric, true, {}};
+  const LinearTermsSpec spec{Calibration::kSymmetric, true, {}, {}};
   detail::EvaluationCache cache;
   const detail::ProjectedResidualCost cost(model, h, weights, cache, true, spec);
   Eigen::Vector4d q =

@@ -231,8 +231,8 @@ TEST(MeasurementsDialects, TooFewMeasurementsNamesTheFileOrTheInterval) {
 
 // The real SUCHAI-3 file (onboard CSV, mG, extra columns) loads with options only.
 TEST(MeasurementsDialects, RealSuchai3FileLoadsWithOptionsOnly) {
-  const std::string path = "/work/shared/realdata/suchai3/suchai3_20230904_mag_gyro_1hz.csv";
-  if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " not present";
+  const std::string path =
+      std::string(MAGREC_SOURCE_DATA_DIR) + "/../examples/suchai3-2023-09-04/suchai3_20230904_mag_gyro_1hz.csv";
   MeasurementsReadOptions o;
   o.columns = parse_column_map("time=utc,h1=mag_x,h2=mag_y,h3=mag_z");
   o.unit = "mG";

@@ -49,6 +49,20 @@ inline std::vector<std::string_view> split_whitespace(std::string_view s) {
   return out;
 }
 
+// The fields of `s` separated by `separator`, each trimmed (an empty `s` gives no field; "a,,b"
+// gives an empty middle field, for the caller to refuse).
+inline std::vector<std::string> split_trimmed(std::string_view s, char separator) {
+  std::vector<std::string> out;
+  if (trim(s).empty()) return out;
+  std::size_t start = 0;
+  for (;;) {
+    const std::size_t end = s.find(separator, start);
+    out.emplace_back(trim(s.substr(start, end == std::string_view::npos ? std::string_view::npos : end - start)));
+    if (end == std::string_view::npos) return out;
+    start = end + 1;
+  }
+}
+
 inline std::string to_upper(std::string_view s) {
   std::string out(s);
   for (char& c : out) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));

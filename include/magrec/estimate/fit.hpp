@@ -66,6 +66,9 @@ struct FitOptions {
   Calibration calibration = Calibration::kNone;
   bool bias_drift = false;  // estimate a linear drift Δ' of the bias [nT/s]
   std::map<std::string, double> held_linear_terms;
+  // Series the bias follows linearly (linear_terms.hpp), one value per measurement time of the fit;
+  // their per-axis coefficients are eliminated with the bias.
+  std::vector<BiasRegressor> bias_regressors;
 };
 
 // The linear terms of a fit: the calibration matrix S, bias and drift with their covariance, and
@@ -80,6 +83,9 @@ struct CalibrationResult {
   Eigen::Matrix3d matrix_sigma;                          // NaN for entries not estimated
   Eigen::Vector3d drift_nT_s = Eigen::Vector3d::Zero();  // Δ' [nT/s] (zero without drift)
   Eigen::Vector3d drift_sigma_nT_s;                      // NaN without drift
+  // The bias regressors (name, unit of the series), in term order: their coefficients are the
+  // terms <name>_1..3 [nT per unit], after the bias and the drift.
+  std::vector<std::pair<std::string, std::string>> regressors;
   std::vector<std::string> terms;         // linear_term_names(), held ones included
   std::vector<bool> held;                 // per term
   Eigen::VectorXd value, sigma;           // per term (S entries as S, bias nT, drift nT/s)

@@ -51,6 +51,11 @@ struct GlobalSearchOptions {
   double window_growth = 2.0;                             // continuation: a window grows by this factor at most
   double first_window_turns = 1.0;                        // T0 ≈ this many turns at the dominant rate (clamped)
   int max_iterations_per_stage = 50;
+  // The magnetometer calibration of the continuation's fits once everything is free (earlier
+  // stages always use S = I): reconstruct() sets it when the data have shown they need one.
+  Calibration stage_calibration = Calibration::kNone;
+  // Bias regressors of those fits (one value per time of the search's samples; linear_terms.hpp).
+  std::vector<BiasRegressor> stage_regressors;
 };
 
 struct GlobalSearchCandidate {

@@ -1,8 +1,9 @@
 // The linear nuisance terms of the measurement model, eliminated exactly by variable projection
 // at every evaluation of the fit (docs/estimation.md, "Magnetometer calibration").
 //
-// Model: h⁽ⁿ⁾ = S ĝ_n + Δ + Δ' t_n + noise, ĝ_n = A h°(t_n) the model without calibration [nT, D],
-// t_n in s since t1. S = I + E is the magnetometer's scale / soft-iron matrix; the terms linear
+// Model: h⁽ⁿ⁾ = S ĝ_n + Δ + Δ' t_n + Σ_j k_j r_j(t_n) + noise, ĝ_n = A h°(t_n) the model without
+// calibration [nT, D], t_n in s since t1, r_j given bias regressors (sun-sensor currents, an eclipse
+// indicator: anything the bias follows linearly) with per-axis coefficients k_j [nT per unit of r_j]. S = I + E is the magnetometer's scale / soft-iron matrix; the terms linear
 // in the residual are the free entries of E (by `Calibration`: none 0, scale 3 (diagonal),
 // symmetric 6 (S = Sᵀ), full 9), the bias Δ (3) and, with `bias_drift`, its rate Δ' (3). For given
 // nonlinear parameters (the 14 of parameters.hpp) they enter linearly, with a design matrix X
@@ -11,7 +12,8 @@
 //
 // Term order (names in `linear_term_names`): the S entries (scale S11 S22 S33; symmetric S11 S12
 // S13 S22 S23 S33; full S11 S12 S13 S21 … S33, row i = device axis i), then bias1..3 [nT], then
-// drift1..3 [nT/s]. S entries are dimensionless.
+// drift1..3 [nT/s], then <name>_1..3 of each regressor [nT per unit of it]. S entries are
+// dimensionless.
 //
 // Layouts: residuals 3 x N (column n = time n); Jacobians 3N x m with row 3n+i (component i of
 // time n). With Calibration::kNone and no drift nothing changes from bias_projection.hpp (the same
@@ -33,18 +35,31 @@ enum class Calibration { kNone, kScale, kSymmetric, kFull };
 std::string_view calibration_name(Calibration c);
 Calibration parse_calibration(std::string_view name, std::string_view where);
 
+// A series the bias follows linearly, one value per time of the fit (the same times as the model).
+struct BiasRegressor {
+  std::string name;  // term names are <name>_1, <name>_2, <name>_3 (device axes)
+  std::string unit;  // of the values, for reports ("mA", "1"); coefficients are nT per this unit
+  std::vector<double> values;
+};
+
 struct LinearTermsSpec {
   Calibration calibration = Calibration::kNone;
   bool bias_drift = false;
   // Terms held at a given value instead of estimated (names of linear_term_names; S entries as
   // values of S, not of E): the profile-likelihood tests use it. Empty in normal use.
   std::map<std::string, double> held;
+  std::vector<BiasRegressor> regressors;
 };
 
 // Number of S entries estimated by the mode: 0, 3, 6, 9.
 int num_calibration_terms(Calibration c);
 // Every linear term of the spec, held ones included, in the order above.
 std::vector<std::string> linear_term_names(const LinearTermsSpec& spec);
+
+// The part of the bias that varies in time, Δ' t_n + Σ_j k_j r_j(t_n) (3 x N, nT), for the terms'
+// values (in linear_term_names order; S entries are ignored).
+Eigen::Matrix3Xd varying_bias_nT(const LinearTermsSpec& spec, const std::vector<double>& times_s,
+                                 const Eigen::VectorXd& values);
 
 // The elimination at one point of the nonlinear parameters: built from the model ĝ (3 x N), the
 // times [s since t1] and the per-time weights (all positive; size N). Throws InputError for an
@@ -68,6 +83,9 @@ class LinearTerms {
   Eigen::Matrix3d calibration_matrix(const Eigen::VectorXd& values) const;
   Eigen::Vector3d bias(const Eigen::VectorXd& values) const { return values.segment<3>(bias_offset_); }
   Eigen::Vector3d drift(const Eigen::VectorXd& values) const;  // zero without bias_drift
+  // Index of the first term of the drift (-1 without) and of the regressors (size() without).
+  int drift_offset() const { return drift_offset_; }
+  int regressor_offset() const { return regressor_offset_; }
 
   // The Jacobian of the weighted projected residuals in Kaufman's form: `jacobian` = ∂ĝ/∂x
   // (3N x m, unweighted) on input, P⊥ W^½ (S ∂ĝ/∂x) on output, the sign of ∂ĥ/∂x (the residual's
@@ -80,7 +98,7 @@ class LinearTerms {
   Eigen::MatrixXd inverse_normal_matrix() const;
 
  private:
-  enum class Kind { kS, kBias, kDrift };
+  enum class Kind { kS, kBias, kDrift, kRegressor };
   void fill_column(int term, const Eigen::Matrix3Xd& g, Eigen::Ref<Eigen::VectorXd> column) const;
 
   const std::vector<double>& times_;
@@ -88,11 +106,14 @@ class LinearTerms {
   Calibration calibration_;
   std::vector<std::string> names_;
   std::vector<Kind> kind_;
-  std::vector<std::pair<int, int>> entry_;  // S entry (row, column) of each S term; component for Δ, Δ'
+  // S entry (row, column) of each S term; (component, component) for Δ, Δ'; (component, regressor)
+  std::vector<std::pair<int, int>> entry_;
+  std::vector<std::vector<double>> regressors_;
   std::vector<int> free_;
   Eigen::VectorXd held_value_;  // per term (NaN: free)
   int bias_offset_ = 0;
   int drift_offset_ = -1;
+  int regressor_offset_ = 0;
   bool mean_only_ = false;  // none, no drift, nothing held: plain weighted mean removal
   int rank_ = 0;
   Eigen::MatrixXd x_;             // 3N x num_free, unweighted design

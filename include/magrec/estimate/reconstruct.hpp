@@ -32,6 +32,9 @@ struct ReconstructOptions {
   // The magnetometer calibration of the fits: a mode, or nullopt for the default rule
   // (fit_choosing_calibration). The global search always runs with S = I and no drift.
   std::optional<Calibration> calibration;
+  // Series the bias follows linearly (linear_terms.hpp), one value per input sample (subset with
+  // the samples the fits use). The global search runs without them; the fits after it with them.
+  std::vector<BiasRegressor> bias_regressors;
   GlobalSearchOptions search;  // round 0 of the search (its `fit` member is replaced by `fit`)
   double search_budget_s = 0.0;  // wall time for the escalation; 0: automatic (budget_for())
   int max_search_rounds = 8;     // rounds of the search at most (round 0 included)

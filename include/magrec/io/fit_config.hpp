@@ -11,6 +11,10 @@
 //   robust_scale_nT = 2000.0
 //   calibration = "auto"            # "auto" (the default rule) | "none" | "scale" | "symmetric" | "full"
 //   bias_drift = false              # estimate a linear drift of the bias [nT/s]
+//   [bias]                          # what the magnetometer bias follows besides a constant (and drift)
+//   regressors = ["sun2", "sun3"]   # columns of the measurements file (or "sun2,sun3")
+//   eclipse = true                  # Earth-shadow indicator: a step at eclipse entry and exit
+//   eclipse_relax_s = [600.0]       # and its first-order responses with these time constants [s]
 //   [integrator]
 //   relative_tolerance = 1e-11
 //   absolute_tolerance = 1e-13
@@ -33,6 +37,8 @@
 
 #include <optional>
 #include <string>
+#include <string_view>
+#include <vector>
 
 #include "magrec/estimate/fit.hpp"
 #include "magrec/io/measurements_csv.hpp"
@@ -40,6 +46,20 @@
 #include "magrec/orbit/sgp4.hpp"
 
 namespace magrec {
+
+// Bias regressors (linear_terms.hpp) asked for by --bias-regressors, --bias-eclipse,
+// --bias-eclipse-relax or FIT.toml's [bias]; made into series by pipeline/bias_regressors.hpp.
+struct BiasRegressorConfig {
+  std::vector<std::string> columns;     // of the measurements file (read as extra columns)
+  bool eclipse = false;                 // 1 − illumination fraction (0 sunlit, 1 in the umbra)
+  std::vector<double> eclipse_relax_s;  // first-order responses of that indicator [s]; implies eclipse
+  bool empty() const { return columns.empty() && !eclipse && eclipse_relax_s.empty(); }
+};
+
+// "sun2,sun3" -> {"sun2", "sun3"}: names non-empty and distinct; InputError naming `source`.
+std::vector<std::string> parse_bias_regressor_columns(std::string_view text, std::string_view source);
+// "600,1800" -> {600, 1800}: each a time constant in [1, 1e7] s; InputError naming `source`.
+std::vector<double> parse_relaxation_times(std::string_view text, std::string_view source);
 
 struct FitConfig {
   FitOptions options;
@@ -52,6 +72,7 @@ struct FitConfig {
   std::string igrf_coefficients;  // empty: the bundled IGRF-14
   MeasurementsReadOptions input;  // [input]
   TleSelector orbit;              // [orbit]
+  BiasRegressorConfig bias;       // [bias]
 };
 
 FitConfig parse_fit_config(const std::string& toml_text, const std::string& source);

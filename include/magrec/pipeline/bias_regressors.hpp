@@ -1,0 +1,42 @@
+// The bias regressors of a session (issue 14, item 5): the series a real magnetometer's bias
+// follows besides a constant — columns of the measurements file (sun-sensor or solar-array
+// currents near the sensor), an Earth-shadow indicator (the bias steps at eclipse entry and exit)
+// and first-order responses of that indicator (a thermal-like relaxation after each step). Each
+// series gets three coefficients (one per device axis), eliminated with the bias in every fit
+// (estimate/linear_terms.hpp), so that they cost no search and come with σ's.
+//
+// Shadow indicator: s(t) = 1 − illumination fraction of the Sun's disc seen from the satellite
+// (environment/sun_shadow.hpp: ERFA's Sun, conical shadow of a spherical Earth), so 0 in
+// sunlight, 1 in the umbra, between in the penumbra; dimensionless. Response with time constant
+// τ: r' = (s − r)/τ from r(t1) = s(t1) (the sensor in equilibrium at the start), integrated
+// exactly for s linear over sub-steps of at most 1 s (so gaps in the data are bridged with the
+// orbit, not interpolated).
+//
+// Names: a column's own name; "eclipse"; "eclipse_tau<τ>s" (e.g. eclipse_tau600s).
+// Units: s since t1; columns in the file's own unit (coefficients are nT per that unit).
+#pragma once
+
+#include <vector>
+
+#include "magrec/estimate/linear_terms.hpp"
+#include "magrec/io/fit_config.hpp"
+#include "magrec/pipeline/session.hpp"
+
+namespace magrec {
+
+// One series per requested regressor, one value per sample of the session's window, in the
+// order: columns (as named), eclipse, its responses (as the times are given). Throws InputError
+// when a column was not read (the session must come from a file read with it as an extra column)
+// or when a regressor is constant over the window (it would be the bias itself: a session wholly
+// in sunlight has no eclipse step to fit).
+std::vector<BiasRegressor> session_bias_regressors(const Session& session, const BiasRegressorConfig& config,
+                                                   double dut1_s);
+
+// The shadow indicator s(t1 + t_s) for each of `times_s`.
+std::vector<double> shadow_indicator(const Session& session, const std::vector<double>& times_s, double dut1_s);
+
+// The first-order response of the shadow indicator with time constant `tau_s` at the session's
+// sample times (as described above).
+std::vector<double> shadow_response(const Session& session, double tau_s, double dut1_s);
+
+}  // namespace magrec

@@ -1,0 +1,92 @@
+// The series of the bias regressors of a session: file columns, the Earth-shadow indicator and
+// its first-order responses (bias_regressors.hpp).
+#include "magrec/pipeline/bias_regressors.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "magrec/core/error.hpp"
+#include "magrec/environment/sun_shadow.hpp"
+
+namespace magrec {
+
+std::vector<double> shadow_indicator(const Session& session, const std::vector<double>& times_s, double dut1_s) {
+  std::vector<double> out;
+  out.reserve(times_s.size());
+  const auto& environment = *session.environment();
+  for (double t : times_s) {
+    Eigen::Vector3d r_km, h_nT;
+    environment.evaluate(t, r_km, h_nT);
+    const SunDirection sun = sun_direction(session.t1().plus_seconds(t), dut1_s);
+    out.push_back(1.0 - illumination_fraction(r_km, sun.unit_teme * sun.distance_km));
+  }
+  return out;
+}
+
+std::vector<double> shadow_response(const Session& session, double tau_s, double dut1_s) {
+  const std::vector<double>& t = session.t_s();
+  std::vector<double> out;
+  out.reserve(t.size());
+  if (t.empty()) return out;
+  double s_prev = shadow_indicator(session, {t.front()}, dut1_s).front();
+  double r = s_prev;
+  out.push_back(r);
+  for (std::size_t k = 1; k < t.size(); ++k) {
+    const int steps = std::max(1, static_cast<int>(std::ceil(t[k] - t[k - 1] - 1e-9)));
+    const double h = (t[k] - t[k - 1]) / steps;
+    std::vector<double> sub(static_cast<std::size_t>(steps));
+    for (int j = 0; j < steps; ++j) sub[static_cast<std::size_t>(j)] = t[k - 1] + (j + 1) * h;
+    sub.back() = t[k];
+    const std::vector<double> s = shadow_indicator(session, sub, dut1_s);
+    const double decay = std::exp(-h / tau_s);
+    // r' = (s − r)/τ with s linear from s0 to s1 over h: r1 = s1 + (r0 − s0) e^(−h/τ) − (s1 − s0)(τ/h)(1 − e^(−h/τ)).
+    for (double s1 : s) {
+      r = s1 + (r - s_prev) * decay - (s1 - s_prev) * (tau_s / h) * (1.0 - decay);
+      s_prev = s1;
+    }
+    out.push_back(r);
+  }
+  return out;
+}
+
+namespace {
+
+void require_varying(const BiasRegressor& r, const std::string& why_constant) {
+  const auto [lo, hi] = std::minmax_element(r.values.begin(), r.values.end());
+  if (r.values.empty() || *hi - *lo <= 1e-9 * std::max(1.0, std::abs(*hi)))
+    throw InputError(InputLocation{"", 0, "bias regressors"},
+                     fmt::format("bias regressor '{}' is constant ({}) over the session: {}", r.name,
+                                 r.values.empty() ? 0.0 : *lo, why_constant));
+}
+
+}  // namespace
+
+std::vector<BiasRegressor> session_bias_regressors(const Session& session, const BiasRegressorConfig& config,
+                                                   double dut1_s) {
+  std::vector<BiasRegressor> out;
+  const MeasurementSeries& m = session.measurements();
+  for (const std::string& name : config.columns) {
+    const auto it = m.extra.find(name);
+    if (it == m.extra.end())
+      throw InputError(InputLocation{"", 0, "bias regressors"},
+                       fmt::format("column '{}' of the measurements was not read (it must be a column of the "
+                                   "measurements file, given to --bias-regressors or [bias] regressors)",
+                                   name));
+    out.push_back(BiasRegressor{name, "unit of the column", it->second});
+    require_varying(out.back(), "it cannot be told from the constant bias; leave it out");
+  }
+  const bool eclipse = config.eclipse || !config.eclipse_relax_s.empty();
+  if (eclipse) {
+    out.push_back(BiasRegressor{"eclipse", "1", shadow_indicator(session, session.t_s(), dut1_s)});
+    require_varying(out.back(), "the session does not cross the Earth's shadow, so there is no eclipse step to fit; "
+                                "leave out --bias-eclipse");
+  }
+  for (double tau : config.eclipse_relax_s) {
+    out.push_back(BiasRegressor{fmt::format("eclipse_tau{:g}s", tau), "1", shadow_response(session, tau, dut1_s)});
+  }
+  return out;
+}
+
+}  // namespace magrec
