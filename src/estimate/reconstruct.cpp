@@ -4,9 +4,12 @@
 
 #include <fmt/format.h>
 
+#include <Eigen/QR>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 
 #include "magrec/core/error.hpp"
 #include "magrec/core/robust_stats.hpp"
@@ -129,6 +132,39 @@ GlobalSearchOptions schedule_of(const GlobalSearchOptions& base, int round, std:
 
 double search_budget_for(double first_round_s) { return std::clamp(10.0 * first_round_s, 60.0, 900.0); }
 
+MagnitudeCalibrationTest magnitude_calibration_test(const Eigen::Matrix3Xd& h_nT, const Eigen::VectorXd& field_magnitude_nT) {
+  const Eigen::Index n = h_nT.cols();
+  MagnitudeCalibrationTest out;
+  if (n < 30) {
+    out.statistic = std::numeric_limits<double>::quiet_NaN();
+    out.threshold = 6.0 * std::log(std::max<double>(2.0, static_cast<double>(n)));
+    return out;
+  }
+  // Centred and scaled for conditioning: x = (h − mean h) / s.
+  const Eigen::Vector3d centre = h_nT.rowwise().mean();
+  const double scale = std::max(1.0, (h_nT.colwise() - centre).colwise().norm().maxCoeff());
+  Eigen::MatrixXd a_sphere(n, 4), a_ellipsoid(n, 10);
+  Eigen::VectorXd b(n);
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const Eigen::Vector3d x = (h_nT.col(k) - centre) / scale;
+    const double field = field_magnitude_nT[k] / scale;
+    b[k] = field * field;
+    // Sphere: |x|² − 2 x·d + c = |B|²  →  2 x·d − c = |x|² − |B|²  (unknowns d, c).
+    a_sphere.row(k) << 2.0 * x[0], 2.0 * x[1], 2.0 * x[2], -1.0;
+    // Ellipsoid: Σ M_ij x_i x_j − 2 x·v + c = |B|²  (unknowns M11 M22 M33 M12 M13 M23, v, c).
+    a_ellipsoid.row(k) << x[0] * x[0], x[1] * x[1], x[2] * x[2], 2.0 * x[0] * x[1], 2.0 * x[0] * x[2],
+        2.0 * x[1] * x[2], -2.0 * x[0], -2.0 * x[1], -2.0 * x[2], 1.0;
+  }
+  Eigen::VectorXd b_sphere(n);
+  for (Eigen::Index k = 0; k < n; ++k) b_sphere[k] = ((h_nT.col(k) - centre) / scale).squaredNorm() - b[k];
+  const Eigen::VectorXd r_sphere = a_sphere * a_sphere.colPivHouseholderQr().solve(b_sphere) - b_sphere;
+  const Eigen::VectorXd r_ellipsoid = a_ellipsoid * a_ellipsoid.colPivHouseholderQr().solve(b) - b;
+  const double rss_sphere = r_sphere.squaredNorm(), rss_ellipsoid = r_ellipsoid.squaredNorm();
+  out.threshold = 6.0 * std::log(static_cast<double>(n));
+  out.statistic = rss_ellipsoid > 0.0 ? static_cast<double>(n) * std::log(rss_sphere / rss_ellipsoid) : 0.0;
+  return out;
+}
+
 std::vector<RejectedSample> screen_gross_outliers(const Eigen::Matrix3Xd& h_nT, const Eigen::VectorXd& field_magnitude_nT) {
   std::vector<RejectedSample> out;
   const Eigen::Index n = h_nT.cols();
@@ -208,6 +244,13 @@ Reconstruction reconstruct(std::shared_ptr<const Environment> environment, const
     consider(fit_and_screen(environment, times_s, h_measured_nT, integrator, *initial, used, gross_count, options));
   } else {
     const Subset s = subset(times_s, h_measured_nT, used);
+    Eigen::VectorXd used_field(static_cast<Eigen::Index>(used.size()));
+    for (std::size_t k = 0; k < used.size(); ++k) {
+      Eigen::Vector3d r, b;
+      environment->evaluate(times_s[used[k]], r, b);
+      used_field[static_cast<Eigen::Index>(k)] = b.norm();
+    }
+    const MagnitudeCalibrationTest magnitudes = magnitude_calibration_test(s.h, used_field);
     const ForwardModelFactory factory = measurement_model_factory(environment, integrator);
     const auto start = Clock::now();
     double budget = options.search_budget_s;
@@ -231,6 +274,7 @@ Reconstruction reconstruct(std::shared_ptr<const Environment> environment, const
       // fits into wrong basins as the window grows (SUCHAI-3, 15 min: σ 1440 nT without, 428 nT
       // with; docs/estimation.md §4).
       Calibration continuation = options.calibration ? *options.calibration : Calibration::kNone;
+      if (!options.calibration && !best && magnitudes.indicated()) continuation = Calibration::kSymmetric;
       if (!options.calibration && best) {
         const CalibrationResult& c = best->fit.calibration;
         // Chosen, or preferred by the criterion although its refit from a wrong basin failed.

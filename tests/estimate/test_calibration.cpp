@@ -19,6 +19,7 @@
 #include "magrec/estimate/fit.hpp"
 #include "magrec/estimate/kinematic_model.hpp"
 #include "magrec/estimate/linear_terms.hpp"
+#include "magrec/estimate/reconstruct.hpp"
 #include "magrec/frames/rotations.hpp"
 #include "toy_models.hpp"
 
@@ -459,6 +460,44 @@ TEST(CalibrationFit, ProfileOfS12MatchesItsFormalSigma) {
     const double rise = (r.phi_nT2 - best.phi_nT2) / sigma2;
     EXPECT_NEAR(rise, k * k, 0.1 * k * k) << "S12 = estimate " << k << " sigma";
   }
+}
+
+}  // namespace
+}  // namespace magrec
+
+namespace magrec {
+namespace {
+
+// The attitude-independent magnitude test (reconstruct.hpp): quiet on the seed's model (S = I, the
+// statistic then follows ~χ²₆, far below 6 ln N), loud with a CubeSat-like S.
+TEST(MagnitudeTest, QuietWithoutACalibrationLoudWithOne) {
+  test::ExampleSpec spec;
+  spec.span_min = 60.0;
+  spec.sigma_nT = 300.0;
+  const test::ExampleSession session = test::make_example_session(spec);
+  const Eigen::Index n = session.h_nT.cols();
+  Eigen::VectorXd field(n);
+  Eigen::Matrix3Xd g(3, n);
+  session.model->predict(session.truth.state, session.truth.parameters, g);
+  for (Eigen::Index k = 0; k < n; ++k) {
+    Eigen::Vector3d r, b;
+    session.environment->evaluate(session.times_s[static_cast<std::size_t>(k)], r, b);
+    field[k] = b.norm();
+    EXPECT_NEAR(g.col(k).norm(), field[k], 1e-6 * field[k]);  // A is a rotation: |A h°| = |B|
+  }
+  const MagnitudeCalibrationTest quiet = magnitude_calibration_test(session.h_nT, field);
+  EXPECT_LT(quiet.statistic, 30.0);
+  EXPECT_FALSE(quiet.indicated()) << quiet.statistic << " vs " << quiet.threshold;
+  EXPECT_NEAR(quiet.threshold, 6.0 * std::log(static_cast<double>(n)), 1e-12);
+  Eigen::Matrix3Xd calibrated = true_calibration() * g;
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> noise(0.0, 300.0);
+  for (Eigen::Index k = 0; k < n; ++k)
+    for (int i = 0; i < 3; ++i) calibrated(i, k) += session.bias_nT[i] + noise(rng);
+  const MagnitudeCalibrationTest loud = magnitude_calibration_test(calibrated, field);
+  EXPECT_TRUE(loud.indicated());
+  EXPECT_GT(loud.statistic, 10.0 * loud.threshold);
+  EXPECT_TRUE(std::isnan(magnitude_calibration_test(calibrated.leftCols(20), field.head(20)).statistic));
 }
 
 }  // namespace

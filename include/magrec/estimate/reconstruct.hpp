@@ -30,10 +30,12 @@ namespace magrec {
 struct ReconstructOptions {
   FitOptions fit;              // of the final fit; its `fixed` set also constrains the search
   // The magnetometer calibration of the fits: a mode, or nullopt for the default rule
-  // (fit_choosing_calibration). The global search always runs with S = I and no drift.
+  // (fit_choosing_calibration). The global search runs with S = I and no drift but for its
+  // last-level continuation fits (a symmetric S when asked for or indicated, docs/estimation.md §5).
   std::optional<Calibration> calibration;
   // Series the bias follows linearly (linear_terms.hpp), one value per input sample (subset with
-  // the samples the fits use). The global search runs without them; the fits after it with them.
+  // the samples the fits use). The search's last-level continuation fits and the fits after it
+  // use them.
   std::vector<BiasRegressor> bias_regressors;
   GlobalSearchOptions search;  // round 0 of the search (its `fit` member is replaced by `fit`)
   double search_budget_s = 0.0;  // wall time for the escalation; 0: automatic (budget_for())
@@ -75,6 +77,20 @@ struct Reconstruction {
 // whose magnitude departs from the robust centre of |h| − |B_IGRF| by more than
 // max(10 robust σ, 20 % of the median |B_IGRF|). `field_magnitude_nT` is |B_IGRF| per sample.
 std::vector<RejectedSample> screen_gross_outliers(const Eigen::Matrix3Xd& h_nT, const Eigen::VectorXd& field_magnitude_nT);
+
+// The attitude-independent test of a magnetometer calibration: does an ellipsoid
+// (h − Δ)ᵀ M (h − Δ) = |B|² (M symmetric: a symmetric S with M = S⁻ᵀ S⁻¹, 10 linear unknowns)
+// explain the measured magnitudes better than a sphere |h − Δ|² = |B|² (4)? Both are solved
+// linearly (Δ and the constant as free unknowns); `statistic` = N ln(RSS_sphere/RSS_ellipsoid)
+// against `threshold` = 6 ln N (Bayesian information criterion for the 6 extra unknowns), RSS in
+// nT⁴. Used before the first search round: when it holds, the search's long-window fits carry a
+// symmetric calibration from the start. NaN statistic for fewer than 30 samples.
+struct MagnitudeCalibrationTest {
+  double statistic = 0.0;
+  double threshold = 0.0;
+  bool indicated() const { return statistic > threshold; }
+};
+MagnitudeCalibrationTest magnitude_calibration_test(const Eigen::Matrix3Xd& h_nT, const Eigen::VectorXd& field_magnitude_nT);
 
 // Residual outliers: |r_n| above `k` robust σ (σ = median |r_n| / 1.5382, the median of a χ with 3
 // degrees of freedom). Empty when more than `max_fraction` of the samples would be rejected
