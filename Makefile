@@ -4,7 +4,7 @@ JOBS ?= $(shell nproc)
 BUILD ?= build
 CMAKE_FLAGS ?=
 
-.PHONY: deps configure build test demo bench sanitize validate sweep ci clean
+.PHONY: deps configure build test demo demo-real bench sanitize validate sweep ci clean
 
 deps:
 	bash scripts/install-deps.sh
@@ -24,6 +24,10 @@ test: deps build
 
 demo: deps build
 	bash examples/run-demo.sh $(BUILD)/bin/magrec
+
+# The real-data example: SUCHAI-3's raw magnetometer and TLE (examples/suchai3-2023-09-04).
+demo-real: deps build
+	bash examples/run-demo-real.sh $(BUILD)/bin/magrec
 
 # Monte-Carlo check of the formal sigmas: 100 noise realisations of the example (docs/validation.md).
 validate: deps build
