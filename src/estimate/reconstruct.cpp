@@ -269,19 +269,16 @@ Reconstruction reconstruct(std::shared_ptr<const Environment> environment, const
       search.fit = options.fit;
       search.fit.calibration = Calibration::kNone;  // the search runs with S = I; the fits calibrate
       search.fit.bias_drift = false;
-      // Its long-window fits carry a calibration once one was asked for or a fit of an earlier
-      // round chose one: with S = I, the 10-20 % scale errors of a real magnetometer pull those
+      // Its long-window fits carry a calibration when one was asked for or the magnitudes call
+      // for one (magnitude_calibration_test): with S = I, the 10-20 % scale errors of a real magnetometer pull those
       // fits into wrong basins as the window grows (SUCHAI-3, 15 min: σ 1440 nT without, 428 nT
       // with; docs/estimation.md §4).
-      Calibration continuation = options.calibration ? *options.calibration : Calibration::kNone;
-      if (!options.calibration && !best && magnitudes.indicated()) continuation = Calibration::kSymmetric;
-      if (!options.calibration && best) {
-        const CalibrationResult& c = best->fit.calibration;
-        // Chosen, or preferred by the criterion although its refit from a wrong basin failed.
-        continuation = c.mode != Calibration::kNone || c.selection_statistic > c.selection_threshold
-                           ? Calibration::kSymmetric
-                           : Calibration::kNone;
-      }
+      // (Not on the word of an earlier round's fit: at a wrong minimum a symmetric S absorbs part
+      // of any misfit, so its criterion prefers one there even for data without a calibration —
+      // measured on the trust case intermediate_axis_46dps.)
+      Calibration continuation = options.calibration ? *options.calibration
+                                 : magnitudes.indicated() ? Calibration::kSymmetric
+                                                          : Calibration::kNone;
       if (continuation == Calibration::kFull) continuation = Calibration::kSymmetric;  // the search keeps A free
       search.stage_calibration = continuation;
       for (const BiasRegressor& r : options.bias_regressors) {
