@@ -7,12 +7,14 @@
 #include <Eigen/QR>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <limits>
 
 #include "magrec/core/error.hpp"
 #include "magrec/core/robust_stats.hpp"
+#include "magrec/estimate/body_frame_convention.hpp"
 
 namespace magrec {
 
@@ -59,6 +61,9 @@ Attempt fit_and_screen(const std::shared_ptr<const Environment>& environment, co
                        std::vector<std::size_t> used, std::size_t gross_rejected, const ReconstructOptions& options) {
   Attempt a;
   constexpr int kMaxPasses = 4;
+  const std::array<bool, kNumFitParameters> fixed = options.fit.fixed.mask();
+  bool relabel_allowed = !options.calibration || *options.calibration != Calibration::kFull;
+  for (int j = kP1; j < kNumFitParameters; ++j) relabel_allowed = relabel_allowed && !fixed[static_cast<std::size_t>(j)];
   for (int pass = 0;; ++pass) {
     Subset s = subset(t, h, used);
     a.model = std::make_unique<MeasurementModel>(environment, s.t, integrator);
@@ -68,13 +73,24 @@ Attempt fit_and_screen(const std::shared_ptr<const Environment>& environment, co
       used_r.values.reserve(used.size());
       for (std::size_t k : used) used_r.values.push_back(r.values[k]);
     }
-    if (options.calibration) {
+    const auto fit_from = [&](const InitialGuess& start) {
+      if (!options.calibration) return fit_choosing_calibration(MeasurementForwardModel(*a.model), s.h, start, fit_options);
       FitOptions calibrated = fit_options;
       calibrated.calibration = *options.calibration;
-      a.fit = fit(*a.model, s.h, guess, calibrated);
-      a.fit.calibration.chosen_by = "requested (--calibration or fit.calibration)";
-    } else {
-      a.fit = fit_choosing_calibration(MeasurementForwardModel(*a.model), s.h, guess, fit_options);
+      FitResult r = fit(*a.model, s.h, start, calibrated);
+      r.calibration.chosen_by = "requested (--calibration or fit.calibration)";
+      return r;
+    };
+    a.fit = fit_from(guess);
+    // A minimum reached in a relabelled body frame (the device matrix far from I, e.g. α near π)
+    // is the same motion as its canonical image (body_frame_convention.hpp), which has the same Φ:
+    // refit from there so that the report follows the convention.
+    if (relabel_allowed) {
+      InitialGuess canonical{a.fit.initial_state, a.fit.parameters};
+      if (!canonicalise_body_frame(canonical.state, canonical.parameters).isIdentity()) {
+        FitResult refit = fit_from(canonical);
+        if (refit.converged && refit.phi_nT2 <= a.fit.phi_nT2 * (1.0 + 1e-6)) a.fit = std::move(refit);
+      }
     }
     if (!options.screen_outliers || pass + 1 == kMaxPasses) {
       a.used = used;
