@@ -53,19 +53,24 @@ std::vector<double> shadow_response(const Session& session, double tau_s, double
 
 namespace {
 
-void require_varying(const BiasRegressor& r, const std::string& why_constant) {
+bool constant(const BiasRegressor& r) {
   const auto [lo, hi] = std::minmax_element(r.values.begin(), r.values.end());
-  if (r.values.empty() || *hi - *lo <= 1e-9 * std::max(1.0, std::abs(*hi)))
-    throw InputError(InputLocation{"", 0, "bias regressors"},
-                     fmt::format("bias regressor '{}' is constant ({}) over the session: {}", r.name,
-                                 r.values.empty() ? 0.0 : *lo, why_constant));
+  return r.values.empty() || *hi - *lo <= 1e-9 * std::max(1.0, std::abs(*hi));
 }
 
 }  // namespace
 
 std::vector<BiasRegressor> session_bias_regressors(const Session& session, const BiasRegressorConfig& config,
-                                                   double dut1_s) {
+                                                   double dut1_s, std::vector<std::string>* warnings) {
   std::vector<BiasRegressor> out;
+  const auto keep_if_varying = [&](BiasRegressor r, const char* why) {
+    if (!constant(r)) {
+      out.push_back(std::move(r));
+    } else if (warnings) {
+      warnings->push_back(fmt::format("bias regressor '{}' is constant ({:g}) over the session and was left out: {}",
+                                      r.name, r.values.empty() ? 0.0 : r.values.front(), why));
+    }
+  };
   const MeasurementSeries& m = session.measurements();
   for (const std::string& name : config.columns) {
     const auto it = m.extra.find(name);
@@ -74,17 +79,18 @@ std::vector<BiasRegressor> session_bias_regressors(const Session& session, const
                        fmt::format("column '{}' of the measurements was not read (it must be a column of the "
                                    "measurements file, given to --bias-regressors or [bias] regressors)",
                                    name));
-    out.push_back(BiasRegressor{name, "unit of the column", it->second});
-    require_varying(out.back(), "it cannot be told from the constant bias; leave it out");
+    keep_if_varying(BiasRegressor{name, "unit of the column", it->second},
+                    "it cannot be told from the constant bias (a column of sun-sensor currents is 0 all through "
+                    "an eclipse)");
   }
   const bool eclipse = config.eclipse || !config.eclipse_relax_s.empty();
   if (eclipse) {
-    out.push_back(BiasRegressor{"eclipse", "1", shadow_indicator(session, session.t_s(), dut1_s)});
-    require_varying(out.back(), "the session does not cross the Earth's shadow, so there is no eclipse step to fit; "
-                                "leave out --bias-eclipse");
+    keep_if_varying(BiasRegressor{"eclipse", "1", shadow_indicator(session, session.t_s(), dut1_s)},
+                    "the session does not cross the Earth's shadow, so there is no eclipse step to fit");
   }
   for (double tau : config.eclipse_relax_s) {
-    out.push_back(BiasRegressor{fmt::format("eclipse_tau{:g}s", tau), "1", shadow_response(session, tau, dut1_s)});
+    keep_if_varying(BiasRegressor{fmt::format("eclipse_tau{:g}s", tau), "1", shadow_response(session, tau, dut1_s)},
+                    "the session does not cross the Earth's shadow");
   }
   return out;
 }

@@ -91,12 +91,16 @@ SessionFit fit_session(const Session& session, const SessionFitOptions& options)
   }
   reconstruct_options.fit = options.config.options;
   reconstruct_options.calibration = options.config.calibration;
-  reconstruct_options.bias_regressors = session_bias_regressors(session, options.config.bias, options.config.dut1_s);
+  std::vector<std::string> regressor_warnings;
+  reconstruct_options.bias_regressors =
+      session_bias_regressors(session, options.config.bias, options.config.dut1_s, &regressor_warnings);
   if (options.search_budget_s) reconstruct_options.search_budget_s = *options.search_budget_s;
   reconstruct_options.max_search_rounds = options.max_search_rounds;
   reconstruct_options.screen_outliers = options.screen_outliers;
   out.reconstruction = reconstruct(session.environment(), session.t_s(), session.measurements().h_device_nT,
                                    options.config.integrator, start, reconstruct_options);
+  std::vector<std::string>& warnings = out.reconstruction.fit.warnings;
+  warnings.insert(warnings.begin(), regressor_warnings.begin(), regressor_warnings.end());
   for (const RejectedSample& r : out.reconstruction.rejected)
     out.rejected.push_back({session.measurements().time[r.index], session.line_of(r.index), r.reason});
   return out;

@@ -91,16 +91,22 @@ TEST(SessionBiasRegressors, ResponseFollowsTheAnalyticStepResponse) {
 }
 
 TEST(SessionBiasRegressors, Refusals) {
-  // All sunlit: no eclipse step to fit.
+  // All sunlit: no eclipse step to fit; the currents vary. Left out with a warning.
   FitConfig config = suchai_config("2023-09-04T14:50:00Z", "2023-09-04T15:00:00Z");
   config.bias.eclipse = true;
   const Session s = Session::from_files(kRealCsv, kRealTle, config);
-  try {
-    session_bias_regressors(s, config.bias, 0.0);
-    ADD_FAILURE() << "no refusal";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("does not cross the Earth's shadow"), std::string::npos) << e.what();
-  }
+  std::vector<std::string> warnings;
+  const std::vector<BiasRegressor> sunlit = session_bias_regressors(s, config.bias, 0.0, &warnings);
+  ASSERT_EQ(sunlit.size(), 3u);
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_NE(warnings[0].find("'eclipse' is constant (0)"), std::string::npos) << warnings[0];
+  EXPECT_NE(warnings[0].find("does not cross the Earth's shadow"), std::string::npos) << warnings[0];
+  // All in the umbra: the currents are 0 throughout, the indicator 1; all three columns left out.
+  FitConfig dark = suchai_config("2023-09-04T15:10:00Z", "2023-09-04T15:30:00Z");
+  const Session d = Session::from_files(kRealCsv, kRealTle, dark);
+  warnings.clear();
+  EXPECT_TRUE(session_bias_regressors(d, dark.bias, 0.0, &warnings).empty());
+  EXPECT_EQ(warnings.size(), 3u);
   // A column not read.
   BiasRegressorConfig other;
   other.columns = {"sun9"};

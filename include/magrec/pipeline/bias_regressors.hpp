@@ -16,6 +16,7 @@
 // Units: s since t1; columns in the file's own unit (coefficients are nT per that unit).
 #pragma once
 
+#include <string>
 #include <vector>
 
 #include "magrec/estimate/linear_terms.hpp"
@@ -25,12 +26,13 @@
 namespace magrec {
 
 // One series per requested regressor, one value per sample of the session's window, in the
-// order: columns (as named), eclipse, its responses (as the times are given). Throws InputError
-// when a column was not read (the session must come from a file read with it as an extra column)
-// or when a regressor is constant over the window (it would be the bias itself: a session wholly
-// in sunlight has no eclipse step to fit).
+// order: columns (as named), eclipse, its responses (as the times are given). A regressor
+// constant over the window would be the bias itself (a session wholly in sunlight has no eclipse
+// step, sun-sensor currents are 0 all through an eclipse): it is left out, with a sentence in
+// `warnings` (so that one configuration serves every session of a mission). Throws InputError
+// when a column was not read (the session must come from a file read with it as an extra column).
 std::vector<BiasRegressor> session_bias_regressors(const Session& session, const BiasRegressorConfig& config,
-                                                   double dut1_s);
+                                                   double dut1_s, std::vector<std::string>* warnings = nullptr);
 
 // The shadow indicator s(t1 + t_s) for each of `times_s`.
 std::vector<double> shadow_indicator(const Session& session, const std::vector<double>& times_s, double dut1_s);
