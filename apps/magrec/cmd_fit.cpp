@@ -24,7 +24,7 @@ struct FitArgs {
   std::string columns, units, time_format, name;  // measurements dialect; TLE object name
   std::optional<long> norad;
   bool skip_bad_rows = false;
-  std::optional<int> max_iterations, threads;
+  std::optional<int> max_iterations, threads, torque_axis;
   std::optional<double> step_s;
   std::optional<std::uint64_t> seed;
   std::optional<double> robust_scale_nT, search_budget_s;
@@ -68,6 +68,14 @@ void print_summary(const FitResult& r) {
                fit_parameter_units()[static_cast<std::size_t>(i)]);
   };
   for (int i : report_parameter_indices()) row(fit_parameter_names()[static_cast<std::size_t>(i)], i, r);
+  if (r.parameters.torque_axis != 0) {
+    row("epsilon", kEpsilon, r);
+    const double s = r.sigma[kEpsilon];
+    fmt::print("  constant torque about axis {}: epsilon = {:.4g} deg/s^2{} (torque = epsilon I{} [N m] with I{} in kg m^2)\n",
+               r.parameters.torque_axis, r.value[kEpsilon] * kDegPerRad,
+               r.free[kEpsilon] && std::isfinite(s) ? fmt::format(" +- {:.2g}", s * kDegPerRad) : "",
+               r.parameters.torque_axis, r.parameters.torque_axis);
+  }
   const Eigen::Vector3d w = r.initial_state.omega_body_rad_s * kDegPerRad;
   fmt::print("  omega(t1) = ({:.4f}, {:.4f}, {:.4f}) deg/s   bias = ({:.1f}, {:.1f}, {:.1f}) nT\n", w[0], w[1], w[2],
              r.bias_nT[0], r.bias_nT[1], r.bias_nT[2]);
@@ -114,6 +122,7 @@ void run_fit(const FitArgs& a) {
   if (a.robust_scale_nT) options.robust_scale_nT = *a.robust_scale_nT;
   if (!a.calibration.empty()) config.calibration = parse_calibration_choice(a.calibration, InputLocation{"", 0, "--calibration"});
   if (a.bias_drift) options.bias_drift = true;
+  if (a.torque_axis) options.torque_axis = *a.torque_axis;
   if (!a.from.empty()) config.from = parse_utc_option(a.from, "--from");
   if (!a.to.empty()) config.to = parse_utc_option(a.to, "--to");
   MeasurementsReadOptions& read_options = config.input;
@@ -222,6 +231,10 @@ void setup_fit(CLI::App& app) {
   cmd->add_option("--step", a->step_s, "Also write motion-grid.csv (and the AEM) on a uniform grid of this step [s]")->check(CLI::PositiveNumber);
   cmd->add_option("--calibration", a->calibration, "Magnetometer calibration S in h = S A h + bias: auto (default: chosen from the data), none, scale, symmetric, full")->check(CLI::IsMember({"auto", "none", "scale", "symmetric", "full"}));
   cmd->add_flag("--bias-drift", a->bias_drift, "Also estimate a linear drift of the bias [nT/s]");
+  cmd->add_option("--torque-axis", a->torque_axis,
+                  "Also estimate a constant body-frame torque about principal axis 1, 2 or 3, as epsilon = torque / "
+                  "I_k [rad/s^2]")
+      ->check(CLI::Range(1, 3));
   cmd->add_flag("--no-plot", a->no_plot, "Do not draw fit.png / fit.pdf / correlation.png");
   cmd->footer(
       "Examples:\n"

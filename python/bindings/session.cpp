@@ -242,7 +242,8 @@ seconds are rounded to the microsecond), h_device_nT (N x 3, nT, device frame) a
          const std::optional<std::string>& robust, const std::optional<double>& robust_scale_nT,
          const std::optional<std::uint64_t>& seed, const std::optional<int>& search_rounds,
          const std::optional<double>& search_budget_s, const py::object& initial, const std::optional<int>& threads,
-         const std::optional<int>& max_iterations, bool keep_outliers, bool bias_drift) {
+         const std::optional<int>& max_iterations, bool keep_outliers, bool bias_drift,
+         const std::optional<int>& torque_axis) {
         // As `magrec fit` merges its command line into FIT.toml's options.
         SessionFitOptions o;
         o.config = session.config;
@@ -261,6 +262,11 @@ seconds are rounded to the microsecond), h_device_nT (N x 3, nT, device frame) a
         if (robust_scale_nT) options.robust_scale_nT = *robust_scale_nT;
         if (calibration) o.config.calibration = parse_calibration_choice(*calibration, InputLocation{"", 0, "--calibration"});
         if (bias_drift) options.bias_drift = true;
+        if (torque_axis) {
+          if (*torque_axis < 1 || *torque_axis > 3)
+            throw InputError(InputLocation{"", 0, "torque_axis"}, "must be 1, 2 or 3");
+          options.torque_axis = *torque_axis;
+        }
         o.search_budget_s = search_budget_s;
         if (search_rounds) o.max_search_rounds = *search_rounds;
         o.screen_outliers = !keep_outliers;
@@ -297,7 +303,7 @@ seconds are rounded to the microsecond), h_device_nT (N x 3, nT, device frame) a
       py::arg("robust") = py::none(), py::arg("robust_scale_nT") = py::none(), py::arg("seed") = py::none(),
       py::arg("search_rounds") = py::none(), py::arg("search_budget_s") = py::none(), py::arg("initial") = py::none(),
       py::arg("threads") = py::none(), py::arg("max_iterations") = py::none(), py::arg("keep_outliers") = false,
-      py::arg("bias_drift") = false,
+      py::arg("bias_drift") = false, py::arg("torque_axis") = py::none(),
       R"(Reconstructs the motion of a session and estimates its parameters, as `magrec fit` does.
 
 Without `initial` the global search starts from the data alone. Options as on the command line:
@@ -305,7 +311,8 @@ fix ("lambda=1.2,mu", a list of names, or a dict name -> value or None for the i
 calibration ("auto", "none", "scale", "symmetric", "full"), robust ("none", "huber", "cauchy") with
 robust_scale_nT, seed and threads of the search, search_rounds, search_budget_s, initial (a
 report.json / truth.json path, a dict of the same form, or a Reconstruction), max_iterations,
-keep_outliers, bias_drift. Returns a magrec.Reconstruction; the GIL is released during the fit, and
+keep_outliers, bias_drift, torque_axis (1, 2 or 3: also estimate a constant body torque about
+that axis, "epsilon" = torque / I_k in rad/s^2). Returns a magrec.Reconstruction; the GIL is released during the fit, and
 Ctrl-C stops a global search at its next stage (KeyboardInterrupt).
 Raises magrec.InputError with the CLI's messages, magrec.NumericalError when the model cannot be
 evaluated. A fit that did not converge or is suspect is returned (see .converged, .diagnostics).)");

@@ -125,6 +125,10 @@ py::dict simulation_dict(const SessionCase& c, const Tle& tle, const SimulatedSe
   truth["p1"] = t.p_seed[0];
   truth["p2"] = t.p_seed[1];
   truth["p3"] = t.p_seed[2];
+  if (t.torque_axis != 0) {
+    truth["epsilon"] = t.epsilon_rad_s2;
+    truth["torque_axis"] = t.torque_axis;
+  }
   truth["omega_rad_s"] = vector_of(c.initial.omega_body_rad_s);
   truth["quaternion"] = vector_of(c.initial.q_body_to_teme);
   truth["sigma_nT"] = c.sigma_nT;

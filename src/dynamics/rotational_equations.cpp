@@ -8,7 +8,8 @@
 //   ∂ω'/∂ω = [[0, a1ω3, a1ω2], [a2ω3, 0, a2ω1], [a3ω2, a3ω1, 0]],
 //   ∂ω'/∂x = −ν [[0, a1x3, a1x2], [a2x3, 0, a2x1], [a3x2, a3x1, 0]],
 //   ∂ω'/∂h° = [[0, −p3, p2], [b2p3, 0, −b2p1], [−b3p2, b3p1, 0]],
-//   ∂ω'/∂p = [[0, h3, −h2], [−b2h3, 0, b2h1], [b3h2, −b3h1, 0]].
+//   ∂ω'/∂p = [[0, h3, −h2], [−b2h3, 0, b2h1], [b3h2, −b3h1, 0]],
+//   ∂ω'/∂ε = e_k (the torque term is ε alone in ω_k': no dependence on the state or λ, μ, p).
 // Attitude in tangent form, Q̃ = Q ∘ (1, η/2): C(Q̃)ᵀX = (I − [η×]) x, so ∂x/∂η = [x×], ∂h°/∂η = [h°×]
 // and ∂ω'/∂η = (∂ω'/∂x)[x×] + (∂ω'/∂h°)[h°×]. From Q̃' = ½ Q̃∘(0, ω + δω) and Q' = ½ Q∘(0, ω),
 // to first order (0, η') = (1, η/2)∘(0, ω + δω) − (0, ω)∘(1, η/2) = (0, δω + η × ω), i.e.
@@ -21,6 +22,7 @@
 
 #include <Eigen/Geometry>
 
+#include "magrec/core/error.hpp"
 #include "magrec/dynamics/seed_units.hpp"
 
 namespace magrec {
@@ -42,8 +44,16 @@ Eigen::Matrix<double, 3, 4> body_from_teme_jacobian(const Quaternion4& q, const 
 }
 
 RotationalEquations::RotationalEquations(double lambda, double mu, const Eigen::Vector3d& p_seed,
-                                         bool gravity_gradient_torque)
-    : lambda_(lambda), mu_(mu), p_(p_seed), gravity_(gravity_gradient_torque) {
+                                         bool gravity_gradient_torque, int torque_axis, double epsilon_seed)
+    : lambda_(lambda),
+      mu_(mu),
+      p_(p_seed),
+      gravity_(gravity_gradient_torque),
+      torque_axis_(torque_axis),
+      epsilon_(torque_axis == 0 ? 0.0 : epsilon_seed) {
+  if (torque_axis < 0 || torque_axis > 3)
+    throw InputError(InputLocation{"", 0, "torque_axis"}, "must be 1, 2 or 3 (0: no constant torque)");
+  if (!std::isfinite(epsilon_seed)) throw NumericalError("RotationalEquations: non-finite epsilon");
   const double d = 1.0 + lambda * mu, d2 = d * d;
   a1_ = mu;
   a2_ = (1.0 - lambda) / d;
@@ -99,6 +109,7 @@ RotationalVector RotationalEquations::rhs_at(const Point& pt) const {
   f[0] = a1 * pt.g[0] + pt.tau[0];
   f[1] = a2 * pt.g[1] + b2 * pt.tau[1];
   f[2] = a3 * pt.g[2] + b3 * pt.tau[2];
+  if (torque_axis_ != 0) f[torque_axis_ - 1] += epsilon_;
   f[3] = -0.5 * (q[1] * w[0] + q[2] * w[1] + q[3] * w[2]);
   f[4] = 0.5 * (q[0] * w[0] + q[2] * w[2] - q[3] * w[1]);
   f[5] = 0.5 * (q[0] * w[1] + q[3] * w[0] - q[1] * w[2]);
@@ -148,9 +159,13 @@ void RotationalEquations::jacobians_at(const Point& pt, Eigen::Matrix<double, 3,
   dwdot_dparams(2, 4) = da3_dm_ * pt.g[2];
 }
 
-void RotationalEquations::rhs_with_sensitivities(const RotationalVector& y, Eigen::Map<const TangentSensitivity> s,
+template <int Columns>
+void RotationalEquations::rhs_with_sensitivities(const RotationalVector& y,
+                                                 Eigen::Map<const TangentSensitivityN<Columns>> s,
                                                  const Eigen::Vector3d& x_teme_Mm, const Eigen::Vector3d& h_teme_nT,
-                                                 RotationalVector& dy_dt, Eigen::Map<TangentSensitivity> ds_dt) const {
+                                                 RotationalVector& dy_dt,
+                                                 Eigen::Map<TangentSensitivityN<Columns>> ds_dt) const {
+  static_assert(Columns == kNumDynamicParameters || Columns == kNumDynamicParametersWithoutTorque);
   const Point pt = point(y, x_teme_Mm, h_teme_nT);
   Eigen::Matrix<double, 3, 6> j;
   Eigen::Matrix<double, 3, 5> jp;
@@ -159,7 +174,7 @@ void RotationalEquations::rhs_with_sensitivities(const RotationalVector& y, Eige
   const double w0 = pt.w[0], w1 = pt.w[1], w2 = pt.w[2];
   // Column by column, in scalars: the same sums as the row expressions
   // ds_dt.row(i) = Σ_k j(i, k) s.row(k), which under the sanitizers cost ten times the arithmetic.
-  for (int c = 0; c < kNumDynamicParameters; ++c) {
+  for (int c = 0; c < Columns; ++c) {
     const double s0 = s(0, c), s1 = s(1, c), s2 = s(2, c), s3 = s(3, c), s4 = s(4, c), s5 = s(5, c);
     // δω' = J (δω, η)
     for (int i = 0; i < 3; ++i)
@@ -169,8 +184,19 @@ void RotationalEquations::rhs_with_sensitivities(const RotationalVector& y, Eige
     ds_dt(4, c) = s1 - (w2 * s3 - w0 * s5);
     ds_dt(5, c) = s2 - (w0 * s4 - w1 * s3);
   }
-  ds_dt.topRightCorner<3, 5>() += jp;  // columns p1, p2, p3, λ, μ (the last five)
+  ds_dt.template block<3, 5>(0, 6) += jp;  // columns p1, p2, p3, λ, μ
+  if constexpr (Columns == kNumDynamicParameters) {
+    if (torque_axis_ != 0) ds_dt(torque_axis_ - 1, kNumDynamicParameters - 1) += 1.0;  // ∂ω_k'/∂ε
+  }
 }
+
+template void RotationalEquations::rhs_with_sensitivities<kNumDynamicParameters>(
+    const RotationalVector&, Eigen::Map<const TangentSensitivityN<kNumDynamicParameters>>, const Eigen::Vector3d&,
+    const Eigen::Vector3d&, RotationalVector&, Eigen::Map<TangentSensitivityN<kNumDynamicParameters>>) const;
+template void RotationalEquations::rhs_with_sensitivities<kNumDynamicParametersWithoutTorque>(
+    const RotationalVector&, Eigen::Map<const TangentSensitivityN<kNumDynamicParametersWithoutTorque>>,
+    const Eigen::Vector3d&, const Eigen::Vector3d&, RotationalVector&,
+    Eigen::Map<TangentSensitivityN<kNumDynamicParametersWithoutTorque>>) const;
 
 TangentSensitivity RotationalEquations::initial_sensitivities() {
   TangentSensitivity s = TangentSensitivity::Zero();

@@ -14,7 +14,7 @@
 namespace magrec {
 namespace {
 
-enum class Cause { kInertia, kSymmetryAxis, kTorque, kAttitudeRate, kOther };
+enum class Cause { kInertia, kSymmetryAxis, kTorque, kSpinTorque, kAttitudeRate, kOther };
 
 bool starts_with(const std::string& s, const char* prefix) { return s.rfind(prefix, 0) == 0; }
 bool is_device_angle(const std::string& n) { return n == "gamma" || n == "alpha" || n == "beta"; }
@@ -26,6 +26,7 @@ Cause cause_of(const std::string& a, const std::string& b) {
   if (either([](const std::string& n) { return n == "lambda" || n == "mu"; })) return Cause::kInertia;
   if (either(is_device_angle)) return Cause::kSymmetryAxis;
   if (either([](const std::string& n) { return n.size() == 2 && n[0] == 'p'; })) return Cause::kTorque;
+  if (either([](const std::string& n) { return n == "epsilon"; })) return Cause::kSpinTorque;
   if (is_rotation(a) && (b.empty() || is_rotation(b))) return Cause::kAttitudeRate;
   return Cause::kOther;
 }
@@ -112,6 +113,11 @@ CorrelationDiagnosis diagnose_correlations(const FitResult& result, double thres
                                "session{}",
                                detail);
         break;
+      case Cause::kSpinTorque:
+        sentence = fmt::format("the constant torque is not separated from the rotation: over a short span epsilon "
+                               "acts like a change of the rate; fix epsilon or give a longer session{}",
+                               detail);
+        break;
       case Cause::kAttitudeRate:
         sentence = fmt::format("the attitude and the rate are not separated: the session covers too little of the "
                                "rotation; give a longer session{}",
@@ -134,6 +140,7 @@ std::vector<std::string> fixed_parameter_names(const FitResult& result) {
   for (int k = 0; k < kNumFitParameters; ++k) {
     const auto i = static_cast<std::size_t>(k);
     if (result.free[i]) continue;
+    if (k == kEpsilon && result.parameters.torque_axis == 0) continue;  // no constant torque in the model
     if (k <= kTheta3) {
       if (!attitude_fixed) names.emplace_back("attitude");
       attitude_fixed = true;

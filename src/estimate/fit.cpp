@@ -44,7 +44,8 @@ struct SolveOutcome {
 // One weighted least-squares solve with Ceres; updates q and x in place.
 SolveOutcome solve_weighted(const ForwardModel& model, const Eigen::Matrix3Xd& h, const Eigen::VectorXd& weights,
                             const std::array<bool, kNumFitParameters>& fixed, const FitOptions& options,
-                            Eigen::Vector4d& q, Eigen::Matrix<double, kNumScalarBlocks, 1>& x, EvaluationCache& cache) {
+                            int torque_axis, Eigen::Vector4d& q, Eigen::Matrix<double, kNumScalarBlocks, 1>& x,
+                            EvaluationCache& cache) {
   ceres::Problem::Options problem_options;
   problem_options.manifold_ownership = ceres::TAKE_OWNERSHIP;
   problem_options.cost_function_ownership = ceres::TAKE_OWNERSHIP;
@@ -57,8 +58,9 @@ SolveOutcome solve_weighted(const ForwardModel& model, const Eigen::Matrix3Xd& h
   detail::ScalarBlocks blocks;
   for (int b = 0; b < kNumScalarBlocks; ++b) blocks[static_cast<std::size_t>(b)] = xs.data() + b;
   detail::add_session_residual_block(
-      problem, new ProjectedResidualCost(model, h, weights, cache, true, linear_spec(options), inertia_k3), q.data(),
-      blocks, fixed, inertia_k3);
+      problem,
+      new ProjectedResidualCost(model, h, weights, cache, true, linear_spec(options), inertia_k3, torque_axis),
+      q.data(), blocks, fixed, inertia_k3);
   const ceres::Solver::Options solver_options = detail::local_fit_solver_options(options, ceres::DENSE_QR);
   ceres::Solver::Summary summary;
   ceres::Solve(solver_options, &problem, &summary);
@@ -76,11 +78,11 @@ SolveOutcome solve_weighted(const ForwardModel& model, const Eigen::Matrix3Xd& h
 
 // The automatic scale of a robust loss: 3 robust σ per component of the residuals of the plain
 // fit, σ = median |r_n| / kChi3Median (the median of a χ with 3 degrees of freedom).
-double automatic_robust_scale(const ForwardModel& model, const Eigen::Matrix3Xd& h,
+double automatic_robust_scale(const ForwardModel& model, const Eigen::Matrix3Xd& h, int torque_axis,
                               const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumScalarBlocks, 1>& x) {
   RotationalState st;
   ModelParameters pr;
-  to_state(q, x, st, pr);
+  to_state(q, x, torque_axis, st, pr);
   Eigen::Matrix3Xd h_model;
   model.predict(st, pr, h_model, nullptr);
   Eigen::Matrix3Xd e = h - h_model;
@@ -141,12 +143,12 @@ void check_inputs(const ForwardModel& model, const Eigen::Matrix3Xd& h, const Fi
 
 // Statistics at the solution; fills everything in `result` but the solver fields.
 void evaluate_solution(const ForwardModel& model, const Eigen::Matrix3Xd& h, const Eigen::VectorXd& weights,
-                       const std::array<bool, kNumFitParameters>& fixed, const FitOptions& options,
+                       const std::array<bool, kNumFitParameters>& fixed, const FitOptions& options, int torque_axis,
                        const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumScalarBlocks, 1>& x,
                        EvaluationCache& cache, FitResult& result) {
   const LinearTermsSpec spec = linear_spec(options);
   detail::SolutionJacobian jacobian;
-  detail::evaluate_fit_values(model, h, weights, fixed, spec, q, x, cache, result,
+  detail::evaluate_fit_values(model, h, weights, fixed, spec, torque_axis, q, x, cache, result,
                               options.compute_covariance ? &jacobian : nullptr);
   if (!options.compute_covariance) return;
   const int m = result.num_free;
@@ -162,7 +164,9 @@ void evaluate_solution(const ForwardModel& model, const Eigen::Matrix3Xd& h, con
 
 FitResult fit(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT, const InitialGuess& initial,
               const FitOptions& options) {
-  std::array<bool, kNumFitParameters> fixed = options.fixed.mask();
+  // Without a torque axis ε is held at 0 (and counts nowhere).
+  const int torque_axis = fit_torque_axis(options.torque_axis, initial.parameters);
+  std::array<bool, kNumFitParameters> fixed = fit_fixed_mask(options.fixed, torque_axis);
   // A full S absorbs the device rotation A (S A is then a general matrix): the device angles are
   // held, at their initial values.
   const bool hold_device =
@@ -174,6 +178,7 @@ FitResult fit(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT, 
   RotationalState state = initial.state;
   ModelParameters params = initial.parameters;
   options.fixed.apply(state, params);
+  start_torque_axis(params, torque_axis, initial.parameters.torque_axis, options.fixed);
   const double qn = state.q_body_to_teme.norm();
   if (!(qn > 0.0) || !std::isfinite(qn)) throw InputError(InputLocation{"", 0, "quaternion"}, "not a valid quaternion");
   state.q_body_to_teme /= qn;
@@ -201,10 +206,10 @@ FitResult fit(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT, 
   outcome.converged = true;
   outcome.message = "evaluated at the initial values (max_iterations = 0)";
   if (options.max_iterations > 0 && num_free > 0) {
-    outcome = solve_weighted(model, h_measured_nT, weights, fixed, options, q, x, cache);
+    outcome = solve_weighted(model, h_measured_nT, weights, fixed, options, torque_axis, q, x, cache);
     if (options.robust_loss != RobustLoss::kNone) {
       double scale_nT = options.robust_scale_nT;
-      if (scale_nT == 0.0) scale_nT = automatic_robust_scale(model, h_measured_nT, q, x);
+      if (scale_nT == 0.0) scale_nT = automatic_robust_scale(model, h_measured_nT, torque_axis, q, x);
       result.robust_scale_nT = scale_nT;
       const double scale2 = scale_nT * scale_nT;
       int total = outcome.iterations;
@@ -212,7 +217,7 @@ FitResult fit(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT, 
       for (int pass = 0; pass < options.max_reweightings; ++pass) {
         RotationalState st;
         ModelParameters pr;
-        to_state(q, x, st, pr);
+        to_state(q, x, torque_axis, st, pr);
         Eigen::Matrix3Xd h_model;
         model.predict(st, pr, h_model, nullptr);
         Eigen::Matrix3Xd e = h_measured_nT - h_model;
@@ -226,7 +231,7 @@ FitResult fit(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT, 
           settled = true;
           break;
         }
-        outcome = solve_weighted(model, h_measured_nT, weights, fixed, options, q, x, cache);
+        outcome = solve_weighted(model, h_measured_nT, weights, fixed, options, torque_axis, q, x, cache);
         total += outcome.iterations;
       }
       outcome.iterations = total;
@@ -238,7 +243,7 @@ FitResult fit(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT, 
   } else if (num_free == 0) {
     outcome.message = "every parameter is fixed: evaluated at the given values";
   }
-  evaluate_solution(model, h_measured_nT, weights, fixed, options, q, x, cache, result);
+  evaluate_solution(model, h_measured_nT, weights, fixed, options, torque_axis, q, x, cache, result);
   result.calibration.constraint = constraint;
   result.converged = outcome.converged;
   result.iterations = outcome.iterations;

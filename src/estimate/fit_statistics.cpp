@@ -17,11 +17,11 @@ namespace magrec::detail {
 
 void evaluate_fit_values(const ForwardModel& model, const Eigen::Matrix3Xd& h, const Eigen::VectorXd& weights,
                          const std::array<bool, kNumFitParameters>& fixed, const LinearTermsSpec& spec,
-                         const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumScalarBlocks, 1>& x,
+                         int torque_axis, const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumScalarBlocks, 1>& x,
                          EvaluationCache& cache, FitResult& result, SolutionJacobian* jacobian) {
   RotationalState state;
   ModelParameters params;
-  to_state(q, x, state, params);
+  to_state(q, x, torque_axis, state, params);
   Eigen::Matrix3Xd h_model;
   Eigen::MatrixXd jac;
   const bool want_jacobian = jacobian != nullptr;

@@ -16,22 +16,22 @@
 
 namespace magrec::detail {
 
-// What the first step leaves for the second (all 14 columns, free or not).
+// What the first step leaves for the second (all 15 columns, free or not).
 struct SolutionJacobian {
-  Eigen::MatrixXd projected;       // 3N x 14: P⊥ W^½ S ∂ĝ/∂x (the sign of ∂ĥ/∂x)
-  Eigen::MatrixXd b_all;           // free linear terms x 14: their change per unit x is −B
+  Eigen::MatrixXd projected;       // 3N x 15: P⊥ W^½ S ∂ĝ/∂x (the sign of ∂ĥ/∂x)
+  Eigen::MatrixXd b_all;           // free linear terms x 15: their change per unit x is −B
   Eigen::MatrixXd inverse_normal;  // (X̃ᵀX̃)⁻¹ over the free linear terms
   std::vector<int> free_terms;     // indices of the estimated linear terms
   int rank = 0;                    // of the linear terms' design
 };
 
-// Step 1 at (q, x) (x in (λ, μ), not k3): t1, tN, N, state, parameters, value, free_indices,
+// Step 1 at (q, x) (x in (λ, μ), not k3; `torque_axis` the fit's): t1, tN, N, state, parameters, value, free_indices,
 // parameter_order, num_free, residuals, model, bias and linear terms' values, Φ, degrees of freedom
 // and σ_nT; σ's NaN. `cache` is used when it holds this point. With `jacobian` non-null the model
 // Jacobian is evaluated and projected into it.
 void evaluate_fit_values(const ForwardModel& model, const Eigen::Matrix3Xd& h, const Eigen::VectorXd& weights,
                          const std::array<bool, kNumFitParameters>& fixed, const LinearTermsSpec& spec,
-                         const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumScalarBlocks, 1>& x,
+                         int torque_axis, const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumScalarBlocks, 1>& x,
                          EvaluationCache& cache, FitResult& result, SolutionJacobian* jacobian);
 
 // Step 2: `cov` is the analysis of the covariance of result.free_indices (in that order) and

@@ -132,6 +132,8 @@ std::vector<std::pair<double, double>> default_lambda_mu_grid() {
 // changes the measured field by 10³ nT within one turn, and a fit that must hold A = I drifts into
 // a compensating wrong (λ, μ) from which the continuation never recovers.
 constexpr int kMaxLevel = 2;
+// The degrees of freedom of the search's fits: all but ε (the search has no constant torque).
+constexpr double kSearchParameters = kNumFitParameters - 1;
 std::array<bool, kNumFitParameters> free_set_of_step(int step) {
   std::array<bool, kNumFitParameters> f{};
   for (int j = kTheta1; j <= kOmega3; ++j) f[static_cast<std::size_t>(j)] = true;
@@ -195,10 +197,15 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
     if (options.progress) options.progress(stage, reported);
   };
   GlobalSearchResult result;
-  const std::array<bool, kNumFitParameters> user_fixed = options.fit.fixed.mask();
+  // The search runs without a constant torque (ε held at 0 and no torque axis): only the final
+  // fit (reconstruct()) frees it, from the search's answer.
+  FitOptions search_fit = options.fit;
+  search_fit.torque_axis = 0;
+  search_fit.fixed.by_name.erase("epsilon");
+  const std::array<bool, kNumFitParameters> user_fixed = fit_fixed_mask(search_fit.fixed, 0);
   ModelParameters base_params;  // user-fixed values, defaults (A = I, p = 0) elsewhere
   RotationalState base_state;
-  options.fit.fixed.apply(base_state, base_params);
+  search_fit.fixed.apply(base_state, base_params);
   // One of λ, μ fixed: the other starts inside the physical range the fixed one leaves (λ = 3.5
   // with the default μ = 0 is not a body).
   const std::vector<std::pair<double, double>> lm_grid_given_fixed = lambda_mu_grid_given_fixed(
@@ -342,7 +349,7 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
   // a constant rate over a turn, and the local fit slides to a slow compromise) does not replace
   // the closed-form candidate: both go on, the unpolished one as a family of its own.
   const std::vector<Candidate> unpolished = grid;
-  FitOptions kin_options = options.fit;
+  FitOptions kin_options = search_fit;
   kin_options.fixed = FixedParameters::parse("p,inertia,device");
   kin_options.max_iterations = options.max_iterations_per_stage;
   kin_options.compute_covariance = false;
@@ -413,7 +420,8 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
   // The 24 equivalent labellings of the principal axes are reduced to the acute-angle one
   // (body_frame_convention.hpp) unless the user fixed a parameter the relabelling would change.
   bool may_relabel = true;
-  for (int j = kP1; j < kNumFitParameters; ++j) may_relabel = may_relabel && !user_fixed[static_cast<std::size_t>(j)];
+  for (int j = kP1; j < kNumFitParameters; ++j)
+    may_relabel = may_relabel && (j == kEpsilon || !user_fixed[static_cast<std::size_t>(j)]);
   std::vector<double> next_window(candidates.size());
   for (std::size_t i = 0; i < candidates.size(); ++i) next_window[i] = candidates[i].window_s;
   // Misalignment scan. Rotating the principal axes against the device by a small rotation a
@@ -469,7 +477,7 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
   // misalignment). Variants of the previous leader — misaligned by ±0.2 rad, |ω| scaled by
   // kRateScan — are then fitted on the window where the loss showed (at most kMaxReseeds times).
   auto residual_variance = [&](const Candidate& c) {  // σ² per component, degrees of freedom removed
-    const double dof = 3.0 * static_cast<double>(session.count_within(c.window_s)) - kNumFitParameters - 3.0;
+    const double dof = 3.0 * static_cast<double>(session.count_within(c.window_s)) - kSearchParameters - 3.0;
     return c.phi / std::max(1.0, dof);
   };
   int reseeds = 0;
@@ -490,7 +498,7 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
     const double best_window = candidates.front().window_s;
     report(fmt::format("dynamic fit, step {} ({} candidates, window {:.0f} s)", s + 1, candidates.size(), best_window),
            0.1 + 0.9 * std::log(best_window / first_min) / std::max(1e-9, std::log(session.span / first_min)));
-    FitOptions stage_options = options.fit;
+    FitOptions stage_options = search_fit;
     stage_options.fixed = fixed_for(free_set_of_step(level), user_fixed);
     stage_options.max_iterations = options.max_iterations_per_stage;
     stage_options.compute_covariance = false;
@@ -625,7 +633,7 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
     GlobalSearchCandidate out;
     out.guess = c.guess;
     out.phi_nT2 = c.phi;
-    out.sigma_nT = std::sqrt(c.phi / std::max(1.0, 3.0 * static_cast<double>(n) - kNumFitParameters - 3.0));
+    out.sigma_nT = std::sqrt(c.phi / std::max(1.0, 3.0 * static_cast<double>(n) - kSearchParameters - 3.0));
     out.converged = c.converged;
     result.finalists.push_back(out);
   }

@@ -45,6 +45,7 @@ struct SessionState {
   const Eigen::Matrix3Xd* h = nullptr;
   Mask fixed{};            // shared and own, as this session's residual block sees them
   bool inertia_k3 = false;  // this session's residual block takes the λ slot as k3
+  int torque_axis = 0;      // of its constant torque (ε is always a session's own parameter)
   Eigen::Vector4d q = Eigen::Vector4d::Zero();
   Scalars own = Scalars::Zero();  // own scalar blocks (solver coordinates); shared slots unused
   Eigen::VectorXd weights;
@@ -52,7 +53,7 @@ struct SessionState {
 };
 
 struct Setup {
-  Mask shared{};        // which of the 14 are shared (only 6..13 can be)
+  Mask shared{};        // which of the 15 are shared (only p, λ, μ, γ, α, β can be)
   Mask shared_fixed{};  // shared and held
   bool shared_k3 = false;
   Scalars shared_solver = Scalars::Zero();  // shared scalar blocks (solver coordinates)
@@ -137,19 +138,26 @@ Setup build_setup(const std::vector<JointSession>& sessions, const JointFitOptio
                                    in.h_measured_nT.cols(), n));
     if (!in.h_measured_nT.allFinite())
       throw InputError(fmt::format("joint fit: session '{}': the measurements contain a non-finite value", st.id));
+    // A constant torque is each session's own: its axis from the options or the session's start.
+    st.torque_axis = fit_torque_axis(fo.torque_axis, in.initial.parameters, st.id);
     const Mask own_fixed = in.fixed.mask();
+    const Mask session_fixed = fit_fixed_mask(fo.fixed, st.torque_axis);
+    (void)fit_fixed_mask(in.fixed, st.torque_axis);  // ε given a value without an axis
     for (int j = 0; j < kNumFitParameters; ++j) {
       const auto u = static_cast<std::size_t>(j);
       if (own_fixed[u] && s.shared[u])
         throw InputError(InputLocation{"", 0, "fix"},
                          fmt::format("session '{}': '{}' is shared; hold it for all sessions instead", st.id,
                                      fit_parameter_names()[u]));
-      st.fixed[u] = global_fixed[u] || own_fixed[u];
+      st.fixed[u] = global_fixed[u] || session_fixed[u] || own_fixed[u];
     }
     states[k] = in.initial.state;
     params[k] = in.initial.parameters;
     fo.fixed.apply(states[k], params[k]);
     in.fixed.apply(states[k], params[k]);
+    FixedParameters held = fo.fixed;
+    held.by_name.insert(in.fixed.by_name.begin(), in.fixed.by_name.end());
+    start_torque_axis(params[k], st.torque_axis, in.initial.parameters.torque_axis, held);
     const double qn = states[k].q_body_to_teme.norm();
     if (!(qn > 0.0) || !std::isfinite(qn))
       throw InputError(InputLocation{"", 0, "quaternion"}, fmt::format("session '{}': not a valid quaternion", st.id));
@@ -266,7 +274,7 @@ class ParallelSessionEvaluation final : public ceres::EvaluationCallback {
       const Scalars x = values_from_solver(session_solver_scalars(setup_, st), st.inertia_k3);
       RotationalState state;
       ModelParameters params;
-      detail::to_state(st.q, x, state, params);
+      detail::to_state(st.q, x, st.torque_axis, state, params);
       if (!inertia_ratios_physical(params.lambda, params.mu) || !x.allFinite() || !st.q.allFinite()) return;
       Eigen::Matrix3Xd h_model;
       Eigen::MatrixXd jac;
@@ -339,7 +347,8 @@ void evaluate_sessions(Setup& s, const FitOptions& fo, std::vector<FitResult>& r
     const auto u = static_cast<std::size_t>(k);
     SessionState& st = s.sessions[u];
     const Scalars x = values_from_solver(session_solver_scalars(s, st), st.inertia_k3);
-    detail::evaluate_fit_values(*st.model, *st.h, st.weights, st.fixed, s.spec, st.q, x, *st.cache, results[u],
+    detail::evaluate_fit_values(*st.model, *st.h, st.weights, st.fixed, s.spec, st.torque_axis, st.q, x, *st.cache,
+                                results[u],
                                 jacobians != nullptr ? &(*jacobians)[u] : nullptr);
   });
 }
@@ -364,6 +373,9 @@ std::vector<int> parse_shared_parameters(std::string_view text, std::string_view
       out.insert({kP1, kP2, kP3});
     } else if (std::find(shareable_names().begin(), shareable_names().end(), name) != shareable_names().end()) {
       out.insert(fit_parameter_index(name));
+    } else if (name == "epsilon") {
+      throw InputError(where, "'epsilon' cannot be shared: a constant torque is each session's own (its axis from "
+                              "the fit options or the session's start)");
     } else if (name == "calibration") {
       throw InputError(where, "sharing the calibration is not supported yet: each session's linear terms (bias, "
                               "calibration, drift) are its own");
@@ -398,7 +410,8 @@ JointFitResult joint_fit(const std::vector<JointSession>& sessions, const JointF
       blocks[slot(j)] = s.shared[static_cast<std::size_t>(j)] ? s.shared_solver.data() + slot(j) : st.own.data() + slot(j);
     detail::add_session_residual_block(
         problem,
-        new detail::ProjectedResidualCost(*st.model, *st.h, st.weights, *st.cache, true, s.spec, st.inertia_k3),
+        new detail::ProjectedResidualCost(*st.model, *st.h, st.weights, *st.cache, true, s.spec, st.inertia_k3,
+                                          st.torque_axis),
         st.q.data(), blocks, st.fixed, st.inertia_k3);
   }
 

@@ -1,5 +1,6 @@
-// Names, units, packing and fixing of the 14 fit degrees of freedom; the inertia-ratio domain.
-// Units as in parameters.hpp (rad, rad/s, seed units of p, dimensionless λ and μ).
+// Names, units, packing and fixing of the 15 fit degrees of freedom; the torque axis of a fit; the
+// inertia-ratio domain. Units as in parameters.hpp (rad, rad/s, seed units of p, dimensionless λ
+// and μ, rad/s² for ε).
 #include "magrec/estimate/parameters.hpp"
 
 #include <algorithm>
@@ -17,16 +18,16 @@
 namespace magrec {
 
 const std::array<std::string, kNumFitParameters>& fit_parameter_names() {
-  static const std::array<std::string, kNumFitParameters> names = {"theta1", "theta2", "theta3", "omega1", "omega2",
-                                                                   "omega3", "p1",     "p2",     "p3",     "lambda",
-                                                                   "mu",     "gamma",  "alpha",  "beta"};
+  static const std::array<std::string, kNumFitParameters> names = {
+      "theta1", "theta2", "theta3", "omega1",  "omega2", "omega3", "p1",  "p2",
+      "p3",     "lambda", "mu",     "epsilon", "gamma",  "alpha",  "beta"};
   return names;
 }
 
 const std::array<std::string, kNumFitParameters>& fit_parameter_units() {
   static const std::string p_unit = "0.1 g^-1/2 cm^1/2 s^-1";
   static const std::array<std::string, kNumFitParameters> units = {
-      "rad", "rad", "rad", "rad/s", "rad/s", "rad/s", p_unit, p_unit, p_unit, "1", "1", "rad", "rad", "rad"};
+      "rad", "rad", "rad", "rad/s", "rad/s", "rad/s", p_unit, p_unit, p_unit, "1", "1", "rad/s^2", "rad", "rad", "rad"};
   return units;
 }
 
@@ -51,6 +52,7 @@ Eigen::Matrix<double, kNumFitParameters, 1> pack_parameters(const RotationalStat
   x.segment<3>(kP1) = params.p_seed;
   x[kLambda] = params.lambda;
   x[kMu] = params.mu;
+  x[kEpsilon] = params.epsilon_rad_s2;
   x[kGamma] = params.gamma_rad;
   x[kAlpha] = params.alpha_rad;
   x[kBeta] = params.beta_rad;
@@ -63,6 +65,7 @@ void unpack_parameters(const Eigen::Matrix<double, kNumFitParameters, 1>& x, Rot
   params.p_seed = x.segment<3>(kP1);
   params.lambda = x[kLambda];
   params.mu = x[kMu];
+  params.epsilon_rad_s2 = x[kEpsilon];
   params.gamma_rad = x[kGamma];
   params.alpha_rad = x[kAlpha];
   params.beta_rad = x[kBeta];
@@ -91,8 +94,8 @@ std::array<bool, kNumFitParameters> FixedParameters::mask() const {
     if (members.empty()) {
       throw InputError(InputLocation{"", 0, "fix"},
                        "unknown parameter '" + name +
-                           "' (expected lambda, mu, gamma, alpha, beta, p1, p2, p3, p, omega1, omega2, omega3, "
-                           "omega, device, inertia or attitude)");
+                           "' (expected lambda, mu, epsilon, gamma, alpha, beta, p1, p2, p3, p, omega1, omega2, "
+                           "omega3, omega, device, inertia or attitude)");
     }
     if (members.front() == kTheta1 && value.has_value()) {
       throw InputError(InputLocation{"", 0, "fix"},
@@ -153,6 +156,44 @@ FixedParameters FixedParameters::parse(std::string_view text, std::string_view s
   }
   (void)result.mask();
   return result;
+}
+
+int fit_torque_axis(int requested, const ModelParameters& initial, std::string_view source) {
+  const std::string src(source);
+  if (requested < 0 || requested > 3)
+    throw InputError(InputLocation{src, 0, "torque_axis"},
+                     fmt::format("{} is not a body axis: give 1, 2 or 3 (0: no constant torque)", requested));
+  if (initial.torque_axis < 0 || initial.torque_axis > 3)
+    throw InputError(InputLocation{src, 0, "torque_axis"},
+                     fmt::format("the initial values' torque axis {} is not 1, 2 or 3", initial.torque_axis));
+  if (requested == 0) return initial.torque_axis;
+  if (initial.torque_axis != 0 && initial.torque_axis != requested && initial.epsilon_rad_s2 != 0.0)
+    throw InputError(InputLocation{src, 0, "torque_axis"},
+                     fmt::format("torque axis {} requested, but the initial values have epsilon = {:.6g} rad/s^2 about "
+                                 "axis {}: give the same axis (or none, to keep the file's), or remove parameters.epsilon from the file",
+                                 requested, initial.epsilon_rad_s2, initial.torque_axis));
+  return requested;
+}
+
+std::array<bool, kNumFitParameters> fit_fixed_mask(const FixedParameters& fixed, int torque_axis) {
+  std::array<bool, kNumFitParameters> mask = fixed.mask();
+  if (torque_axis != 0) return mask;
+  mask[kEpsilon] = true;
+  if (const auto it = fixed.by_name.find("epsilon"); it != fixed.by_name.end() && it->second && *it->second != 0.0)
+    throw InputError(InputLocation{"", 0, "epsilon"},
+                     fmt::format("epsilon = {:g} rad/s^2 needs a torque axis (--torque-axis 1|2|3, FIT.toml "
+                                 "fit.torque_axis)",
+                                 *it->second));
+  return mask;
+}
+
+void start_torque_axis(ModelParameters& params, int torque_axis, int initial_axis, const FixedParameters& fixed) {
+  const auto held = fixed.by_name.find("epsilon");
+  const bool held_at_value = held != fixed.by_name.end() && held->second.has_value();
+  params.torque_axis = torque_axis;
+  if (torque_axis == 0 || (initial_axis != torque_axis && !held_at_value)) params.epsilon_rad_s2 = 0.0;
+  if (!std::isfinite(params.epsilon_rad_s2))
+    throw InputError(InputLocation{"", 0, "epsilon"}, "the initial epsilon is not finite");
 }
 
 bool inertia_ratios_physical(double lambda, double mu) {

@@ -15,7 +15,7 @@ bool ProjectedResidualCost::Evaluate(double const* const* parameters, double* re
   if (inertia_k3_) x[kLambdaSlot] = lambda_from_k3(x[kLambdaSlot], x[kMuSlot]);
   RotationalState state;
   ModelParameters params;
-  to_state(q, x, state, params);
+  to_state(q, x, torque_axis_, state, params);
   if (!inertia_ratios_physical(params.lambda, params.mu) || !x.allFinite() || !q.allFinite()) return false;
 
   // Ceres evaluates a trial point without the Jacobian and, when it accepts the step, asks again

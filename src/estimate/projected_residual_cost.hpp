@@ -4,7 +4,7 @@
 // projected form, exact when only the bias is eliminated).
 //
 // Parameter blocks: [0] the attitude quaternion (4, on BodyRotationManifold), then one scalar
-// block for each of ω1, ω2, ω3, p1, p2, p3, λ, μ, γ, α, β (ModelParameterIndex 3..13).
+// block for each of ω1, ω2, ω3, p1, p2, p3, λ, μ, ε, γ, α, β (ModelParameterIndex 3..14).
 // Residual r_{3n+i} = √w_n (h − ĥ − Δ_w)_i [nT], Δ_w the weighted mean (bias_projection.hpp); with
 // calibration r = √w_n (h − S ĝ − Δ − Δ' t)_i, the terms the weighted least-squares ones.
 // Evaluate returns false (a rejected trial step) outside the physical inertia domain or when the
@@ -23,7 +23,7 @@
 
 namespace magrec::detail {
 
-constexpr int kNumScalarBlocks = kNumFitParameters - 3;  // ω1..β, one Ceres block each
+constexpr int kNumScalarBlocks = kNumFitParameters - 3;  // ω1..β (ε included), one Ceres block each
 
 // The last full evaluation (values, ĥ, Jacobian), so that the solution's Jacobian is not
 // recomputed when Ceres already asked for it there.
@@ -44,12 +44,16 @@ struct EvaluationCache {
 inline double k3_from_lambda(double lambda, double mu) { return lambda * (1.0 - mu) - 1.0; }
 inline double lambda_from_k3(double k3, double mu) { return (1.0 + k3) / (1.0 - mu); }
 
+// The state and parameters of solver values (x in (λ, μ)); `torque_axis` is the fit's (0: none,
+// ε then 0 whatever x holds).
 inline void to_state(const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumScalarBlocks, 1>& x,
-                     RotationalState& state, ModelParameters& params) {
+                     int torque_axis, RotationalState& state, ModelParameters& params) {
   Eigen::Matrix<double, kNumFitParameters, 1> full;
   full.head<3>().setZero();
   full.tail<kNumScalarBlocks>() = x;
   unpack_parameters(full, state, params);
+  params.torque_axis = torque_axis;
+  if (torque_axis == 0) params.epsilon_rad_s2 = 0.0;
   state.q_body_to_teme = q / q.norm();
 }
 
@@ -57,9 +61,10 @@ inline void to_state(const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumS
 class ProjectedResidualCost final : public ceres::CostFunction {
  public:
   // `inertia_k3`: the λ block holds k3 (see k3_from_lambda) and the Jacobian is taken in (k3, μ).
+  // `torque_axis`: of the model's constant torque (0: none; the ε block is then held by the caller).
   ProjectedResidualCost(const ForwardModel& model, const Eigen::Matrix3Xd& h, const Eigen::VectorXd& weights,
                         EvaluationCache& cache, bool always_jacobian = true, LinearTermsSpec linear = {},
-                        bool inertia_k3 = false)
+                        bool inertia_k3 = false, int torque_axis = 0)
       : model_(model),
         h_(h),
         weights_(weights),
@@ -67,7 +72,8 @@ class ProjectedResidualCost final : public ceres::CostFunction {
         sqrt_w_(weights.cwiseSqrt()),
         cache_(cache),
         always_jacobian_(always_jacobian),
-        inertia_k3_(inertia_k3) {
+        inertia_k3_(inertia_k3),
+        torque_axis_(torque_axis) {
     set_num_residuals(static_cast<int>(3 * h.cols()));
     mutable_parameter_block_sizes()->push_back(4);
     for (int b = 0; b < kNumScalarBlocks; ++b) mutable_parameter_block_sizes()->push_back(1);
@@ -84,6 +90,7 @@ class ProjectedResidualCost final : public ceres::CostFunction {
   EvaluationCache& cache_;
   bool always_jacobian_;  // compute (and cache) the Jacobian even when Ceres asks for residuals only
   bool inertia_k3_;
+  int torque_axis_;
 };
 
 }  // namespace magrec::detail

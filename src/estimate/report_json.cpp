@@ -7,6 +7,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "magrec/core/angle_units.hpp"
 #include "magrec/core/atomic_file.hpp"
 #include "magrec/estimate/correlation_diagnosis.hpp"
 #include "magrec/core/error.hpp"
@@ -103,6 +104,17 @@ nlohmann::json report_to_json(const FitResult& r, const ReportContext& context) 
     params[names[k]] = {{"value", r.value[k]},
                         {"sigma", r.free[k] ? number_or_null(r.sigma[k]) : nlohmann::json(nullptr)},
                         {"unit", units[k]}};
+  }
+  if (r.parameters.torque_axis != 0) {
+    // The constant torque about its axis, also in deg/s² (M = epsilon I_k in N·m with I_k in kg m²).
+    const auto k = static_cast<std::size_t>(kEpsilon);
+    const nlohmann::json sigma = r.free[k] ? number_or_null(r.sigma[k]) : nlohmann::json(nullptr);
+    params["epsilon"] = {{"value", r.value[k]},
+                         {"sigma", sigma},
+                         {"unit", units[k]},
+                         {"axis", r.parameters.torque_axis},
+                         {"value_deg_s2", r.value[k] * kDegPerRad},
+                         {"sigma_deg_s2", sigma.is_null() ? sigma : nlohmann::json(r.sigma[k] * kDegPerRad)}};
   }
   j["parameters"] = params;
   nlohmann::json omega_sigma = nlohmann::json::array();
@@ -216,6 +228,16 @@ InitialValues parse_initial_json(std::string_view text, std::string_view source)
     return x;
   };
 
+  // The torque axis: parameters.epsilon.axis, else options.torque_axis (a report's; null: none).
+  auto axis_of = [&](const nlohmann::json& v, const std::string& field) {
+    if (!v.is_number_integer() || v.get<long long>() < 1 || v.get<long long>() > 3)
+      throw InputError(InputLocation{file, line_of_key(text, "axis"), field}, "expected 1, 2 or 3");
+    return static_cast<int>(v.get<long long>());
+  };
+  int torque_axis = 0;
+  if (j.contains("options") && j.at("options").is_object() && j.at("options").contains("torque_axis") &&
+      !j.at("options").at("torque_axis").is_null())
+    torque_axis = axis_of(j.at("options").at("torque_axis"), "options.torque_axis");
   auto packed = pack_parameters(out.guess.state, out.guess.parameters);
   if (j.contains("parameters")) {
     const auto& p = j.at("parameters");
@@ -225,12 +247,23 @@ InitialValues parse_initial_json(std::string_view text, std::string_view source)
       const int index = fit_parameter_index(key);
       if (index < kP1) {
         throw InputError(InputLocation{file, line_of_key(text, key), "parameters." + key},
-                         "unknown parameter (expected lambda, mu, gamma, alpha, beta, p1, p2, p3)");
+                         "unknown parameter (expected lambda, mu, epsilon, gamma, alpha, beta, p1, p2, p3)");
       }
       packed[index] = number(value, key);
       out.given[static_cast<std::size_t>(index)] = true;
+      if (index == kEpsilon && value.is_object() && value.contains("axis")) {
+        const int axis = axis_of(value.at("axis"), "parameters.epsilon.axis");
+        if (torque_axis != 0 && axis != torque_axis)
+          throw InputError(InputLocation{file, line_of_key(text, "axis"), "parameters.epsilon.axis"},
+                           fmt::format("is {} but options.torque_axis is {}", axis, torque_axis));
+        torque_axis = axis;
+      }
     }
   }
+  if (out.given[kEpsilon] && torque_axis == 0)
+    throw InputError(InputLocation{file, line_of_key(text, "epsilon"), "parameters.epsilon"},
+                     "a constant torque needs its axis: {\"value\": ..., \"axis\": 1|2|3} (or options.torque_axis)");
+  out.guess.parameters.torque_axis = torque_axis;
   if (j.contains("initial_state")) {
     const auto& s = j.at("initial_state");
     if (!s.is_object()) {

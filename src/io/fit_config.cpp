@@ -130,6 +130,8 @@ FitConfig parse_fit_config(const std::string& toml_text, const std::string& sour
         const std::optional<bool> v = node.value_exact<bool>();
         if (!v) tv::fail(source, node, key, "must be true or false");
         c.options.bias_drift = *v;
+      } else if (key == "fit.torque_axis") {
+        c.options.torque_axis = static_cast<int>(tv::integer(source, node, key, 1, 3));
       } else if (key == "integrator.relative_tolerance" || key == "integrator.absolute_tolerance") {
         const double v = tv::finite_number(source, node, key);
         if (!(v > 0 && v < 1e-3)) tv::fail(source, node, key, "must be in (0, 1e-3)");

@@ -45,6 +45,8 @@ nlohmann::json simulation_truth_json(const SessionCase& c, const Tle& tle, const
                                                    {"p2", t.p_seed[1]},     {"p3", t.p_seed[2]}};
   for (const auto& [name, value] : values)
     params[name] = {{"value", value}, {"unit", fit_parameter_units()[static_cast<std::size_t>(fit_parameter_index(name))]}};
+  if (t.torque_axis != 0)
+    params["epsilon"] = {{"value", t.epsilon_rad_s2}, {"unit", fit_parameter_units()[kEpsilon]}, {"axis", t.torque_axis}};
   nlohmann::json states = {{"t_s", s.t_s}, {"omega_rad_s", nlohmann::json::array()}, {"quaternion", nlohmann::json::array()}};
   for (const RotationalState& st : s.states) {
     states["omega_rad_s"].push_back(as_vector(st.omega_body_rad_s));

@@ -66,7 +66,12 @@ void check_session_fit_options(const SessionFitOptions& options) {
   const FitOptions& fit = options.config.options;
   fit.fixed.mask();
   check_fixed_values(fit.fixed, options.fix_source);
-  if (options.initial_path.empty()) require_fixed_values(fit.fixed, options.fix_source);
+  if (fit.torque_axis < 0 || fit.torque_axis > 3)
+    throw InputError(InputLocation{"", 0, "--torque-axis"}, "must be 1, 2 or 3");
+  if (options.initial_path.empty()) {
+    require_fixed_values(fit.fixed, options.fix_source);
+    (void)fit_fixed_mask(fit.fixed, fit.torque_axis);  // a value for epsilon needs an axis (the file may give one)
+  }
   if (fit.robust_loss == RobustLoss::kNone && fit.robust_scale_nT != 0.0)
     throw InputError(InputLocation{"", 0, "--robust-scale"}, "has no effect without a robust loss: add --robust huber or --robust cauchy");
   if (fit.robust_loss != RobustLoss::kNone && !(fit.robust_scale_nT >= 0.0))
@@ -122,6 +127,8 @@ nlohmann::json session_options_json(const SessionFitOptions& options) {
                                                                                        : nlohmann::json("automatic"))},
       {"calibration", c.calibration ? nlohmann::json(std::string(calibration_name(*c.calibration))) : nlohmann::json("auto")},
       {"bias_drift", f.bias_drift},
+      // As given (null: none; the axis of the fit may then come from --initial, parameters.epsilon.axis).
+      {"torque_axis", f.torque_axis != 0 ? nlohmann::json(f.torque_axis) : nlohmann::json(nullptr)},
       {"search_budget_s", options.search_budget_s ? nlohmann::json(*options.search_budget_s) : nlohmann::json("automatic")},
       {"search_rounds", options.max_search_rounds},
       {"screen_outliers", options.screen_outliers},

@@ -97,6 +97,15 @@ SessionCase session_case_from_table(const toml::table& root, const std::string& 
   t.alpha_rad = r.number("truth.alpha", 0.0);
   t.beta_rad = r.number("truth.beta", 0.0);
   t.p_seed = Eigen::Vector3d(r.number("truth.p1", 0.0), r.number("truth.p2", 0.0), r.number("truth.p3", 0.0));
+  if (const auto axis = r.integer("truth.torque_axis")) {
+    if (*axis < 1 || *axis > 3) r.fail(r.node("truth.torque_axis"), "truth.torque_axis", "must be 1, 2 or 3");
+    t.torque_axis = static_cast<int>(*axis);
+  }
+  t.epsilon_rad_s2 = r.number("truth.epsilon", 0.0);
+  if (t.epsilon_rad_s2 != 0.0 && t.torque_axis == 0)
+    r.fail(r.node("truth.epsilon"), "truth.epsilon", "a constant torque needs truth.torque_axis = 1, 2 or 3");
+  if (std::abs(t.epsilon_rad_s2) > 1e-2)
+    r.fail(r.node("truth.epsilon"), "truth.epsilon", "above 1e-2 rad/s^2 (epsilon is torque / I_k in rad/s^2)");
   const std::vector<double> omega = r.numbers("truth.omega_rad_s", 3, true);
   c.initial.omega_body_rad_s = Eigen::Vector3d(omega[0], omega[1], omega[2]);
   if (c.initial.omega_body_rad_s.norm() > 20.0)
@@ -134,7 +143,9 @@ SessionCase session_case_from_table(const toml::table& root, const std::string& 
   static const std::map<std::string, std::vector<std::string>> kKnown = {
       {"satellite", {"tle", "tle_file"}},
       {"session", {"t1", "span_min", "steps_s", "N", "gaps", "seed"}},
-      {"truth", {"lambda", "mu", "gamma", "alpha", "beta", "p1", "p2", "p3", "omega_rad_s", "quaternion"}},
+      {"truth",
+       {"lambda", "mu", "gamma", "alpha", "beta", "p1", "p2", "p3", "epsilon", "torque_axis", "omega_rad_s",
+        "quaternion"}},
       {"noise", {"sigma_nT", "bias_nT", "bias_drift_nT_s", "outlier_fraction", "seed"}},
       {"sensor", {"calibration"}}};
   for (const auto& [section, node] : root) {

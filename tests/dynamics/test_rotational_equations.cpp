@@ -72,7 +72,8 @@ RandomCase random_case(std::mt19937& rng) {
   return c;
 }
 
-// I ω' = −ω × Iω + 3μ/r⁵ r × (I r) + m × B, all in SI, I reconstructed from λ, μ.
+// I ω' = −ω × Iω + 3μ/r⁵ r × (I r) + m × B (+ M e_k), all in SI, I reconstructed from λ, μ; the
+// constant torque M e_k enters as ε = M / I_k.
 TEST(RotationalEquations, EulerEquationsWithDirectTorquesInSI) {
   std::mt19937 rng(12345);
   double worst = 0;
@@ -90,15 +91,22 @@ TEST(RotationalEquations, EulerEquationsWithDirectTorquesInSI) {
     const Eigen::Vector3d tau_mag = m_Am2.cross(b_T);
     const Eigen::Vector3d gyro = -w.cross(inertia.cwiseProduct(w));
 
-    for (int variant = 0; variant < 3; ++variant) {  // gravity only, dipole only, both
+    // A body torque of the size of the others, about a random axis.
+    const int axis = 1 + trial % 3;
+    const double torque_Nm = (trial % 2 == 0 ? 1.0 : -1.0) * (tau_gg.norm() + tau_mag.norm() + 1e-12);
+    const double epsilon_rad_s2 = torque_Nm / inertia[axis - 1];
+    for (int variant = 0; variant < 4; ++variant) {  // gravity only, dipole only, both, both + torque
       const bool gravity = variant != 1;
       const Eigen::Vector3d p = variant == 0 ? Eigen::Vector3d::Zero() : c.p_seed;
-      const RotationalEquations eq(c.lambda, c.mu, p, gravity);
+      const RotationalEquations eq(c.lambda, c.mu, p, gravity, variant == 3 ? axis : 0,
+                                   epsilon_rad_s2 / seed_units::kAcceleration_rad_s2);
       const Eigen::Vector3d dw_si = eq.rhs(c.y, c.x_teme_Mm, c.h_teme_nT).head<3>() * 1e-6;  // rad/s²
       const Eigen::Vector3d lhs = inertia.cwiseProduct(dw_si);
-      const Eigen::Vector3d rhs =
-          gyro + (gravity ? tau_gg : Eigen::Vector3d::Zero()) + (variant == 0 ? Eigen::Vector3d::Zero() : tau_mag);
-      const double scale = gyro.norm() + tau_gg.norm() + tau_mag.norm();
+      const Eigen::Vector3d rhs = gyro + (gravity ? tau_gg : Eigen::Vector3d::Zero()) +
+                                  (variant == 0 ? Eigen::Vector3d::Zero() : tau_mag) +
+                                  (variant == 3 ? Eigen::Vector3d(torque_Nm * Eigen::Vector3d::Unit(axis - 1))
+                                                : Eigen::Vector3d::Zero());
+      const double scale = gyro.norm() + tau_gg.norm() + tau_mag.norm() + std::abs(torque_Nm);
       for (int i = 0; i < 3; ++i) EXPECT_NEAR(lhs[i], rhs[i], 1e-12 * scale) << "trial " << trial << " variant " << variant;
       worst = std::max(worst, (lhs - rhs).cwiseAbs().maxCoeff() / scale);
     }
@@ -128,15 +136,18 @@ TEST(RotationalEquations, BodyFromTemeIsTransposeOfQuaternionMatrix) {
   }
 }
 
-// The ω rows of the tangent Jacobian, ∂ω'/∂(ω, η) and ∂ω'/∂(p, λ, μ), against central differences
-// (η: Q → Q ∘ exp(η)), for random states; and the assembled sensitivity right-hand side.
+// The ω rows of the tangent Jacobian, ∂ω'/∂(ω, η), ∂ω'/∂(p, λ, μ) and ∂ω'/∂ε = e_k, against
+// central differences (η: Q → Q ∘ exp(η)), for random states with and without a constant torque;
+// and the assembled sensitivity right-hand side, with all 12 columns and without ε's.
 TEST(RotationalEquations, JacobiansMatchFiniteDifferences) {
   std::mt19937 rng(99);
   double worst = 0;
   for (int trial = 0; trial < 100; ++trial) {
     const RandomCase c = random_case(rng);
     const bool gravity = trial % 4 != 3;
-    const RotationalEquations eq(c.lambda, c.mu, c.p_seed, gravity);
+    const int axis = trial % 4;  // 0: no constant torque
+    const double epsilon = 1e-3 * (1.0 + trial % 5);  // seed units (1e-6 rad/s²)
+    const RotationalEquations eq(c.lambda, c.mu, c.p_seed, gravity, axis, epsilon);
     Eigen::Matrix<double, 3, 6> j;
     Eigen::Matrix<double, 3, 5> jp;
     eq.jacobians(c.y, c.x_teme_Mm, c.h_teme_nT, j, jp);
@@ -171,28 +182,51 @@ TEST(RotationalEquations, JacobiansMatchFiniteDifferences) {
       if (k < 3) pp[k] += d, pm[k] -= d;
       if (k == 3) lp += d, lm -= d;
       if (k == 4) mp += d, mm -= d;
-      const RotationalEquations ep(lp, mp, pp, gravity), em(lm, mm, pm, gravity);
+      const RotationalEquations ep(lp, mp, pp, gravity, axis, epsilon), em(lm, mm, pm, gravity, axis, epsilon);
       const Eigen::Vector3d fd = (wdot(ep, c.y) - wdot(em, c.y)) / (2 * d);
       for (int i = 0; i < 3; ++i) check(jp(i, k), fd[i], fd.norm(), "dwdot/dparam", i, k);
     }
 
-    // The assembled system: state derivative identical to rhs(); sensitivity columns as documented.
+    // ∂ω'/∂ε: ε enters ω_k' alone (exactly linear, so the difference is exact to rounding).
+    {
+      const double d = 1e-3;
+      const RotationalEquations ep(c.lambda, c.mu, c.p_seed, gravity, axis, epsilon + d),
+          em(c.lambda, c.mu, c.p_seed, gravity, axis, epsilon - d);
+      const Eigen::Vector3d fd = (wdot(ep, c.y) - wdot(em, c.y)) / (2 * d);
+      for (int i = 0; i < 3; ++i) EXPECT_NEAR(fd[i], axis == i + 1 ? 1.0 : 0.0, 1e-6) << "trial " << trial;
+    }
+
+    // The assembled system: state derivative identical to rhs(); sensitivity columns as documented
+    // (p, λ, μ in columns 6..10, ε in 11).
     TangentSensitivity s = TangentSensitivity::Random(), ds;
     RotationalVector dy;
-    eq.rhs_with_sensitivities(c.y, Eigen::Map<const TangentSensitivity>(s.data()), c.x_teme_Mm, c.h_teme_nT, dy,
-                              Eigen::Map<TangentSensitivity>(ds.data()));
+    eq.rhs_with_sensitivities<kNumDynamicParameters>(c.y, Eigen::Map<const TangentSensitivity>(s.data()),
+                                                     c.x_teme_Mm, c.h_teme_nT, dy,
+                                                     Eigen::Map<TangentSensitivity>(ds.data()));
     const RotationalVector f = eq.rhs(c.y, c.x_teme_Mm, c.h_teme_nT);
     for (int i = 0; i < 7; ++i) EXPECT_EQ(dy[i], f[i]);
     const Eigen::Vector3d w = c.y.head<3>();
     for (int col = 0; col < kNumDynamicParameters; ++col) {
       Eigen::Vector3d top = j * s.col(col);
-      if (col >= kNumDynamicParameters - 5) top += jp.col(col - (kNumDynamicParameters - 5));
+      if (col >= 6 && col <= 10) top += jp.col(col - 6);
+      if (col == kNumDynamicParameters - 1 && axis != 0) top[axis - 1] += 1.0;
       const Eigen::Vector3d bottom = s.col(col).head<3>() - w.cross(Eigen::Vector3d(s.col(col).tail<3>()));
       for (int i = 0; i < 3; ++i) {
         EXPECT_NEAR(ds(i, col), top[i], 1e-13 * std::max(1.0, top.norm()));
         EXPECT_NEAR(ds(3 + i, col), bottom[i], 1e-13 * std::max(1.0, bottom.norm()));
       }
     }
+    // Without the ε column: the other 11 columns bit for bit.
+    using Narrow = TangentSensitivityN<kNumDynamicParametersWithoutTorque>;
+    const Narrow s11 = s.leftCols<kNumDynamicParametersWithoutTorque>();
+    Narrow ds11;
+    RotationalVector dy11;
+    eq.rhs_with_sensitivities<kNumDynamicParametersWithoutTorque>(c.y, Eigen::Map<const Narrow>(s11.data()),
+                                                                  c.x_teme_Mm, c.h_teme_nT, dy11,
+                                                                  Eigen::Map<Narrow>(ds11.data()));
+    EXPECT_EQ(dy11, dy);
+    for (int col = 0; col < kNumDynamicParametersWithoutTorque; ++col)
+      for (int i = 0; i < 6; ++i) EXPECT_EQ(ds11(i, col), ds(i, col)) << "row " << i << " column " << col;
   }
   std::cout << "[ info ] worst relative Jacobian error vs central differences: " << worst << "\n";
 }
@@ -206,8 +240,9 @@ TEST(RotationalEquations, TangentKinematicsMatchFiniteDifferences) {
     TangentSensitivity s = TangentSensitivity::Random();
     TangentSensitivity ds;
     RotationalVector dy;
-    eq.rhs_with_sensitivities(c.y, Eigen::Map<const TangentSensitivity>(s.data()), c.x_teme_Mm, c.h_teme_nT, dy,
-                              Eigen::Map<TangentSensitivity>(ds.data()));
+    eq.rhs_with_sensitivities<kNumDynamicParameters>(c.y, Eigen::Map<const TangentSensitivity>(s.data()),
+                                                     c.x_teme_Mm, c.h_teme_nT, dy,
+                                                     Eigen::Map<TangentSensitivity>(ds.data()));
     const Eigen::Matrix<double, 4, kNumDynamicParameters> dq = RotationalEquations::quaternion_sensitivities(c.y.tail<4>(), s);
     for (int col = 0; col < kNumDynamicParameters; ++col) {
       // d/dt (∂Q/∂q) must equal ∂(Q')/∂q = ½ (∂Q/∂q)∘(0,ω) + ½ Q∘(0, ∂ω/∂q).
@@ -238,8 +273,8 @@ TEST(RotationalEquations, InitialSensitivitiesAreDerivativesOfTheLocalRotationVe
   }
   EXPECT_TRUE(((s.block<3, 3>(0, 3) - Eigen::Matrix3d::Identity()).isZero(0)));
   EXPECT_TRUE((s.block<3, 3>(3, 3).isZero(0)));
-  EXPECT_TRUE((s.rightCols<5>().isZero(0)));
-  EXPECT_TRUE((dq.rightCols<8>().isZero(0)));
+  EXPECT_TRUE((s.rightCols<6>().isZero(0)));  // p1..3, λ, μ, ε start at zero
+  EXPECT_TRUE((dq.rightCols<9>().isZero(0)));
 }
 
 }  // namespace

@@ -1,9 +1,10 @@
 // MeasurementModel sensitivities over a 30-minute session in the analytic environment: every one
-// of the 14 Jacobian columns of predict() against central finite differences of predict(), both at
-// tight tolerances (this checks the variational equations themselves), and the Jacobian at the
-// default options against the tight one (their integration accuracy); plus the consistency
-// guarantees of the interface (same states with and without Jacobian, concurrent const calls,
-// errors).
+// of the 15 Jacobian columns of predict() (a constant torque about axis 2 included) against central
+// finite differences of predict(), both at tight tolerances (this checks the variational equations
+// themselves), and the Jacobian at the default options against the tight one (their integration
+// accuracy); without a torque axis the ε column is zero and the other 14 are bit for bit those of
+// the 12-column integration; plus the consistency guarantees of the interface (same states with and
+// without Jacobian, concurrent const calls, errors).
 #include <cmath>
 #include <iostream>
 #include <memory>
@@ -40,6 +41,8 @@ void perturb(int k, double delta, RotationalState& s, ModelParameters& p) {
     p.lambda += delta;
   } else if (k == kMu) {
     p.mu += delta;
+  } else if (k == kEpsilon) {
+    p.epsilon_rad_s2 += delta;
   } else if (k == kGamma) {
     p.gamma_rad += delta;
   } else if (k == kAlpha) {
@@ -49,7 +52,18 @@ void perturb(int k, double delta, RotationalState& s, ModelParameters& p) {
   }
 }
 
-TEST(Sensitivities, AllFourteenColumnsMatchCentralDifferences) {
+// The seed-like body with a constant torque about axis 2: ε = 1e-7 rad/s² turns the body by
+// ε t²/2 = 0.16 rad about x2 in the 30 minutes (a real CubeSat's order: 4e-9 N m over I2 0.04 kg m²).
+// (At 3e-7 the p1 column's worst entry, 0.6 % of the column maximum, misses the 1e-6 bound by a
+// little, 1.3e-6 at steps 1e-8 and 3e-9: the p columns' margin is narrow anyway, 6e-7 at ε = 0.)
+ModelParameters torqued_parameters() {
+  ModelParameters p = test::seed_like_parameters();
+  p.torque_axis = 2;
+  p.epsilon_rad_s2 = 1e-7;
+  return p;
+}
+
+TEST(Sensitivities, AllFifteenColumnsMatchCentralDifferences) {
   auto env = std::make_shared<test::AnalyticEnvironment>();
   const std::vector<double> times = test::uniform_times(1800.0, 10.0);
   const MeasurementModel model(env, times);
@@ -59,7 +73,7 @@ TEST(Sensitivities, AllFourteenColumnsMatchCentralDifferences) {
   const MeasurementModel fd_model(env, times, tight);
 
   const RotationalState s0 = initial_state();
-  const ModelParameters p0 = test::seed_like_parameters();
+  const ModelParameters p0 = torqued_parameters();
   Eigen::Matrix3Xd h;
   Eigen::MatrixXd jac, jac_default;
   fd_model.predict(s0, p0, h, &jac);
@@ -69,9 +83,10 @@ TEST(Sensitivities, AllFourteenColumnsMatchCentralDifferences) {
   ASSERT_EQ(jac_default.rows(), jac.rows());
 
   // Steps balancing truncation (∝ δ²) against the integration noise of the tight runs (∝ 1/δ);
-  // scanned: the differences are flat to ~1e-8 of the column maximum around these values.
-  const double step[kNumModelParameters] = {1e-5, 1e-5, 1e-5, 3e-8, 3e-8, 3e-8, 1e-8, 1e-8, 1e-8,
-                                            1e-6, 1e-6, 1e-5, 1e-5, 1e-5};
+  // scanned: the differences are flat to ~1e-8 of the column maximum around these values. ε's
+  // turns the body by ~ δ t²/2 = 1.6e-5 rad at the end, as the θ steps do.
+  const double step[kNumModelParameters] = {1e-5, 1e-5, 1e-5, 3e-8, 3e-8, 3e-8, 1e-8, 1e-8,
+                                            1e-8, 1e-6, 1e-6, 1e-11, 1e-5, 1e-5, 1e-5};
   for (int k = 0; k < kNumModelParameters; ++k) {
     RotationalState sp = s0, sm = s0;
     ModelParameters pp = p0, pm = p0;
@@ -97,6 +112,28 @@ TEST(Sensitivities, AllFourteenColumnsMatchCentralDifferences) {
     std::cout << "[ info ] column " << k << ": max |dh/dq| " << col_max << ", worst rel. error vs FD " << worst_rel
               << ", default-options error / column max " << default_err << "\n";
   }
+}
+
+// Without a torque axis the ε column is not integrated: it is zero, and every other column (and ĥ)
+// is bit for bit what the 12-column integration gives with the axis set and ε = 0 (ε = 0 adds
+// exactly nothing to ω_k').
+TEST(Sensitivities, WithoutTorqueAxisTheOtherColumnsAreUnchanged) {
+  auto env = std::make_shared<test::AnalyticEnvironment>();
+  const MeasurementModel model(env, test::uniform_times(1800.0, 10.0));
+  ModelParameters none = test::seed_like_parameters(), axis = none;
+  axis.torque_axis = 2;
+  Eigen::Matrix3Xd h_none, h_axis;
+  Eigen::MatrixXd j_none, j_axis;
+  model.predict(initial_state(), none, h_none, &j_none);
+  model.predict(initial_state(), axis, h_axis, &j_axis);
+  EXPECT_EQ(h_none, h_axis);
+  ASSERT_EQ(j_none.cols(), kNumModelParameters);
+  for (int k = 0; k < kNumModelParameters; ++k) {
+    if (k == kEpsilon) continue;
+    EXPECT_EQ(j_none.col(k), j_axis.col(k)) << "column " << k;
+  }
+  EXPECT_TRUE(j_none.col(kEpsilon).isZero(0));
+  EXPECT_GT(j_axis.col(kEpsilon).cwiseAbs().maxCoeff(), 1e9);  // nT per rad/s² over 30 min
 }
 
 TEST(Sensitivities, StatesAndModelDoNotDependOnJacobianRequest) {

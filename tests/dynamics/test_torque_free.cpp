@@ -2,7 +2,8 @@
 // with tight integrator options (rtol 1e-13; at the default 2e-12 the energy stays within 2e-11 but
 // the TEME momentum and |Q| drift reach 6e-10 / 4e-10 at 88 deg/s, printed for information): conservation of kinetic energy and of the angular momentum
 // in TEME, |Q| drift, the axisymmetric regular precession and the triaxial Euler–Poinsot solution
-// (Jacobi elliptic functions from Boost.Math), all over 12 hours.
+// (Jacobi elliptic functions from Boost.Math), all over 12 hours; and a constant torque about the
+// axis of a pure spin against its closed form (uniform angular acceleration).
 #include <cmath>
 #include <iostream>
 #include <memory>
@@ -171,6 +172,41 @@ TEST(TorqueFree, TriaxialEulerPoinsotSolution) {
               << ": max rel. omega error " << max_rel << "\n";
     EXPECT_LT(max_rel, 1e-9);
   }
+}
+
+// A constant torque about the spin axis of a pure spin (ω1 = ω3 = 0, so every gyroscopic term
+// vanishes): ω2(t) = ω0 + ε t and Q(t) = Q0 ∘ exp(φ e2) with φ = ω0 t + ε t²/2, exactly. SUCHAI-3's
+// CAD ratios (λ 5.6, μ 0.82: x2 the major axis), 56 deg/s, ε = 1e-5 rad/s² (a 10 % rate change and
+// 16 turns of phase in 30 minutes).
+TEST(ConstantTorque, SpinAxisTorqueIsAUniformAngularAcceleration) {
+  const double omega0 = 56.0 * kDeg, epsilon = 1e-5, span_s = 1800.0;
+  const MeasurementModel model(any_environment(), test::uniform_times(span_s, 60.0), tight());
+  RotationalState s0;
+  s0.omega_body_rad_s = Eigen::Vector3d(0.0, omega0, 0.0);
+  s0.q_body_to_teme = Eigen::Vector4d(0.3, -0.5, 0.7, 0.2).normalized();
+  ModelParameters p = torque_free(5.6, 0.82);
+  p.torque_axis = 2;
+  p.epsilon_rad_s2 = epsilon;
+  const auto states = model.propagate(s0, p);
+  const std::vector<double> times = test::uniform_times(span_s, 60.0);
+  double worst_rate = 0, worst_angle = 0;
+  for (std::size_t n = 0; n < states.size(); ++n) {
+    const double t = times[n];
+    const double phi = omega0 * t + 0.5 * epsilon * t * t;
+    const Quaternion4 expected = quaternion_multiply(s0.q_body_to_teme, quaternion_from_rotation_vector(phi * Eigen::Vector3d::UnitY()));
+    const Eigen::Vector3d w = states[n].omega_body_rad_s;
+    EXPECT_NEAR(w[0], 0.0, 1e-15);
+    EXPECT_NEAR(w[1], omega0 + epsilon * t, 1e-12 * omega0) << "t = " << t;
+    EXPECT_NEAR(w[2], 0.0, 1e-15);
+    // Angle between the two attitudes: 2 asin |vector part of expected⁻¹ ∘ got|.
+    const Quaternion4 conj(expected[0], -expected[1], -expected[2], -expected[3]);
+    const double angle = 2.0 * std::asin(std::min(1.0, quaternion_multiply(conj, states[n].q_body_to_teme).tail<3>().norm()));
+    EXPECT_LT(angle, 1e-9) << "t = " << t;
+    worst_rate = std::max(worst_rate, std::abs(w[1] - omega0 - epsilon * t));
+    worst_angle = std::max(worst_angle, angle);
+  }
+  std::cout << "[ info ] spin-axis torque over 30 min: worst rate error " << worst_rate << " rad/s, attitude error "
+            << worst_angle << " rad (phase " << (0.5 * epsilon * span_s * span_s) << " rad from epsilon)\n";
 }
 
 }  // namespace

@@ -211,7 +211,7 @@ TEST(ProjectedResidualCost, CalibratedJacobianMatchesFiniteDifferences) {
   auto x = pack_parameters(s, p);
   x[kOmega2] += 0.002;
   x[kAlpha] += 0.01;
-  std::vector<double> scalars(x.data() + 3, x.data() + 14);
+  std::vector<double> scalars(x.data() + 3, x.data() + kNumFitParameters);
   const int rows = 3 * n;
   auto evaluate = [&](const Eigen::Vector4d& qq, const std::vector<double>& sc, std::vector<std::vector<double>>* jac) {
     std::vector<const double*> blocks = {qq.data()};
@@ -219,9 +219,9 @@ TEST(ProjectedResidualCost, CalibratedJacobianMatchesFiniteDifferences) {
     std::vector<double> r(static_cast<std::size_t>(rows));
     std::vector<double*> jp;
     if (jac) {
-      jac->assign(12, {});
+      jac->assign(kNumFitParameters - 2, {});
       (*jac)[0].resize(static_cast<std::size_t>(4 * rows));
-      for (int b = 1; b < 12; ++b) (*jac)[static_cast<std::size_t>(b)].resize(static_cast<std::size_t>(rows));
+      for (int b = 1; b < kNumFitParameters - 2; ++b) (*jac)[static_cast<std::size_t>(b)].resize(static_cast<std::size_t>(rows));
       for (auto& v : *jac) jp.push_back(v.data());
     }
     EXPECT_TRUE(cost.Evaluate(blocks.data(), r.data(), jac ? jp.data() : nullptr));
@@ -234,9 +234,9 @@ TEST(ProjectedResidualCost, CalibratedJacobianMatchesFiniteDifferences) {
   manifold.PlusJacobian(q.data(), plus_jac.data());
   const Eigen::MatrixXd ambient = Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 4, Eigen::RowMajor>>(jac[0].data(), rows, 4);
   const Eigen::MatrixXd tangent = ambient * plus_jac;
-  Eigen::MatrixXd kaufman(rows, 14);
+  Eigen::MatrixXd kaufman(rows, kNumFitParameters);
   kaufman.leftCols<3>() = tangent;
-  for (int c = 3; c < 14; ++c) kaufman.col(c) = Eigen::Map<Eigen::VectorXd>(jac[static_cast<std::size_t>(c - 2)].data(), rows);
+  for (int c = 3; c < kNumFitParameters; ++c) kaufman.col(c) = Eigen::Map<Eigen::VectorXd>(jac[static_cast<std::size_t>(c - 2)].data(), rows);
 
   // The exact Jacobian from the written-out design, at this point.
   RotationalState st = s;
@@ -252,8 +252,8 @@ TEST(ProjectedResidualCost, CalibratedJacobianMatchesFiniteDifferences) {
   const Eigen::MatrixXd xw = sqrt_w3.asDiagonal() * design(spec.calibration, true, g, t);
   const Eigen::MatrixXd normal_inv = (xw.transpose() * xw).inverse();
   const Eigen::MatrixXd projector = Eigen::MatrixXd::Identity(rows, rows) - xw * normal_inv * xw.transpose();
-  Eigen::MatrixXd exact(rows, 14);
-  for (int c = 0; c < 14; ++c) {
+  Eigen::MatrixXd exact(rows, kNumFitParameters);
+  for (int c = 0; c < kNumFitParameters; ++c) {
     const Eigen::Matrix3Xd dgc = Eigen::Map<const Eigen::Matrix3Xd>(dg.col(c).data(), 3, n);
     const Eigen::MatrixXd dw = sqrt_w3.asDiagonal() * design(spec.calibration, true, dgc, t, false);
     // ∂(W^½ (h − ĝ − X c))/∂x at fixed c is −W^½ S ∂ĝ; with c moving, the Golub–Pereyra terms.
@@ -263,7 +263,7 @@ TEST(ProjectedResidualCost, CalibratedJacobianMatchesFiniteDifferences) {
     exact.col(c) = -projector * (direct + dw * coef) - xw * normal_inv * dw.transpose() * r0;
   }
   double worst_exact = 0.0, worst_projected = 0.0, dropped = 0.0;
-  for (int c = 0; c < 14; ++c) {
+  for (int c = 0; c < kNumFitParameters; ++c) {
     Eigen::VectorXd plus, minus;
     double step;
     if (c < 3) {
@@ -296,7 +296,7 @@ TEST(ProjectedResidualCost, CalibratedJacobianMatchesFiniteDifferences) {
   EXPECT_GT(dropped, 1e-5);  // the dropped term is there (the residuals are not zero) ...
   // ... and does not change the gradient: Jᵀr is the same with either Jacobian.
   const Eigen::VectorXd grad_kaufman = kaufman.transpose() * r0, grad_exact = exact.transpose() * r0;
-  for (int c = 0; c < 14; ++c) EXPECT_NEAR(grad_kaufman[c], grad_exact[c], 1e-6 * grad_exact.cwiseAbs().maxCoeff()) << c;
+  for (int c = 0; c < kNumFitParameters; ++c) EXPECT_NEAR(grad_kaufman[c], grad_exact[c], 1e-6 * grad_exact.cwiseAbs().maxCoeff()) << c;
 }
 
 // Everything free on the kinematic toy but p, λ, μ (zero columns there) and the device angles

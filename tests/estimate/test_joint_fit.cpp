@@ -63,6 +63,8 @@ double expect_same_joint_fit(const FitResult& single, const FitResult& joint, do
   double worst = 0.0;
   for (int j = kOmega1; j < kNumFitParameters; ++j) {
     const auto u = static_cast<std::size_t>(j);
+    EXPECT_EQ(single.free[u], joint.free[u]) << fit_parameter_names()[u];
+    if (!single.free[u]) continue;  // ε without a torque axis
     worst = std::max(worst, joint_relative_difference(single.value[u], joint.value[u]));
     EXPECT_LT(joint_relative_difference(single.value[u], joint.value[u]), tolerance) << fit_parameter_names()[u];
     EXPECT_LT(joint_relative_difference(single.sigma[u], joint.sigma[u]), 1e3 * tolerance) << fit_parameter_names()[u];

@@ -57,8 +57,8 @@ TEST(KinematicModel, JacobianMatchesCentralDifferences) {
   Eigen::MatrixXd j;
   model.predict(s, p, h, &j);
   ASSERT_EQ(j.rows(), 180);
-  ASSERT_EQ(j.cols(), 14);
-  for (int c = 0; c < 14; ++c) {
+  ASSERT_EQ(j.cols(), kNumModelParameters);
+  for (int c = 0; c < kNumModelParameters; ++c) {
     const double step = c < 3 ? 1e-6 : (c < 6 ? 1e-8 : 1e-6);
     auto shifted = [&](double sign) {
       RotationalState s2 = s;
@@ -137,16 +137,16 @@ TEST(ProjectedResidualCost, JacobianMatchesCentralDifferences) {
   auto x = pack_parameters(s, p);
   x[kOmega2] += 0.002;
   x[kAlpha] += 0.01;
-  std::vector<double> scalars(x.data() + 3, x.data() + 14);
+  std::vector<double> scalars(x.data() + 3, x.data() + kNumFitParameters);
   auto evaluate = [&](const Eigen::Vector4d& qq, const std::vector<double>& sc, std::vector<std::vector<double>>* jac) {
     std::vector<const double*> blocks = {qq.data()};
     for (const double& v : sc) blocks.push_back(&v);
     std::vector<double> r(120);
     std::vector<double*> jp;
     if (jac) {
-      jac->assign(12, {});
+      jac->assign(kNumFitParameters - 2, {});
       (*jac)[0].resize(480);
-      for (int b = 1; b < 12; ++b) (*jac)[static_cast<std::size_t>(b)].resize(120);
+      for (int b = 1; b < kNumFitParameters - 2; ++b) (*jac)[static_cast<std::size_t>(b)].resize(120);
       for (auto& v : *jac) jp.push_back(v.data());
     }
     EXPECT_TRUE(cost.Evaluate(blocks.data(), r.data(), jac ? jp.data() : nullptr));
@@ -173,7 +173,7 @@ TEST(ProjectedResidualCost, JacobianMatchesCentralDifferences) {
   manifold.PlusJacobian(q.data(), plus_jac.data());
   const Eigen::MatrixXd ambient = Eigen::Map<Eigen::Matrix<double, 120, 4, Eigen::RowMajor>>(jac[0].data());
   const Eigen::MatrixXd tangent = ambient * plus_jac;
-  for (int c = 0; c < 14; ++c) {
+  for (int c = 0; c < kNumFitParameters; ++c) {
     Eigen::VectorXd plus, minus;
     double step;
     if (c < 3) {

@@ -52,7 +52,7 @@ struct ExplicitSolution {
 };
 
 ExplicitSolution explicit_bias_solution(const test::LinearToyModel& model, const Eigen::Matrix3Xd& h,
-                                        const std::vector<int>& free, const Eigen::Matrix<double, 14, 1>& fixed_x) {
+                                        const std::vector<int>& free, const Eigen::Matrix<double, kNumFitParameters, 1>& fixed_x) {
   const Eigen::Index n = h.cols();
   const Eigen::Index m = static_cast<Eigen::Index>(free.size());
   Eigen::MatrixXd g;
@@ -96,7 +96,8 @@ TEST(LinearFit, BiasEliminationEqualsExplicitBiasLeastSquares) {
   ASSERT_TRUE(r.converged) << r.termination;
 
   std::vector<int> free;
-  for (int j = 3; j < 14; ++j) free.push_back(j);
+  for (int j = 3; j < kNumFitParameters; ++j)
+    if (j != kEpsilon) free.push_back(j);  // ε is held without a torque axis
   const ExplicitSolution e = explicit_bias_solution(model, h, free, pack_parameters(truth.state, truth.params));
   ASSERT_EQ(r.num_free, 11);
   EXPECT_EQ(r.parameter_order.front(), "omega1");
@@ -146,7 +147,7 @@ TEST(LinearFit, FixedParametersReduceTheDegreesOfFreedom) {
   EXPECT_FALSE(r.free[kLambda]);
   EXPECT_TRUE(std::isnan(r.sigma[kLambda]));
 
-  Eigen::Matrix<double, 14, 1> at = pack_parameters(start.state, start.parameters);
+  Eigen::Matrix<double, kNumFitParameters, 1> at = pack_parameters(start.state, start.parameters);
   at[kLambda] = 1.25;
   const std::vector<int> free = {kOmega1, kOmega2, kOmega3, kP1, kP3, kMu};
   const ExplicitSolution e = explicit_bias_solution(model, h, free, at);
@@ -220,23 +221,27 @@ TEST(LinearFit, FormalSigmaMatchesMonteCarloScatter) {
   FitOptions options;
   options.fixed.by_name["attitude"] = std::nullopt;
   const int runs = 300;
-  Eigen::MatrixXd estimates(runs, 11);
-  Eigen::VectorXd mean_sigma = Eigen::VectorXd::Zero(11);
+  std::vector<std::size_t> free;  // ω, p, λ, μ, γ, α, β (ε is held without a torque axis)
+  for (int j = 3; j < kNumFitParameters; ++j)
+    if (j != kEpsilon) free.push_back(static_cast<std::size_t>(j));
+  const auto m = static_cast<Eigen::Index>(free.size());
+  Eigen::MatrixXd estimates(runs, m);
+  Eigen::VectorXd mean_sigma = Eigen::VectorXd::Zero(m);
   for (int k = 0; k < runs; ++k) {
     const Eigen::Matrix3Xd h =
         test::simulate(model, truth.state, truth.params, Eigen::Vector3d(5e4, -5e4, 1e3), 100.0, 1000 + k);
     const FitResult r = fit(model, h, InitialGuess{truth.state, truth.params}, options);
-    for (int a = 0; a < 11; ++a) {
-      estimates(k, a) = r.value[static_cast<std::size_t>(3 + a)];
-      mean_sigma[a] += r.sigma[static_cast<std::size_t>(3 + a)] / runs;
+    for (Eigen::Index a = 0; a < m; ++a) {
+      estimates(k, a) = r.value[free[static_cast<std::size_t>(a)]];
+      mean_sigma[a] += r.sigma[free[static_cast<std::size_t>(a)]] / runs;
     }
   }
-  for (int a = 0; a < 11; ++a) {
+  for (Eigen::Index a = 0; a < m; ++a) {
     const double mean = estimates.col(a).mean();
     const double sd = std::sqrt((estimates.col(a).array() - mean).square().sum() / (runs - 1));
     // 300 runs: the sample sd has a relative standard error of ~4 %.
-    EXPECT_GT(sd / mean_sigma[a], 0.85) << fit_parameter_names()[static_cast<std::size_t>(3 + a)];
-    EXPECT_LT(sd / mean_sigma[a], 1.15) << fit_parameter_names()[static_cast<std::size_t>(3 + a)];
+    EXPECT_GT(sd / mean_sigma[a], 0.85) << fit_parameter_names()[free[static_cast<std::size_t>(a)]];
+    EXPECT_LT(sd / mean_sigma[a], 1.15) << fit_parameter_names()[free[static_cast<std::size_t>(a)]];
   }
 }
 

@@ -35,6 +35,7 @@ double worst_z(const FitResult& r, const InitialGuess& truth) {
   double worst = 0.0;
   for (int j = kOmega1; j < kNumFitParameters; ++j) {
     const auto k = static_cast<std::size_t>(j);
+    if (!r.free[k]) continue;
     worst = std::max(worst, std::abs(r.value[k] - x[j]) / r.sigma[k]);
   }
   Eigen::Vector4d dq =

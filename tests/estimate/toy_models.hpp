@@ -15,7 +15,8 @@
 namespace magrec::test {
 
 // ĥ_n = c_n + G_n x, x = the 11 non-attitude degrees of freedom (ω, p, λ, μ, γ, α, β), the
-// attitude ignored (its columns zero; tests fix it). G and c are random but fixed by the seed.
+// attitude ignored (its columns zero; tests fix it) and ε too (its column zero: the toy has no
+// torque axis, so fits hold ε). G and c are random but fixed by the seed.
 class LinearToyModel final : public ForwardModel {
  public:
   LinearToyModel(int n, std::uint64_t seed) : times_(static_cast<std::size_t>(n)) {
@@ -26,7 +27,8 @@ class LinearToyModel final : public ForwardModel {
     g_.setZero();
     c_.resize(3, n);
     for (int r = 0; r < 3 * n; ++r) {
-      for (int j = 3; j < kNumFitParameters; ++j) g_(r, j) = 1000.0 * normal(rng) * column_scale(j);
+      for (int j = 3; j < kNumFitParameters; ++j)
+        if (j != kEpsilon) g_(r, j) = 1000.0 * normal(rng) * column_scale(j);
     }
     for (int k = 0; k < n; ++k) {
       for (int i = 0; i < 3; ++i) c_(i, k) = 20000.0 * normal(rng);

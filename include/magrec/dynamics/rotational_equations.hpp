@@ -7,21 +7,26 @@
 // X, H the TEME vectors and C(Q) the quadratic form of Q (not normalised; the equations preserve
 // |Q| = 1, so no renormalisation is needed or done). ν = 3 μ_E / |X|⁵ uses the TEME position.
 //
-//   ω1' = μ(ω2ω3 − ν x2x3) + p2h°3 − p3h°2
-//   ω2' = (1−λ)/(1+λμ) (ω3ω1 − ν x3x1) + λ/(1+λμ) (p3h°1 − p1h°3)
-//   ω3' = −(1−λ+λμ)(ω1ω2 − ν x1x2) + λ(p1h°2 − p2h°1)
+//   ω1' = μ(ω2ω3 − ν x2x3) + p2h°3 − p3h°2                             [+ ε if k = 1]
+//   ω2' = (1−λ)/(1+λμ) (ω3ω1 − ν x3x1) + λ/(1+λμ) (p3h°1 − p1h°3)     [+ ε if k = 2]
+//   ω3' = −(1−λ+λμ)(ω1ω2 − ν x1x2) + λ(p1h°2 − p2h°1)                 [+ ε if k = 3]
 //   Q'  = ½ Q ∘ (0, ω)
+// with ε = M_k / I_k the angular acceleration of a constant body-frame torque M_k e_k about
+// principal axis k (optional; in seed units 1e-6 rad/s²). It carries no λ, μ factor: Euler's
+// equation I_k ω_k' = (I_i − I_j) ω_i ω_j + ... + M_k divided by I_k gives M_k / I_k itself.
 //
-// Sensitivities are carried in tangent form: for each of the 11 dynamic parameters
-// q_j = (θ1..3, ω1..3(t1), p1..3, λ, μ) — the first 11 columns of ModelParameterIndex — the column
+// Sensitivities are carried in tangent form: for each of the 12 dynamic parameters
+// q_j = (θ1..3, ω1..3(t1), p1..3, λ, μ, ε) — the first 12 columns of ModelParameterIndex — the column
 // s_j = (∂ω/∂q_j, η_j) with η_j the body-frame rotation vector of the attitude change,
 // ∂Q/∂q_j = ½ Q ∘ (0, η_j). They obey
 //   (∂ω/∂q)' = (∂ω'/∂ω) ∂ω/∂q + (∂ω'/∂η) η + ∂ω'/∂q,   η' = ∂ω/∂q − ω × η,
 // with ∂x/∂η = [x×], ∂h°/∂η = [h°×] (x = C(Q)ᵀX turns by −η). Tangent form keeps |Q| = 1 exactly in
 // the linearisation, matches the attitude parameterisation Q(t1) = Q_ref ∘ exp(δθ) (so the θ
-// columns start as η = e_k) and costs 6×6 instead of 7×7 per column. ω(t1) is in seed units here
-// (the measurement model converts to rad/s). Jacobians derived by hand (notes in the .cpp),
-// checked against finite differences in tests/dynamics.
+// columns start as η = e_k) and costs 6×6 instead of 7×7 per column. ω(t1) and ε are in seed units
+// here (the measurement model converts to rad/s and rad/s²); ∂ω'/∂ε = e_k and the ε column starts
+// at zero. The ε column is the last one, so a caller without a torque axis may integrate only the
+// first 11 (TangentSensitivityN<11>): the same arithmetic, column by column. Jacobians derived by
+// hand (notes in the .cpp), checked against finite differences in tests/dynamics.
 #pragma once
 
 #include <Eigen/Core>
@@ -31,11 +36,14 @@
 namespace magrec {
 
 using RotationalVector = Eigen::Matrix<double, 7, 1>;  // (ω [1e-3 rad/s], Q)
-inline constexpr int kNumDynamicParameters = 11;         // θ1..3, ω1..3, p1..3, λ, μ
+inline constexpr int kNumDynamicParameters = 12;         // θ1..3, ω1..3, p1..3, λ, μ, ε
+inline constexpr int kNumDynamicParametersWithoutTorque = kNumDynamicParameters - 1;  // all but ε
 // Rows 0..2: ∂ω/∂q_j [seed units per unit of q_j]; rows 3..5: η_j [rad per unit of q_j].
-// Row-major, so that each quantity's 11 derivatives are contiguous and the variational right-hand
-// side runs as vectorised row operations.
-using TangentSensitivity = Eigen::Matrix<double, 6, kNumDynamicParameters, Eigen::RowMajor>;
+// Row-major, so that each quantity's derivatives are contiguous. `Columns` is 12, or 11 to leave
+// out the ε column (the others are unchanged).
+template <int Columns>
+using TangentSensitivityN = Eigen::Matrix<double, 6, Columns, Eigen::RowMajor>;
+using TangentSensitivity = TangentSensitivityN<kNumDynamicParameters>;
 
 // v_B = C(Q)ᵀ v_I with C(Q) = (Q0² − |q|²) I + 2 q qᵀ + 2 Q0 [q×] (exact rotation for unit Q).
 Eigen::Vector3d body_from_teme(const Quaternion4& q, const Eigen::Vector3d& v_teme);
@@ -45,30 +53,38 @@ Eigen::Matrix<double, 3, 4> body_from_teme_jacobian(const Quaternion4& q, const 
 class RotationalEquations {
  public:
   // `gravity_gradient_torque = false` drops the ν terms (torque-free tests, dipole-only studies).
-  RotationalEquations(double lambda, double mu, const Eigen::Vector3d& p_seed, bool gravity_gradient_torque = true);
+  // `torque_axis` 1..3 adds the constant angular acceleration `epsilon_seed` [1e-6 rad/s²] to that
+  // ω component; 0: none (epsilon_seed must then be 0).
+  RotationalEquations(double lambda, double mu, const Eigen::Vector3d& p_seed, bool gravity_gradient_torque = true,
+                      int torque_axis = 0, double epsilon_seed = 0.0);
 
   // dy/dt [seed units] given the TEME position [1e6 m] and field [nT] at that instant.
   RotationalVector rhs(const RotationalVector& y, const Eigen::Vector3d& x_teme_Mm,
                        const Eigen::Vector3d& h_teme_nT) const;
 
-  // The ω rows of the tangent Jacobian: ∂ω'/∂(ω, η) (3×6) and ∂ω'/∂(p1, p2, p3, λ, μ) (3×5).
+  // The ω rows of the tangent Jacobian: ∂ω'/∂(ω, η) (3×6) and ∂ω'/∂(p1, p2, p3, λ, μ) (3×5);
+  // ∂ω'/∂ε = e_k is constant (torque_axis()).
   void jacobians(const RotationalVector& y, const Eigen::Vector3d& x_teme_Mm, const Eigen::Vector3d& h_teme_nT,
                  Eigen::Matrix<double, 3, 6>& dwdot_dstate, Eigen::Matrix<double, 3, 5>& dwdot_dparams) const;
 
   // dy/dt and ds/dt together; dy_dt is bit-for-bit rhs(y, ...). s and ds_dt are maps of
-  // contiguous row-major 6×11 storage (Map<...>(matrix.data()) for a TangentSensitivity).
-  void rhs_with_sensitivities(const RotationalVector& y, Eigen::Map<const TangentSensitivity> s,
+  // contiguous row-major 6×Columns storage (Map<...>(matrix.data()) for a TangentSensitivityN),
+  // Columns = 12 (all) or 11 (without ε). Defined for those two.
+  template <int Columns>
+  void rhs_with_sensitivities(const RotationalVector& y, Eigen::Map<const TangentSensitivityN<Columns>> s,
                               const Eigen::Vector3d& x_teme_Mm, const Eigen::Vector3d& h_teme_nT,
-                              RotationalVector& dy_dt, Eigen::Map<TangentSensitivity> ds_dt) const;
+                              RotationalVector& dy_dt, Eigen::Map<TangentSensitivityN<Columns>> ds_dt) const;
 
-  // s(t1): ∂ω/∂ω(t1) = I (seed units), η for θ_k = e_k, the rest zero.
+  // s(t1): ∂ω/∂ω(t1) = I (seed units), η for θ_k = e_k, the rest (ε's column included) zero.
   static TangentSensitivity initial_sensitivities();
-  // ∂Q/∂q_j = ½ Q ∘ (0, η_j), 4×11.
+  // ∂Q/∂q_j = ½ Q ∘ (0, η_j), 4×12.
   static Eigen::Matrix<double, 4, kNumDynamicParameters> quaternion_sensitivities(const Quaternion4& q,
                                                                                  const TangentSensitivity& s);
 
   double lambda() const { return lambda_; }
   double mu() const { return mu_; }
+  int torque_axis() const { return torque_axis_; }
+  double epsilon_seed() const { return epsilon_; }
 
  private:
   struct Point;  // body vectors and cross terms at one state (defined in the .cpp)
@@ -80,6 +96,8 @@ class RotationalEquations {
   double lambda_, mu_;
   Eigen::Vector3d p_;
   bool gravity_;
+  int torque_axis_;  // 0: none, else 1..3
+  double epsilon_;   // seed units (1e-6 rad/s²)
   // ω'_i = a_i g_i + b_i τ_i with g the gyroscopic+gravity and τ the magnetic cross terms.
   double a1_, a2_, a3_, b2_, b3_;
   // Their derivatives with respect to λ and μ.

@@ -5,7 +5,8 @@
 // permutation P (a 180° turn about an axis, or a cyclic/odd relabelling with a sign): with body
 // components v_B = P v_B', the same motion and the same measurements are given by A' = A P,
 // C(Q') = C(Q) P, ω' = Pᵀ ω, the moments permuted (λ', μ' recomputed from them, I3' = 1) and
-// p' = Pᵀ p · I1 / I1' (p is the dipole divided by I1). A fit can land on any of these 24
+// p' = Pᵀ p · I1 / I1' (p is the dipole divided by I1), and a constant torque's axis and sign
+// (ε' = ±ε about the relabelled axis). A fit can land on any of these 24
 // equivalent minima; `canonicalise_body_frame` picks the P that makes A P closest to the
 // identity (largest trace, so the diagonal of A is positive: the acute-angle convention) and
 // rewrites the state and parameters, with γ, α, β recomputed from A P in (−π, π].

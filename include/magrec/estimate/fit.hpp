@@ -2,7 +2,7 @@
 // errors.
 //
 // Minimises the seed's functional Φ (bias eliminated exactly, bias_projection.hpp) over the free
-// subset of the 14 degrees of freedom with Ceres' trust-region Levenberg–Marquardt (dense QR),
+// subset of the 15 degrees of freedom with Ceres' trust-region Levenberg–Marquardt (dense QR),
 // using the model's analytic Jacobian. The attitude is a unit 4-vector on a manifold whose
 // increment is a body-frame rotation vector applied on the right, Q ⊕ δθ = Q ∘ exp(δθ) (the
 // convention of the Jacobian's θ columns), so |Q| = 1 exactly and the θ columns are always taken
@@ -23,7 +23,8 @@
 // complement of their span, k counts them all, J is the projected Jacobian P⊥ W^½ S ∂ĝ/∂x
 // (Kaufman's form) and the linear terms get Cov c = σ² (X̃ᵀX̃)⁻¹ + B Cov Bᵀ, Cov(c, x) = −B Cov.
 //
-// Units: h in nT (device frame D), times in s since t1, the 14 parameters as in parameters.hpp.
+// Units: h in nT (device frame D), times in s since t1, the 15 parameters as in parameters.hpp
+// (ε free only with a torque axis, FitOptions::torque_axis).
 #pragma once
 
 #include <Eigen/Core>
@@ -66,6 +67,10 @@ struct FitOptions {
   Calibration calibration = Calibration::kNone;
   bool bias_drift = false;  // estimate a linear drift Δ' of the bias [nT/s]
   std::map<std::string, double> held_linear_terms;
+  // A constant body-frame torque about principal axis 1, 2 or 3: its ε = M_k / I_k [rad/s²] is
+  // estimated (free unless `fixed` names it). 0: the initial guess's axis (parameters.torque_axis;
+  // none by default, and then ε is held at 0 and absent from the covariance). fit_torque_axis().
+  int torque_axis = 0;
 };
 
 // The linear terms of a fit: the calibration matrix S, bias and drift with their covariance, and

@@ -1,10 +1,13 @@
-// The 14 degrees of freedom of a fit: names, units, packing, fixing, and the physical domain of
+// The 15 degrees of freedom of a fit: names, units, packing, fixing, and the physical domain of
 // the inertia ratios.
 //
 // Order and units are those of `ModelParameterIndex` (measurement_model.hpp): θ1..3 (rad, a
 // body-frame rotation vector about a reference quaternion, Q = Q_ref ∘ exp(θ)), ω1..3 (rad/s,
 // body frame B), p1..3 (seed units 0.1 g^-1/2 cm^1/2 s^-1), λ = I1/I3, μ = (I2 − I3)/I1
-// (dimensionless), γ, α, β (rad, device matrix A = Ry(α) Rz(β) Rx(γ)).
+// (dimensionless), ε (rad/s², the constant torque over I_k about the torque axis k), γ, α, β
+// (rad, device matrix A = Ry(α) Rz(β) Rx(γ)). ε exists only with a torque axis: without one it is
+// held at 0 and appears in no covariance, `parameter_order` or report (every fit without the
+// option is the 14-parameter fit it always was).
 //
 // Inertia domain: with I3 = 1, I1 = λ, I2 = 1 + λμ, the moments are physical when all are
 // positive and each is at most the sum of the other two. That is exactly
@@ -24,22 +27,22 @@
 
 namespace magrec {
 
-inline constexpr int kNumFitParameters = kNumModelParameters;  // 14
+inline constexpr int kNumFitParameters = kNumModelParameters;  // 15
 
 // Names used in reports, `--fix` and the covariance's `parameter_order`:
-// theta1..3, omega1..3, p1..3, lambda, mu, gamma, alpha, beta.
+// theta1..3, omega1..3, p1..3, lambda, mu, epsilon, gamma, alpha, beta.
 const std::array<std::string, kNumFitParameters>& fit_parameter_names();
-// Units for reports: "rad", "rad/s", "0.1 g^-1/2 cm^1/2 s^-1" (seed units of p), "1".
+// Units for reports: "rad", "rad/s", "0.1 g^-1/2 cm^1/2 s^-1" (seed units of p), "1", "rad/s^2".
 const std::array<std::string, kNumFitParameters>& fit_parameter_units();
 // Index of a name (exact, lower case), or -1.
 int fit_parameter_index(std::string_view name);
 
 // The 8 "model parameters" of the report's `parameters` object, in report order:
-// lambda, mu, gamma, alpha, beta, p1, p2, p3.
+// lambda, mu, gamma, alpha, beta, p1, p2, p3 (and "epsilon" after them when there is a torque axis).
 const std::array<int, 8>& report_parameter_indices();
 
-// Values of the 11 non-attitude degrees of freedom (θ entries are 0: the attitude lives in the
-// quaternion) and back.
+// Values of the 12 non-attitude degrees of freedom (θ entries are 0: the attitude lives in the
+// quaternion) and back. The torque axis is not a degree of freedom: unpack leaves it as it is.
 Eigen::Matrix<double, kNumFitParameters, 1> pack_parameters(const RotationalState& state,
                                                             const ModelParameters& params);
 void unpack_parameters(const Eigen::Matrix<double, kNumFitParameters, 1>& x, RotationalState& state,
@@ -49,10 +52,11 @@ void unpack_parameters(const Eigen::Matrix<double, kNumFitParameters, 1>& x, Rot
 // Names accepted: any of fit_parameter_names() except theta*, and the groups
 // "omega" (ω1..3), "p" (p1..3), "attitude" / "quaternion" (θ1..3, always at the initial value),
 // "device" (γ, α, β), "inertia" (λ, μ). A value given for a group applies to every member.
+// "epsilon" is in no group (it is held anyway without a torque axis, fit_fixed_mask()).
 struct FixedParameters {
   std::map<std::string, std::optional<double>> by_name;
 
-  // Which of the 14 are fixed; throws InputError (field "fix") for an unknown name or a value
+  // Which of the 15 are fixed; throws InputError (field "fix") for an unknown name or a value
   // given for the attitude.
   std::array<bool, kNumFitParameters> mask() const;
   // Writes the fixed values into `state`/`params` (entries with a value only).
@@ -61,6 +65,19 @@ struct FixedParameters {
   // value"). Throws InputError naming `source` and the bad item.
   static FixedParameters parse(std::string_view text, std::string_view source = "--fix");
 };
+
+// The torque axis of a fit (ModelParameters::torque_axis): `requested` (FitOptions::torque_axis)
+// when 1..3, else the initial parameters' own (0: none). InputError (naming `source`) for an axis
+// outside 0..3, or when both are given, differ, and the initial ε is not 0 (it is about the other
+// axis).
+int fit_torque_axis(int requested, const ModelParameters& initial, std::string_view source = "torque_axis");
+// The degrees of freedom a fit holds: `fixed.mask()`, and ε when `torque_axis` is 0. InputError
+// when ε is given a non-zero value without a torque axis.
+std::array<bool, kNumFitParameters> fit_fixed_mask(const FixedParameters& fixed, int torque_axis);
+// Gives a fit's start `params` (fixed values applied) the fit's torque axis `torque_axis`: ε is
+// set to 0 without an axis, and when the axis is new to the initial values (`initial_axis`) and
+// `fixed` holds no value for ε. InputError for a non-finite ε.
+void start_torque_axis(ModelParameters& params, int torque_axis, int initial_axis, const FixedParameters& fixed);
 
 // The inertia domain described above.
 bool inertia_ratios_physical(double lambda, double mu);

@@ -1,7 +1,9 @@
 // report.json (docs/design.md §4.3) from a FitResult, and the `--initial` reader.
 //
 // The report's schema: {"N", "t1", "tN", "sigma_nT", "bias_nT":[3], "converged", "iterations",
-// "parameters": {"lambda"|"mu"|"gamma"|"alpha"|"beta"|"p1"|"p2"|"p3": {"value", "sigma", "unit"}},
+// "parameters": {"lambda"|"mu"|"gamma"|"alpha"|"beta"|"p1"|"p2"|"p3": {"value", "sigma", "unit"}}
+//   (with a torque axis also "epsilon": {"value", "sigma", "unit": "rad/s^2", "axis": 1|2|3,
+//   "value_deg_s2", "sigma_deg_s2"}),
 // "initial_state": {"t1", "omega_rad_s":[3], "quaternion":[4], "omega_sigma_rad_s":[3]},
 // "parameter_order":[...], "covariance":[[...]], "correlation":[[...]], "tle": {...},
 // "calibration": {...}, "warnings":[...]}. Angles in rad, ω in rad/s (B frame), p in seed units, h in nT (D frame), the
@@ -20,7 +22,9 @@
 //
 // The `--initial` reader accepts a report or a `truth.json`: `parameters` with each entry a
 // number or {"value": number}, and optionally `initial_state` with `omega_rad_s` and
-// `quaternion` (and `t1`). Errors are InputError naming file, line and field.
+// `quaternion` (and `t1`). A constant torque needs its axis, from parameters.epsilon.axis or a
+// report's options.torque_axis (guess.parameters.torque_axis; 0 when there is none). Errors are
+// InputError naming file, line and field.
 #pragma once
 
 #include <array>

@@ -11,6 +11,7 @@
 //   robust_scale_nT = 2000.0
 //   calibration = "auto"            # "auto" (the default rule) | "none" | "scale" | "symmetric" | "full"
 //   bias_drift = false              # estimate a linear drift of the bias [nT/s]
+//   torque_axis = 2                 # estimate a constant body torque about axis 1, 2 or 3 (epsilon)
 //   [integrator]
 //   relative_tolerance = 1e-11
 //   absolute_tolerance = 1e-13

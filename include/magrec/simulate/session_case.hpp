@@ -6,7 +6,8 @@
 //   [session]   t1 = "2013-05-16T20:25:29Z", span_min = 214.4, steps_s = [5.0, 10.0],
 //               N = 2098 (optional), gaps = 3 (optional), seed = 1 (optional)
 //   [truth]     lambda, mu, gamma, alpha, beta (rad), p1, p2, p3 (seed units),
-//               omega_rad_s = [3] (body frame), quaternion = [4] (B -> TEME, scalar first)
+//               omega_rad_s = [3] (body frame), quaternion = [4] (B -> TEME, scalar first),
+//               epsilon (rad/s², optional) with torque_axis = 1|2|3: a constant body torque / I_k
 //   [noise]     sigma_nT = 817.0, bias_nT = [3], outlier_fraction = 0.0 (all optional, default 0),
 //               seed (optional: the noise alone; default the session seed),
 //               bias_drift_nT_s = [3] (optional: the bias grows by Δ' t, t in s since t1)
