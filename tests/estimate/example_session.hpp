@@ -38,6 +38,8 @@ struct ExampleSpec {
   Eigen::Vector4d quaternion = Eigen::Vector4d(0.5, -0.3, 0.7, 0.2);  // normalised below
   double lambda = 1.226, mu = 0.306, gamma = 0.024, alpha = 0.160, beta = -0.191;
   Eigen::Vector3d p_seed = Eigen::Vector3d(5e-5, -3e-5, 4e-5);
+  int torque_axis = 0;  // a constant body torque about this axis (0: none) ...
+  double epsilon_rad_s2 = 0.0;  // ... as torque / I_k
   std::uint64_t noise_seed = 20130516;
 };
 
@@ -62,6 +64,8 @@ inline ExampleSession make_example_session(const ExampleSpec& spec = {}) {
   s.truth.parameters.alpha_rad = spec.alpha;
   s.truth.parameters.beta_rad = spec.beta;
   s.truth.parameters.p_seed = spec.p_seed;
+  s.truth.parameters.torque_axis = spec.torque_axis;
+  s.truth.parameters.epsilon_rad_s2 = spec.epsilon_rad_s2;
   s.bias_nT = spec.bias_nT;
   s.sigma_nT = spec.sigma_nT;
   s.model->predict(s.truth.state, s.truth.parameters, s.h_nT);
