@@ -103,7 +103,7 @@ void evaluate_fit_values(const ForwardModel& model, const Eigen::Matrix3Xd& h, c
   if (!want_jacobian) return;
 
   jacobian->projected = std::move(jac);
-  jacobian->b_all = terms.project_jacobian(jacobian->projected, s_matrix);
+  jacobian->b_all = project_model_jacobian(terms, jacobian->projected, s_matrix, torque_axis);
   jacobian->inverse_normal = terms.inverse_normal_matrix();
   jacobian->free_terms = terms.free_terms();
   jacobian->rank = terms.rank();

@@ -58,7 +58,7 @@ bool ProjectedResidualCost::Evaluate(double const* const* parameters, double* re
     }
     if (jacobians == nullptr) return true;
     // ∂r/∂x = −P⊥ W^½ S ∂ĝ/∂x (Kaufman); with only the bias eliminated this is exact.
-    terms.project_jacobian(jac, terms.calibration_matrix(values));
+    project_model_jacobian(terms, jac, terms.calibration_matrix(values), torque_axis_);
   } catch (const NumericalError&) {
     return false;
   }

@@ -57,6 +57,28 @@ inline void to_state(const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumS
   state.q_body_to_teme = q / q.norm();
 }
 
+// terms.project_jacobian(jacobian, s) (linear_terms.hpp) on a model Jacobian of all 15 columns;
+// without a torque axis the ε column (zero then) is left out of the products, so that the other
+// columns come out bit for bit as the 14-column fit gave them (the blocked Householder products
+// round differently with another column count). Returns B with a zero ε column in that case.
+inline Eigen::MatrixXd project_model_jacobian(const LinearTerms& terms, Eigen::MatrixXd& jacobian,
+                                              const Eigen::Matrix3d& s, int torque_axis) {
+  if (torque_axis != 0) return terms.project_jacobian(jacobian, s);
+  const Eigen::Index rows = jacobian.rows(), after = jacobian.cols() - kEpsilon - 1;
+  Eigen::MatrixXd narrow(rows, jacobian.cols() - 1);
+  narrow.leftCols(kEpsilon) = jacobian.leftCols(kEpsilon);
+  narrow.rightCols(after) = jacobian.rightCols(after);
+  const Eigen::MatrixXd b_narrow = terms.project_jacobian(narrow, s);
+  jacobian.leftCols(kEpsilon) = narrow.leftCols(kEpsilon);
+  jacobian.col(kEpsilon).setZero();
+  jacobian.rightCols(after) = narrow.rightCols(after);
+  Eigen::MatrixXd b(b_narrow.rows(), jacobian.cols());
+  b.leftCols(kEpsilon) = b_narrow.leftCols(kEpsilon);
+  b.col(kEpsilon).setZero();
+  b.rightCols(after) = b_narrow.rightCols(after);
+  return b;
+}
+
 // Residual r_{3n+i} = √w_n (h − ĥ − Δ_w)_i and its Jacobian, one Ceres residual block of 3N.
 class ProjectedResidualCost final : public ceres::CostFunction {
  public:
