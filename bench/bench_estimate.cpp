@@ -5,7 +5,8 @@
 // moved by 2 marginal σ with alternating signs, ignoring the correlations (Φ about 750 times its
 // minimum: a far start), and a displacement of 1σ along each principal axis of the covariance
 // ellipsoid, δ = L z with L Lᵀ = Cov and z = (±1, ...) (χ² = 14: a start as good as a previous
-// fit's estimate). Times are wall-clock.
+// fit's estimate); and the far start with a torque axis, ε held at 0 (the cost of its sensitivity
+// column) or free. Times are wall-clock.
 #include <benchmark/benchmark.h>
 
 #include <memory>
@@ -31,8 +32,10 @@ magrec::InitialGuess perturbed_start(const ExampleSession& s) {
   auto x = magrec::pack_parameters(s.truth.state, s.truth.parameters);
   magrec::InitialGuess g = s.truth;
   Eigen::Vector3d dtheta;
+  int c = 0;  // counts the free parameters (the signs alternate over them)
   for (int j = 0; j < magrec::kNumFitParameters; ++j) {
-    const double shift = (j % 2 == 0 ? 2.0 : -2.0) * at_truth.sigma[static_cast<std::size_t>(j)];
+    if (!at_truth.free[static_cast<std::size_t>(j)]) continue;  // ε without a torque axis
+    const double shift = (c++ % 2 == 0 ? 2.0 : -2.0) * at_truth.sigma[static_cast<std::size_t>(j)];
     if (j < 3)
       dtheta[j] = shift;
     else
@@ -65,11 +68,11 @@ magrec::InitialGuess ellipsoid_start(const ExampleSession& s) {
   return g;
 }
 
-void run_local_fit(benchmark::State& state, const magrec::InitialGuess& start) {
+void run_local_fit(benchmark::State& state, const magrec::InitialGuess& start, const magrec::FitOptions& options = {}) {
   const ExampleSession& s = example();
   int iterations = 0;
   for (auto _ : state) {
-    const magrec::FitResult r = magrec::fit(*s.model, s.h_nT, start);
+    const magrec::FitResult r = magrec::fit(*s.model, s.h_nT, start, options);
     iterations = r.iterations;
     benchmark::DoNotOptimize(r.phi_nT2);
   }
@@ -82,5 +85,23 @@ BENCHMARK(BM_LocalFitExampleEllipsoidStart)->Unit(benchmark::kMillisecond)->UseR
 
 void BM_LocalFitExample(benchmark::State& state) { run_local_fit(state, perturbed_start(example())); }
 BENCHMARK(BM_LocalFitExample)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The same with a torque axis but ε held at 0: the same fit bit for bit (ε = 0 adds nothing), with
+// the 12-column variational equations instead of 11 — the cost of integrating the ε column.
+void BM_LocalFitExampleTorqueColumn(benchmark::State& state) {
+  magrec::FitOptions options;
+  options.torque_axis = 3;
+  options.fixed.by_name["epsilon"] = 0.0;
+  run_local_fit(state, perturbed_start(example()), options);
+}
+BENCHMARK(BM_LocalFitExampleTorqueColumn)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The same with ε about x3 free as well (its truth, 0, as the start): one more parameter.
+void BM_LocalFitExampleTorqueFree(benchmark::State& state) {
+  magrec::FitOptions options;
+  options.torque_axis = 3;
+  run_local_fit(state, perturbed_start(example()), options);
+}
+BENCHMARK(BM_LocalFitExampleTorqueFree)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace

@@ -1,7 +1,7 @@
 // MeasurementModel: integrates the seed's equations (with or without their variational equations)
 // by DOP853 in seed units and maps the state to ĥ = A C(Q)ᵀ H in the device frame [nT].
 //
-// Error control is on the 7 state components only, not on the 72 (or 66) sensitivities. Reasons: (1) the
+// Error control is on the 7 state components only, not on the 72 sensitivities. Reasons: (1) the
 // model values — what the fit's residuals and σ are made of — then do not depend on whether a
 // Jacobian was requested: propagate(), predict() and predict(jacobian) take the same steps and give
 // bit-identical states, which keeps a trust-region solver's accept/reject decisions consistent;
@@ -30,9 +30,8 @@ namespace magrec {
 namespace {
 
 constexpr int kStateSize = 7;
-// y, then the 6×Columns tangent sensitivities (Columns = 12, or 11 without the ε column).
-template <int Columns>
-using FullVector = Eigen::Matrix<double, kStateSize + 6 * Columns, 1>;
+constexpr int kFullSize = kStateSize + 6 * kNumDynamicParameters;  // y, then the 6×12 tangent sensitivities
+using FullVector = Eigen::Matrix<double, kFullSize, 1>;
 
 // Error weights from the norms of the ω block (components 0..2) and the Q block (3..6).
 struct StateNormScale {
@@ -100,43 +99,36 @@ struct MeasurementModel::Impl {
                                p.epsilon_rad_s2 / seed_units::kAcceleration_rad_s2);
   }
 
-  // predict() with the Jacobian, integrating the first `Columns` tangent columns (12, or 11
-  // without a torque axis: the ε column is then zero).
-  template <int Columns>
+  // predict() with the Jacobian: the state and its 12 tangent sensitivity columns (the ε column
+  // stays zero without a torque axis).
   void predict_with_jacobian(const RotationalEquations& eq, const RotationalVector& y0, const ModelParameters& params,
                              Eigen::Matrix3Xd& h_device_nT, Eigen::MatrixXd& jacobian,
                              std::vector<RotationalState>* states) const;
 };
 
-template <int Columns>
 void MeasurementModel::Impl::predict_with_jacobian(const RotationalEquations& eq, const RotationalVector& y0,
                                                    const ModelParameters& params, Eigen::Matrix3Xd& h_device_nT,
                                                    Eigen::MatrixXd& jacobian,
                                                    std::vector<RotationalState>* states) const {
-  using Sensitivity = TangentSensitivityN<Columns>;
-  using Full = FullVector<Columns>;
   const std::size_t n_times = times_s.size();
   const Eigen::Matrix3d a = device_matrix(params.gamma_rad, params.alpha_rad, params.beta_rad);
   jacobian.resize(3 * static_cast<Eigen::Index>(n_times), kNumModelParameters);
-  if constexpr (Columns < kNumDynamicParameters) jacobian.col(kEpsilon).setZero();
   const DeviceMatrixPartials da = device_matrix_partials(params.gamma_rad, params.alpha_rad, params.beta_rad);
-  Full full0;
-  full0.template head<kStateSize>() = y0;
-  Eigen::Map<Sensitivity>(full0.data() + kStateSize) =
-      RotationalEquations::initial_sensitivities().template leftCols<Columns>();
+  FullVector full0;
+  full0.head<kStateSize>() = y0;
+  Eigen::Map<TangentSensitivity>(full0.data() + kStateSize) = RotationalEquations::initial_sensitivities();
 
-  auto rhs = [&](double tau, const Full& y, Full& dy) {
+  auto rhs = [&](double tau, const FullVector& y, FullVector& dy) {
     Eigen::Vector3d x, h;
     environment_at(tau, x, h);
     RotationalVector dy_state;
-    eq.rhs_with_sensitivities<Columns>(y.template head<kStateSize>(),
-                                       Eigen::Map<const Sensitivity>(y.data() + kStateSize), x, h, dy_state,
-                                       Eigen::Map<Sensitivity>(dy.data() + kStateSize));
-    dy.template head<kStateSize>() = dy_state;
+    eq.rhs_with_sensitivities(y.head<kStateSize>(), Eigen::Map<const TangentSensitivity>(y.data() + kStateSize), x,
+                              h, dy_state, Eigen::Map<TangentSensitivity>(dy.data() + kStateSize));
+    dy.head<kStateSize>() = dy_state;
   };
-  auto observer = [&](std::size_t n, double, const Full& y) {
-    const RotationalVector ys = y.template head<kStateSize>();
-    const Eigen::Map<const Sensitivity> sens(y.data() + kStateSize);
+  auto observer = [&](std::size_t n, double, const FullVector& y) {
+    const RotationalVector ys = y.head<kStateSize>();
+    const Eigen::Map<const TangentSensitivity> sens(y.data() + kStateSize);
     const auto col = static_cast<Eigen::Index>(n);
     const Eigen::Vector3d h_body = body_from_teme(ys.tail<4>(), h_teme_nT.col(col));
     h_device_nT.col(col) = a * h_body;
@@ -146,10 +138,9 @@ void MeasurementModel::Impl::predict_with_jacobian(const RotationalEquations& eq
     Eigen::Matrix3d h_cross;
     h_cross << 0, -h_body[2], h_body[1], h_body[2], 0, -h_body[0], -h_body[1], h_body[0], 0;
     const Eigen::Matrix3d dh_deta = a * h_cross;
-    rows.template leftCols<Columns>().noalias() = dh_deta * sens.template bottomRows<3>();
-    rows.template middleCols<3>(kOmega1) /= seed_units::kRate_rad_s;  // ∂/∂ω in rad/s = 1e3 ∂/∂ω in seed units
-    if constexpr (Columns == kNumDynamicParameters)
-      rows.col(kEpsilon) /= seed_units::kAcceleration_rad_s2;  // ∂/∂ε in rad/s² = 1e6 ∂/∂ε in seed units
+    rows.leftCols<kNumDynamicParameters>().noalias() = dh_deta * sens.bottomRows<3>();
+    rows.middleCols<3>(kOmega1) /= seed_units::kRate_rad_s;  // ∂/∂ω in rad/s = 1e3 ∂/∂ω in seed units
+    rows.col(kEpsilon) /= seed_units::kAcceleration_rad_s2;  // ∂/∂ε in rad/s² = 1e6 ∂/∂ε in seed units
     rows.col(kGamma) = da.d_gamma * h_body;
     rows.col(kAlpha) = da.d_alpha * h_body;
     rows.col(kBeta) = da.d_beta * h_body;
@@ -234,10 +225,7 @@ void MeasurementModel::predict(const RotationalState& initial, const ModelParame
     return;
   }
 
-  if (params.torque_axis != 0)
-    im.predict_with_jacobian<kNumDynamicParameters>(eq, y0, params, h_device_nT, *jacobian, states);
-  else
-    im.predict_with_jacobian<kNumDynamicParametersWithoutTorque>(eq, y0, params, h_device_nT, *jacobian, states);
+  im.predict_with_jacobian(eq, y0, params, h_device_nT, *jacobian, states);
 }
 
 }  // namespace magrec

@@ -159,13 +159,9 @@ void RotationalEquations::jacobians_at(const Point& pt, Eigen::Matrix<double, 3,
   dwdot_dparams(2, 4) = da3_dm_ * pt.g[2];
 }
 
-template <int Columns>
-void RotationalEquations::rhs_with_sensitivities(const RotationalVector& y,
-                                                 Eigen::Map<const TangentSensitivityN<Columns>> s,
+void RotationalEquations::rhs_with_sensitivities(const RotationalVector& y, Eigen::Map<const TangentSensitivity> s,
                                                  const Eigen::Vector3d& x_teme_Mm, const Eigen::Vector3d& h_teme_nT,
-                                                 RotationalVector& dy_dt,
-                                                 Eigen::Map<TangentSensitivityN<Columns>> ds_dt) const {
-  static_assert(Columns == kNumDynamicParameters || Columns == kNumDynamicParametersWithoutTorque);
+                                                 RotationalVector& dy_dt, Eigen::Map<TangentSensitivity> ds_dt) const {
   const Point pt = point(y, x_teme_Mm, h_teme_nT);
   Eigen::Matrix<double, 3, 6> j;
   Eigen::Matrix<double, 3, 5> jp;
@@ -174,7 +170,7 @@ void RotationalEquations::rhs_with_sensitivities(const RotationalVector& y,
   const double w0 = pt.w[0], w1 = pt.w[1], w2 = pt.w[2];
   // Column by column, in scalars: the same sums as the row expressions
   // ds_dt.row(i) = Σ_k j(i, k) s.row(k), which under the sanitizers cost ten times the arithmetic.
-  for (int c = 0; c < Columns; ++c) {
+  for (int c = 0; c < kNumDynamicParameters; ++c) {
     const double s0 = s(0, c), s1 = s(1, c), s2 = s(2, c), s3 = s(3, c), s4 = s(4, c), s5 = s(5, c);
     // δω' = J (δω, η)
     for (int i = 0; i < 3; ++i)
@@ -184,19 +180,9 @@ void RotationalEquations::rhs_with_sensitivities(const RotationalVector& y,
     ds_dt(4, c) = s1 - (w2 * s3 - w0 * s5);
     ds_dt(5, c) = s2 - (w0 * s4 - w1 * s3);
   }
-  ds_dt.template block<3, 5>(0, 6) += jp;  // columns p1, p2, p3, λ, μ
-  if constexpr (Columns == kNumDynamicParameters) {
-    if (torque_axis_ != 0) ds_dt(torque_axis_ - 1, kNumDynamicParameters - 1) += 1.0;  // ∂ω_k'/∂ε
-  }
+  ds_dt.block<3, 5>(0, 6) += jp;  // columns p1, p2, p3, λ, μ
+  if (torque_axis_ != 0) ds_dt(torque_axis_ - 1, kNumDynamicParameters - 1) += 1.0;  // ε: ∂ω_k'/∂ε = 1
 }
-
-template void RotationalEquations::rhs_with_sensitivities<kNumDynamicParameters>(
-    const RotationalVector&, Eigen::Map<const TangentSensitivityN<kNumDynamicParameters>>, const Eigen::Vector3d&,
-    const Eigen::Vector3d&, RotationalVector&, Eigen::Map<TangentSensitivityN<kNumDynamicParameters>>) const;
-template void RotationalEquations::rhs_with_sensitivities<kNumDynamicParametersWithoutTorque>(
-    const RotationalVector&, Eigen::Map<const TangentSensitivityN<kNumDynamicParametersWithoutTorque>>,
-    const Eigen::Vector3d&, const Eigen::Vector3d&, RotationalVector&,
-    Eigen::Map<TangentSensitivityN<kNumDynamicParametersWithoutTorque>>) const;
 
 TangentSensitivity RotationalEquations::initial_sensitivities() {
   TangentSensitivity s = TangentSensitivity::Zero();

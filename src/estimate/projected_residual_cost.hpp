@@ -57,13 +57,16 @@ inline void to_state(const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumS
   state.q_body_to_teme = q / q.norm();
 }
 
-// terms.project_jacobian(jacobian, s) (linear_terms.hpp) on a model Jacobian of all 15 columns;
-// without a torque axis the ε column (zero then) is left out of the products, so that the other
-// columns come out bit for bit as the 14-column fit gave them (the blocked Householder products
-// round differently with another column count). Returns B with a zero ε column in that case.
+// terms.project_jacobian(jacobian, s) (linear_terms.hpp) on a model Jacobian of all 15 columns.
+// Without a torque axis and with more linear terms than the bias, the ε column (zero then) is left
+// out of the products, so that the other columns come out bit for bit as the 14-column fit gave
+// them (the blocked Householder products round differently with another column count); the bias
+// alone is removed column by column, and the copies would cost a third of a local fit's time
+// (measured on the example, bench_estimate.cpp). Returns B with a zero ε column then.
 inline Eigen::MatrixXd project_model_jacobian(const LinearTerms& terms, Eigen::MatrixXd& jacobian,
                                               const Eigen::Matrix3d& s, int torque_axis) {
-  if (torque_axis != 0) return terms.project_jacobian(jacobian, s);
+  const bool bias_only = terms.size() == 3 && terms.free_terms().size() == 3;
+  if (torque_axis != 0 || bias_only) return terms.project_jacobian(jacobian, s);
   const Eigen::Index rows = jacobian.rows(), after = jacobian.cols() - kEpsilon - 1;
   Eigen::MatrixXd narrow(rows, jacobian.cols() - 1);
   narrow.leftCols(kEpsilon) = jacobian.leftCols(kEpsilon);

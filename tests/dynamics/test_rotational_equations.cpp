@@ -138,7 +138,7 @@ TEST(RotationalEquations, BodyFromTemeIsTransposeOfQuaternionMatrix) {
 
 // The ω rows of the tangent Jacobian, ∂ω'/∂(ω, η), ∂ω'/∂(p, λ, μ) and ∂ω'/∂ε = e_k, against
 // central differences (η: Q → Q ∘ exp(η)), for random states with and without a constant torque;
-// and the assembled sensitivity right-hand side, with all 12 columns and without ε's.
+// and the assembled sensitivity right-hand side.
 TEST(RotationalEquations, JacobiansMatchFiniteDifferences) {
   std::mt19937 rng(99);
   double worst = 0;
@@ -200,9 +200,8 @@ TEST(RotationalEquations, JacobiansMatchFiniteDifferences) {
     // (p, λ, μ in columns 6..10, ε in 11).
     TangentSensitivity s = TangentSensitivity::Random(), ds;
     RotationalVector dy;
-    eq.rhs_with_sensitivities<kNumDynamicParameters>(c.y, Eigen::Map<const TangentSensitivity>(s.data()),
-                                                     c.x_teme_Mm, c.h_teme_nT, dy,
-                                                     Eigen::Map<TangentSensitivity>(ds.data()));
+    eq.rhs_with_sensitivities(c.y, Eigen::Map<const TangentSensitivity>(s.data()), c.x_teme_Mm, c.h_teme_nT, dy,
+                              Eigen::Map<TangentSensitivity>(ds.data()));
     const RotationalVector f = eq.rhs(c.y, c.x_teme_Mm, c.h_teme_nT);
     for (int i = 0; i < 7; ++i) EXPECT_EQ(dy[i], f[i]);
     const Eigen::Vector3d w = c.y.head<3>();
@@ -216,17 +215,6 @@ TEST(RotationalEquations, JacobiansMatchFiniteDifferences) {
         EXPECT_NEAR(ds(3 + i, col), bottom[i], 1e-13 * std::max(1.0, bottom.norm()));
       }
     }
-    // Without the ε column: the other 11 columns bit for bit.
-    using Narrow = TangentSensitivityN<kNumDynamicParametersWithoutTorque>;
-    const Narrow s11 = s.leftCols<kNumDynamicParametersWithoutTorque>();
-    Narrow ds11;
-    RotationalVector dy11;
-    eq.rhs_with_sensitivities<kNumDynamicParametersWithoutTorque>(c.y, Eigen::Map<const Narrow>(s11.data()),
-                                                                  c.x_teme_Mm, c.h_teme_nT, dy11,
-                                                                  Eigen::Map<Narrow>(ds11.data()));
-    EXPECT_EQ(dy11, dy);
-    for (int col = 0; col < kNumDynamicParametersWithoutTorque; ++col)
-      for (int i = 0; i < 6; ++i) EXPECT_EQ(ds11(i, col), ds(i, col)) << "row " << i << " column " << col;
   }
   std::cout << "[ info ] worst relative Jacobian error vs central differences: " << worst << "\n";
 }
@@ -240,9 +228,8 @@ TEST(RotationalEquations, TangentKinematicsMatchFiniteDifferences) {
     TangentSensitivity s = TangentSensitivity::Random();
     TangentSensitivity ds;
     RotationalVector dy;
-    eq.rhs_with_sensitivities<kNumDynamicParameters>(c.y, Eigen::Map<const TangentSensitivity>(s.data()),
-                                                     c.x_teme_Mm, c.h_teme_nT, dy,
-                                                     Eigen::Map<TangentSensitivity>(ds.data()));
+    eq.rhs_with_sensitivities(c.y, Eigen::Map<const TangentSensitivity>(s.data()), c.x_teme_Mm, c.h_teme_nT, dy,
+                              Eigen::Map<TangentSensitivity>(ds.data()));
     const Eigen::Matrix<double, 4, kNumDynamicParameters> dq = RotationalEquations::quaternion_sensitivities(c.y.tail<4>(), s);
     for (int col = 0; col < kNumDynamicParameters; ++col) {
       // d/dt (∂Q/∂q) must equal ∂(Q')/∂q = ½ (∂Q/∂q)∘(0,ω) + ½ Q∘(0, ∂ω/∂q).

@@ -2,8 +2,8 @@
 // of the 15 Jacobian columns of predict() (a constant torque about axis 2 included) against central
 // finite differences of predict(), both at tight tolerances (this checks the variational equations
 // themselves), and the Jacobian at the default options against the tight one (their integration
-// accuracy); without a torque axis the ε column is zero and the other 14 are bit for bit those of
-// the 12-column integration; plus the consistency guarantees of the interface (same states with and
+// accuracy); without a torque axis the ε column is zero and the other 14 are bit for bit those
+// with the axis and ε = 0; plus the consistency guarantees of the interface (same states with and
 // without Jacobian, concurrent const calls, errors).
 #include <cmath>
 #include <iostream>
@@ -114,9 +114,8 @@ TEST(Sensitivities, AllFifteenColumnsMatchCentralDifferences) {
   }
 }
 
-// Without a torque axis the ε column is not integrated: it is zero, and every other column (and ĥ)
-// is bit for bit what the 12-column integration gives with the axis set and ε = 0 (ε = 0 adds
-// exactly nothing to ω_k').
+// Without a torque axis the ε column is zero, and every other column (and ĥ) is bit for bit what
+// the axis with ε = 0 gives (ε = 0 adds exactly nothing to ω_k', and the columns do not mix).
 TEST(Sensitivities, WithoutTorqueAxisTheOtherColumnsAreUnchanged) {
   auto env = std::make_shared<test::AnalyticEnvironment>();
   const MeasurementModel model(env, test::uniform_times(1800.0, 10.0));

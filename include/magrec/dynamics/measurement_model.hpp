@@ -89,8 +89,7 @@ class MeasurementModel {
 
   // ĥ in D [nT], column n for time n; if `jacobian` is non-null it is resized to 3N x 15 with row
   // 3n+i holding ∂ĥ_i(t_n)/∂(parameter) for the columns of ModelParameterIndex. Without a torque
-  // axis (params.torque_axis = 0) the ε column is zero and its variational equations are not
-  // integrated (the other columns are the same either way).
+  // axis (params.torque_axis = 0) the ε column is zero.
   // If `states` is non-null it receives the states as propagate() would. The states and ĥ are
   // bit-identical with and without the Jacobian (error control is on the state only).
   void predict(const RotationalState& initial, const ModelParameters& params, Eigen::Matrix3Xd& h_device_nT,

@@ -24,9 +24,8 @@
 // the linearisation, matches the attitude parameterisation Q(t1) = Q_ref ∘ exp(δθ) (so the θ
 // columns start as η = e_k) and costs 6×6 instead of 7×7 per column. ω(t1) and ε are in seed units
 // here (the measurement model converts to rad/s and rad/s²); ∂ω'/∂ε = e_k and the ε column starts
-// at zero. The ε column is the last one, so a caller without a torque axis may integrate only the
-// first 11 (TangentSensitivityN<11>): the same arithmetic, column by column. Jacobians derived by
-// hand (notes in the .cpp), checked against finite differences in tests/dynamics.
+// at zero (and stays zero without a torque axis). Jacobians derived by hand (notes in the .cpp),
+// checked against finite differences in tests/dynamics.
 #pragma once
 
 #include <Eigen/Core>
@@ -37,13 +36,10 @@ namespace magrec {
 
 using RotationalVector = Eigen::Matrix<double, 7, 1>;  // (ω [1e-3 rad/s], Q)
 inline constexpr int kNumDynamicParameters = 12;         // θ1..3, ω1..3, p1..3, λ, μ, ε
-inline constexpr int kNumDynamicParametersWithoutTorque = kNumDynamicParameters - 1;  // all but ε
 // Rows 0..2: ∂ω/∂q_j [seed units per unit of q_j]; rows 3..5: η_j [rad per unit of q_j].
-// Row-major, so that each quantity's derivatives are contiguous. `Columns` is 12, or 11 to leave
-// out the ε column (the others are unchanged).
-template <int Columns>
-using TangentSensitivityN = Eigen::Matrix<double, 6, Columns, Eigen::RowMajor>;
-using TangentSensitivity = TangentSensitivityN<kNumDynamicParameters>;
+// Row-major, so that each quantity's 12 derivatives are contiguous and the variational right-hand
+// side runs as vectorised row operations.
+using TangentSensitivity = Eigen::Matrix<double, 6, kNumDynamicParameters, Eigen::RowMajor>;
 
 // v_B = C(Q)ᵀ v_I with C(Q) = (Q0² − |q|²) I + 2 q qᵀ + 2 Q0 [q×] (exact rotation for unit Q).
 Eigen::Vector3d body_from_teme(const Quaternion4& q, const Eigen::Vector3d& v_teme);
@@ -68,12 +64,10 @@ class RotationalEquations {
                  Eigen::Matrix<double, 3, 6>& dwdot_dstate, Eigen::Matrix<double, 3, 5>& dwdot_dparams) const;
 
   // dy/dt and ds/dt together; dy_dt is bit-for-bit rhs(y, ...). s and ds_dt are maps of
-  // contiguous row-major 6×Columns storage (Map<...>(matrix.data()) for a TangentSensitivityN),
-  // Columns = 12 (all) or 11 (without ε). Defined for those two.
-  template <int Columns>
-  void rhs_with_sensitivities(const RotationalVector& y, Eigen::Map<const TangentSensitivityN<Columns>> s,
+  // contiguous row-major 6×12 storage (Map<...>(matrix.data()) for a TangentSensitivity).
+  void rhs_with_sensitivities(const RotationalVector& y, Eigen::Map<const TangentSensitivity> s,
                               const Eigen::Vector3d& x_teme_Mm, const Eigen::Vector3d& h_teme_nT,
-                              RotationalVector& dy_dt, Eigen::Map<TangentSensitivityN<Columns>> ds_dt) const;
+                              RotationalVector& dy_dt, Eigen::Map<TangentSensitivity> ds_dt) const;
 
   // s(t1): ∂ω/∂ω(t1) = I (seed units), η for θ_k = e_k, the rest (ε's column included) zero.
   static TangentSensitivity initial_sensitivities();
