@@ -25,7 +25,7 @@ struct FitArgs {
   std::string bias_regressors, bias_eclipse_relax;
   std::optional<long> norad;
   bool skip_bad_rows = false;
-  std::optional<int> max_iterations, threads;
+  std::optional<int> max_iterations, threads, torque_axis;
   std::optional<double> step_s;
   std::optional<std::uint64_t> seed;
   std::optional<double> robust_scale_nT, search_budget_s;
@@ -69,6 +69,14 @@ void print_summary(const FitResult& r) {
                fit_parameter_units()[static_cast<std::size_t>(i)]);
   };
   for (int i : report_parameter_indices()) row(fit_parameter_names()[static_cast<std::size_t>(i)], i, r);
+  if (r.parameters.torque_axis != 0) {
+    row("epsilon", kEpsilon, r);
+    const double s = r.sigma[kEpsilon];
+    fmt::print("  constant torque about axis {}: epsilon = {:.4g} deg/s^2{} (torque = epsilon I{} [N m] with I{} in kg m^2)\n",
+               r.parameters.torque_axis, r.value[kEpsilon] * kDegPerRad,
+               r.free[kEpsilon] && std::isfinite(s) ? fmt::format(" +- {:.2g}", s * kDegPerRad) : "",
+               r.parameters.torque_axis, r.parameters.torque_axis);
+  }
   const Eigen::Vector3d w = r.initial_state.omega_body_rad_s * kDegPerRad;
   fmt::print("  omega(t1) = ({:.4f}, {:.4f}, {:.4f}) deg/s   bias = ({:.1f}, {:.1f}, {:.1f}) nT\n", w[0], w[1], w[2],
              r.bias_nT[0], r.bias_nT[1], r.bias_nT[2]);
@@ -127,6 +135,7 @@ void run_fit(const FitArgs& a) {
   if (a.bias_eclipse) config.bias.eclipse = true;
   if (!a.bias_eclipse_relax.empty())
     config.bias.eclipse_relax_s = parse_relaxation_times(a.bias_eclipse_relax, "--bias-eclipse-relax");
+  if (a.torque_axis) options.torque_axis = *a.torque_axis;
   if (!a.from.empty()) config.from = parse_utc_option(a.from, "--from");
   if (!a.to.empty()) config.to = parse_utc_option(a.to, "--to");
   MeasurementsReadOptions& read_options = config.input;
@@ -240,6 +249,10 @@ void setup_fit(CLI::App& app) {
   cmd->add_flag("--bias-eclipse", a->bias_eclipse, "Also fit a bias step in the Earth's shadow (eclipse indicator from the orbit and the Sun)");
   cmd->add_option("--bias-eclipse-relax", a->bias_eclipse_relax,
                   "Also fit first-order responses of the eclipse indicator with these time constants [s]: '600,1800'");
+  cmd->add_option("--torque-axis", a->torque_axis,
+                  "Also estimate a constant body-frame torque about principal axis 1, 2 or 3, as epsilon = torque / "
+                  "I_k [rad/s^2]")
+      ->check(CLI::Range(1, 3));
   cmd->add_flag("--no-plot", a->no_plot, "Do not draw fit.png / fit.pdf / correlation.png");
   cmd->footer(
       "Examples:\n"

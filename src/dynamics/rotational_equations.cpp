@@ -8,7 +8,8 @@
 //   ∂ω'/∂ω = [[0, a1ω3, a1ω2], [a2ω3, 0, a2ω1], [a3ω2, a3ω1, 0]],
 //   ∂ω'/∂x = −ν [[0, a1x3, a1x2], [a2x3, 0, a2x1], [a3x2, a3x1, 0]],
 //   ∂ω'/∂h° = [[0, −p3, p2], [b2p3, 0, −b2p1], [−b3p2, b3p1, 0]],
-//   ∂ω'/∂p = [[0, h3, −h2], [−b2h3, 0, b2h1], [b3h2, −b3h1, 0]].
+//   ∂ω'/∂p = [[0, h3, −h2], [−b2h3, 0, b2h1], [b3h2, −b3h1, 0]],
+//   ∂ω'/∂ε = e_k (the torque term is ε alone in ω_k': no dependence on the state or λ, μ, p).
 // Attitude in tangent form, Q̃ = Q ∘ (1, η/2): C(Q̃)ᵀX = (I − [η×]) x, so ∂x/∂η = [x×], ∂h°/∂η = [h°×]
 // and ∂ω'/∂η = (∂ω'/∂x)[x×] + (∂ω'/∂h°)[h°×]. From Q̃' = ½ Q̃∘(0, ω + δω) and Q' = ½ Q∘(0, ω),
 // to first order (0, η') = (1, η/2)∘(0, ω + δω) − (0, ω)∘(1, η/2) = (0, δω + η × ω), i.e.
@@ -21,6 +22,7 @@
 
 #include <Eigen/Geometry>
 
+#include "magrec/core/error.hpp"
 #include "magrec/dynamics/seed_units.hpp"
 
 namespace magrec {
@@ -42,8 +44,16 @@ Eigen::Matrix<double, 3, 4> body_from_teme_jacobian(const Quaternion4& q, const 
 }
 
 RotationalEquations::RotationalEquations(double lambda, double mu, const Eigen::Vector3d& p_seed,
-                                         bool gravity_gradient_torque)
-    : lambda_(lambda), mu_(mu), p_(p_seed), gravity_(gravity_gradient_torque) {
+                                         bool gravity_gradient_torque, int torque_axis, double epsilon_seed)
+    : lambda_(lambda),
+      mu_(mu),
+      p_(p_seed),
+      gravity_(gravity_gradient_torque),
+      torque_axis_(torque_axis),
+      epsilon_(torque_axis == 0 ? 0.0 : epsilon_seed) {
+  if (torque_axis < 0 || torque_axis > 3)
+    throw InputError(InputLocation{"", 0, "torque_axis"}, "must be 1, 2 or 3 (0: no constant torque)");
+  if (!std::isfinite(epsilon_seed)) throw NumericalError("RotationalEquations: non-finite epsilon");
   const double d = 1.0 + lambda * mu, d2 = d * d;
   a1_ = mu;
   a2_ = (1.0 - lambda) / d;
@@ -99,6 +109,7 @@ RotationalVector RotationalEquations::rhs_at(const Point& pt) const {
   f[0] = a1 * pt.g[0] + pt.tau[0];
   f[1] = a2 * pt.g[1] + b2 * pt.tau[1];
   f[2] = a3 * pt.g[2] + b3 * pt.tau[2];
+  if (torque_axis_ != 0) f[torque_axis_ - 1] += epsilon_;
   f[3] = -0.5 * (q[1] * w[0] + q[2] * w[1] + q[3] * w[2]);
   f[4] = 0.5 * (q[0] * w[0] + q[2] * w[2] - q[3] * w[1]);
   f[5] = 0.5 * (q[0] * w[1] + q[3] * w[0] - q[1] * w[2]);
@@ -169,7 +180,8 @@ void RotationalEquations::rhs_with_sensitivities(const RotationalVector& y, Eige
     ds_dt(4, c) = s1 - (w2 * s3 - w0 * s5);
     ds_dt(5, c) = s2 - (w0 * s4 - w1 * s3);
   }
-  ds_dt.topRightCorner<3, 5>() += jp;  // columns p1, p2, p3, λ, μ (the last five)
+  ds_dt.block<3, 5>(0, 6) += jp;  // columns p1, p2, p3, λ, μ
+  if (torque_axis_ != 0) ds_dt(torque_axis_ - 1, kNumDynamicParameters - 1) += 1.0;  // ε: ∂ω_k'/∂ε = 1
 }
 
 TangentSensitivity RotationalEquations::initial_sensitivities() {

@@ -17,11 +17,11 @@ namespace magrec::detail {
 
 void evaluate_fit_values(const ForwardModel& model, const Eigen::Matrix3Xd& h, const Eigen::VectorXd& weights,
                          const std::array<bool, kNumFitParameters>& fixed, const LinearTermsSpec& spec,
-                         const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumScalarBlocks, 1>& x,
+                         int torque_axis, const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumScalarBlocks, 1>& x,
                          EvaluationCache& cache, FitResult& result, SolutionJacobian* jacobian) {
   RotationalState state;
   ModelParameters params;
-  to_state(q, x, state, params);
+  to_state(q, x, torque_axis, state, params);
   Eigen::Matrix3Xd h_model;
   Eigen::MatrixXd jac;
   const bool want_jacobian = jacobian != nullptr;
@@ -104,7 +104,7 @@ void evaluate_fit_values(const ForwardModel& model, const Eigen::Matrix3Xd& h, c
   if (!want_jacobian) return;
 
   jacobian->projected = std::move(jac);
-  jacobian->b_all = terms.project_jacobian(jacobian->projected, s_matrix);
+  jacobian->b_all = project_model_jacobian(terms, jacobian->projected, s_matrix, torque_axis);
   jacobian->inverse_normal = terms.inverse_normal_matrix();
   jacobian->free_terms = terms.free_terms();
   jacobian->rank = terms.rank();

@@ -15,7 +15,7 @@ bool ProjectedResidualCost::Evaluate(double const* const* parameters, double* re
   if (inertia_k3_) x[kLambdaSlot] = lambda_from_k3(x[kLambdaSlot], x[kMuSlot]);
   RotationalState state;
   ModelParameters params;
-  to_state(q, x, state, params);
+  to_state(q, x, torque_axis_, state, params);
   if (!inertia_ratios_physical(params.lambda, params.mu) || !x.allFinite() || !q.allFinite()) return false;
 
   // Ceres evaluates a trial point without the Jacobian and, when it accepts the step, asks again
@@ -58,7 +58,7 @@ bool ProjectedResidualCost::Evaluate(double const* const* parameters, double* re
     }
     if (jacobians == nullptr) return true;
     // ∂r/∂x = −P⊥ W^½ S ∂ĝ/∂x (Kaufman); with only the bias eliminated this is exact.
-    terms.project_jacobian(jac, terms.calibration_matrix(values));
+    project_model_jacobian(terms, jac, terms.calibration_matrix(values), torque_axis_);
   } catch (const NumericalError&) {
     return false;
   }

@@ -11,6 +11,7 @@
 //   robust_scale_nT = 2000.0
 //   calibration = "auto"            # "auto" (the default rule) | "none" | "scale" | "symmetric" | "full"
 //   bias_drift = false              # estimate a linear drift of the bias [nT/s]
+//   torque_axis = 2                 # estimate a constant body torque about axis 1, 2 or 3 (epsilon)
 //   [bias]                          # what the magnetometer bias follows besides a constant (and drift)
 //   regressors = ["sun2", "sun3"]   # columns of the measurements file (or "sun2,sun3")
 //   eclipse = true                  # Earth-shadow indicator: a step at eclipse entry and exit
