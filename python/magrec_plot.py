@@ -4,8 +4,8 @@
 Usage:  magrec_plot.py DIR [--out-prefix P] [--dump-series FILE.json] [--dump-texts FILE.json]
         magrec_plot.py --decimate-json IN.json OUT.json      (the display decimation alone, for tests)
 
-Reads DIR/report.json and DIR/motion.csv (the formats of docs/design.md section 4), and DIR/gyro.csv
-when report.json has "gyro_check", and writes P + "fit.png", P + "fit.pdf" and
+Reads DIR/report.json and DIR/motion.csv (the formats of docs/design.md section 4), and
+DIR/gyro-check.csv when report.json has "gyro_check", and writes P + "fit.png", P + "fit.pdf" and
 P + "correlation.png" (P defaults to "DIR/"):
 
 * header: t1, N, the span and sigma; the parameters with their sigmas ("undetermined" or "fixed"
@@ -15,8 +15,8 @@ P + "correlation.png" (P defaults to "DIR/"):
   banner "SUSPECT: <reason>" across the top when the verdict is "suspect";
 * top: the Euler angles psi, theta, phi (deg) of the body frame B relative to the orbit frame Z
   (sequence 3-1-3), the body angular velocity omega_1..3 (deg/s, B frame), when a gyro check is
-  there the gyro's rates against the reconstructed ones per axis (deg/s, bias removed, the RMS of
-  their difference in the legend), and delta (deg, the angle between the field and the estimated
+  there the gyro's rates against the reconstructed ones A omega_B per device axis (deg/s, gyro
+  bias removed, the RMS of their difference in the legend), and delta (deg, the angle between the field and the estimated
   dipole), against time in minutes from t1;
 * bottom left: for each device-frame component i, the measurement minus the bias,
   h_i - Delta_i = h_model_i + res_i - Delta_i (nT), as markers joined by lines, with the model
@@ -570,7 +570,7 @@ def gyro_series(report, gyro):
     source = "report.json"
     if rms is None:
         rms = [float(np.sqrt(np.mean((measured[i] - model[i]) ** 2))) for i in range(3)]
-        source = "gyro.csv"
+        source = "gyro-check.csv"
     return {"t_min": gyro["t_min"], "gyro_deg_s": measured, "model_deg_s": model, "rms_deg_s": rms,
             "rms_source": source, "bias_deg_s": _number_list(check.get("bias_deg_s"), 3)}
 
@@ -785,8 +785,8 @@ def draw_fit(Figure, series):
             draw.plot(ax, "gyro_model%d_deg_s" % (i + 1), gyro["t_min"], gyro["model_deg_s"][i], t_lim,
                       color=COMPONENT_COLOURS[i], linewidth=0.9,
                       label="ω%s RMS %.3g deg/s" % (SUBSCRIPT[i + 1], gyro["rms_deg_s"][i]))
-        ax.set_ylabel("angular velocity in B (deg/s)")
-        _title_and_legend(ax, "Gyro (dots) vs reconstructed ω (lines)", legend=False)
+        ax.set_ylabel("angular velocity in D (deg/s)")
+        _title_and_legend(ax, "Gyro − bias (dots) vs reconstructed ω (lines)", legend=False)
         ax.legend(loc="upper right", frameon=True, framealpha=0.8, handlelength=1.2, borderaxespad=0.3,
                   fontsize=7.5)
         column = 3
@@ -1089,10 +1089,10 @@ def decimate_json(in_path, out_path):
 
 
 def read_gyro(report, motion_dir):
-    """The gyro table when report.json has "gyro_check" and gyro.csv is beside motion.csv."""
+    """The gyro table when report.json has "gyro_check" and gyro-check.csv is beside motion.csv."""
     if report["gyro_check"] is None:
         return None
-    path = os.path.join(motion_dir, "gyro.csv")
+    path = os.path.join(motion_dir, "gyro-check.csv")
     if not os.path.isfile(path):
         print("magrec_plot: note: report.json has \"gyro_check\" but %s does not exist; no gyro panel" % path,
               file=sys.stderr)

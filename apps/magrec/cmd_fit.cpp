@@ -22,6 +22,7 @@ namespace {
 struct FitArgs {
   std::string tle, measurements, config, initial, out = "magrec-out", fix, from, to, robust, aem, frame = "TEME", calibration;
   std::string columns, units, time_format, name;  // measurements dialect; TLE object name
+  std::string gyro, gyro_columns, gyro_units, gyro_time_format;  // the gyro check's file and dialect
   std::optional<long> norad;
   bool skip_bad_rows = false;
   std::optional<int> max_iterations, threads;
@@ -95,6 +96,15 @@ void print_calibration(const FitResult& r) {
                c.drift_sigma_nT_s[0], c.drift_nT_s[1], c.drift_sigma_nT_s[1], c.drift_nT_s[2], c.drift_sigma_nT_s[2]);
 }
 
+// The gyro check's line of the summary; its warnings go to standard error (and report.json).
+void print_gyro_check(const SessionFit& fit) {
+  if (!fit.gyro || global_options().quiet) return;
+  const Eigen::Vector3d rms = fit.gyro->rms_rad_s * kDegPerRad, bias = fit.gyro->bias_rad_s * kDegPerRad;
+  fmt::print("  gyro check: RMS ({:.3f}, {:.3f}, {:.3f}) deg/s after a gyro bias ({:.3f}, {:.3f}, {:.3f}) deg/s, {} samples\n",
+             rms[0], rms[1], rms[2], bias[0], bias[1], bias[2], fit.gyro->times_s.size());
+  for (const std::string& w : fit.warnings) fmt::print(stderr, "magrec: warning: {}\n", w);
+}
+
 void run_fit(const FitArgs& a) {
   SessionFitOptions fit_options;
   FitConfig& config = fit_options.config;
@@ -127,6 +137,25 @@ void run_fit(const FitArgs& a) {
   }
   if (!a.time_format.empty()) read_options.time_format = parse_time_format(a.time_format, "--time-format");
   if (a.skip_bad_rows) read_options.skip_bad_rows = true;
+  if (!a.gyro.empty()) config.gyro_file = a.gyro;
+  GyroReadOptions& gyro_options = config.gyro;
+  if (!a.gyro_columns.empty()) {
+    gyro_options.columns = parse_gyro_column_map(a.gyro_columns, "--gyro-columns");
+    gyro_options.columns_source = "--gyro-columns";
+  }
+  if (!a.gyro_units.empty()) {
+    if (!rate_unit_to_rad_s(a.gyro_units))
+      throw InputError(InputLocation{"", 0, "--gyro-units"},
+                       fmt::format("unknown rate unit '{}' (deg/s, rad/s)", a.gyro_units));
+    gyro_options.unit = a.gyro_units;
+    gyro_options.unit_source = "--gyro-units";
+  }
+  if (!a.gyro_time_format.empty()) gyro_options.time_format = parse_time_format(a.gyro_time_format, "--gyro-time-format");
+  if (a.skip_bad_rows) gyro_options.skip_bad_rows = true;
+  if (config.gyro_file.empty() && (!a.gyro_columns.empty() || !a.gyro_units.empty() || !a.gyro_time_format.empty()))
+    throw InputError(InputLocation{"", 0, !a.gyro_columns.empty() ? "--gyro-columns"
+                                              : !a.gyro_units.empty() ? "--gyro-units" : "--gyro-time-format"},
+                     "describes a gyro file, but none is given: add --gyro FILE");
   if (a.norad) config.orbit.norad = a.norad;
   if (!a.name.empty()) config.orbit.name = a.name;
   fit_options.search_budget_s = a.search_budget_s;
@@ -171,6 +200,7 @@ void run_fit(const FitArgs& a) {
   print_summary(result);
   print_diagnostics(rec, fit.rejected);
   print_calibration(result);
+  print_gyro_check(fit);
   if (a.no_plot) remove_stale_figures(a.out);
   if (!a.no_plot) {
     std::string message;
@@ -197,7 +227,11 @@ void setup_fit(CLI::App& app) {
   cmd->add_option("--columns", a->columns, "Columns of the measurements file: 'time=utc,h1=mag_x,h2=mag_y,h3=mag_z'");
   cmd->add_option("--units", a->units, "Unit of h1..h3 in the measurements file: nT, uT, mG, G, T");
   cmd->add_option("--time-format", a->time_format, "Times of the measurements file: iso (extended, basic, year-day) or unix (seconds)");
-  cmd->add_flag("--skip-bad-rows", a->skip_bad_rows, "Drop unreadable rows of the measurements file (counted in a warning)");
+  cmd->add_flag("--skip-bad-rows", a->skip_bad_rows, "Drop unreadable rows of the measurements (and gyro) file (counted in a warning)");
+  cmd->add_option("--gyro", a->gyro, "Gyro CSV to check the reconstructed angular velocity against (device frame; may be the measurements file)")->check(CLI::ExistingFile);
+  cmd->add_option("--gyro-columns", a->gyro_columns, "Columns of the gyro file: 'time=utc,w1=acc_x,w2=acc_y,w3=acc_z'");
+  cmd->add_option("--gyro-units", a->gyro_units, "Unit of w1..w3 in the gyro file: deg/s or rad/s (required unless the header says)");
+  cmd->add_option("--gyro-time-format", a->gyro_time_format, "Times of the gyro file: iso or unix (default: as --time-format)");
   cmd->add_option("--config", a->config, "FIT.toml with the options below and more (docs/cli.md)")->check(CLI::ExistingFile);
   cmd->add_option("--initial", a->initial, "Start from a report.json or truth.json instead of the global search")->check(CLI::ExistingFile);
   cmd->add_option("--out", a->out, "Output directory")->capture_default_str();

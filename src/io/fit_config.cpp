@@ -2,6 +2,7 @@
 #include "magrec/io/fit_config.hpp"
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <map>
@@ -53,7 +54,7 @@ FitConfig parse_fit_config(const std::string& toml_text, const std::string& sour
   for (const auto& [section_key, section_node] : root) {
     const std::string section(section_key.str());
     const toml::table* table = section_node.as_table();
-    if (table == nullptr) tv::fail(source, section_node, section, "must be a table ([fit], [integrator], [environment], [input], [orbit])");
+    if (table == nullptr) tv::fail(source, section_node, section, "must be a table ([fit], [integrator], [environment], [input], [gyro], [orbit])");
     for (const auto& [k, node] : *table) {
       const std::string key = section + "." + std::string(k.str());
       const InputLocation where{source, tv::line_of(node), key};
@@ -110,6 +111,38 @@ FitConfig parse_fit_config(const std::string& toml_text, const std::string& sour
         const std::optional<bool> v = node.value_exact<bool>();
         if (!v) tv::fail(source, node, key, "must be true or false");
         c.input.skip_bad_rows = *v;
+      } else if (key == "gyro.file") {
+        const std::string file = tv::string(source, node, key);
+        if (file.empty()) tv::fail(source, node, key, "must not be empty");
+        const std::filesystem::path path(file);
+        c.gyro_file = path.is_absolute() ? file : (std::filesystem::path(source).parent_path() / path).lexically_normal().string();
+      } else if (key == "gyro.columns") {
+        c.gyro.columns_source = source + " [gyro.columns]";
+        std::string text;
+        if (const toml::table* map = node.as_table()) {
+          for (const auto& [role, name] : *map) text += std::string(role.str()) + "=" + tv::string(source, name, key + "." + std::string(role.str())) + ",";
+        } else {
+          text = tv::string(source, node, key);
+        }
+        try {
+          c.gyro.columns = parse_gyro_column_map(text, c.gyro.columns_source);
+        } catch (const InputError& e) {
+          tv::fail(source, node, key, e.description());
+        }
+      } else if (key == "gyro.units") {
+        c.gyro.unit = tv::string(source, node, key);
+        c.gyro.unit_source = source + " [gyro.units]";
+        if (!rate_unit_to_rad_s(c.gyro.unit)) tv::fail(source, node, key, "must be deg/s or rad/s");
+      } else if (key == "gyro.time_format") {
+        try {
+          c.gyro.time_format = parse_time_format(tv::string(source, node, key), source);
+        } catch (const InputError& e) {
+          tv::fail(source, node, key, e.description());
+        }
+      } else if (key == "gyro.skip_bad_rows") {
+        const std::optional<bool> v = node.value_exact<bool>();
+        if (!v) tv::fail(source, node, key, "must be true or false");
+        c.gyro.skip_bad_rows = *v;
       } else if (key == "orbit.norad") {
         c.orbit.norad = static_cast<long>(tv::integer(source, node, key, 1, 999999999));
       } else if (key == "orbit.name") {

@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 #include <fmt/format.h>
@@ -20,11 +21,11 @@
 #include "magrec/core/error.hpp"
 #include "magrec/core/read_file.hpp"
 #include "magrec/core/text.hpp"
+#include "vector_csv.hpp"
 
 namespace magrec {
 namespace {
 
-constexpr std::array<std::string_view, 4> kRoles = {"time", "h1", "h2", "h3"};
 constexpr std::size_t kMaxBadLinesKept = 10;
 
 // Header names each role is recognised by (lower case, unit suffix removed).
@@ -227,7 +228,12 @@ UtcInstant parse_unix_seconds(std::string_view text) {
 
 }  // namespace
 
-std::map<std::string, std::string> parse_column_map(std::string_view text, std::string_view source) {
+namespace detail {
+
+std::map<std::string, std::string> parse_role_map(std::string_view text, std::string_view source, const VectorCsvKind& kind) {
+  const auto& roles = kind.roles;
+  const std::string role_list = fmt::format("{}, {}, {}, {}", roles[0], roles[1], roles[2], roles[3]);
+  const std::string_view example = kind.map_example;
   std::map<std::string, std::string> map;
   const std::string src(source);
   std::size_t start = 0;
@@ -240,12 +246,12 @@ std::map<std::string, std::string> parse_column_map(std::string_view text, std::
       const std::size_t eq = item.find('=');
       if (eq == std::string_view::npos)
         throw InputError(InputLocation{src, 0, ""},
-                         fmt::format("{} is not ROLE=NAME (e.g. time=utc,h1=mag_x,h2=mag_y,h3=mag_z)", quoted_text(item)));
+                         fmt::format("{} is not ROLE=NAME (e.g. {})", quoted_text(item), example));
       const std::string role = to_lower(trim(item.substr(0, eq)));
       const std::string name(trim(item.substr(eq + 1)));
-      if (std::find(kRoles.begin(), kRoles.end(), role) == kRoles.end())
+      if (std::find(roles.begin(), roles.end(), role) == roles.end())
         throw InputError(InputLocation{src, 0, ""},
-                         fmt::format("unknown role {} (the roles are time, h1, h2, h3)", quoted_text(role)));
+                         fmt::format("unknown role {} (the roles are {})", quoted_text(role), role_list));
       if (name.empty()) throw InputError(InputLocation{src, 0, role}, "no column name after '='");
       if (map.count(role))
         throw InputError(InputLocation{src, 0, role}, fmt::format("{} is given twice", quoted_text(role)));
@@ -253,8 +259,20 @@ std::map<std::string, std::string> parse_column_map(std::string_view text, std::
     }
     if (comma == text.size()) break;
   }
-  if (map.empty()) throw InputError(InputLocation{src, 0, ""}, "empty column map (e.g. time=utc,h1=mag_x,h2=mag_y,h3=mag_z)");
+  if (map.empty()) throw InputError(InputLocation{src, 0, ""}, fmt::format("empty column map (e.g. {})", example));
   return map;
+}
+
+const VectorCsvKind& magnetometer_csv_kind() {
+  static const VectorCsvKind kind{{"time", "h1", "h2", "h3"}, &role_aliases(), &field_unit_to_nT, "nT, uT, mG, G, T",
+                                  "field", "nT", "--columns", "--units", "time=utc,h1=mag_x,h2=mag_y,h3=mag_z", false, true};
+  return kind;
+}
+
+}  // namespace detail
+
+std::map<std::string, std::string> parse_column_map(std::string_view text, std::string_view source) {
+  return detail::parse_role_map(text, source, detail::magnetometer_csv_kind());
 }
 
 std::optional<double> field_unit_to_nT(std::string_view unit) {
@@ -317,6 +335,15 @@ UtcInstant parse_measurement_time(std::string_view text, TimeFormat format) {
 
 MeasurementSeries parse_measurements_csv(std::string_view text, std::string_view source,
                                          const MeasurementsReadOptions& options) {
+  return detail::parse_vector_csv(text, source, options, detail::magnetometer_csv_kind());
+}
+
+namespace detail {
+
+MeasurementSeries parse_vector_csv(std::string_view text, std::string_view source, const MeasurementsReadOptions& options,
+                                   const VectorCsvKind& kind) {
+  const auto& kRoles = kind.roles;
+  const std::string header_example = fmt::format("{},{},{},{}", kRoles[0], kRoles[1], kRoles[2], kRoles[3]);
   MeasurementSeries series;
   series.source = std::string(source);
   const std::string file(source);
@@ -338,8 +365,8 @@ MeasurementSeries parse_measurements_csv(std::string_view text, std::string_view
     }
     if (lines.empty())
       throw InputError(InputLocation{file, 0, ""},
-                       number == 0 ? "empty file: expected a header line `time,h1,h2,h3` and data rows"
-                                   : "no header line: the file has only blank or comment lines");
+                       number == 0 ? fmt::format("empty file: expected a header line `{}` and data rows", header_example)
+                                   : std::string("no header line: the file has only blank or comment lines"));
   }
 
   // Header: separator, names, unit suffixes.
@@ -376,7 +403,8 @@ MeasurementSeries parse_measurements_csv(std::string_view text, std::string_view
   std::array<int, 4> index{-1, -1, -1, -1};  // column of time, h1, h2, h3
   for (const auto& [role, name] : options.columns)
     if (std::find(kRoles.begin(), kRoles.end(), role) == kRoles.end())
-      throw InputError(InputLocation{options.columns_source, 0, role}, "unknown role (the roles are time, h1, h2, h3)");
+      throw InputError(InputLocation{options.columns_source, 0, role},
+                       fmt::format("unknown role (the roles are {}, {}, {}, {})", kRoles[0], kRoles[1], kRoles[2], kRoles[3]));
   for (std::size_t r = 0; r < kRoles.size(); ++r) {  // in role order: the time column is named first
     const auto mapped = options.columns.find(std::string(kRoles[r]));
     if (mapped == options.columns.end()) continue;
@@ -391,14 +419,14 @@ MeasurementSeries parse_measurements_csv(std::string_view text, std::string_view
   for (std::size_t r = 0; r < kRoles.size(); ++r) {
     if (index[r] >= 0) continue;
     for (std::size_t c = 0; c < header.size(); ++c) {
-      const auto& aliases = role_aliases()[r];
+      const auto& aliases = (*kind.aliases)[r];
       if (std::find(aliases.begin(), aliases.end(), header[c].base) == aliases.end()) continue;
       if (std::find(index.begin(), index.end(), static_cast<int>(c)) != index.end()) continue;
       if (index[r] >= 0)
         throw InputError(InputLocation{file, header_line, std::string(kRoles[r])},
-                         fmt::format("columns {} ({}) and {} ({}) could both be {}: choose one with --columns {}=NAME",
+                         fmt::format("columns {} ({}) and {} ({}) could both be {}: choose one with {} {}=NAME",
                                      quoted_text(names[static_cast<std::size_t>(index[r])]), index[r] + 1,
-                                     quoted_text(names[c]), c + 1, kRoles[r], kRoles[r]));
+                                     quoted_text(names[c]), c + 1, kRoles[r], kind.columns_option, kRoles[r]));
       index[r] = static_cast<int>(c);
     }
   }
@@ -406,11 +434,12 @@ MeasurementSeries parse_measurements_csv(std::string_view text, std::string_view
     if (index[r] >= 0) continue;
     std::string hint;
     if (names.size() == 4 && !std::isalpha(static_cast<unsigned char>(names[0][0])))
-      hint = " (the first line looks like data: a header line `time,h1,h2,h3` is required)";
+      hint = fmt::format(" (the first line looks like data: a header line `{}` is required)", header_example);
     throw InputError(InputLocation{file, header_line, std::string(kRoles[r])},
                      fmt::format("missing required column {}: the header has columns {} (separator {}); no {} column: "
-                                 "use --columns {}=NAME{}",
-                                 quoted_text(kRoles[r]), header_list(), separator_name(sep), kRoles[r], kRoles[r], hint));
+                                 "use {} {}=NAME{}",
+                                 quoted_text(kRoles[r]), header_list(), separator_name(sep), kRoles[r], kind.columns_option,
+                                 kRoles[r], hint));
   }
   for (std::size_t a = 0; a < kRoles.size(); ++a)
     for (std::size_t b = 0; b < a; ++b)
@@ -419,27 +448,35 @@ MeasurementSeries parse_measurements_csv(std::string_view text, std::string_view
                          fmt::format("column {} is used for both {} and {}",
                                      quoted_text(names[static_cast<std::size_t>(index[a])]), kRoles[b], kRoles[a]));
 
-  // Units of h1..h3: the header suffix, --units, or nT.
+  // Units of the components: the header suffix, the units option, or (when not required) the stored unit.
   std::array<double, 3> to_nT{1.0, 1.0, 1.0};
   std::optional<double> option_unit;
   if (!options.unit.empty()) {
-    option_unit = field_unit_to_nT(options.unit);
+    option_unit = kind.unit_factor(options.unit);
     if (!option_unit)
       throw InputError(InputLocation{options.unit_source, 0, ""},
-                       fmt::format("unknown field unit {} (nT, uT, mG, G, T)", quoted_text(options.unit)));
+                       fmt::format("unknown {} unit {} ({})", kind.quantity, quoted_text(options.unit), kind.unit_list));
   }
   for (std::size_t i = 0; i < 3; ++i) {
     const HeaderName& h = header[static_cast<std::size_t>(index[i + 1])];
-    const std::optional<double> suffix = h.unit.empty() ? std::nullopt : field_unit_to_nT(h.unit);
-    if (!h.unit.empty() && !suffix && !option_unit)
+    // The suffix's factor, NaN when there is none or it is unknown (a plain double: GCC 12 sees an
+    // optional returned through the kind's function pointer as maybe uninitialised).
+    const double suffix = h.unit.empty() ? std::numeric_limits<double>::quiet_NaN()
+                                         : kind.unit_factor(h.unit).value_or(std::numeric_limits<double>::quiet_NaN());
+    const bool has_suffix = !std::isnan(suffix);
+    if (!h.unit.empty() && !has_suffix && !option_unit)
       throw InputError(InputLocation{file, header_line, h.full},
-                       fmt::format("unknown field unit {} in the header (nT, uT, mG, G, T): give the unit with --units",
-                                   quoted_text(h.unit)));
-    if (suffix && option_unit && *suffix != *option_unit)
+                       fmt::format("unknown {} unit {} in the header ({}): give the unit with {}", kind.quantity,
+                                   quoted_text(h.unit), kind.unit_list, kind.units_option));
+    if (h.unit.empty() && !option_unit && kind.unit_required)
+      throw InputError(InputLocation{file, header_line, h.full},
+                       fmt::format("the unit of {} is not in the header ({} [unit]): give it with {} ({})",
+                                   kRoles[i + 1], h.full, kind.units_option, kind.unit_list));
+    if (has_suffix && option_unit && suffix != *option_unit)
       throw InputError(InputLocation{file, header_line, h.full},
                        fmt::format("the header says {}, {} says {}: remove one", quoted_text(h.unit), options.unit_source,
                                    quoted_text(options.unit)));
-    to_nT[i] = option_unit ? *option_unit : suffix.value_or(1.0);
+    to_nT[i] = option_unit ? *option_unit : (has_suffix ? suffix : 1.0);
   }
 
   // Requested extra columns.
@@ -452,7 +489,7 @@ MeasurementSeries parse_measurements_csv(std::string_view text, std::string_view
     extras.emplace_back(name, c);
     series.extra[name] = {};
   }
-  {
+  if (kind.warn_unused_columns) {
     std::vector<std::size_t> unused;
     for (std::size_t c = 0; c < names.size(); ++c) {
       const bool used = std::find(index.begin(), index.end(), static_cast<int>(c)) != index.end() ||
@@ -507,7 +544,8 @@ MeasurementSeries parse_measurements_csv(std::string_view text, std::string_view
         value[static_cast<Eigen::Index>(i)] =
             parse_number(fields[column], InputLocation{file, number, field}, decimal_comma) * to_nT[i];
         if (!std::isfinite(value[static_cast<Eigen::Index>(i)]))
-          throw InputError(InputLocation{file, number, field}, "out of the range of double precision in nT");
+          throw InputError(InputLocation{file, number, field},
+                           fmt::format("out of the range of double precision in {}", kind.stored_unit));
       }
       for (std::size_t e = 0; e < extras.size(); ++e)
         extra_row[e] = parse_number(fields[static_cast<std::size_t>(extras[e].second)],
@@ -570,6 +608,8 @@ MeasurementSeries parse_measurements_csv(std::string_view text, std::string_view
   for (std::size_t e = 0; e < extras.size(); ++e) series.extra[extras[e].first] = std::move(extra_values[e]);
   return series;
 }
+
+}  // namespace detail
 
 MeasurementSeries read_measurements_csv(const std::string& path, const MeasurementsReadOptions& options) {
   return parse_measurements_csv(read_file_text(path, "measurements file"), path, options);

@@ -4,9 +4,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 
 #include <fmt/format.h>
 
+#include "magrec/core/angle_units.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/core/read_file.hpp"
 #include "magrec/core/sha256.hpp"
@@ -55,7 +57,56 @@ Session Session::from_files(const std::string& measurements_path, const std::str
   Session s = from_series(std::move(all), parse_tle_text(tle_text, tle_path), config, tle_path);
   s.inputs_ = {{"measurements", measurements_path, measurements_text.size(), sha256_hex(measurements_text)},
                {"tle", tle_path, tle_text.size(), sha256_hex(tle_text)}};
+  if (!config.gyro_file.empty()) {
+    // The gyro often lives in the magnetometer's own file: its bytes are read once then.
+    const bool same = std::filesystem::path(config.gyro_file).lexically_normal() ==
+                      std::filesystem::path(measurements_path).lexically_normal();
+    const std::string gyro_text = same ? measurements_text : read_file_text(config.gyro_file, "gyro file");
+    s.set_gyro(parse_gyro_csv(gyro_text, config.gyro_file, config.gyro, config.input.time_format));
+    s.inputs_.push_back({"gyro", config.gyro_file, gyro_text.size(), same ? s.inputs_.front().sha256 : sha256_hex(gyro_text)});
+  }
   return s;
+}
+
+void Session::set_gyro(GyroSeries all) {
+  const UtcInstant& first = window_.time.front();
+  const UtcInstant& last = window_.time.back();
+  SessionGyro g;
+  g.source = all.source;
+  g.samples_read = all.size();
+  std::vector<Eigen::Index> kept;
+  for (std::size_t k = 0; k < all.size(); ++k) {
+    if (all.time[k] < first || last < all.time[k]) continue;
+    kept.push_back(static_cast<Eigen::Index>(k));
+    g.time.push_back(all.time[k]);
+    g.t_s.push_back(all.time[k].seconds_since(first));
+    if (k < all.line.size()) g.line.push_back(all.line[k]);
+  }
+  if (kept.size() < 2) {
+    const std::string span = all.time.empty() ? std::string("none")
+                                              : fmt::format("{} .. {}", all.time.front().iso8601(3), all.time.back().iso8601(3));
+    throw InputError(InputLocation{all.source, 0, "time"},
+                     fmt::format("{} of the gyro's {} samples ({}) {} inside the fitted window {} .. {}: the gyro file "
+                                 "does not cover the session",
+                                 kept.size(), all.size(), span, kept.size() == 1 ? "is" : "are", first.iso8601(3),
+                                 last.iso8601(3)));
+  }
+  g.omega_device_rad_s.resize(3, static_cast<Eigen::Index>(kept.size()));
+  for (std::size_t k = 0; k < kept.size(); ++k)
+    g.omega_device_rad_s.col(static_cast<Eigen::Index>(k)) = all.omega_device_rad_s.col(kept[k]);
+  // A gyro no CubeSat carries (> 100 rad/s ≈ 5700 deg/s) is a unit error: deg/s read as rad/s.
+  constexpr double kAbsurd_rad_s = 100.0;
+  for (Eigen::Index k = 0; k < g.omega_device_rad_s.cols(); ++k) {
+    const double peak = g.omega_device_rad_s.col(k).cwiseAbs().maxCoeff();
+    const auto index = static_cast<std::size_t>(k);
+    if (peak > kAbsurd_rad_s)
+      throw InputError(InputLocation{all.source, index < g.line.size() ? g.line[index] : 0, "w1,w2,w3"},
+                       fmt::format("a rate of {:.4g} rad/s ({:.4g} deg/s) is beyond any gyro's range: is the unit "
+                                   "right (--gyro-units deg/s or rad/s)?",
+                                   peak, peak * kDegPerRad));
+  }
+  for (const std::string& w : all.warnings) warnings_.push_back(w);
+  gyro_ = std::move(g);
 }
 
 int Session::line_of(std::size_t index) const {

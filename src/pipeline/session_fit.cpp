@@ -1,11 +1,13 @@
 // fit_session() and the outputs of a fit (pipeline/session_fit.hpp).
 #include "magrec/pipeline/session_fit.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 
 #include <fmt/format.h>
 
+#include "magrec/core/angle_units.hpp"
 #include "magrec/core/atomic_file.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/core/sha256.hpp"
@@ -97,6 +99,80 @@ SessionFit fit_session(const Session& session, const SessionFitOptions& options)
                                    options.config.integrator, start, reconstruct_options);
   for (const RejectedSample& r : out.reconstruction.rejected)
     out.rejected.push_back({session.measurements().time[r.index], session.line_of(r.index), r.reason});
+  if (const std::optional<SessionGyro>& g = session.gyro()) {
+    const FitResult& result = out.reconstruction.fit;
+    out.gyro = compare_with_gyro(session.environment(), options.config.integrator, session.t_s().back(),
+                                 result.initial_state, result.parameters, g->t_s, g->omega_device_rad_s);
+    out.warnings = gyro_check_warnings(*out.gyro, g->source);
+  }
+  return out;
+}
+
+std::vector<std::string> gyro_check_warnings(const GyroComparison& check, const std::string& gyro_source) {
+  std::vector<std::string> out;
+  std::string axes;
+  for (int i = 0; i < 3; ++i) {
+    const double rms_deg_s = check.rms_rad_s[i] * kDegPerRad;
+    if (!(rms_deg_s <= kGyroCheckBound_deg_s))
+      axes += fmt::format("{}{:.3g} deg/s RMS on axis {}", axes.empty() ? "" : ", ", rms_deg_s, i + 1);
+  }
+  if (axes.empty()) return out;
+  out.push_back(fmt::format("gyro check ({}): the reconstructed angular velocity differs from the gyro by {} (more than "
+                            "{} deg/s, after a constant gyro bias): the motion found is not the gyro's, or the gyro is "
+                            "not aligned with the magnetometer's axes",
+                            gyro_source, axes, kGyroCheckBound_deg_s));
+  // Magnitudes ~57 apart are a unit mix-up, not a wrong motion.
+  const auto m = check.omega_gyro_device_rad_s.cols();
+  std::vector<double> gyro_norm, model_norm;
+  for (Eigen::Index k = 0; k < m; ++k) {
+    gyro_norm.push_back((check.omega_gyro_device_rad_s.col(k) + check.bias_rad_s).norm());
+    model_norm.push_back(check.omega_model_device_rad_s.col(k).norm());
+  }
+  const auto median = [](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+    return v[v.size() / 2];
+  };
+  const double ratio = median(gyro_norm) / median(model_norm);
+  if (ratio > 40.0 && ratio < 80.0)
+    out.push_back(fmt::format("gyro check ({}): the gyro's rates are {:.1f} times the reconstructed ones: a gyro in deg/s "
+                              "read as rad/s? (--gyro-units deg/s)",
+                              gyro_source, ratio));
+  else if (ratio > 1.0 / 80.0 && ratio < 1.0 / 40.0)
+    out.push_back(fmt::format("gyro check ({}): the gyro's rates are 1/{:.1f} of the reconstructed ones: a gyro in rad/s "
+                              "read as deg/s? (--gyro-units rad/s)",
+                              gyro_source, 1.0 / ratio));
+  return out;
+}
+
+nlohmann::json gyro_check_json(const GyroComparison& check, const std::string& gyro_source) {
+  const Eigen::Matrix3Xd difference = check.omega_gyro_device_rad_s - check.omega_model_device_rad_s;
+  const auto per_axis = [](const Eigen::Vector3d& v_rad_s) {
+    return nlohmann::json::array({v_rad_s[0] * kDegPerRad, v_rad_s[1] * kDegPerRad, v_rad_s[2] * kDegPerRad});
+  };
+  const Eigen::Vector3d max_abs = difference.cwiseAbs().rowwise().maxCoeff();
+  return {{"file", gyro_source},
+          {"samples_used", check.times_s.size()},
+          {"bias_deg_s", per_axis(check.bias_rad_s)},
+          {"rms_deg_s", per_axis(check.rms_rad_s)},
+          {"rms_total_deg_s", check.rms_rad_s.norm() * kDegPerRad},
+          {"max_abs_deg_s", per_axis(max_abs)},
+          {"bound_rms_deg_s", kGyroCheckBound_deg_s},
+          {"frame", "device"},
+          {"table", "gyro-check.csv"}};
+}
+
+std::string format_gyro_check_csv(const Session& session, const GyroComparison& check) {
+  const SessionGyro& g = *session.gyro();
+  std::string out =
+      "time,t_s,omega_gyro1_deg_s,omega_gyro2_deg_s,omega_gyro3_deg_s,omega_model1_deg_s,omega_model2_deg_s,"
+      "omega_model3_deg_s\n";
+  for (std::size_t k = 0; k < check.times_s.size(); ++k) {
+    const auto c = static_cast<Eigen::Index>(k);
+    const Eigen::Vector3d gyro = check.omega_gyro_device_rad_s.col(c) * kDegPerRad;
+    const Eigen::Vector3d model = check.omega_model_device_rad_s.col(c) * kDegPerRad;
+    out += fmt::format("{},{:.3f},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f}\n", g.time[check.used[k]].iso8601(3),
+                       check.times_s[k], gyro[0], gyro[1], gyro[2], model[0], model[1], model[2]);
+  }
   return out;
 }
 
@@ -109,6 +185,17 @@ nlohmann::json session_options_json(const SessionFitOptions& options) {
   const char* gravity[] = {"wgs72old", "wgs72", "wgs84"};
   nlohmann::json columns = nlohmann::json::object();
   for (const auto& [role, name] : c.input.columns) columns[role] = name;
+  nlohmann::json gyro_options = nullptr;
+  if (!c.gyro_file.empty()) {
+    nlohmann::json gyro_columns = nlohmann::json::object();
+    for (const auto& [role, name] : c.gyro.columns) gyro_columns[role] = name;
+    const TimeFormat gyro_time = c.gyro.time_format.value_or(c.input.time_format);
+    gyro_options = {{"file", c.gyro_file},
+                    {"columns", gyro_columns},
+                    {"units", c.gyro.unit.empty() ? nlohmann::json(nullptr) : nlohmann::json(c.gyro.unit)},
+                    {"time_format", gyro_time == TimeFormat::kUnix ? "unix" : "iso"},
+                    {"skip_bad_rows", c.gyro.skip_bad_rows}};
+  }
   return {
       {"fix", fixed},
       {"from", c.from ? nlohmann::json(c.from->iso8601(3)) : nlohmann::json(nullptr)},
@@ -136,6 +223,7 @@ nlohmann::json session_options_json(const SessionFitOptions& options) {
         {"units", c.input.unit.empty() ? nlohmann::json(nullptr) : nlohmann::json(c.input.unit)},
         {"time_format", c.input.time_format == TimeFormat::kUnix ? "unix" : "iso"},
         {"skip_bad_rows", c.input.skip_bad_rows}}},
+      {"gyro", gyro_options},
   };
 }
 
@@ -144,6 +232,7 @@ nlohmann::json session_report_json(const Session& session, const SessionFit& fit
   ReportContext context;
   context.tle = &session.tle();
   context.extra_warnings = session.warnings();
+  context.extra_warnings.insert(context.extra_warnings.end(), fit.warnings.begin(), fit.warnings.end());
   context.extra["diagnostics"] = diagnostics_to_json(rec.diagnostics, fit.rejected);
   if (rec.rounds.empty()) {
     context.extra["search"] = nullptr;
@@ -173,6 +262,7 @@ nlohmann::json session_report_json(const Session& session, const SessionFit& fit
     inputs.push_back({{"role", f.role}, {"path", f.path}, {"bytes", f.bytes}, {"sha256", f.sha256}});
   context.extra["inputs"] = inputs;
   context.extra["options"] = session_options_json(options);
+  context.extra["gyro_check"] = fit.gyro ? gyro_check_json(*fit.gyro, session.gyro()->source) : nlohmann::json(nullptr);
   return report_to_json(rec.fit, context);
 }
 
@@ -192,6 +282,12 @@ nlohmann::json write_session_outputs(const Session& session, const SessionFit& f
   write_file_atomically(path("report.json"), report.dump(1) + "\n");
   const std::vector<MotionRecord> motion = session_motion(session, fit);
   write_file_atomically(path("motion.csv"), format_motion_csv(motion));
+  if (fit.gyro) {
+    write_file_atomically(path("gyro-check.csv"), format_gyro_check_csv(session, *fit.gyro));
+  } else {
+    std::error_code ignored;  // a stale table would be taken for this fit's
+    std::filesystem::remove(path("gyro-check.csv"), ignored);
+  }
   std::vector<MotionRecord> grid;
   if (output.step_s) {
     grid = session_motion_on_grid(session, fit, *output.step_s, fit_options.config.integrator);

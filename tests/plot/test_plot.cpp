@@ -427,7 +427,7 @@ TEST_F(PlotTest, GoodVerdictIsSaidWithoutBanner) {
   EXPECT_TRUE(t.has("γ = 0.024 (fixed)")) << t.fit;  // in "fixed": fixed
 }
 
-// gyro.csv beside motion.csv: every 4th motion time plus 3 s, gyro = model + a known offset per axis.
+// gyro-check.csv beside motion.csv: every 4th motion time plus 3 s, gyro = model + a known offset per axis.
 TEST_F(PlotTest, GyroPanelComparesTheRatesWithTheRmsInTheLegend) {
   constexpr double kOffset_deg_s[3] = {0.0125, -0.05, 0.25};
   std::string csv = "time,omega_gyro1_deg_s,omega_gyro2_deg_s,omega_gyro3_deg_s,"
@@ -449,9 +449,9 @@ TEST_F(PlotTest, GyroPanelComparesTheRatesWithTheRmsInTheLegend) {
     gyro1.push_back(gyro[0]);
     model3.push_back(model[2]);
   }
-  write_text(dir_ / "gyro.csv", csv);
-  // Without "rms_deg_s" the script computes the RMS from gyro.csv: |offset| per axis.
-  add_to_report(dir_, {{"gyro_check", {{"file", "gyro.csv"}, {"N", t_min.size()}}}});
+  write_text(dir_ / "gyro-check.csv", csv);
+  // Without "rms_deg_s" the script computes the RMS from gyro-check.csv: |offset| per axis.
+  add_to_report(dir_, {{"gyro_check", {{"file", "gyro-input.csv"}, {"N", t_min.size()}}}});
   const fs::path dump = dir_ / "series.json";
   std::string out;
   ASSERT_EQ(run_script(dir_, fmt::format("'{}' --dump-series '{}' --dump-texts '{}'", dir_.string(), dump.string(),
@@ -469,23 +469,23 @@ TEST_F(PlotTest, GyroPanelComparesTheRatesWithTheRmsInTheLegend) {
   }
   for (int i = 0; i < 3; ++i)
     EXPECT_NEAR(s["gyro"]["rms_deg_s"][static_cast<std::size_t>(i)].get<double>(), std::abs(kOffset_deg_s[i]), 1e-15);
-  EXPECT_EQ(s["gyro"]["rms_source"], "gyro.csv");
+  EXPECT_EQ(s["gyro"]["rms_source"], "gyro-check.csv");
   std::string texts;
   const nlohmann::json drawn = read_json(dir_ / "texts.json");
   for (const auto& e : drawn["fit"]) texts += e["text"].get<std::string>() + "\n";
   EXPECT_NE(texts.find("ω₁ RMS 0.0125 deg/s"), std::string::npos) << texts;
   EXPECT_NE(texts.find("ω₂ RMS 0.05 deg/s"), std::string::npos) << texts;
   EXPECT_NE(texts.find("ω₃ RMS 0.25 deg/s"), std::string::npos) << texts;
-  EXPECT_NE(texts.find("Gyro (dots) vs reconstructed ω (lines)"), std::string::npos) << texts;
+  EXPECT_NE(texts.find("Gyro − bias (dots) vs reconstructed ω (lines)"), std::string::npos) << texts;
 
   // With "rms_deg_s" the legend shows report.json's numbers.
-  add_to_report(dir_, {{"gyro_check", {{"file", "gyro.csv"}, {"N", t_min.size()}, {"rms_deg_s", {0.111, 0.222, 0.333}},
+  add_to_report(dir_, {{"gyro_check", {{"file", "gyro-input.csv"}, {"N", t_min.size()}, {"rms_deg_s", {0.111, 0.222, 0.333}},
                                        {"bias_deg_s", {0.0, 0.0, 0.0}}}}});
   const DrawnTexts t = draw_and_read_texts(dir_);
   EXPECT_TRUE(t.has("ω₁ RMS 0.111 deg/s")) << t.fit;
   EXPECT_TRUE(t.has("ω₃ RMS 0.333 deg/s")) << t.fit;
-  // No gyro.csv: the figure is still drawn, without the panel.
-  fs::remove(dir_ / "gyro.csv");
+  // No gyro-check.csv: the figure is still drawn, without the panel.
+  fs::remove(dir_ / "gyro-check.csv");
   const DrawnTexts none = draw_and_read_texts(dir_);
   EXPECT_FALSE(none.has("RMS")) << none.fit;
 }

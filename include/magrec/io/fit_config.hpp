@@ -24,6 +24,12 @@
 //   units = "mG"                    # nT | uT | mG | G | T
 //   time_format = "unix"            # iso | unix
 //   skip_bad_rows = true
+//   [gyro]                          # an onboard gyro to check the reconstruction against (--gyro ...)
+//   file = "gyro.csv"               # relative to this file's directory
+//   columns = "time=utc,w1=acc_x,w2=acc_y,w3=acc_z"   # or a table [gyro.columns]
+//   units = "deg/s"                 # deg/s | rad/s (required unless the header says [deg/s])
+//   time_format = "iso"             # iso | unix (default: as [input])
+//   skip_bad_rows = false
 //   [orbit]
 //   norad = 52191                   # which object of a multi-object TLE file
 //   name = "SUCHAI-3"
@@ -35,6 +41,7 @@
 #include <string>
 
 #include "magrec/estimate/fit.hpp"
+#include "magrec/io/gyro_csv.hpp"
 #include "magrec/io/measurements_csv.hpp"
 #include "magrec/orbit/tle.hpp"
 #include "magrec/orbit/sgp4.hpp"
@@ -51,6 +58,8 @@ struct FitConfig {
   OpsMode opsmode = OpsMode::kImproved;
   std::string igrf_coefficients;  // empty: the bundled IGRF-14
   MeasurementsReadOptions input;  // [input]
+  std::string gyro_file;          // [gyro] file: "" for no gyro check
+  GyroReadOptions gyro;           // [gyro]
   TleSelector orbit;              // [orbit]
 };
 

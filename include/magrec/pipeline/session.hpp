@@ -6,10 +6,15 @@
 // The top layer of the library (docs/design.md §5): the CLI, the Python module and `magrec batch`
 // build their sessions here, so that all three refuse and warn with the same words.
 //
-// Units: times in s since t1 (the first sample in the window), field in nT (device frame D).
+// A session may carry an onboard gyro's rates (FitConfig::gyro_file), for the check of the fitted
+// motion against them (estimate/gyro_check.hpp); only the gyro samples inside the window are kept.
+//
+// Units: times in s since t1 (the first sample in the window), field in nT, rates in rad/s (both
+// device frame D).
 #pragma once
 
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -17,6 +22,7 @@
 #include "magrec/estimate/fit.hpp"
 #include "magrec/field/igrf.hpp"
 #include "magrec/io/fit_config.hpp"
+#include "magrec/io/gyro_csv.hpp"
 #include "magrec/io/measurements_csv.hpp"
 #include "magrec/orbit/tle.hpp"
 
@@ -24,7 +30,7 @@ namespace magrec {
 
 // An input file as report.json records it.
 struct SessionInputFile {
-  std::string role;  // "measurements", "tle", "config", "initial"
+  std::string role;  // "measurements", "tle", "gyro", "config", "initial"
   std::string path;
   std::size_t bytes = 0;
   std::string sha256;  // lower-case hex
@@ -32,10 +38,21 @@ struct SessionInputFile {
 // The record of a file read now (throws InputError when it cannot be read).
 SessionInputFile describe_input_file(const std::string& role, const std::string& path);
 
+// The gyro samples of a session: those inside its window [t1, tN].
+struct SessionGyro {
+  std::string source;                  // the gyro file, for messages and the report
+  std::vector<UtcInstant> time;        // strictly increasing, in [t1, tN]
+  std::vector<double> t_s;             // s since the session's t1
+  Eigen::Matrix3Xd omega_device_rad_s; // 3 x M, rad/s, device frame D
+  std::vector<int> line;               // file line of each sample (empty when built without lines)
+  std::size_t samples_read = 0;        // in the whole file
+};
+
 class Session {
  public:
   // Reads the measurements (with config.input's dialect options) and the TLE file (config.orbit
-  // selects the object), then as from_series().
+  // selects the object), then as from_series(); and the gyro file when config.gyro_file is given
+  // (with config.gyro's options; see set_gyro()).
   static Session from_files(const std::string& measurements_path, const std::string& tle_path, const FitConfig& config);
   // A session from measurements already in memory (`all.line` may be empty: messages then give
   // line 0) and the element sets of one satellite or a catalogue (`tle_source` names them).
@@ -59,6 +76,11 @@ class Session {
   const std::vector<SessionInputFile>& inputs() const { return inputs_; }
   // The window's first sample as an index into the samples read.
   std::size_t first_row() const { return first_row_; }
+  // The gyro samples inside the window, when the session has a gyro.
+  const std::optional<SessionGyro>& gyro() const { return gyro_; }
+  // Keeps the samples of `all` inside [t1, tN] as the session's gyro (and its warnings). Throws
+  // InputError naming all.source when fewer than 2 are inside: the file does not cover the window.
+  void set_gyro(GyroSeries all);
 
  private:
   Session() = default;
@@ -74,6 +96,7 @@ class Session {
   std::shared_ptr<SessionEnvironment> environment_;
   std::vector<std::string> warnings_;
   std::vector<SessionInputFile> inputs_;
+  std::optional<SessionGyro> gyro_;
 };
 
 }  // namespace magrec

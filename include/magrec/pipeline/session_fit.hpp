@@ -1,8 +1,9 @@
 // fit_session(): the whole estimation of one Session as `magrec fit` runs it — the options
 // checked once, the start (the global search, or a report.json / truth.json carried forward to
 // the session's first sample), reconstruct() (estimate/reconstruct.hpp), the samples it rejected
-// mapped back to times and file lines — and the outputs of a fit: report.json (with its
-// diagnostics and search blocks), motion.csv, motion-grid.csv and the CCSDS AEM.
+// mapped back to times and file lines, the check against the session's gyro when it has one —
+// and the outputs of a fit: report.json (with its diagnostics, search and gyro_check blocks),
+// motion.csv, gyro-check.csv, motion-grid.csv and the CCSDS AEM.
 //
 // The CLI, the Python module and `magrec batch` call these, so that a fit gives the same numbers
 // and the same report whichever of them ran it.
@@ -14,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "magrec/estimate/gyro_check.hpp"
 #include "magrec/estimate/reconstruct.hpp"
 #include "magrec/estimate/report_json.hpp"
 #include "magrec/io/aem.hpp"
@@ -46,18 +48,38 @@ struct SessionFit {
   Reconstruction reconstruction;
   std::vector<RejectedRecord> rejected;  // the rejected samples with their times and file lines
   std::vector<std::string> notes;        // what was done beyond the plain fit (an --initial state carried forward)
+  // The fitted motion against the session's gyro (when it has one), and what it warns of.
+  std::optional<GyroComparison> gyro;
+  std::vector<std::string> warnings;
 };
 
-// Checks the options, builds the start and runs reconstruct(). Throws InputError for bad options
-// or a bad initial file, NumericalError when the model cannot be evaluated.
+// The RMS per axis [deg/s] above which the reconstructed ω is said to disagree with the gyro: the
+// acceptance bound of issue 14 for the real-data targets.
+inline constexpr double kGyroCheckBound_deg_s = 0.5;
+
+// The warnings of a gyro check: one naming each axis whose RMS exceeds kGyroCheckBound_deg_s, and
+// a hint when the gyro's rates are ~57 times the model's or ~1/57 of them (a unit mix-up).
+std::vector<std::string> gyro_check_warnings(const GyroComparison& check, const std::string& gyro_source);
+
+// Checks the options, builds the start and runs reconstruct(); with a gyro in the session, then
+// compares the fitted motion with it (compare_with_gyro). Throws InputError for bad options or a
+// bad initial file, NumericalError when the model cannot be evaluated.
 SessionFit fit_session(const Session& session, const SessionFitOptions& options);
 
 // The report of a fit: report_to_json() with the TLE, the session's warnings, "diagnostics",
 // "search" (no wall times, so that reports are byte-identical across machines and threads),
-// "inputs" (role, path, bytes, SHA-256 of every file read) and "options" (every option that
-// shapes the result, so that the report says how to reproduce it).
+// "inputs" (role, path, bytes, SHA-256 of every file read), "options" (every option that
+// shapes the result, so that the report says how to reproduce it) and "gyro_check" (null
+// without a gyro): file, samples_used, bias_deg_s, rms_deg_s, rms_total_deg_s, max_abs_deg_s,
+// bound_rms_deg_s, frame "device", table "gyro-check.csv"; the gyro's warnings are in "warnings".
 nlohmann::json session_options_json(const SessionFitOptions& options);
 nlohmann::json session_report_json(const Session& session, const SessionFit& fit, const SessionFitOptions& options);
+
+nlohmann::json gyro_check_json(const GyroComparison& check, const std::string& gyro_source);
+// gyro-check.csv: `time,t_s,omega_gyro1_deg_s,omega_gyro2_deg_s,omega_gyro3_deg_s,
+// omega_model1_deg_s,omega_model2_deg_s,omega_model3_deg_s`, UTC ISO-8601 times, s since t1, the
+// gyro (its fitted bias removed) and the model A ω_B per device axis, deg/s.
+std::string format_gyro_check_csv(const Session& session, const GyroComparison& check);
 
 // The motion at the samples (motion.csv's records).
 std::vector<MotionRecord> session_motion(const Session& session, const SessionFit& fit);
@@ -66,13 +88,14 @@ std::vector<MotionRecord> session_motion_on_grid(const Session& session, const S
                                                  const IntegratorOptions& integrator);
 
 struct SessionOutputOptions {
-  std::string directory;         // report.json, motion.csv (and motion-grid.csv) go here; must exist
+  std::string directory;         // report.json, motion.csv (gyro-check.csv, motion-grid.csv) go here; must exist
   std::optional<double> step_s;  // also motion-grid.csv on this grid (and the AEM on it)
   std::string aem_path;          // "": no AEM
   AemReferenceFrame aem_frame = AemReferenceFrame::kTeme;
 };
 
-// Writes the outputs, each atomically (core/atomic_file.hpp); returns the report written.
+// Writes the outputs, each atomically (core/atomic_file.hpp); returns the report written. Without
+// a gyro check, a gyro-check.csv left by an earlier fit in the directory is removed.
 nlohmann::json write_session_outputs(const Session& session, const SessionFit& fit, const SessionFitOptions& fit_options,
                                      const SessionOutputOptions& output);
 
