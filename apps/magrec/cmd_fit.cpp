@@ -100,7 +100,7 @@ void print_calibration(const FitResult& r) {
 void print_gyro_check(const SessionFit& fit) {
   if (!fit.gyro || global_options().quiet) return;
   const Eigen::Vector3d rms = fit.gyro->rms_rad_s * kDegPerRad, bias = fit.gyro->bias_rad_s * kDegPerRad;
-  fmt::print("  gyro check: RMS ({:.3f}, {:.3f}, {:.3f}) deg/s after a gyro bias ({:.3f}, {:.3f}, {:.3f}) deg/s, {} samples\n",
+  fmt::print("  gyro check: RMS ({:.3g}, {:.3g}, {:.3g}) deg/s after a gyro bias ({:.3f}, {:.3f}, {:.3f}) deg/s, {} samples\n",
              rms[0], rms[1], rms[2], bias[0], bias[1], bias[2], fit.gyro->times_s.size());
   for (const std::string& w : fit.warnings) fmt::print(stderr, "magrec: warning: {}\n", w);
 }
@@ -152,10 +152,6 @@ void run_fit(const FitArgs& a) {
   }
   if (!a.gyro_time_format.empty()) gyro_options.time_format = parse_time_format(a.gyro_time_format, "--gyro-time-format");
   if (a.skip_bad_rows) gyro_options.skip_bad_rows = true;
-  if (config.gyro_file.empty() && (!a.gyro_columns.empty() || !a.gyro_units.empty() || !a.gyro_time_format.empty()))
-    throw InputError(InputLocation{"", 0, !a.gyro_columns.empty() ? "--gyro-columns"
-                                              : !a.gyro_units.empty() ? "--gyro-units" : "--gyro-time-format"},
-                     "describes a gyro file, but none is given: add --gyro FILE");
   if (a.norad) config.orbit.norad = a.norad;
   if (!a.name.empty()) config.orbit.name = a.name;
   fit_options.search_budget_s = a.search_budget_s;

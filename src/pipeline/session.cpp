@@ -50,6 +50,13 @@ SessionInputFile describe_input_file(const std::string& role, const std::string&
 }
 
 Session Session::from_files(const std::string& measurements_path, const std::string& tle_path, const FitConfig& config) {
+  const GyroReadOptions& gyro_read = config.gyro;
+  if (config.gyro_file.empty() && (!gyro_read.columns.empty() || !gyro_read.unit.empty() || gyro_read.time_format))
+    throw InputError(InputLocation{!gyro_read.columns.empty() ? gyro_read.columns_source
+                                   : !gyro_read.unit.empty()  ? gyro_read.unit_source
+                                                         : std::string("gyro time format"),
+                                   0, ""},
+                     "describes a gyro file, but none is given: add --gyro FILE (or [gyro] file)");
   // Each file read once: parsed and fingerprinted from the same bytes.
   const std::string measurements_text = read_file_text(measurements_path, "measurements file");
   const std::string tle_text = read_file_text(tle_path, "TLE file");

@@ -1,0 +1,137 @@
+// `magrec fit --gyro` run as a program: a session simulated by `magrec simulate`, a gyro file made
+// here from its truth.json (ω_D = A ω_B of the true misalignment, plus a known bias, in rad/s
+// named by the header), the fit started from the truth. report.json gets "gyro_check" (the bias
+// given back, the RMS near zero), gyro-check.csv is written, the summary prints the check's line;
+// a gyro that disagrees is warned of on stderr and in report.json without changing the exit code;
+// gyro options without a gyro file, or a gyro file without a unit, are exit code 2.
+#include <cmath>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "common/cli_runner.hpp"
+#include "magrec/core/angle_units.hpp"
+#include "magrec/dynamics/device_matrix.hpp"
+#include "magrec/time/utc_instant.hpp"
+
+using magrec::test::CliTest;
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kCase = R"(
+[satellite]
+tle_file = ")" + std::string(MAGREC_SOURCE_DATA_DIR) + R"(/../examples/aist-2013-05-16/satellite-synthetic.tle"
+[session]
+t1 = "2013-05-16T20:25:29Z"
+span_min = 10.0
+steps_s = [5.0]
+seed = 3
+[truth]
+lambda = 1.226
+mu = 0.306
+gamma = 0.024
+alpha = 0.160
+beta = -0.191
+p1 = 4.0e-5
+p2 = -2.5e-5
+p3 = 6.0e-5
+omega_rad_s = [0.020, -0.035, 0.050]
+quaternion = [0.502519, 0.301511, -0.703526, 0.402015]
+[noise]
+sigma_nT = 30.0
+)";
+
+class GyroCli : public CliTest {
+ protected:
+  // The gyro of truth.json's states, each rate scaled by `scale`, plus `bias_rad_s`.
+  std::string gyro_csv(double scale, const Eigen::Vector3d& bias_rad_s) const {
+    std::ifstream in(path("sim") / "truth.json");
+    const nlohmann::json truth = nlohmann::json::parse(in);
+    const auto angle = [&](const char* name) { return truth["parameters"][name]["value"].get<double>(); };
+    const Eigen::Matrix3d a = magrec::device_matrix(angle("gamma"), angle("alpha"), angle("beta"));
+    const magrec::UtcInstant t1 = magrec::UtcInstant::parse(truth["t1"].get<std::string>());
+    std::string csv = "time,w1 [rad/s],w2 [rad/s],w3 [rad/s]\n";
+    const auto& states = truth["states"];
+    for (std::size_t k = 0; k < states["t_s"].size(); ++k) {
+      const auto& w = states["omega_rad_s"][k];
+      const Eigen::Vector3d w_body(w[0].get<double>(), w[1].get<double>(), w[2].get<double>());
+      const Eigen::Vector3d g = scale * (a * w_body) + bias_rad_s;
+      csv += fmt::format("{},{:.12g},{:.12g},{:.12g}\n", t1.plus_seconds(states["t_s"][k].get<double>()).iso8601(3), g[0],
+                         g[1], g[2]);
+    }
+    return csv;
+  }
+  std::string fit_args(const std::string& out) const {
+    return "fit --no-plot --tle " + (path("sim") / "satellite.tle").string() + " --measurements " +
+           (path("sim") / "measurements.csv").string() + " --initial " + (path("sim") / "truth.json").string() +
+           " --out " + path(out).string();
+  }
+};
+
+TEST_F(GyroCli, GyroCheckReachesTheReportTheTableAndTheSummary) {
+  write("case.toml", kCase);
+  ASSERT_EQ(run("simulate --config " + path("case.toml").string() + " --out " + path("sim").string()).exit_code, 0);
+  const Eigen::Vector3d bias = Eigen::Vector3d(0.125, -0.06, 0.03) * magrec::kRadPerDeg;  // 3 decimals of deg/s
+  write("gyro.csv", gyro_csv(1.0, bias));
+  const auto r = run(fit_args("out") + " --gyro " + path("gyro.csv").string());
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  EXPECT_NE(r.out.find("  gyro check: RMS ("), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("deg/s after a gyro bias (0.125, -0.060, 0.030) deg/s, 121 samples"), std::string::npos) << r.out;
+  std::ifstream in(path("out") / "report.json");
+  const nlohmann::json report = nlohmann::json::parse(in);
+  ASSERT_TRUE(report["gyro_check"].is_object()) << report.dump(1);
+  const nlohmann::json& g = report["gyro_check"];
+  EXPECT_EQ(g["file"], path("gyro.csv").string());
+  EXPECT_EQ(g["samples_used"], 121);
+  for (const char* key : {"bias_deg_s", "rms_deg_s", "max_abs_deg_s"}) EXPECT_EQ(g[key].size(), 3u) << key;
+  // The gyro is the truth's motion: what remains is the fit's own error, far below 0.01 deg/s.
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_NEAR(g["bias_deg_s"][i].get<double>(), bias[static_cast<Eigen::Index>(i)] * magrec::kDegPerRad, 1e-3) << i;
+    EXPECT_LT(g["rms_deg_s"][i].get<double>(), 1e-2) << i;
+  }
+  EXPECT_EQ(report["inputs"][2]["role"], "gyro");
+  EXPECT_EQ(report["options"]["gyro"]["units"], nullptr);  // from the header
+  EXPECT_TRUE(fs::exists(path("out") / "gyro-check.csv"));
+  EXPECT_EQ(r.err.find("gyro check"), std::string::npos) << r.err;
+
+  // Without --gyro the report says so, and the table of the earlier fit is gone.
+  const auto plain = run(fit_args("out"));
+  ASSERT_EQ(plain.exit_code, 0) << plain.err;
+  std::ifstream again(path("out") / "report.json");
+  EXPECT_TRUE(nlohmann::json::parse(again)["gyro_check"].is_null());
+  EXPECT_FALSE(fs::exists(path("out") / "gyro-check.csv"));
+}
+
+TEST_F(GyroCli, ADisagreeingGyroIsWarnedOfAndBadGyroOptionsAreExitTwo) {
+  write("case.toml", kCase);
+  ASSERT_EQ(run("simulate --config " + path("case.toml").string() + " --out " + path("sim").string()).exit_code, 0);
+  // Rates 30 % too large (~1.2 deg/s of ~3.7 deg/s): not a bias, a warning on each axis that moves enough.
+  write("gyro.csv", gyro_csv(1.3, Eigen::Vector3d::Zero()));
+  const auto r = run(fit_args("out") + " --gyro " + path("gyro.csv").string());
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  EXPECT_NE(r.err.find("magrec: warning: gyro check (" + path("gyro.csv").string() +
+                       "): the reconstructed angular velocity differs from the gyro by "),
+            std::string::npos)
+      << r.err;
+  std::ifstream in(path("out") / "report.json");
+  const nlohmann::json report = nlohmann::json::parse(in);
+  bool warned = false;
+  for (const auto& w : report["warnings"]) warned = warned || w.get<std::string>().find("gyro check") != std::string::npos;
+  EXPECT_TRUE(warned) << report["warnings"].dump();
+
+  const auto no_file = run(fit_args("out2") + " --gyro-units deg/s");
+  EXPECT_EQ(no_file.exit_code, 2);
+  EXPECT_NE(no_file.err.find("--gyro-units: describes a gyro file, but none is given: add --gyro FILE"), std::string::npos)
+      << no_file.err;
+  write("bare.csv", "time,w1,w2,w3\n2013-05-16T20:25:29Z,0,0,0\n");
+  const auto no_unit = run(fit_args("out2") + " --gyro " + path("bare.csv").string());
+  EXPECT_EQ(no_unit.exit_code, 2);
+  EXPECT_NE(no_unit.err.find(path("bare.csv").string() + ":1: w1: the unit of w1 is not in the header"), std::string::npos)
+      << no_unit.err;
+  const auto bad_unit = run(fit_args("out2") + " --gyro " + path("bare.csv").string() + " --gyro-units rpm");
+  EXPECT_EQ(bad_unit.exit_code, 2);
+  EXPECT_NE(bad_unit.err.find("unknown rate unit 'rpm' (deg/s, rad/s)"), std::string::npos) << bad_unit.err;
+}
+
+}  // namespace
