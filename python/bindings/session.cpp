@@ -158,7 +158,8 @@ its message) and issue its warnings as Python warnings.)")
           [](const py::object& measurements, const py::object& tle, const py::object& from, const py::object& to,
              const py::object& config, const py::object& columns, const std::optional<std::string>& units,
              const std::optional<std::string>& time_format, bool skip_bad_rows, const std::optional<long>& norad,
-             const std::optional<std::string>& name) {
+             const std::optional<std::string>& name, const py::object& gyro, const py::object& gyro_columns,
+             const std::optional<std::string>& gyro_units, const std::optional<std::string>& gyro_time_format) {
             FitConfig c = session_config(config, from, to);
             MeasurementsReadOptions& read = c.input;
             if (!columns.is_none()) {
@@ -174,6 +175,25 @@ its message) and issue its warnings as Python warnings.)")
             if (skip_bad_rows) read.skip_bad_rows = true;
             if (norad) c.orbit.norad = norad;
             if (name) c.orbit.name = *name;
+            // The gyro check, as --gyro, --gyro-columns, --gyro-units, --gyro-time-format.
+            if (!gyro.is_none()) c.gyro_file = path_string(gyro);
+            if (!gyro_columns.is_none()) {
+              std::string text;
+              if (py::isinstance<py::dict>(gyro_columns)) {
+                for (const auto& [role, column] : gyro_columns.cast<std::map<std::string, std::string>>())
+                  text += role + "=" + column + ",";
+              } else {
+                text = gyro_columns.cast<std::string>();
+              }
+              c.gyro.columns = parse_gyro_column_map(text, "--gyro-columns");
+              c.gyro.columns_source = "--gyro-columns";
+            }
+            if (gyro_units) {
+              c.gyro.unit = *gyro_units;
+              c.gyro.unit_source = "--gyro-units";
+            }
+            if (gyro_time_format) c.gyro.time_format = parse_time_format(*gyro_time_format, "--gyro-time-format");
+            if (skip_bad_rows) c.gyro.skip_bad_rows = true;
             const std::string measurements_path = path_string(measurements), tle_path = path_string(tle);
             std::optional<Session> session;
             {
@@ -185,14 +205,20 @@ its message) and issue its warnings as Python warnings.)")
           py::arg("measurements"), py::arg("tle"), py::kw_only(), py::arg("from_") = py::none(),
           py::arg("to") = py::none(), py::arg("config") = py::none(), py::arg("columns") = py::none(),
           py::arg("units") = py::none(), py::arg("time_format") = py::none(), py::arg("skip_bad_rows") = false,
-          py::arg("norad") = py::none(), py::arg("name") = py::none(),
+          py::arg("norad") = py::none(), py::arg("name") = py::none(), py::arg("gyro") = py::none(),
+          py::arg("gyro_columns") = py::none(), py::arg("gyro_units") = py::none(),
+          py::arg("gyro_time_format") = py::none(),
           R"(A session from a measurements CSV and a TLE file, read and checked as `magrec fit` does.
 
 from_, to: use the samples in [from_, to] only (ISO-8601 UTC strings, datetime64 or unix seconds);
 config: a FIT.toml (its fit options apply in magrec.fit); columns ("time=utc,h1=mag_x,..." or a
 dict), units ("nT", "uT", "mG", "G", "T"), time_format ("iso", "unix") and skip_bad_rows: the
 measurements dialect, as --columns, --units, --time-format, --skip-bad-rows; norad, name: which
-object of a multi-object TLE file. The element set nearest the middle of the session is used.)")
+object of a multi-object TLE file. The element set nearest the middle of the session is used.
+gyro, gyro_columns ("time=utc,w1=acc_x,..." or a dict), gyro_units ("deg/s", "rad/s"; required unless
+the header gives it), gyro_time_format: an onboard gyro to check the fitted motion against, as
+--gyro, --gyro-columns, --gyro-units, --gyro-time-format; the fit's report_json then has
+"gyro_check" (docs/cli.md).)")
       .def_static(
           "from_arrays",
           [](const py::object& times, const py::object& h_device_nT, const py::object& tle, const py::object& from,
