@@ -1,18 +1,27 @@
 #!/usr/bin/env bash
-# The real-data example: reconstruct SUCHAI-3's spin from its raw onboard magnetometer and the
-# TLE alone (examples/suchai3-2023-09-04, REAL telemetry, MIT licence of SPEL), with the
-# magnetometer calibration and the sun-sensor bias regressors of FIT.toml; then compare the
-# reconstructed angular velocity with the onboard gyro, which the fit does not use.
+# The real-data example (examples/suchai3-2023-09-04, REAL SUCHAI-3 telemetry, MIT licence of SPEL):
+#  1. a blind fit, from the raw magnetometer and the TLE alone, of 10 minutes in sunlight, with the
+#     magnetometer's scale / soft-iron matrix and the sun-sensor currents as bias regressors;
+#  2. 30 minutes across the eclipse entry with what the data alone cannot give: the authors' CAD
+#     inertia held (λ = 5.598, μ = 0.8227), a constant torque about the spin axis and the
+#     eclipse step of the bias.
+# Both compare the reconstructed angular velocity with the onboard gyro, which the fits do not use.
 # Usage: examples/run-demo-real.sh [path/to/magrec]   (env: MAGREC_DEMO_REAL_OUT)
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 magrec="${1:-$here/../build/bin/magrec}"
 data="$here/suchai3-2023-09-04"
 out="${MAGREC_DEMO_REAL_OUT:-$(cd "$here/.." && pwd)/magrec-out-real}"
+inputs=(--config "$data/FIT.toml" --tle "$data/suchai3_tle_2023-08-29_2023-09-10.txt"
+        --measurements "$data/suchai3_20230904_mag_gyro_1hz.csv")
 
-echo "== magrec fit on SUCHAI-3, 2023-09-04 (examples/suchai3-2023-09-04, REAL data)"
+echo "== 1. magrec fit, blind, 14:50-15:00 UTC (examples/suchai3-2023-09-04, REAL data)"
 status=0
-"$magrec" fit --config "$data/FIT.toml" --tle "$data/suchai3_tle_2023-08-29_2023-09-10.txt" \
-    --measurements "$data/suchai3_20230904_mag_gyro_1hz.csv" --out "$out" || status=$?
-echo "== results in $out: report.json, motion.csv, fit.png, fit.pdf, correlation.png"
-exit $status
+"$magrec" fit "${inputs[@]}" --out "$out/blind-10min" || status=$?
+echo
+echo "== 2. magrec fit, 14:50-15:20 UTC, CAD inertia held, torque about the spin axis, eclipse step"
+status2=0
+"$magrec" fit "${inputs[@]}" --to 2023-09-04T15:20:00Z --fix lambda=5.598,mu=0.8227 --torque-axis 2 \
+    --bias-eclipse --out "$out/cad-30min" || status2=$?
+echo "== results in $out/blind-10min and $out/cad-30min: report.json, motion.csv, gyro-check.csv, fit.png"
+exit $(( status > status2 ? status : status2 ))

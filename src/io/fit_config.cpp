@@ -78,6 +78,27 @@ std::vector<double> parse_relaxation_times(std::string_view text, std::string_vi
   return out;
 }
 
+namespace {
+
+// A TOML list of strings (or of numbers) or one such value, as the comma-separated text the
+// command-line option takes.
+std::string list_text(const std::string& source, const toml::node& node, const std::string& key, bool numbers) {
+  const auto one = [&](const toml::node& item) {
+    return numbers ? fmt::format("{}", tv::finite_number(source, item, key)) : tv::string(source, item, key);
+  };
+  const toml::array* list = node.as_array();
+  if (list == nullptr) return one(node);
+  std::string text;
+  bool first = true;
+  for (const toml::node& item : *list) {
+    text += (first ? "" : ",") + one(item);
+    first = false;
+  }
+  return text;
+}
+
+}  // namespace
+
 FitConfig parse_fit_config(const std::string& toml_text, const std::string& source) {
   const toml::table root = tv::parse_document(toml_text, source);
   FitConfig c;
@@ -194,15 +215,8 @@ FitConfig parse_fit_config(const std::string& toml_text, const std::string& sour
         if (!v) tv::fail(source, node, key, "must be true or false");
         c.options.bias_drift = *v;
       } else if (key == "bias.regressors") {
-        std::string text;
-        if (const toml::array* list = node.as_array()) {
-          for (const toml::node& item : *list) text += tv::string(source, item, key) + ",";
-          if (!text.empty()) text.pop_back();
-        } else {
-          text = tv::string(source, node, key);
-        }
         try {
-          c.bias.columns = parse_bias_regressor_columns(text, source + " [bias.regressors]");
+          c.bias.columns = parse_bias_regressor_columns(list_text(source, node, key, false), source + " [bias.regressors]");
         } catch (const InputError& e) {
           tv::fail(source, node, key, e.description());
         }
@@ -211,15 +225,8 @@ FitConfig parse_fit_config(const std::string& toml_text, const std::string& sour
         if (!v) tv::fail(source, node, key, "must be true or false");
         c.bias.eclipse = *v;
       } else if (key == "bias.eclipse_relax_s") {
-        std::string text;
-        if (const toml::array* list = node.as_array()) {
-          for (const toml::node& item : *list) text += fmt::format("{},", tv::finite_number(source, item, key));
-          if (!text.empty()) text.pop_back();
-        } else {
-          text = fmt::format("{}", tv::finite_number(source, node, key));
-        }
         try {
-          c.bias.eclipse_relax_s = parse_relaxation_times(text, source + " [bias.eclipse_relax_s]");
+          c.bias.eclipse_relax_s = parse_relaxation_times(list_text(source, node, key, true), source + " [bias.eclipse_relax_s]");
         } catch (const InputError& e) {
           tv::fail(source, node, key, e.description());
         }

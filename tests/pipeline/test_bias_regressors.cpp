@@ -135,6 +135,7 @@ TEST(SessionBiasRegressors, Refusals) {
   EXPECT_EQ(parse_fit_config("[bias]\nregressors = \"sun3\"\neclipse_relax_s = 900\n", "F.toml").bias.eclipse_relax_s,
             std::vector<double>{900.0});
   EXPECT_THROW(parse_fit_config("[bias]\neclipse_relax_s = -5\n", "F.toml"), InputError);
+  EXPECT_THROW(parse_fit_config("[bias]\nregressors = [\"\", \"sun2\"]\n", "F.toml"), InputError);
   EXPECT_THROW(parse_fit_config("[bias]\nregressor = \"sun3\"\n", "F.toml"), InputError);
 }
 
