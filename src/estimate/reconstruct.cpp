@@ -56,6 +56,17 @@ Subset subset(const std::vector<double>& t, const Eigen::Matrix3Xd& h, const std
   return s;
 }
 
+// The regressors' values at the samples `used` (indices into the input samples).
+std::vector<BiasRegressor> regressors_at(const std::vector<BiasRegressor>& all, const std::vector<std::size_t>& used) {
+  std::vector<BiasRegressor> out;
+  for (const BiasRegressor& r : all) {
+    BiasRegressor& at = out.emplace_back(BiasRegressor{r.name, r.unit, {}});
+    at.values.reserve(used.size());
+    for (std::size_t k : used) at.values.push_back(r.values[k]);
+  }
+  return out;
+}
+
 Attempt fit_and_screen(const std::shared_ptr<const Environment>& environment, const std::vector<double>& t,
                        const Eigen::Matrix3Xd& h, const IntegratorOptions& integrator, InitialGuess guess,
                        std::vector<std::size_t> used, std::size_t gross_rejected, const ReconstructOptions& options) {
@@ -71,11 +82,7 @@ Attempt fit_and_screen(const std::shared_ptr<const Environment>& environment, co
     Subset s = subset(t, h, used);
     a.model = std::make_unique<MeasurementModel>(environment, s.t, integrator);
     FitOptions fit_options = options.fit;
-    for (const BiasRegressor& r : options.bias_regressors) {
-      BiasRegressor& used_r = fit_options.bias_regressors.emplace_back(BiasRegressor{r.name, r.unit, {}});
-      used_r.values.reserve(used.size());
-      for (std::size_t k : used) used_r.values.push_back(r.values[k]);
-    }
+    fit_options.bias_regressors = regressors_at(options.bias_regressors, used);
     const auto fit_from = [&](const InitialGuess& start) {
       if (!options.calibration) return fit_choosing_calibration(MeasurementForwardModel(*a.model), s.h, start, fit_options);
       FitOptions calibrated = fit_options;
@@ -237,13 +244,13 @@ Reconstruction reconstruct(std::shared_ptr<const Environment> environment, const
       throw InputError(fmt::format("bias regressor '{}' has {} values for {} samples", r.name, r.values.size(), n));
   Reconstruction out;
   std::vector<bool> gross(n, false);
+  Eigen::VectorXd field(static_cast<Eigen::Index>(n));  // |B_IGRF| at every sample [nT]
+  for (std::size_t k = 0; k < n; ++k) {
+    Eigen::Vector3d r, b;
+    environment->evaluate(times_s[k], r, b);
+    field[static_cast<Eigen::Index>(k)] = b.norm();
+  }
   if (options.screen_outliers) {
-    Eigen::VectorXd field(static_cast<Eigen::Index>(n));
-    for (std::size_t k = 0; k < n; ++k) {
-      Eigen::Vector3d r, b;
-      environment->evaluate(times_s[k], r, b);
-      field[static_cast<Eigen::Index>(k)] = b.norm();
-    }
     out.rejected = screen_gross_outliers(h_measured_nT, field);
     for (const RejectedSample& r : out.rejected) gross[r.index] = true;
   }
@@ -264,11 +271,7 @@ Reconstruction reconstruct(std::shared_ptr<const Environment> environment, const
   } else {
     const Subset s = subset(times_s, h_measured_nT, used);
     Eigen::VectorXd used_field(static_cast<Eigen::Index>(used.size()));
-    for (std::size_t k = 0; k < used.size(); ++k) {
-      Eigen::Vector3d r, b;
-      environment->evaluate(times_s[used[k]], r, b);
-      used_field[static_cast<Eigen::Index>(k)] = b.norm();
-    }
+    for (std::size_t k = 0; k < used.size(); ++k) used_field[static_cast<Eigen::Index>(k)] = field[static_cast<Eigen::Index>(used[k])];
     const MagnitudeCalibrationTest magnitudes = magnitude_calibration_test(s.h, used_field);
     const ForwardModelFactory factory = measurement_model_factory(environment, integrator);
     const auto start = Clock::now();
@@ -289,9 +292,9 @@ Reconstruction reconstruct(std::shared_ptr<const Environment> environment, const
       search.fit.calibration = Calibration::kNone;  // the search runs with S = I; the fits calibrate
       search.fit.bias_drift = false;
       // Its long-window fits carry a calibration when one was asked for or the magnitudes call
-      // for one (magnitude_calibration_test): with S = I, the 10-20 % scale errors of a real magnetometer pull those
-      // fits into wrong basins as the window grows (SUCHAI-3, 15 min: σ 1440 nT without, 428 nT
-      // with; docs/estimation.md §4).
+      // for one (magnitude_calibration_test): with S = I, the 10-20 % scale errors of a real
+      // magnetometer pull those fits into wrong basins as the window grows (SUCHAI-3, 15 min:
+      // σ 1440 nT without, 428 nT with; docs/estimation.md §5).
       // (Not on the word of an earlier round's fit: at a wrong minimum a symmetric S absorbs part
       // of any misfit, so its criterion prefers one there even for data without a calibration —
       // measured on the trust case intermediate_axis_46dps.)
@@ -300,10 +303,7 @@ Reconstruction reconstruct(std::shared_ptr<const Environment> environment, const
                                                           : Calibration::kNone;
       if (continuation == Calibration::kFull) continuation = Calibration::kSymmetric;  // the search keeps A free
       search.stage_calibration = continuation;
-      for (const BiasRegressor& r : options.bias_regressors) {
-        BiasRegressor& at_used = search.stage_regressors.emplace_back(BiasRegressor{r.name, r.unit, {}});
-        for (std::size_t k : used) at_used.values.push_back(r.values[k]);
-      }
+      search.stage_regressors = regressors_at(options.bias_regressors, used);
       if (continuation != Calibration::kNone)
         record.schedule += fmt::format(", continuation with a {} calibration", calibration_name(continuation));
       if (options.search.progress && round > 0) {
