@@ -294,7 +294,7 @@ Reconstruction reconstruct(std::shared_ptr<const Environment> environment, const
       // Its long-window fits carry a calibration when one was asked for or the magnitudes call
       // for one (magnitude_calibration_test): with S = I, the 10-20 % scale errors of a real
       // magnetometer pull those fits into wrong basins as the window grows (SUCHAI-3, 15 min:
-      // σ 1440 nT without, 428 nT with; docs/estimation.md §5).
+      // σ 1440 nT without, 428 nT with; docs/estimation.md §6).
       // (Not on the word of an earlier round's fit: at a wrong minimum a symmetric S absorbs part
       // of any misfit, so its criterion prefers one there even for data without a calibration —
       // measured on the trust case intermediate_axis_46dps.)

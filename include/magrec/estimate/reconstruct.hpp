@@ -31,7 +31,7 @@ struct ReconstructOptions {
   FitOptions fit;              // of the final fit; its `fixed` set also constrains the search
   // The magnetometer calibration of the fits: a mode, or nullopt for the default rule
   // (fit_choosing_calibration). The global search runs with S = I and no drift but for its
-  // last-level continuation fits (a symmetric S when asked for or indicated, docs/estimation.md §5).
+  // last-level continuation fits (a symmetric S when asked for or indicated, docs/estimation.md §6).
   std::optional<Calibration> calibration;
   // Series the bias follows linearly (linear_terms.hpp), one value per input sample (subset with
   // the samples the fits use). The search's last-level continuation fits and the fits after it
