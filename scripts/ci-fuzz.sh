@@ -12,7 +12,7 @@ SECONDS_EACH=${1:-30}
 shift || true
 HARNESSES=("$@")
 if [ ${#HARNESSES[@]} -eq 0 ]; then
-  HARNESSES=(tle measurements_csv measurement_fields session_case fit_config initial_json aem)
+  HARNESSES=(tle measurements_csv measurement_fields gyro_csv session_case fit_config initial_json aem)
 fi
 BUILD=${FUZZ_BUILD:-build-asan}
 JOBS=${JOBS:-$(nproc)}
