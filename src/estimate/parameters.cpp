@@ -133,12 +133,8 @@ FixedParameters FixedParameters::parse(std::string_view text, std::string_view s
     std::optional<double> value;
     if (eq != std::string::npos) {
       const std::string number(trim(std::string_view(item).substr(eq + 1)));
-      double v = 0.0;
-      const auto [end, ec] = std::from_chars(number.data(), number.data() + number.size(), v);
-      if (number.empty() || ec != std::errc() || end != number.data() + number.size() || !std::isfinite(v)) {
-        throw InputError(InputLocation{std::string(source), 0, name}, "not a finite number: '" + number + "'");
-      }
-      value = v;
+      value = parse_finite_double(number);
+      if (!value) throw InputError(InputLocation{std::string(source), 0, name}, "not a finite number: '" + number + "'");
     }
     if (members_of(name).empty()) {
       throw InputError(InputLocation{std::string(source), 0, "fix"}, "unknown parameter '" + name + "'");

@@ -18,9 +18,9 @@ namespace magrec {
 namespace {
 
 bool parse_double(std::string_view token, double& value) {
-  if (!token.empty() && token.front() == '+') token.remove_prefix(1);
-  const auto [end, ec] = std::from_chars(token.data(), token.data() + token.size(), value);
-  return ec == std::errc() && end == token.data() + token.size() && std::isfinite(value);
+  const std::optional<double> v = parse_finite_double(token);
+  if (v) value = *v;
+  return v.has_value();
 }
 
 bool parse_int(std::string_view token, int& value) {

@@ -28,15 +28,6 @@ namespace {
 
 constexpr double kUnitTolerance = 1e-3;  // |‖q‖ − 1| accepted on reading (files print few digits)
 
-// A whole token as a finite double (a leading '+' is allowed, as in KVN).
-std::optional<double> parse_double(std::string_view token) {
-  if (!token.empty() && token.front() == '+') token.remove_prefix(1);
-  if (token.empty()) return std::nullopt;
-  double value = 0.0;
-  const auto [ptr, ec] = std::from_chars(token.data(), token.data() + token.size(), value);
-  if (ec != std::errc() || ptr != token.data() + token.size() || !std::isfinite(value)) return std::nullopt;
-  return value;
-}
 
 // An epoch of 504.0-B-2 6.8.9: YYYY-MM-DDThh:mm:ss[.d...][Z] or YYYY-DDDThh:mm:ss[.d...][Z].
 UtcInstant parse_epoch(std::string_view text) {
@@ -365,7 +356,7 @@ class Parser {
     if (static_cast<int>(tokens.size()) - 1 != expected)
       fail("", fmt::format("{} values after the epoch, ATTITUDE_TYPE {} has {}", tokens.size() - 1, m.attitude_type, expected));
     for (std::size_t i = 1; i < tokens.size(); ++i) {
-      const auto v = parse_double(tokens[i]);
+      const auto v = parse_finite_double(tokens[i]);
       if (!v) fail(fmt::format("value {}", i), "not a finite number: '" + std::string(tokens[i]) + "'");
       record.values.push_back(*v);
     }

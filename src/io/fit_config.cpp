@@ -66,14 +66,13 @@ std::vector<std::string> parse_bias_regressor_columns(std::string_view text, std
 std::vector<double> parse_relaxation_times(std::string_view text, std::string_view source) {
   std::vector<double> out;
   for (const std::string& item : split_trimmed(text, ',')) {
-    double v = 0.0;
-    const auto [end, ec] = std::from_chars(item.data(), item.data() + item.size(), v);
-    if (ec != std::errc() || end != item.data() + item.size() || !std::isfinite(v))
+    const std::optional<double> parsed = parse_finite_double(item);
+    if (!parsed)
       throw InputError(InputLocation{"", 0, std::string(source)}, fmt::format("'{}' is not a number of seconds", item));
-    if (!(v >= 1.0 && v <= 1e7))
+    if (!(*parsed >= 1.0 && *parsed <= 1e7))
       throw InputError(InputLocation{"", 0, std::string(source)},
                        fmt::format("relaxation time {} s outside [1, 1e7] s", item));
-    out.push_back(v);
+    out.push_back(*parsed);
   }
   return out;
 }

@@ -1,9 +1,12 @@
 // Small ASCII text helpers shared by the parsers: trimming white space, splitting on it, quoting a field for an
-// error message, changing case. ASCII only: <cctype> sees unsigned char values in the "C" locale
+// error message, changing case, reading a finite number. ASCII only: <cctype> sees unsigned char values in the "C" locale
 // (magrec never calls setlocale), so a file reads the same on every machine.
 #pragma once
 
 #include <cctype>
+#include <charconv>
+#include <cmath>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -73,6 +76,21 @@ inline std::string to_lower(std::string_view s) {
   std::string out(s);
   for (char& c : out) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return out;
+}
+
+// The whole of `token` as a finite double (decimal or exponent form, one optional leading '+' or
+// '-'; no white space, no "nan" or "inf"); nullopt otherwise, out-of-range values included. The one
+// number reader of the option and file parsers (the measurements reader adds its own messages).
+inline std::optional<double> parse_finite_double(std::string_view token) {
+  if (!token.empty() && token.front() == '+') {
+    token.remove_prefix(1);
+    if (!token.empty() && (token.front() == '+' || token.front() == '-')) return std::nullopt;
+  }
+  if (token.empty()) return std::nullopt;
+  double value = 0.0;
+  const auto [end, ec] = std::from_chars(token.data(), token.data() + token.size(), value, std::chars_format::general);
+  if (ec != std::errc() || end != token.data() + token.size() || !std::isfinite(value)) return std::nullopt;
+  return value;
 }
 
 }  // namespace magrec
