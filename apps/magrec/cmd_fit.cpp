@@ -23,6 +23,7 @@ struct FitArgs {
   std::string tle, measurements, config, initial, out = "magrec-out", fix, from, to, robust, aem, frame = "TEME", calibration;
   std::string columns, units, time_format, name;  // measurements dialect; TLE object name
   std::string bias_regressors, bias_eclipse_relax;
+  std::string inertia_kg_m2;  // I1 or I1,I2,I3
   std::string gyro, gyro_columns, gyro_units, gyro_time_format;  // the gyro check's file and dialect
   std::optional<long> norad;
   bool skip_bad_rows = false;
@@ -82,6 +83,19 @@ void print_summary(const FitResult& r) {
   fmt::print("  omega(t1) = ({:.4f}, {:.4f}, {:.4f}) deg/s   bias = ({:.1f}, {:.1f}, {:.1f}) nT\n", w[0], w[1], w[2],
              r.bias_nT[0], r.bias_nT[1], r.bias_nT[2]);
   for (const std::string& w_text : r.warnings) fmt::print("  warning: {}\n", w_text);
+}
+
+// The SI lines of the summary (with --inertia-kg-m2).
+void print_physical(const FitResult& r, const std::optional<InertiaInput>& inertia) {
+  if (!inertia || global_options().quiet) return;
+  std::string line;
+  for (const PhysicalQuantity& q : physical_quantities(r, *inertia)) {
+    const std::string value = q.given ? fmt::format("{:.5g} {} (given)", q.value, q.unit)
+                              : std::isfinite(q.sigma) ? fmt::format("{:.5g} +- {:.2g} {}", q.value, q.sigma, q.unit)
+                                                       : fmt::format("{:.5g} {} (undetermined)", q.value, q.unit);
+    line += fmt::format("{}{} = {}", line.empty() ? "" : ",  ", q.name, value);
+  }
+  fmt::print("  in SI ({}): {}\n", inertia->source, line);
 }
 
 // The calibration lines of the summary: S with its sigmas, the drift, and why this mode.
@@ -146,6 +160,7 @@ void run_fit(const FitArgs& a) {
   if (!a.bias_eclipse_relax.empty())
     config.bias.eclipse_relax_s = parse_relaxation_times(a.bias_eclipse_relax, "--bias-eclipse-relax");
   if (a.torque_axis) options.torque_axis = *a.torque_axis;
+  if (!a.inertia_kg_m2.empty()) config.inertia = parse_inertia_kg_m2(a.inertia_kg_m2, "--inertia-kg-m2");
   if (!a.from.empty()) config.from = parse_utc_option(a.from, "--from");
   if (!a.to.empty()) config.to = parse_utc_option(a.to, "--to");
   MeasurementsReadOptions& read_options = config.input;
@@ -216,6 +231,7 @@ void run_fit(const FitArgs& a) {
   output.aem_frame = aem_reference_frame_from_name(a.frame);
   write_session_outputs(session, fit, fit_options, output);
   print_summary(result);
+  print_physical(result, config.inertia);
   print_diagnostics(rec, fit.rejected);
   print_calibration(result);
   print_gyro_check(fit);
@@ -253,7 +269,10 @@ void setup_fit(CLI::App& app) {
   cmd->add_option("--config", a->config, "FIT.toml with the options below and more (docs/cli.md)")->check(CLI::ExistingFile);
   cmd->add_option("--initial", a->initial, "Start from a report.json or truth.json instead of the global search")->check(CLI::ExistingFile);
   cmd->add_option("--out", a->out, "Output directory")->capture_default_str();
-  cmd->add_option("--fix", a->fix, "Hold parameters fixed: 'lambda=1.2,alpha=0', or bare names at the --initial file's value");
+  cmd->add_option("--fix", a->fix, "Hold parameters fixed: 'lambda=1.2,alpha=0' (m1=0.01 [A m^2] with --inertia-kg-m2), or bare names at the --initial file's value");
+  cmd->add_option("--inertia-kg-m2", a->inertia_kg_m2,
+                  "Moment of inertia I1 [kg m^2] (or I1,I2,I3, which also fixes lambda, mu): report inertia, dipole "
+                  "and torque in SI");
   cmd->add_option("--from", a->from, "Use measurements from this UTC time on");
   cmd->add_option("--to", a->to, "Use measurements up to this UTC time");
   cmd->add_option("--max-iterations", a->max_iterations, "Trust-region iterations (0: evaluate at the initial values)");

@@ -182,6 +182,23 @@ report_json(): the report.json text `magrec fit` writes; write(dir) / plot(dir):
                                }
                                return out;
                              })
+      .def_property_readonly(
+          "physical",
+          [](const FitOutcome& o) -> py::object {
+            if (!o.options.config.inertia) return py::none();
+            py::dict out;
+            for (const PhysicalQuantity& q : physical_quantities(o.fit.reconstruction.fit, *o.options.config.inertia)) {
+              ParameterEstimate p;
+              p.value = q.value;
+              p.fixed = q.given;
+              if (!q.given) p.sigma = q.sigma;
+              p.unit = q.unit;
+              out[py::str(q.name)] = p;
+            }
+            return out;
+          },
+          "With inertia_kg_m2: I1, I2, I3 [kg m^2], m1..m3 [A m^2] (and torque [N m] with a torque axis) -> "
+          "Parameter; given inputs are marked fixed. None without inertia_kg_m2.")
       .def_property_readonly("initial_state",
                              [](const FitOutcome& o) { return json_to_python(nlohmann::json::parse(o.report_json)["initial_state"]); })
       .def_property_readonly("calibration",

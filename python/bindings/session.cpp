@@ -269,7 +269,7 @@ seconds are rounded to the microsecond), h_device_nT (N x 3, nT, device frame) a
          const std::optional<std::uint64_t>& seed, const std::optional<int>& search_rounds,
          const std::optional<double>& search_budget_s, const py::object& initial, const std::optional<int>& threads,
          const std::optional<int>& max_iterations, bool keep_outliers, bool bias_drift,
-         const std::optional<int>& torque_axis) {
+         const std::optional<int>& torque_axis, const py::object& inertia_kg_m2) {
         // As `magrec fit` merges its command line into FIT.toml's options.
         SessionFitOptions o;
         o.config = session.config;
@@ -292,6 +292,14 @@ seconds are rounded to the microsecond), h_device_nT (N x 3, nT, device frame) a
           if (*torque_axis < 1 || *torque_axis > 3)
             throw InputError(InputLocation{"", 0, "torque_axis"}, "must be 1, 2 or 3");
           options.torque_axis = *torque_axis;
+        }
+        if (!inertia_kg_m2.is_none()) {
+          std::vector<double> values;
+          if (py::isinstance<py::float_>(inertia_kg_m2) || py::isinstance<py::int_>(inertia_kg_m2))
+            values.push_back(inertia_kg_m2.cast<double>());
+          else
+            values = inertia_kg_m2.cast<std::vector<double>>();
+          o.config.inertia = inertia_from_values(values, "inertia_kg_m2");
         }
         o.search_budget_s = search_budget_s;
         if (search_rounds) o.max_search_rounds = *search_rounds;
@@ -329,7 +337,7 @@ seconds are rounded to the microsecond), h_device_nT (N x 3, nT, device frame) a
       py::arg("robust") = py::none(), py::arg("robust_scale_nT") = py::none(), py::arg("seed") = py::none(),
       py::arg("search_rounds") = py::none(), py::arg("search_budget_s") = py::none(), py::arg("initial") = py::none(),
       py::arg("threads") = py::none(), py::arg("max_iterations") = py::none(), py::arg("keep_outliers") = false,
-      py::arg("bias_drift") = false, py::arg("torque_axis") = py::none(),
+      py::arg("bias_drift") = false, py::arg("torque_axis") = py::none(), py::arg("inertia_kg_m2") = py::none(),
       R"(Reconstructs the motion of a session and estimates its parameters, as `magrec fit` does.
 
 Without `initial` the global search starts from the data alone. Options as on the command line:
@@ -338,7 +346,9 @@ calibration ("auto", "none", "scale", "symmetric", "full"), robust ("none", "hub
 robust_scale_nT, seed and threads of the search, search_rounds, search_budget_s, initial (a
 report.json / truth.json path, a dict of the same form, or a Reconstruction), max_iterations,
 keep_outliers, bias_drift, torque_axis (1, 2 or 3: also estimate a constant body torque about
-that axis, "epsilon" = torque / I_k in rad/s^2). Returns a magrec.Reconstruction; the GIL is released during the fit, and
+that axis, "epsilon" = torque / I_k in rad/s^2), inertia_kg_m2 (I1, or [I1, I2, I3] which also fixes
+lambda and mu: .physical then gives inertia, dipole and torque in SI, and fix may name m1..m3 in
+A m^2). Returns a magrec.Reconstruction; the GIL is released during the fit, and
 Ctrl-C stops a global search at its next stage (KeyboardInterrupt).
 Raises magrec.InputError with the CLI's messages, magrec.NumericalError when the model cannot be
 evaluated. A fit that did not converge or is suspect is returned (see .converged, .diagnostics).)");

@@ -177,7 +177,30 @@ OPTION_CASES = [
     (['--from', '2013-05-16T20:26:00Z', '--to', '2013-05-16T20:29:30.5Z'],
      {'from_': '2013-05-16T20:26:00Z', 'to': np.datetime64('2013-05-16T20:29:30.500', 'ns')}, {}),
     (['--max-iterations', '3', '--keep-outliers'], {}, {'max_iterations': 3, 'keep_outliers': True}),
+    (['--inertia-kg-m2', '0.03', '--fix', 'm3=0.0018'], {}, {'inertia_kg_m2': 0.03, 'fix': {'m3': 0.0018}}),
+    (['--inertia-kg-m2', '0.03,0.0337,0.0245'], {}, {'inertia_kg_m2': [0.03, 0.0337, 0.0245]}),
 ]
+
+
+def test_physical_quantities_in_si(data_dir):
+    # .physical: m = 1000 I1 p [A m^2] with sigma scaled alike, I3 = I1 / lambda; None without the inertia.
+    good = data_dir / 'bad' / 'good'
+    session = magrec.Session.from_files(measurements=str(good / 'short.csv'), tle=str(good / 'satellite.tle'))
+    result = magrec.fit(session, initial=str(good / 'truth.json'), inertia_kg_m2=0.03)
+    physical, parameters = result.physical, result.parameters
+    assert physical['I1'].fixed and physical['I1'].value == 0.03 and physical['I1'].unit == 'kg m^2'
+    for i in (1, 2, 3):
+        m, p = physical[f'm{i}'], parameters[f'p{i}']
+        assert m.unit == 'A m^2'
+        assert m.value == pytest.approx(30.0 * p.value, rel=1e-14)
+        assert m.sigma == pytest.approx(30.0 * p.sigma, rel=1e-12)
+    assert physical['I3'].value == pytest.approx(0.03 / parameters['lambda'].value, rel=1e-14)
+    assert result.report()['physical']['m1']['value'] == physical['m1'].value
+    assert magrec.fit(session, initial=str(good / 'truth.json')).physical is None
+    with pytest.raises(magrec.InputError, match='principal moments'):
+        magrec.fit(session, initial=str(good / 'truth.json'), inertia_kg_m2=[0.03, 0.01, 0.01])
+    with pytest.raises(magrec.InputError, match='needs the moment of inertia I1'):
+        magrec.fit(session, initial=str(good / 'truth.json'), fix={'m1': 0.01})
 
 
 @pytest.mark.parametrize('cli_options,session_options,fit_options', OPTION_CASES)

@@ -76,7 +76,8 @@ namespace {
 // The member indices of a name or group; empty if unknown.
 std::vector<int> members_of(const std::string& name) {
   if (name == "omega") return {kOmega1, kOmega2, kOmega3};
-  if (name == "p") return {kP1, kP2, kP3};
+  if (name == "p" || name == "m") return {kP1, kP2, kP3};
+  if (name == "m1" || name == "m2" || name == "m3") return {kP1 + (name[1] - '1')};
   if (name == "attitude" || name == "quaternion") return {kTheta1, kTheta2, kTheta3};
   if (name == "device") return {kGamma, kAlpha, kBeta};
   if (name == "inertia") return {kLambda, kMu};
@@ -87,6 +88,8 @@ std::vector<int> members_of(const std::string& name) {
 
 }  // namespace
 
+bool is_si_dipole_name(std::string_view name) { return name == "m" || name == "m1" || name == "m2" || name == "m3"; }
+
 std::array<bool, kNumFitParameters> FixedParameters::mask() const {
   std::array<bool, kNumFitParameters> fixed{};
   for (const auto& [name, value] : by_name) {
@@ -95,7 +98,7 @@ std::array<bool, kNumFitParameters> FixedParameters::mask() const {
       throw InputError(InputLocation{"", 0, "fix"},
                        "unknown parameter '" + name +
                            "' (expected lambda, mu, epsilon, gamma, alpha, beta, p1, p2, p3, p, omega1, omega2, "
-                           "omega3, omega, device, inertia or attitude)");
+                           "omega3, omega, device, inertia, attitude, or the dipole in SI m1, m2, m3, m)");
     }
     if (members.front() == kTheta1 && value.has_value()) {
       throw InputError(InputLocation{"", 0, "fix"},
@@ -111,6 +114,9 @@ void FixedParameters::apply(RotationalState& state, ModelParameters& params) con
   auto x = pack_parameters(state, params);
   for (const auto& [name, value] : by_name) {
     if (!value.has_value()) continue;
+    if (is_si_dipole_name(name))
+      throw InputError(InputLocation{"", 0, name},
+                       "is a dipole in A m^2: it needs the moment of inertia I1 (--inertia-kg-m2) to be converted");
     for (int m : members_of(name)) x[m] = *value;
   }
   unpack_parameters(x, state, params);

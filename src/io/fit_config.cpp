@@ -17,6 +17,7 @@
 #include "magrec/core/error.hpp"
 #include "magrec/core/read_file.hpp"
 #include "magrec/core/text.hpp"
+#include "magrec/estimate/physical_units.hpp"
 #include "magrec/time/toml_instant.hpp"
 
 #include "toml_values.hpp"
@@ -231,6 +232,18 @@ FitConfig parse_fit_config(const std::string& toml_text, const std::string& sour
         }
       } else if (key == "fit.torque_axis") {
         c.options.torque_axis = static_cast<int>(tv::integer(source, node, key, 1, 3));
+      } else if (key == "fit.inertia_kg_m2") {
+        std::vector<double> values;
+        if (const toml::array* array = node.as_array()) {
+          for (const toml::node& v : *array) values.push_back(tv::finite_number(source, v, key));
+        } else {
+          values.push_back(tv::finite_number(source, node, key));
+        }
+        try {
+          c.inertia = inertia_from_values(values, source + " [fit.inertia_kg_m2]");
+        } catch (const InputError& e) {
+          tv::fail(source, node, key, e.description());
+        }
       } else if (key == "integrator.relative_tolerance" || key == "integrator.absolute_tolerance") {
         const double v = tv::finite_number(source, node, key);
         if (!(v > 0 && v < 1e-3)) tv::fail(source, node, key, "must be in (0, 1e-3)");

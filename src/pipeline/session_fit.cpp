@@ -41,6 +41,16 @@ RotationalState carry_initial_state(const UtcInstant& from, const UtcInstant& to
   return carry.propagate(guess.state, guess.parameters).back();
 }
 
+}  // namespace
+
+FitOptions model_fit_options(const SessionFitOptions& options) {
+  FitOptions fit = options.config.options;
+  fit.fixed = fixed_in_model_units(fit.fixed, options.config.inertia, options.fix_source);
+  return fit;
+}
+
+namespace {
+
 // The start from an initial file, checked against the fixed set and carried to t1.
 InitialGuess initial_guess_from_file(const Session& session, const SessionFitOptions& options, std::vector<std::string>& notes) {
   const std::string& path = options.initial_path;
@@ -51,7 +61,7 @@ InitialGuess initial_guess_from_file(const Session& session, const SessionFitOpt
                      fmt::format("lambda = {}, mu = {} are not physical inertia ratios (I1 = lambda, I2 = 1 + "
                                  "lambda mu, I3 = 1 must be positive and obey the triangle inequalities)",
                                  guess.parameters.lambda, guess.parameters.mu));
-  check_fixed_with_initial(options.config.options.fixed, guess.parameters, options.fix_source);
+  check_fixed_with_initial(model_fit_options(options).fixed, guess.parameters, options.fix_source);
   if (!init.has_initial_state)
     throw InputError(InputLocation{path, 0, "initial_state"},
                      "needs omega_rad_s and quaternion to start a fit from it (or omit --initial for the global search)");
@@ -66,7 +76,7 @@ InitialGuess initial_guess_from_file(const Session& session, const SessionFitOpt
 }  // namespace
 
 void check_session_fit_options(const SessionFitOptions& options) {
-  const FitOptions& fit = options.config.options;
+  const FitOptions fit = model_fit_options(options);
   fit.fixed.mask();
   check_fixed_values(fit.fixed, options.fix_source);
   if (fit.torque_axis < 0 || fit.torque_axis > 3)
@@ -96,7 +106,7 @@ SessionFit fit_session(const Session& session, const SessionFitOptions& options)
     reconstruct_options.search.seed = options.config.options.seed;
     reconstruct_options.search.progress = options.progress;
   }
-  reconstruct_options.fit = options.config.options;
+  reconstruct_options.fit = model_fit_options(options);
   reconstruct_options.calibration = options.config.calibration;
   std::vector<std::string> regressor_warnings;
   reconstruct_options.bias_regressors =
@@ -187,6 +197,18 @@ std::string format_gyro_check_csv(const Session& session, const GyroComparison& 
   return out;
 }
 
+namespace {
+
+// null, I1, or [I1, I2, I3] [kg m^2], as given.
+nlohmann::json inertia_options_json(const std::optional<InertiaInput>& inertia) {
+  if (!inertia) return nullptr;
+  if (!inertia->full) return inertia->I1_kg_m2();
+  const Eigen::Vector3d& m = inertia->moments_kg_m2;
+  return nlohmann::json::array({m[0], m[1], m[2]});
+}
+
+}  // namespace
+
 nlohmann::json session_options_json(const SessionFitOptions& options) {
   const FitConfig& c = options.config;
   const FitOptions& f = c.options;
@@ -241,7 +263,19 @@ nlohmann::json session_options_json(const SessionFitOptions& options) {
         {"time_format", c.input.time_format == TimeFormat::kUnix ? "unix" : "iso"},
         {"skip_bad_rows", c.input.skip_bad_rows}}},
       {"gyro", gyro_options},
+      {"inertia_kg_m2", inertia_options_json(c.inertia)},
   };
+}
+
+nlohmann::json physical_json(const FitResult& fit, const InertiaInput& inertia) {
+  nlohmann::json out = nlohmann::json::object();
+  for (const PhysicalQuantity& q : physical_quantities(fit, inertia))
+    out[q.name] = {{"value", q.value},
+                   {"sigma", std::isfinite(q.sigma) ? nlohmann::json(q.sigma) : nlohmann::json(nullptr)},
+                   {"unit", q.unit},
+                   {"given", q.given}};
+  if (fit.parameters.torque_axis != 0) out["torque"]["axis"] = fit.parameters.torque_axis;
+  return out;
 }
 
 nlohmann::json session_report_json(const Session& session, const SessionFit& fit, const SessionFitOptions& options) {
@@ -279,6 +313,7 @@ nlohmann::json session_report_json(const Session& session, const SessionFit& fit
     inputs.push_back({{"role", f.role}, {"path", f.path}, {"bytes", f.bytes}, {"sha256", f.sha256}});
   context.extra["inputs"] = inputs;
   context.extra["options"] = session_options_json(options);
+  context.extra["physical"] = options.config.inertia ? physical_json(rec.fit, *options.config.inertia) : nlohmann::json(nullptr);
   context.extra["gyro_check"] = fit.gyro ? gyro_check_json(*fit.gyro, session.gyro()->source) : nlohmann::json(nullptr);
   return report_to_json(rec.fit, context);
 }

@@ -73,6 +73,24 @@ std::string path_error(void (*check)(const std::string&, std::string_view), cons
   return "";
 }
 
+TEST(IngestConfig, InertiaInKgM2AndTheDipoleInSI) {
+  const FitConfig one = parse_fit_config("[fit]\ninertia_kg_m2 = 0.0385\nfix = \"m2=0.003\"\n", "FIT.toml");
+  ASSERT_TRUE(one.inertia.has_value());
+  EXPECT_FALSE(one.inertia->full);
+  EXPECT_EQ(one.inertia->I1_kg_m2(), 0.0385);
+  EXPECT_EQ(*one.options.fixed.by_name.at("m2"), 0.003);  // converted by the pipeline, with I1
+  const FitConfig three = parse_fit_config("[fit]\ninertia_kg_m2 = [0.03, 0.04, 0.02]\n", "FIT.toml");
+  ASSERT_TRUE(three.inertia && three.inertia->full);
+  EXPECT_EQ(three.inertia->moments_kg_m2[1], 0.04);
+  EXPECT_FALSE(parse_fit_config("[fit]\nseed = 1\n", "FIT.toml").inertia.has_value());
+  for (const char* bad : {"[fit]\ninertia_kg_m2 = [0.03, 0.01, 0.01]\n", "[fit]\ninertia_kg_m2 = -1\n",
+                          "[fit]\ninertia_kg_m2 = [0.03, 0.04]\n", "[fit]\ninertia_kg_m2 = \"0.03\"\n"}) {
+    const std::string e = config_error(bad);
+    EXPECT_NE(e.find("FIT.toml:2"), std::string::npos) << e;
+    EXPECT_NE(e.find("inertia_kg_m2"), std::string::npos) << e;
+  }
+}
+
 TEST(OutputPaths, CheckedBeforeAnyWork) {
   const fs::path dir = fresh_out_directory();
   const std::string file = (dir / "a-file").string();

@@ -52,7 +52,9 @@ void unpack_parameters(const Eigen::Matrix<double, kNumFitParameters, 1>& x, Rot
 // Names accepted: any of fit_parameter_names() except theta*, and the groups
 // "omega" (ω1..3), "p" (p1..3), "attitude" / "quaternion" (θ1..3, always at the initial value),
 // "device" (γ, α, β), "inertia" (λ, μ). A value given for a group applies to every member.
-// "epsilon" is in no group (it is held anyway without a torque axis, fit_fixed_mask()).
+// "epsilon" is in no group (it is held anyway without a torque axis, fit_fixed_mask()). The dipole
+// may be named in SI, m1..m3 and the group "m" [A m²]: the same parameters as p1..p3, whose values
+// fixed_in_model_units() (physical_units.hpp) converts with the inertia; apply() refuses them.
 struct FixedParameters {
   std::map<std::string, std::optional<double>> by_name;
 
@@ -65,6 +67,9 @@ struct FixedParameters {
   // value"). Throws InputError naming `source` and the bad item.
   static FixedParameters parse(std::string_view text, std::string_view source = "--fix");
 };
+
+// m, m1, m2, m3: the names of FixedParameters that hold a dipole in A m².
+bool is_si_dipole_name(std::string_view name);
 
 // The torque axis of a fit (ModelParameters::torque_axis): `requested` (FitOptions::torque_axis)
 // when 1..3, else the initial parameters' own (0: none). InputError (naming `source`) for an axis

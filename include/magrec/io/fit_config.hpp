@@ -12,6 +12,8 @@
 //   calibration = "auto"            # "auto" (the default rule) | "none" | "scale" | "symmetric" | "full"
 //   bias_drift = false              # estimate a linear drift of the bias [nT/s]
 //   torque_axis = 2                 # estimate a constant body torque about axis 1, 2 or 3 (epsilon)
+//   inertia_kg_m2 = 0.035           # I1 [kg m^2]: report I2, I3, the dipole and the torque in SI,
+//                                   # allow fix m1..m3 [A m^2]; [I1, I2, I3] also fixes lambda and mu
 //   [bias]                          # what the magnetometer bias follows besides a constant (and drift)
 //   regressors = ["sun2", "sun3"]   # columns of the measurements file (or "sun2,sun3")
 //   eclipse = true                  # Earth-shadow indicator: a step at eclipse entry and exit
@@ -48,6 +50,7 @@
 #include <vector>
 
 #include "magrec/estimate/fit.hpp"
+#include "magrec/estimate/physical_units.hpp"
 #include "magrec/io/gyro_csv.hpp"
 #include "magrec/io/measurements_csv.hpp"
 #include "magrec/orbit/tle.hpp"
@@ -83,6 +86,7 @@ struct FitConfig {
   GyroReadOptions gyro;           // [gyro]
   TleSelector orbit;              // [orbit]
   BiasRegressorConfig bias;       // [bias]
+  std::optional<InertiaInput> inertia;  // [fit] inertia_kg_m2 / --inertia-kg-m2 (physical_units.hpp)
 };
 
 FitConfig parse_fit_config(const std::string& toml_text, const std::string& source);

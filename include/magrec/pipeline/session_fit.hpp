@@ -40,6 +40,10 @@ struct SessionFitOptions {
   std::function<void(const std::string& stage, double fraction)> progress;
 };
 
+// The fit options in the model's units: the fixed set with SI dipole names converted and, with
+// the whole principal inertia given, lambda and mu fixed (fixed_in_model_units()).
+FitOptions model_fit_options(const SessionFitOptions& options);
+
 // Checks the options alone (fixed values in range, a robust scale only with a robust loss, values
 // for every fixed parameter when there is no initial file). Throws InputError naming the option.
 void check_session_fit_options(const SessionFitOptions& options);
@@ -75,6 +79,9 @@ SessionFit fit_session(const Session& session, const SessionFitOptions& options)
 nlohmann::json session_options_json(const SessionFitOptions& options);
 nlohmann::json session_report_json(const Session& session, const SessionFit& fit, const SessionFitOptions& options);
 
+// report.json's "physical" (with --inertia-kg-m2; null without): I1, I2, I3 [kg m^2], m1..m3
+// [A m^2] and, with a torque axis, torque [N m] (and its axis), each {value, sigma, unit, given}.
+nlohmann::json physical_json(const FitResult& fit, const InertiaInput& inertia);
 nlohmann::json gyro_check_json(const GyroComparison& check, const std::string& gyro_source);
 // gyro-check.csv: `time,t_s,omega_gyro1_deg_s,omega_gyro2_deg_s,omega_gyro3_deg_s,
 // omega_model1_deg_s,omega_model2_deg_s,omega_model3_deg_s`, UTC ISO-8601 times, s since t1, the
