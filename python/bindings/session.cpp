@@ -294,12 +294,13 @@ seconds are rounded to the microsecond), h_device_nT (N x 3, nT, device frame) a
           options.torque_axis = *torque_axis;
         }
         if (!inertia_kg_m2.is_none()) {
-          std::vector<double> values;
-          if (py::isinstance<py::float_>(inertia_kg_m2) || py::isinstance<py::int_>(inertia_kg_m2))
-            values.push_back(inertia_kg_m2.cast<double>());
+          // Named as on the command line, so that a refusal reads as the CLI's.
+          if (py::isinstance<py::str>(inertia_kg_m2))
+            o.config.inertia = parse_inertia_kg_m2(inertia_kg_m2.cast<std::string>(), "--inertia-kg-m2");
+          else if (py::isinstance<py::float_>(inertia_kg_m2) || py::isinstance<py::int_>(inertia_kg_m2))
+            o.config.inertia = inertia_from_values({inertia_kg_m2.cast<double>()}, "--inertia-kg-m2");
           else
-            values = inertia_kg_m2.cast<std::vector<double>>();
-          o.config.inertia = inertia_from_values(values, "inertia_kg_m2");
+            o.config.inertia = inertia_from_values(inertia_kg_m2.cast<std::vector<double>>(), "--inertia-kg-m2");
         }
         o.search_budget_s = search_budget_s;
         if (search_rounds) o.max_search_rounds = *search_rounds;
@@ -346,7 +347,7 @@ calibration ("auto", "none", "scale", "symmetric", "full"), robust ("none", "hub
 robust_scale_nT, seed and threads of the search, search_rounds, search_budget_s, initial (a
 report.json / truth.json path, a dict of the same form, or a Reconstruction), max_iterations,
 keep_outliers, bias_drift, torque_axis (1, 2 or 3: also estimate a constant body torque about
-that axis, "epsilon" = torque / I_k in rad/s^2), inertia_kg_m2 (I1, or [I1, I2, I3] which also fixes
+that axis, "epsilon" = torque / I_k in rad/s^2), inertia_kg_m2 (I1, or [I1, I2, I3] or "I1,I2,I3", which also fixes
 lambda and mu: .physical then gives inertia, dipole and torque in SI, and fix may name m1..m3 in
 A m^2). Returns a magrec.Reconstruction; the GIL is released during the fit, and
 Ctrl-C stops a global search at its next stage (KeyboardInterrupt).
