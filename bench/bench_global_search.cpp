@@ -15,7 +15,7 @@
 #include "magrec/environment/session_environment.hpp"
 #include "magrec/estimate/fit.hpp"
 #include "magrec/estimate/global_search.hpp"
-#include "magrec/estimate/report_json.hpp"
+#include "magrec/io/report_json.hpp"
 #include "magrec/field/igrf.hpp"
 #include "magrec/io/measurements_csv.hpp"
 #include "magrec/orbit/sgp4.hpp"

@@ -11,6 +11,7 @@
 #include <map>
 #include <memory>
 
+#include "magrec/io/case_toml.hpp"
 #include "magrec/estimate/joint_fit.hpp"
 #include "magrec/frames/rotations.hpp"
 #include "magrec/simulate/mission.hpp"

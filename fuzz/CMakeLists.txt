@@ -15,8 +15,7 @@ target_compile_options(magrec PRIVATE ${MAGREC_FUZZ_SANITIZERS})
 file(GLOB MAGREC_PARSER_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/core/*.cpp
      ${PROJECT_SOURCE_DIR}/src/time/*.cpp ${PROJECT_SOURCE_DIR}/src/io/*.cpp)
 list(APPEND MAGREC_PARSER_SOURCES ${PROJECT_SOURCE_DIR}/src/orbit/tle.cpp
-     ${PROJECT_SOURCE_DIR}/src/estimate/report_json.cpp ${PROJECT_SOURCE_DIR}/src/estimate/parameters.cpp
-     ${PROJECT_SOURCE_DIR}/src/simulate/session_case.cpp)
+     ${PROJECT_SOURCE_DIR}/src/estimate/parameters.cpp)
 set_source_files_properties(${MAGREC_PARSER_SOURCES} DIRECTORY ${PROJECT_SOURCE_DIR}
                             PROPERTIES COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
 

@@ -5,7 +5,7 @@
 #include <string>
 
 #include "fuzz_common.hpp"
-#include "magrec/estimate/report_json.hpp"
+#include "magrec/io/report_json.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   return magrec::fuzz::run_parser(data, size, [](std::string_view text) { (void)magrec::parse_initial_json(text, "<fuzz>"); });

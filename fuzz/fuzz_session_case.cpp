@@ -5,6 +5,7 @@
 #include <string>
 
 #include "fuzz_common.hpp"
+#include "magrec/io/case_toml.hpp"
 #include "magrec/simulate/session_case.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "command.hpp"
+#include "magrec/io/case_toml.hpp"
 #include "magrec/core/atomic_file.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/estimate/parameters.hpp"

@@ -19,6 +19,7 @@
 #include <toml++/toml.h>
 
 #include "convert.hpp"
+#include "magrec/io/case_toml.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/estimate/parameters.hpp"
 #include "magrec/orbit/tle.hpp"

@@ -8,7 +8,7 @@
 #include <fmt/format.h>
 
 #include "magrec/core/error.hpp"
-#include "magrec/estimate/report_json.hpp"
+#include "magrec/io/report_json.hpp"
 #include "magrec/pipeline/session.hpp"
 
 namespace magrec {

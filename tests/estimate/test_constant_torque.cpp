@@ -17,7 +17,7 @@
 
 #include "example_session.hpp"
 #include "magrec/estimate/fit.hpp"
-#include "magrec/estimate/report_json.hpp"
+#include "magrec/io/report_json.hpp"
 #include "magrec/frames/rotations.hpp"
 
 namespace magrec {

@@ -16,7 +16,7 @@
 #include "magrec/core/error.hpp"
 #include "magrec/estimate/fit.hpp"
 #include "magrec/estimate/kinematic_model.hpp"
-#include "magrec/estimate/report_json.hpp"
+#include "magrec/io/report_json.hpp"
 #include "toy_models.hpp"
 
 namespace magrec {

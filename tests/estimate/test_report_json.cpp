@@ -9,7 +9,7 @@
 #include <set>
 
 #include "magrec/core/error.hpp"
-#include "magrec/estimate/report_json.hpp"
+#include "magrec/io/report_json.hpp"
 #include "magrec/version.hpp"
 #include "toy_models.hpp"
 

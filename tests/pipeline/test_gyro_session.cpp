@@ -18,6 +18,7 @@
 #include <fmt/format.h>
 
 #include "common/cli_runner.hpp"
+#include "magrec/io/case_toml.hpp"
 #include "magrec/core/angle_units.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/core/sha256.hpp"

@@ -15,6 +15,7 @@
 #include <gtest/gtest.h>
 
 #include "common/angles.hpp"
+#include "magrec/io/case_toml.hpp"
 #include "magrec/environment/session_environment.hpp"
 #include "magrec/estimate/global_search.hpp"
 #include "magrec/estimate/reconstruct.hpp"

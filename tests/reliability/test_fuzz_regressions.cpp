@@ -14,8 +14,9 @@
 #include <gtest/gtest.h>
 
 #include "common/cli_runner.hpp"
+#include "magrec/io/case_toml.hpp"
 #include "magrec/core/error.hpp"
-#include "magrec/estimate/report_json.hpp"
+#include "magrec/io/report_json.hpp"
 #include "magrec/io/aem.hpp"
 #include "magrec/io/fit_config.hpp"
 #include "magrec/io/measurements_csv.hpp"

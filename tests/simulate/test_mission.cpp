@@ -19,6 +19,7 @@
 #include <gtest/gtest.h>
 
 #include "common/cli_runner.hpp"
+#include "magrec/io/case_toml.hpp"
 #include "magrec/core/angle_units.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/estimate/joint_fit.hpp"

@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "magrec/io/case_toml.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/environment/session_environment.hpp"
 #include "magrec/io/measurements_csv.hpp"

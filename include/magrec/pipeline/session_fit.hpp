@@ -17,7 +17,7 @@
 
 #include "magrec/estimate/gyro_check.hpp"
 #include "magrec/estimate/reconstruct.hpp"
-#include "magrec/estimate/report_json.hpp"
+#include "magrec/io/report_json.hpp"
 #include "magrec/io/aem.hpp"
 #include "magrec/io/fit_config.hpp"
 #include "magrec/io/motion_csv.hpp"

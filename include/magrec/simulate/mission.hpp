@@ -48,11 +48,6 @@ struct MissionCase {
   MissionSpec mission;
 };
 
-// Reads a CASE.toml with an optional [mission] table. Throws InputError (file, line, key).
-MissionCase read_mission_case(const std::string& path);
-MissionCase parse_mission_case(const std::string& toml_text, const std::string& source,
-                               const std::string& base_dir = ".");
-
 // One planned session: its id ("s01", "s02", ...), its complete case (tle_text: its own element
 // set) and that element set parsed.
 struct MissionSessionPlan {

@@ -1,5 +1,5 @@
 // report.json writer and `--initial` reader (schema in report_json.hpp; rad, rad/s, seed units, nT).
-#include "magrec/estimate/report_json.hpp"
+#include "magrec/io/report_json.hpp"
 
 #include <fmt/format.h>
 

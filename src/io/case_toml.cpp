@@ -1,6 +1,7 @@
-// CASE.toml reader for `magrec simulate` (toml++), with every value checked and every error
-// naming the file, the line and the key.
-#include "magrec/simulate/session_case.hpp"
+// CASE.toml readers for `magrec simulate` (toml++): the session (SessionCase) and the optional
+// [mission] table (MissionCase), every value checked, every error naming the file, the line and
+// the key. See io/case_toml.hpp.
+#include "magrec/io/case_toml.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -176,6 +177,76 @@ SessionCase read_session_case(const std::string& path) {
   const std::string text = read_file_text(path, "case file");
   const std::filesystem::path p(path);
   return parse_session_case(text, path, p.has_parent_path() ? p.parent_path().string() : ".");
+}
+
+namespace {
+
+MissionSpec read_mission_table(const detail::CaseReader& r) {
+  MissionSpec m;
+  const toml::node* table_node = r.node("mission");
+  if (table_node == nullptr) return m;
+  const toml::table* table = table_node->as_table();
+  if (table == nullptr) r.fail(table_node, "mission", "must be a table");
+  static const std::vector<std::string> kKeys = {"sessions",        "interval_days",   "jitter_h",
+                                                 "omega_scatter",   "random_omega_direction",
+                                                 "random_attitude", "bias_scatter_nT", "dipole_scatter",
+                                                 "tle_age_h",       "seed"};
+  for (const auto& [key, value] : *table) {
+    if (std::find(kKeys.begin(), kKeys.end(), std::string(key.str())) == kKeys.end())
+      r.fail(&value, "mission." + std::string(key.str()), "unknown key");
+  }
+  if (const auto k = r.integer("mission.sessions")) {
+    if (*k < 1 || *k > 1000) r.fail(r.node("mission.sessions"), "mission.sessions", "must be in 1 .. 1000");
+    m.sessions = static_cast<int>(*k);
+  }
+  const auto non_negative = [&](const char* key, double fallback, double upper) {
+    const double v = r.number(key, fallback);
+    if (!(v >= 0.0 && v <= upper)) r.fail(r.node(key), key, fmt::format("must be in [0, {}]", upper));
+    return v;
+  };
+  m.interval_days = r.number("mission.interval_days", m.interval_days);
+  if (!(m.interval_days > 0.0 && m.interval_days <= 365.0))
+    r.fail(r.node("mission.interval_days"), "mission.interval_days", "must be in (0, 365] days");
+  m.jitter_h = non_negative("mission.jitter_h", m.jitter_h, 240.0);
+  m.omega_scatter = non_negative("mission.omega_scatter", m.omega_scatter, 0.5);
+  m.bias_scatter_nT = non_negative("mission.bias_scatter_nT", m.bias_scatter_nT, 1e6);
+  m.dipole_scatter = non_negative("mission.dipole_scatter", m.dipole_scatter, 1.0);
+  m.tle_age_h = non_negative("mission.tle_age_h", m.tle_age_h, 24.0 * 20.0);
+  for (auto [key, flag] : {std::pair{"mission.random_omega_direction", &m.random_omega_direction},
+                           std::pair{"mission.random_attitude", &m.random_attitude}}) {
+    if (const toml::node* n = r.node(key)) {
+      const std::optional<bool> v = n->value_exact<bool>();
+      if (!v) r.fail(n, key, "must be true or false");
+      *flag = *v;
+    }
+  }
+  if (const auto s = r.integer("mission.seed")) {
+    if (*s < 0) r.fail(r.node("mission.seed"), "mission.seed", "must be >= 0");
+    m.seed = static_cast<unsigned long long>(*s);
+  }
+  return m;
+}
+
+}  // namespace
+
+MissionCase parse_mission_case(const std::string& toml_text, const std::string& source, const std::string& base_dir) {
+  const toml::table root = detail::parse_case_toml(toml_text, source);
+  MissionCase c;
+  c.base = detail::session_case_from_table(root, source, base_dir, {"mission"});
+  const detail::CaseReader r(root, source);
+  c.mission = read_mission_table(r);
+  // Sessions must not overlap, even with the jitter.
+  if (c.mission.interval_days * 86400.0 - 2.0 * c.mission.jitter_h * 3600.0 <= c.base.span_s)
+    r.fail(r.node("mission.interval_days"), "mission.interval_days",
+           fmt::format("sessions of {:.1f} min {} days apart (jitter ±{} h) would overlap", c.base.span_s / 60.0,
+                       c.mission.interval_days, c.mission.jitter_h));
+  return c;
+}
+
+MissionCase read_mission_case(const std::string& path) {
+  const std::string text = read_file_text(path, "mission case file");
+  const std::filesystem::path p(path);
+  return parse_mission_case(text, path, p.has_parent_path() ? p.parent_path().string() : ".");
 }
 
 }  // namespace magrec
