@@ -141,16 +141,18 @@ GlobalSearchOptions schedule_of(const GlobalSearchOptions& base, int round, std:
   }
   s.seed = base.seed + static_cast<std::uint64_t>(round);
   const int more = 1 + (round - 1) / 3;  // grows every third round
-  s.rate_peaks = base.rate_peaks + 2 * more;
-  s.directions = base.directions * (1 + more);
-  s.kinematic_keep = base.kinematic_keep * (1 + more);
-  s.dynamic_keep = base.dynamic_keep + 2 * more;
+  const GlobalSearchPolicy& b = base.policy;
+  GlobalSearchPolicy& p = s.policy;
+  p.rate_peaks = b.rate_peaks + 2 * more;
+  p.directions = b.directions * (1 + more);
+  p.kinematic_keep = b.kinematic_keep * (1 + more);
+  p.dynamic_keep = b.dynamic_keep + 2 * more;
   static constexpr double kTurns[] = {1.0, 0.5, 2.0};
-  s.first_window_turns = base.first_window_turns * kTurns[(round - 1) % 3];
-  s.window_growth = (round - 1) % 3 == 0 ? base.window_growth : 1.5;
+  p.first_window_turns = b.first_window_turns * kTurns[(round - 1) % 3];
+  p.window_growth = (round - 1) % 3 == 0 ? b.window_growth : 1.5;
   text = fmt::format("seed {}, {} rate peaks, {} directions, keep {}/{}, first window {:.2g} turns, growth x{:.2g}",
-                     s.seed, s.rate_peaks, s.directions, s.kinematic_keep, s.dynamic_keep, s.first_window_turns,
-                     s.window_growth);
+                     s.seed, p.rate_peaks, p.directions, p.kinematic_keep, p.dynamic_keep, p.first_window_turns,
+                     p.window_growth);
   return s;
 }
 

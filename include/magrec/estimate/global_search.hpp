@@ -1,6 +1,7 @@
 // global_search(): an initial guess for fit() from the data alone (no prior), docs/design.md §3.
 //
-// Stages (the design and its limits are explained in docs/estimation.md):
+// Stages (the design and its limits are explained in docs/estimation.md; every threshold is a
+// field of GlobalSearchPolicy):
 //  1. Rate scale: peaks of the (rate²-weighted) excess of the measured components' spectrum over
 //     the TEME field's, and direct "chord" estimates of ω from the first samples.
 //  2. Kinematic stage: for every candidate ω (each magnitude × a deterministic set of directions,
@@ -35,22 +36,67 @@
 
 namespace magrec {
 
+// Every number that decides how wide the search looks and which candidates live, in one place.
+// The defaults suit 0.01-100 deg/s, 0.1-60 s sampling and 10 min-12 h sessions; reconstruct()
+// widens the breadth round by round (its escalation schedule). docs/estimation.md §4 explains
+// each choice and what measurement set it.
+struct GlobalSearchPolicy {
+  // Breadth.
+  int rate_peaks = 3;                 // peaks of the rate²-weighted excess spectrum used as rate magnitudes
+                                      // (and half as many of the plain excess spectrum)
+  int directions = 400;               // directions of ω per rate magnitude
+  int kinematic_keep = 6;             // kinematic candidates carried on (+ the best of each rate family)
+  int dynamic_keep = 4;               // candidates kept at every continuation step (3× after its first step)
+  double first_window_turns = 1.0;    // a candidate's first window ≈ this many turns at its rate
+  double window_growth = 2.0;         // a continuation window grows by this factor at most per step
+  int max_iterations_per_stage = 50;  // of every fit inside the search
+  std::vector<std::pair<double, double>> lambda_mu_grid;  // (λ, μ) starts; empty: the built-in 7 points
+
+  // Pruning (one routine for both stages): candidates are ranked by score (Φ over the data's
+  // variance on the window), failures and duplicates dropped, and
+  double keep_score_ratio = 2.0;      // beyond dynamic_keep, only those within this factor of the best
+  int keep_at_most_factor = 4;        // and at most this many times dynamic_keep;
+  // a continuation candidate whose Φ on its window exceeds the best finished Φ is dropped (Φ on a
+  // prefix bounds Φ on the session from below). Two candidates are one solution when their
+  // attitudes differ by less than same_attitude_rad, ω by less than same_rate_fraction of |ω|, λ
+  // and μ each by less than same_inertia_ratio.
+  double same_attitude_rad = 0.02;
+  double same_rate_fraction = 2e-3;
+  double same_inertia_ratio = 2e-3;
+
+  // Kinematic stage.
+  int kinematic_samples = 240;        // closed-form attitudes from at most this many samples of a window
+  double polish_rate_change = 0.2;    // a polish moving |ω| by more (relative) keeps the closed form too
+
+  // Continuation windows: the next window is where the extrapolated fit's running mean (over
+  // horizon_run samples) of |residual|²/3 exceeds (horizon_sigmas σ_w)², or once everything is
+  // free max of that and (horizon_signal_fraction × RMS signal)², clamped to
+  // [min_window_growth w, window_growth w], and the whole span beyond snap_to_span of it.
+  double horizon_sigmas = 3.0;
+  double horizon_signal_fraction = 0.1;  // ~0.1 rad of phase: well inside the next fit's basin
+  int horizon_run = 5;
+  double min_window_growth = 1.15;
+  double snap_to_span = 0.8;
+  int max_steps = 200;
+
+  // Variants of the leader: misaligned by ± misalignment_variant_rad about each axis (whenever its
+  // window has grown misalignment_scan_growth-fold since the last scan), and after a track loss
+  // (residual variance above track_loss_ratio × the best leader's) misaligned and rate-scaled
+  // by rate_variants, at most max_reseeds times.
+  double misalignment_variant_rad = 0.2;
+  double misalignment_scan_growth = 4.0;
+  std::vector<double> rate_variants = {0.96, 0.98, 1.02, 1.04};
+  double track_loss_ratio = 1.3;
+  int max_reseeds = 3;
+};
+
 struct GlobalSearchOptions {
-  FitOptions fit;          // fixed parameters and tolerances of the fits (max_iterations per stage is own)
+  FitOptions fit;          // fixed parameters and tolerances of the fits (max_iterations per stage is the policy's)
   int threads = 2;         // worker threads (>= 1)
   std::uint64_t seed = 1;  // seeds the direction set's random rotation and tie-breaks
   // Called from the calling thread with a stage description and the fraction done (0..1).
   std::function<void(const std::string& stage, double fraction)> progress;
-
-  // Tuning (defaults suit 0.01-100 deg/s, 0.1-60 s sampling, 10 min-12 h sessions).
-  std::vector<std::pair<double, double>> lambda_mu_grid;  // empty: the built-in 7-point grid
-  int rate_peaks = 3;                                     // spectral peaks used as rate magnitudes
-  int directions = 400;                                   // directions of ω per magnitude
-  int kinematic_keep = 6;  // kinematic candidates carried into the dynamic stage (+ the best of each family)
-  int dynamic_keep = 4;                                   // candidates kept at every continuation step
-  double window_growth = 2.0;                             // continuation: a window grows by this factor at most
-  double first_window_turns = 1.0;                        // T0 ≈ this many turns at the dominant rate (clamped)
-  int max_iterations_per_stage = 50;
+  GlobalSearchPolicy policy;
   // The magnetometer calibration of the continuation's fits once everything is free (earlier
   // stages always use S = I): reconstruct() sets it when the data have shown they need one.
   Calibration stage_calibration = Calibration::kNone;
