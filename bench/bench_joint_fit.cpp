@@ -51,7 +51,7 @@ void run_joint(benchmark::State& state, magrec::JointLinearSolver solver, int th
   const BenchMission& m = bench_mission(static_cast<int>(state.range(0)));
   magrec::JointFitOptions options;
   options.linear_solver = solver;
-  options.fit.threads = threads;
+  options.threads = threads;
   options.fit.compute_covariance = covariance;
   int iterations = 0;
   for (auto _ : state) {

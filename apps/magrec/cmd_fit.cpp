@@ -141,8 +141,8 @@ void run_fit(const FitArgs& a) {
   if (!a.config.empty()) config = read_fit_config(a.config);
   FitOptions& options = config.options;
   if (a.max_iterations) options.max_iterations = *a.max_iterations;
-  if (a.threads) options.threads = *a.threads;
-  if (a.seed) options.seed = *a.seed;
+  if (a.threads) config.threads = *a.threads;
+  if (a.seed) config.seed = *a.seed;
   if (!a.fix.empty()) {  // the command line replaces the file's list
     FixedParameters from_cli = FixedParameters::parse(a.fix);
     options.fixed.by_name.swap(from_cli.by_name);

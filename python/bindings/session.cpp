@@ -275,8 +275,8 @@ seconds are rounded to the microsecond), h_device_nT (N x 3, nT, device frame) a
         o.config = session.config;
         FitOptions& options = o.config.options;
         if (max_iterations) options.max_iterations = *max_iterations;
-        if (threads) options.threads = *threads;
-        if (seed) options.seed = *seed;
+        if (threads) o.config.threads = *threads;
+        if (seed) o.config.seed = *seed;
         const std::string fix_list = fix_text(fix);
         if (!fix_list.empty()) {  // replaces the file's list
           FixedParameters given = FixedParameters::parse(fix_list, "--fix");

@@ -193,7 +193,7 @@ struct SearchContext {
   const GlobalSearchOptions& options;
   const GlobalSearchPolicy& policy;
   SearchSession session;
-  FitOptions search_fit;                         // the user's fit options without a torque
+  FitOptions search_fit;                         // defaults with the user's fixed set (no torque)
   std::array<bool, kNumFitParameters> user_fixed{};
   ModelParameters base_params;                   // user-fixed values, defaults (A = I, p = 0) elsewhere
   std::vector<std::pair<double, double>> lambda_mu_grid;  // the (λ, μ) starts, given what is fixed
@@ -641,7 +641,7 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
                     options,
                     options.policy,
                     SearchSession{times_s, h_measured_nT, Eigen::Matrix3Xd(3, static_cast<Eigen::Index>(n))},
-                    options.fit,
+                    FitOptions{},
                     {},
                     {},
                     {},
@@ -653,7 +653,7 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
                     result};
   // The search runs without a constant torque (ε held at 0 and no torque axis): only the final
   // fit (reconstruct()) frees it, from the search's answer.
-  ctx.search_fit.torque_axis = 0;
+  ctx.search_fit.fixed = options.fixed;
   ctx.search_fit.fixed.by_name.erase("epsilon");
   ctx.user_fixed = fit_fixed_mask(ctx.search_fit.fixed, 0);
   RotationalState base_state;

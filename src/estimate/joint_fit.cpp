@@ -59,6 +59,7 @@ struct Setup {
   Scalars shared_solver = Scalars::Zero();  // shared scalar blocks (solver coordinates)
   LinearTermsSpec spec;
   std::vector<SessionState> sessions;
+  int threads = 1;  // sessions evaluated in parallel
   int n_total = 0;
 };
 
@@ -94,6 +95,7 @@ Setup build_setup(const std::vector<JointSession>& sessions, const JointFitOptio
     throw InputError(InputLocation{"", 0, "robust_loss"}, "a robust loss is not supported by the joint fit");
   if (fo.max_iterations < 0) throw InputError(InputLocation{"", 0, "max_iterations"}, "must be >= 0");
   Setup s;
+  s.threads = std::max(1, options.threads);
   s.spec = LinearTermsSpec{fo.calibration, fo.bias_drift, fo.held_linear_terms, fo.bias_regressors};
   for (const std::string& item : options.shared)
     for (int j : parse_shared_parameters(item, "shared")) s.shared[static_cast<std::size_t>(j)] = true;
@@ -338,12 +340,12 @@ ColumnLayout make_layout(const Setup& s) {
 
 // Step 1 of the statistics (fit_statistics.hpp) for every session at the current values, in
 // parallel: values, residuals, linear terms and (with `jacobians`) the projected Jacobians.
-void evaluate_sessions(Setup& s, const FitOptions& fo, std::vector<FitResult>& results,
+void evaluate_sessions(Setup& s, std::vector<FitResult>& results,
                        std::vector<detail::SolutionJacobian>* jacobians) {
   const auto num_sessions = static_cast<int>(s.sessions.size());
   results.assign(s.sessions.size(), FitResult{});
   if (jacobians != nullptr) jacobians->assign(s.sessions.size(), detail::SolutionJacobian{});
-  detail::parallel_for(num_sessions, fo.threads, [&](int k) {
+  detail::parallel_for(num_sessions, s.threads, [&](int k) {
     const auto u = static_cast<std::size_t>(k);
     SessionState& st = s.sessions[u];
     const Scalars x = values_from_solver(session_solver_scalars(s, st), st.inertia_k3);
@@ -398,7 +400,7 @@ JointFitResult joint_fit(const std::vector<JointSession>& sessions, const JointF
   const auto num_sessions = s.sessions.size();
 
   // The problem: one residual block per session on [its q, 11 scalars: own or shared].
-  ParallelSessionEvaluation callback(s, std::max(1, fo.threads));
+  ParallelSessionEvaluation callback(s, s.threads);
   ceres::Problem::Options problem_options;
   problem_options.manifold_ownership = ceres::TAKE_OWNERSHIP;
   problem_options.cost_function_ownership = ceres::TAKE_OWNERSHIP;
@@ -439,7 +441,7 @@ JointFitResult joint_fit(const std::vector<JointSession>& sessions, const JointF
 
   // Values and projected Jacobians per session at the solution.
   std::vector<detail::SolutionJacobian> jacobians;
-  evaluate_sessions(s, fo, result.sessions, fo.compute_covariance ? &jacobians : nullptr);
+  evaluate_sessions(s, result.sessions, fo.compute_covariance ? &jacobians : nullptr);
   const double nan = std::numeric_limits<double>::quiet_NaN();
   double phi = 0.0;
   double linear_rank = 0.0;
@@ -497,7 +499,7 @@ JointFitResult joint_fit(const std::vector<JointSession>& sessions, const JointF
         if (layout.session[static_cast<std::size_t>(c)] == static_cast<int>(k))
           columns[k].push_back(layout.index[static_cast<std::size_t>(c)]);
     }
-    detail::parallel_for(static_cast<int>(num_sessions), fo.threads, [&](int kk) {
+    detail::parallel_for(static_cast<int>(num_sessions), s.threads, [&](int kk) {
       const auto k = static_cast<std::size_t>(kk);
       const Eigen::MatrixXd& jp = jacobians[k].projected;
       Eigen::MatrixXd block(jp.rows(), static_cast<Eigen::Index>(columns[k].size()));
@@ -594,7 +596,7 @@ JointEvaluation evaluate_joint_problem(const std::vector<JointSession>& sessions
   const ColumnLayout layout = make_layout(s);
   std::vector<FitResult> results;
   std::vector<detail::SolutionJacobian> jacobians;
-  evaluate_sessions(s, options.fit, results, &jacobians);
+  evaluate_sessions(s, results, &jacobians);
   JointEvaluation out;
   out.parameter_order = layout.names;
   Eigen::Index rows = 0;

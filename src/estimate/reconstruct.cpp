@@ -133,8 +133,8 @@ Attempt fit_and_screen(const std::shared_ptr<const Environment>& environment, co
 }
 
 // The search options of escalation round `round` (0: as given) and a description of them.
-GlobalSearchOptions schedule_of(const GlobalSearchOptions& base, int round, std::string& text) {
-  GlobalSearchOptions s = base;
+GlobalSearchSettings schedule_of(const GlobalSearchSettings& base, int round, std::string& text) {
+  GlobalSearchSettings s = base;
   if (round == 0) {
     text = "as configured";
     return s;
@@ -288,11 +288,10 @@ Reconstruction reconstruct(std::shared_ptr<const Environment> environment, const
       const auto round_start = Clock::now();
       SearchRound record;
       record.round = round;
-      GlobalSearchOptions search = schedule_of(options.search, round, record.schedule);
+      GlobalSearchOptions search;
+      static_cast<GlobalSearchSettings&>(search) = schedule_of(options.search, round, record.schedule);
       record.seed = search.seed;
-      search.fit = options.fit;
-      search.fit.calibration = Calibration::kNone;  // the search runs with S = I; the fits calibrate
-      search.fit.bias_drift = false;
+      search.fixed = options.fit.fixed;  // the search runs with S = I and no drift; the fits calibrate
       // Its long-window fits carry a calibration when one was asked for or the magnitudes call
       // for one (magnitude_calibration_test): with S = I, the 10-20 % scale errors of a real
       // magnetometer pull those fits into wrong basins as the window grows (SUCHAI-3, 15 min:

@@ -112,9 +112,9 @@ FitConfig parse_fit_config(const std::string& toml_text, const std::string& sour
       if (key == "fit.max_iterations") {
         c.options.max_iterations = static_cast<int>(tv::integer(source, node, key, 0, 100000));
       } else if (key == "fit.threads") {
-        c.options.threads = static_cast<int>(tv::integer(source, node, key, 1, 256));
+        c.threads = static_cast<int>(tv::integer(source, node, key, 1, 256));
       } else if (key == "fit.seed") {
-        c.options.seed = static_cast<std::uint64_t>(tv::integer(source, node, key, 0, std::numeric_limits<long long>::max()));
+        c.seed = static_cast<std::uint64_t>(tv::integer(source, node, key, 0, std::numeric_limits<long long>::max()));
       } else if (key == "fit.fix") {
         if (const toml::table* fix = node.as_table()) {
           for (const auto& [name, value] : *fix) {

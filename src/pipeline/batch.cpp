@@ -232,10 +232,10 @@ FitConfig batch_session_config(const BatchManifestEntry& e, const BatchOptions& 
   if (!e.config_path.empty()) config = read_fit_config(e.config_path);
   const std::string& fix = !e.fix.empty() ? e.fix : options.fix;
   if (!fix.empty()) config.options.fixed = FixedParameters::parse(fix, e.fix.empty() ? "--fix" : "manifest fix");
-  if (e.seed) config.options.seed = *e.seed;
+  if (e.seed) config.seed = *e.seed;
   if (e.from) config.from = e.from;
   if (e.to) config.to = e.to;
-  config.options.threads = search_threads;  // the results do not depend on it
+  config.threads = search_threads;  // the results do not depend on it
   return config;
 }
 

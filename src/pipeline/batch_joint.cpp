@@ -25,7 +25,7 @@ BatchJointFit run_batch_joint_fit(const BatchManifest& manifest, const std::vect
   const std::vector<int> shared_indices = parse_shared_parameters(shared, "--joint");
   joint_options.shared.clear();
   for (const int i : shared_indices) joint_options.shared.push_back(fit_parameter_names()[static_cast<std::size_t>(i)]);
-  joint_options.fit.threads = std::max(1, options.threads);
+  joint_options.threads = std::max(1, options.threads);
 
   std::vector<JointSession> sessions;
   std::set<std::string> modes;

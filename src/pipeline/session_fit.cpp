@@ -102,8 +102,8 @@ SessionFit fit_session(const Session& session, const SessionFitOptions& options)
   if (!options.initial_path.empty()) {
     start = initial_guess_from_file(session, options, out.notes);
   } else {
-    reconstruct_options.search.threads = options.config.options.threads;
-    reconstruct_options.search.seed = options.config.options.seed;
+    reconstruct_options.search.threads = options.config.threads;
+    reconstruct_options.search.seed = options.config.seed;
     reconstruct_options.search.progress = options.progress;
   }
   reconstruct_options.fit = model_fit_options(options);
@@ -234,7 +234,7 @@ nlohmann::json session_options_json(const SessionFitOptions& options) {
       {"from", c.from ? nlohmann::json(c.from->iso8601(3)) : nlohmann::json(nullptr)},
       {"to", c.to ? nlohmann::json(c.to->iso8601(3)) : nlohmann::json(nullptr)},
       {"start", options.initial_path.empty() ? "global search" : "initial file"},
-      {"seed", f.seed},
+      {"seed", c.seed},
       {"max_iterations", f.max_iterations},
       {"robust_loss", losses[static_cast<int>(f.robust_loss)]},
       {"robust_scale_nT", f.robust_loss == RobustLoss::kNone ? nlohmann::json(nullptr)

@@ -240,9 +240,9 @@ TEST(JointFit, StationaryAndBitIdenticalWhateverTheNumberOfThreads) {
   for (int v = 0; v < 3; ++v)
     sessions.push_back(joint_session(examples[static_cast<std::size_t>(v)], joint_start_off_truth(examples[static_cast<std::size_t>(v)].truth)));
   JointFitOptions options;
-  options.fit.threads = 1;
+  options.threads = 1;
   const JointFitResult one = joint_fit(sessions, options);
-  options.fit.threads = 3;
+  options.threads = 3;
   const JointFitResult three = joint_fit(sessions, options);
   ASSERT_TRUE(one.converged) << one.termination;
   EXPECT_EQ(one.iterations, three.iterations);

@@ -212,7 +212,6 @@ TEST_P(Recovery, GlobalSearchFindsTheMinimumAndTruthIsWithinFourSigma) {
   const SimulatedSession s = simulate_session(c, model);
 
   FitOptions options;
-  options.threads = 1;  // ctest runs the cases side by side
   InitialGuess truth{c.initial, c.truth};
   const FitResult from_truth = fit(model, s.h_device_nT, truth, options);
   ASSERT_TRUE(from_truth.converged) << from_truth.termination;
@@ -234,8 +233,8 @@ TEST_P(Recovery, GlobalSearchFindsTheMinimumAndTruthIsWithinFourSigma) {
     return;
   }
   GlobalSearchOptions search;
-  search.fit = options;
-  search.threads = 1;
+  search.fixed = options.fixed;
+  search.threads = 1;  // ctest runs the cases side by side
   const auto start = std::chrono::steady_clock::now();
   const GlobalSearchResult found = global_search(*env, times, s.h_device_nT, measurement_model_factory(env), search);
   const double search_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -46,8 +46,6 @@ enum class RobustLoss { kNone, kHuber, kCauchy };
 struct FitOptions {
   FixedParameters fixed;     // held constant (at the given value, or at the initial value)
   int max_iterations = 200;  // trust-region iterations; 0: evaluate at the initial values only
-  int threads = 2;           // worker threads of the global search (a local fit uses one)
-  std::uint64_t seed = 1;    // global search: seeds its deterministic choices
   RobustLoss robust_loss = RobustLoss::kNone;
   double robust_scale_nT = 0.0;            // scale of the robust loss; 0: automatic (3 robust σ of the plain fit)
   int max_reweightings = 30;               // robust loss: IRLS passes at most

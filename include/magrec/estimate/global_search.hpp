@@ -90,13 +90,21 @@ struct GlobalSearchPolicy {
   int max_reseeds = 3;
 };
 
-struct GlobalSearchOptions {
-  FitOptions fit;          // fixed parameters and tolerances of the fits (max_iterations per stage is the policy's)
+// How a search runs, as a caller of reconstruct() chooses it.
+struct GlobalSearchSettings {
   int threads = 2;         // worker threads (>= 1)
   std::uint64_t seed = 1;  // seeds the direction set's random rotation and tie-breaks
   // Called from the calling thread with a stage description and the fraction done (0..1).
   std::function<void(const std::string& stage, double fraction)> progress;
   GlobalSearchPolicy policy;
+};
+
+// What global_search() needs besides: the parameters held, and the calibration and regressors of
+// its last-level fits (reconstruct() derives them from its own options and the data). The fits
+// of the search otherwise use FitOptions' defaults (their iteration budget is the policy's; no
+// robust loss, no covariance, no constant torque).
+struct GlobalSearchOptions : GlobalSearchSettings {
+  FixedParameters fixed;  // held in every fit of the search (an "epsilon" entry is ignored)
   // The magnetometer calibration of the continuation's fits once everything is free (earlier
   // stages always use S = I): reconstruct() sets it when the data have shown they need one.
   Calibration stage_calibration = Calibration::kNone;

@@ -59,10 +59,10 @@ struct JointFitOptions {
   std::map<std::string, double> shared_initial;
   // Tolerances, iteration limit, `fixed` (held in every session; a shared name holds the shared
   // value at its start value or the value given), calibration and bias_drift (each session's own
-  // linear terms), rank_tolerance, correlation_warning, inertia_in_k1_k3 (used when λ and μ are
-  // both shared or both own) and `threads` (sessions evaluated in parallel). A robust loss is not
-  // supported (InputError).
+  // linear terms), rank_tolerance, correlation_warning and inertia_in_k1_k3 (used when λ and μ are
+  // both shared or both own). A robust loss is not supported (InputError).
   FitOptions fit;
+  int threads = 2;  // sessions evaluated in parallel (the result does not depend on it)
   JointLinearSolver linear_solver = JointLinearSolver::kSparseNormalCholesky;
 };
 

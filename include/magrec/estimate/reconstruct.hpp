@@ -37,7 +37,7 @@ struct ReconstructOptions {
   // the samples the fits use). The search's last-level continuation fits and the fits after it
   // use them.
   std::vector<BiasRegressor> bias_regressors;
-  GlobalSearchOptions search;  // round 0 of the search (its `fit` member is replaced by `fit`)
+  GlobalSearchSettings search;  // round 0 of the search (later rounds widen its policy)
   double search_budget_s = 0.0;  // wall time for the escalation; 0: automatic (budget_for())
   int max_search_rounds = 8;     // rounds of the search at most (round 0 included)
   bool screen_outliers = true;   // gross outliers before, residual outliers after the fit

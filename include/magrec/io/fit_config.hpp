@@ -74,6 +74,8 @@ std::vector<double> parse_relaxation_times(std::string_view text, std::string_vi
 
 struct FitConfig {
   FitOptions options;
+  int threads = 2;          // [fit] threads: workers of the global search (a local fit uses one)
+  std::uint64_t seed = 1;   // [fit] seed: the global search's deterministic choices
   std::optional<UtcInstant> from, to;
   std::optional<Calibration> calibration;  // nullopt: chosen from the data (fit_choosing_calibration)
   IntegratorOptions integrator;
