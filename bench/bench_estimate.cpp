@@ -36,10 +36,8 @@ magrec::InitialGuess perturbed_start(const ExampleSession& s) {
   for (int j = 0; j < magrec::kNumFitParameters; ++j) {
     if (!at_truth.free[static_cast<std::size_t>(j)]) continue;  // ε without a torque axis
     const double shift = (c++ % 2 == 0 ? 2.0 : -2.0) * at_truth.sigma[static_cast<std::size_t>(j)];
-    if (j < 3)
-      dtheta[j] = shift;
-    else
-      x[j] += shift;
+    if (j < 3) dtheta[j] = shift;
+    else x[j] += shift;
   }
   magrec::unpack_parameters(x, g.state, g.parameters);
   g.state.q_body_to_teme =

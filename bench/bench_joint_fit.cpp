@@ -2,18 +2,17 @@
 // bundled example's satellite (examples/mission/case.toml: 30-min sessions at 10 s, ~175 samples
 // each, σ 300 nT, 3 days apart), λ, μ, γ, α, β shared, each session started off its truth (attitude
 // 1.4°, ω 3e-4, λ and μ 0.005, device angles at 0, p at 0.8 of the truth). Variants: the default
-// (sparse Cholesky, 2 threads), 1 thread, 1 thread without the statistics (covariance etc.), dense QR (the O(K³) linear algebra the block structure
-// avoids), and the K single-session fits from the same starts (what the joint fit costs on top of
-// fitting every session alone). Counters: iterations, time per iteration and per session. Times
-// are wall-clock.
+// (sparse Cholesky, 2 threads), 1 thread, 1 thread without the statistics (covariance etc.), dense QR (the O(K³) linear
+// algebra the block structure avoids), and the K single-session fits from the same starts (what the joint fit costs on
+// top of fitting every session alone). Counters: iterations, time per iteration and per session. Times are wall-clock.
 #include <benchmark/benchmark.h>
 
 #include <map>
 #include <memory>
 
-#include "magrec/io/case_toml.hpp"
 #include "magrec/estimate/joint_fit.hpp"
 #include "magrec/frames/rotations.hpp"
+#include "magrec/io/case_toml.hpp"
 #include "magrec/simulate/mission.hpp"
 
 namespace {
@@ -41,8 +40,8 @@ const BenchMission& bench_mission(int k) {
     start.parameters.mu -= 0.005;
     start.parameters.gamma_rad = start.parameters.alpha_rad = start.parameters.beta_rad = 0.0;
     start.parameters.p_seed *= 0.8;
-    m.sessions.push_back(magrec::JointSession{s.plan.id, std::make_shared<magrec::MeasurementForwardModel>(*s.model),
-                                              s.data.h_device_nT, start, {}});
+    m.sessions.push_back(magrec::JointSession{
+        s.plan.id, std::make_shared<magrec::MeasurementForwardModel>(*s.model), s.data.h_device_nT, start, {}});
   }
   return cache.emplace(k, std::move(m)).first->second;
 }

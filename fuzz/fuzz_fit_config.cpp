@@ -8,5 +8,6 @@
 #include "magrec/io/fit_config.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  return magrec::fuzz::run_parser(data, size, [](std::string_view text) { (void)magrec::parse_fit_config(std::string(text), "<fuzz>"); });
+  return magrec::fuzz::run_parser(
+      data, size, [](std::string_view text) { (void)magrec::parse_fit_config(std::string(text), "<fuzz>"); });
 }

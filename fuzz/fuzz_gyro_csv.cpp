@@ -17,7 +17,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::uint8_t* text = size > 0 ? data + 1 : data;
   const std::size_t text_size = size > 0 ? size - 1 : 0;
   if ((choice & 0xC0) == 0x40)
-    return magrec::fuzz::run_parser(text, text_size, [](std::string_view t) { (void)magrec::parse_gyro_column_map(t); });
+    return magrec::fuzz::run_parser(text, text_size,
+                                    [](std::string_view t) { (void)magrec::parse_gyro_column_map(t); });
   if ((choice & 0xC0) == 0x80)
     return magrec::fuzz::run_parser(text, text_size, [](std::string_view t) {
       const auto factor = magrec::rate_unit_to_rad_s(t);
@@ -33,7 +34,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const magrec::GyroSeries s = magrec::parse_gyro_csv(t, "<fuzz>", options, measurements_format);
     for (std::size_t k = 1; k < s.size(); ++k)
       if (!(s.time[k - 1] < s.time[k])) __builtin_trap();
-    if (static_cast<std::size_t>(s.omega_device_rad_s.cols()) != s.size() || s.line.size() != s.size()) __builtin_trap();
+    if (static_cast<std::size_t>(s.omega_device_rad_s.cols()) != s.size() || s.line.size() != s.size())
+      __builtin_trap();
     if (!s.omega_device_rad_s.allFinite()) __builtin_trap();
   });
 }

@@ -8,5 +8,6 @@
 #include "magrec/io/report_json.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  return magrec::fuzz::run_parser(data, size, [](std::string_view text) { (void)magrec::parse_initial_json(text, "<fuzz>"); });
+  return magrec::fuzz::run_parser(data, size,
+                                  [](std::string_view text) { (void)magrec::parse_initial_json(text, "<fuzz>"); });
 }

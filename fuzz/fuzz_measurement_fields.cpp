@@ -22,9 +22,15 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         if (magrec::UtcInstant::parse(t.iso8601(9)) != t) __builtin_trap();
         break;
       }
-      case 2: (void)magrec::parse_column_map(text); break;
-      case 3: (void)magrec::field_unit_to_nT(text); break;
-      default: (void)magrec::parse_time_format(text); break;
+      case 2:
+        (void)magrec::parse_column_map(text);
+        break;
+      case 3:
+        (void)magrec::field_unit_to_nT(text);
+        break;
+      default:
+        (void)magrec::parse_time_format(text);
+        break;
     }
   });
 }

@@ -20,8 +20,8 @@ namespace {
 
 using magrec::BatchSessionResult;
 
-constexpr int kTagReady = 1;   // worker -> root: give me a session (payload: "" or a result)
-constexpr int kTagWork = 2;    // root -> worker: the session index, or -1 for "no more"
+constexpr int kTagReady = 1;  // worker -> root: give me a session (payload: "" or a result)
+constexpr int kTagWork = 2;   // root -> worker: the session index, or -1 for "no more"
 
 void mpi_root(const magrec::BatchManifest& manifest, const magrec::BatchOptions& options,
               const std::function<void(const BatchSessionResult&)>& on_done, int size, magrec::cli::MpiBatchRun& run) {

@@ -75,8 +75,8 @@ void run_batch_command(const BatchArgs& a) {
   std::vector<BatchSessionResult> results;
   if (ranks > 1) {
     if (!global_options().quiet && mpi_rank_from_environment() == 0)
-      fmt::print("magrec batch: {} sessions from {} over {} MPI ranks (rank 0 hands them out){}\n", manifest.sessions.size(),
-                 a.manifest, ranks, a.chain ? "; --chain: rank 0 fits them in order" : "");
+      fmt::print("magrec batch: {} sessions from {} over {} MPI ranks (rank 0 hands them out){}\n",
+                 manifest.sessions.size(), a.manifest, ranks, a.chain ? "; --chain: rank 0 fits them in order" : "");
     quiet = global_options().quiet;  // printing happens on rank 0 only (on_done runs there)
     MpiBatchRun run = run_batch_over_mpi(manifest, options, on_done);
     if (run.rank != 0) return;  // the workers' sessions are in rank 0's summary
@@ -108,7 +108,8 @@ void run_batch_command(const BatchArgs& a) {
       for (const std::string& w : joint.warnings) fmt::print(stderr, "magrec: warning: {}\n", w);
       fmt::print("  wrote {}\n", path);
     }
-    if (!joint.result.converged) throw FitNotConverged("the joint fit did not converge; joint.json written with \"converged\": false");
+    if (!joint.result.converged)
+      throw FitNotConverged("the joint fit did not converge; joint.json written with \"converged\": false");
   }
   if (batch_interrupts > 0)
     throw Interrupted(fmt::format("interrupted: {} of {} sessions done; run the same command again to do the rest",
@@ -121,20 +122,26 @@ void run_batch_command(const BatchArgs& a) {
 void setup_batch(CLI::App& app) {
   auto a = std::make_shared<BatchArgs>();
   CLI::App* cmd = app.add_subcommand("batch", "Fit every session of a manifest, in parallel, with a summary table");
-  cmd->add_option("manifest", a->manifest, "Manifest: TOML ([[session]] id, measurements, tle, ...) or CSV (docs/cli.md)")
+  cmd->add_option("manifest", a->manifest,
+                  "Manifest: TOML ([[session]] id, measurements, tle, ...) or CSV (docs/cli.md)")
       ->required()
       ->check(CLI::ExistingFile);
-  cmd->add_option("--out", a->out, "Output directory: one directory per session, sessions.csv, trends.png")->capture_default_str();
+  cmd->add_option("--out", a->out, "Output directory: one directory per session, sessions.csv, trends.png")
+      ->capture_default_str();
   cmd->add_option("--threads", a->threads, "Sessions fitted at once (with --chain: threads of each global search)")
       ->capture_default_str()
       ->check(CLI::Range(1, 256));
-  cmd->add_flag("--chain", a->chain, "Start each session from the previous good one (in manifest order) when the gap allows");
-  cmd->add_option("--chain-max-gap", a->chain_max_gap_s, "Largest gap [s] across which --chain carries a state (at most 3 days)")
+  cmd->add_flag("--chain", a->chain,
+                "Start each session from the previous good one (in manifest order) when the gap allows");
+  cmd->add_option("--chain-max-gap", a->chain_max_gap_s,
+                  "Largest gap [s] across which --chain carries a state (at most 3 days)")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 3.0 * 86400.0));
-  cmd->add_option("--fix", a->fix, "Hold parameters fixed in every session (as magrec fit --fix; a session's own fix wins)");
-  cmd->add_option("--joint", a->joint,
-                  "Also fit the good sessions jointly with these parameters shared (e.g. lambda,mu,gamma,alpha,beta): joint.json");
+  cmd->add_option("--fix", a->fix,
+                  "Hold parameters fixed in every session (as magrec fit --fix; a session's own fix wins)");
+  cmd->add_option(
+      "--joint", a->joint,
+      "Also fit the good sessions jointly with these parameters shared (e.g. lambda,mu,gamma,alpha,beta): joint.json");
   cmd->add_flag("--no-plot", a->no_plot, "Do not draw the sessions' figures nor trends.png");
   cmd->footer(
       "Examples:\n"

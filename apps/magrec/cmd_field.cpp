@@ -56,23 +56,29 @@ void run_field(const FieldArgs& args) {
 
   const double lat = finite(args.lat_deg, "--lat");
   const double lon = finite(args.lon_deg, "--lon");
-  if (std::abs(lat) > 90.0) throw InputError(InputLocation{"", 0, "--lat"}, fmt::format("latitude {} is outside [-90, 90] deg", lat));
+  if (std::abs(lat) > 90.0)
+    throw InputError(InputLocation{"", 0, "--lat"}, fmt::format("latitude {} is outside [-90, 90] deg", lat));
   model.check_date(year, InputLocation{"", 0, args.decimal_year ? "--decimal-year" : "--time"}, time_label);
   const IgrfSnapshot snap = model.at(year);
 
   LocalField b;
   std::string where, frame;
   if (args.geocentric) {
-    if (args.alt_km) throw InputError(InputLocation{"", 0, "--alt"}, "with --geocentric give --radius KM (geocentric distance), not --alt");
+    if (args.alt_km)
+      throw InputError(InputLocation{"", 0, "--alt"},
+                       "with --geocentric give --radius KM (geocentric distance), not --alt");
     const double radius = finite(args.radius_km, "--radius");
     if (!(radius > 0.0)) throw InputError(InputLocation{"", 0, "--radius"}, "radius must be positive");
     b = snap.field_geocentric(radius, (90.0 - lat) * kRadPerDeg, lon * kRadPerDeg);
     where = fmt::format("geocentric latitude {:.6f} deg, longitude {:.6f} deg, radius {:.3f} km", lat, lon, radius);
     frame = "local geocentric north/east/down (X = -B_theta, Y = B_phi, Z = -B_r)";
   } else {
-    if (args.radius_km) throw InputError(InputLocation{"", 0, "--radius"}, "--radius needs --geocentric; for geodetic input give --alt KM");
+    if (args.radius_km)
+      throw InputError(InputLocation{"", 0, "--radius"},
+                       "--radius needs --geocentric; for geodetic input give --alt KM");
     const double alt = finite(args.alt_km, "--alt");
-    if (alt < -1000.0) throw InputError(InputLocation{"", 0, "--alt"}, fmt::format("height {} km is below -1000 km", alt));
+    if (alt < -1000.0)
+      throw InputError(InputLocation{"", 0, "--alt"}, fmt::format("height {} km is below -1000 km", alt));
     b = snap.field_geodetic(GeodeticPoint{lat * kRadPerDeg, lon * kRadPerDeg, alt});
     where = fmt::format("geodetic latitude {:.6f} deg, longitude {:.6f} deg, height {:.3f} km (WGS-84)", lat, lon, alt);
     frame = "local geodetic north/east/down";

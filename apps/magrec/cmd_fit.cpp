@@ -20,10 +20,11 @@ namespace magrec::cli {
 namespace {
 
 struct FitArgs {
-  std::string tle, measurements, config, initial, out = "magrec-out", fix, from, to, robust, aem, frame = "TEME", calibration;
+  std::string tle, measurements, config, initial, out = "magrec-out", fix, from, to, robust, aem, frame = "TEME",
+                                                  calibration;
   std::string columns, units, time_format, name;  // measurements dialect; TLE object name
   std::string bias_regressors, bias_eclipse_relax;
-  std::string inertia_kg_m2;  // I1 or I1,I2,I3
+  std::string inertia_kg_m2;                                     // I1 or I1,I2,I3
   std::string gyro, gyro_columns, gyro_units, gyro_time_format;  // the gyro check's file and dialect
   std::optional<long> norad;
   bool skip_bad_rows = false;
@@ -42,10 +43,11 @@ void info(const std::string& text) {
 void print_diagnostics(const Reconstruction& rec, const std::vector<RejectedRecord>& rejected) {
   if (global_options().quiet) return;
   const FitDiagnostics& d = rec.diagnostics;
-  fmt::print("  residual RMS = ({:.1f}, {:.1f}, {:.1f}) nT   noise from the data = {:.1f} nT   ratio = {:.2f}   "
-             "lag-1 = ({:.2f}, {:.2f}, {:.2f})\n",
-             d.residual_rms_nT[0], d.residual_rms_nT[1], d.residual_rms_nT[2], d.noise.value_nT, d.sigma_ratio,
-             d.lag1_autocorrelation[0], d.lag1_autocorrelation[1], d.lag1_autocorrelation[2]);
+  fmt::print(
+      "  residual RMS = ({:.1f}, {:.1f}, {:.1f}) nT   noise from the data = {:.1f} nT   ratio = {:.2f}   "
+      "lag-1 = ({:.2f}, {:.2f}, {:.2f})\n",
+      d.residual_rms_nT[0], d.residual_rms_nT[1], d.residual_rms_nT[2], d.noise.value_nT, d.sigma_ratio,
+      d.lag1_autocorrelation[0], d.lag1_autocorrelation[1], d.lag1_autocorrelation[2]);
   if (!rejected.empty()) {
     fmt::print("  {} samples rejected as outliers (listed in report.json):\n", rejected.size());
     for (std::size_t k = 0; k < rejected.size() && k < 5; ++k)
@@ -67,17 +69,21 @@ void print_summary(const FitResult& r) {
   const auto row = [](const std::string& name, int i, const FitResult& res) {
     const double v = res.value[static_cast<std::size_t>(i)], s = res.sigma[static_cast<std::size_t>(i)];
     const bool is_free = res.free[static_cast<std::size_t>(i)];
-    fmt::print("  {:<8} {:>16.6g} {:>14}  {}\n", name, v, is_free && std::isfinite(s) ? fmt::format("{:.3g}", s) : is_free ? "undetermined" : "fixed",
+    fmt::print("  {:<8} {:>16.6g} {:>14}  {}\n", name, v,
+               is_free && std::isfinite(s) ? fmt::format("{:.3g}", s)
+               : is_free                   ? "undetermined"
+                                           : "fixed",
                fit_parameter_units()[static_cast<std::size_t>(i)]);
   };
   for (int i : report_parameter_indices()) row(fit_parameter_names()[static_cast<std::size_t>(i)], i, r);
   if (r.parameters.torque_axis != 0) {
     row("epsilon", kEpsilon, r);
     const double s = r.sigma[kEpsilon];
-    fmt::print("  constant torque about axis {}: epsilon = {:.4g} deg/s^2{} (torque = epsilon I{} [N m] with I{} in kg m^2)\n",
-               r.parameters.torque_axis, r.value[kEpsilon] * kDegPerRad,
-               r.free[kEpsilon] && std::isfinite(s) ? fmt::format(" +- {:.2g}", s * kDegPerRad) : "",
-               r.parameters.torque_axis, r.parameters.torque_axis);
+    fmt::print(
+        "  constant torque about axis {}: epsilon = {:.4g} deg/s^2{} (torque = epsilon I{} [N m] with I{} in kg m^2)\n",
+        r.parameters.torque_axis, r.value[kEpsilon] * kDegPerRad,
+        r.free[kEpsilon] && std::isfinite(s) ? fmt::format(" +- {:.2g}", s * kDegPerRad) : "", r.parameters.torque_axis,
+        r.parameters.torque_axis);
   }
   const Eigen::Vector3d w = r.initial_state.omega_body_rad_s * kDegPerRad;
   fmt::print("  omega(t1) = ({:.4f}, {:.4f}, {:.4f}) deg/s   bias = ({:.1f}, {:.1f}, {:.1f}) nT\n", w[0], w[1], w[2],
@@ -90,7 +96,7 @@ void print_physical(const FitResult& r, const std::optional<InertiaInput>& inert
   if (!inertia || global_options().quiet) return;
   std::string line;
   for (const PhysicalQuantity& q : physical_quantities(r, *inertia)) {
-    const std::string value = q.given ? fmt::format("{:.5g} {} (given)", q.value, q.unit)
+    const std::string value = q.given                  ? fmt::format("{:.5g} {} (given)", q.value, q.unit)
                               : std::isfinite(q.sigma) ? fmt::format("{:.5g} +- {:.2g} {}", q.value, q.sigma, q.unit)
                                                        : fmt::format("{:.5g} {} (undetermined)", q.value, q.unit);
     line += fmt::format("{}{} = {}", line.empty() ? "" : ",  ", q.name, value);
@@ -109,7 +115,8 @@ void print_calibration(const FitResult& r) {
       std::string row;
       for (int j = 0; j < 3; ++j) {
         const double s = c.matrix_sigma(i, j);
-        row += fmt::format("  {:>9.6f} +- {:<9}", c.matrix(i, j), std::isfinite(s) ? fmt::format("{:.2g}", s) : "fixed");
+        row +=
+            fmt::format("  {:>9.6f} +- {:<9}", c.matrix(i, j), std::isfinite(s) ? fmt::format("{:.2g}", s) : "fixed");
       }
       fmt::print("    S{} [1]{}\n", i + 1, row);
     }
@@ -120,9 +127,9 @@ void print_calibration(const FitResult& r) {
   const auto first = static_cast<Eigen::Index>(c.terms.size() - 3 * c.regressors.size());
   for (std::size_t k = 0; k < c.regressors.size(); ++k) {
     const Eigen::Index at = first + 3 * static_cast<Eigen::Index>(k);
-    fmt::print("    bias per {} [nT per {}] = ({:.4g} +- {:.2g}, {:.4g} +- {:.2g}, {:.4g} +- {:.2g})\n", c.regressors[k].first,
-               c.regressors[k].second, c.value[at], c.sigma[at], c.value[at + 1], c.sigma[at + 1], c.value[at + 2],
-               c.sigma[at + 2]);
+    fmt::print("    bias per {} [nT per {}] = ({:.4g} +- {:.2g}, {:.4g} +- {:.2g}, {:.4g} +- {:.2g})\n",
+               c.regressors[k].first, c.regressors[k].second, c.value[at], c.sigma[at], c.value[at + 1],
+               c.sigma[at + 1], c.value[at + 2], c.sigma[at + 2]);
   }
 }
 
@@ -130,8 +137,9 @@ void print_calibration(const FitResult& r) {
 void print_gyro_check(const SessionFit& fit) {
   if (!fit.gyro || global_options().quiet) return;
   const Eigen::Vector3d rms = fit.gyro->rms_rad_s * kDegPerRad, bias = fit.gyro->bias_rad_s * kDegPerRad;
-  fmt::print("  gyro check: RMS ({:.3g}, {:.3g}, {:.3g}) deg/s after a gyro bias ({:.3f}, {:.3f}, {:.3f}) deg/s, {} samples\n",
-             rms[0], rms[1], rms[2], bias[0], bias[1], bias[2], fit.gyro->times_s.size());
+  fmt::print(
+      "  gyro check: RMS ({:.3g}, {:.3g}, {:.3g}) deg/s after a gyro bias ({:.3f}, {:.3f}, {:.3f}) deg/s, {} samples\n",
+      rms[0], rms[1], rms[2], bias[0], bias[1], bias[2], fit.gyro->times_s.size());
   for (const std::string& w : fit.warnings) fmt::print(stderr, "magrec: warning: {}\n", w);
 }
 
@@ -152,7 +160,8 @@ void run_fit(const FitArgs& a) {
   fit_options.config_path = a.config;
   if (!a.robust.empty()) options.robust_loss = parse_robust_loss(a.robust, InputLocation{"", 0, "--robust"});
   if (a.robust_scale_nT) options.robust_scale_nT = *a.robust_scale_nT;
-  if (!a.calibration.empty()) config.calibration = parse_calibration_choice(a.calibration, InputLocation{"", 0, "--calibration"});
+  if (!a.calibration.empty())
+    config.calibration = parse_calibration_choice(a.calibration, InputLocation{"", 0, "--calibration"});
   if (a.bias_drift) options.bias_drift = true;
   if (!a.bias_regressors.empty())
     config.bias.columns = parse_bias_regressor_columns(a.bias_regressors, "--bias-regressors");
@@ -187,7 +196,8 @@ void run_fit(const FitArgs& a) {
     gyro_options.unit = a.gyro_units;
     gyro_options.unit_source = "--gyro-units";
   }
-  if (!a.gyro_time_format.empty()) gyro_options.time_format = parse_time_format(a.gyro_time_format, "--gyro-time-format");
+  if (!a.gyro_time_format.empty())
+    gyro_options.time_format = parse_time_format(a.gyro_time_format, "--gyro-time-format");
   if (a.skip_bad_rows) gyro_options.skip_bad_rows = true;
   if (a.norad) config.orbit.norad = a.norad;
   if (!a.name.empty()) config.orbit.name = a.name;
@@ -243,33 +253,53 @@ void run_fit(const FitArgs& a) {
   }
   info(fmt::format("  wrote {}/report.json and motion.csv\n", a.out));
   if (!result.converged)
-    throw FitNotConverged(fmt::format("the fit did not converge ({}); results written with \"converged\": false",
-                                      result.termination));
+    throw FitNotConverged(
+        fmt::format("the fit did not converge ({}); results written with \"converged\": false", result.termination));
   if (rec.diagnostics.suspect)
-    throw FitSuspect(fmt::format("SUSPECT fit: a solution was written, but the residuals show it is not the minimum or "
-                                 "the model does not fit the data: {}",
-                                 rec.diagnostics.reason));
+    throw FitSuspect(
+        fmt::format("SUSPECT fit: a solution was written, but the residuals show it is not the minimum or "
+                    "the model does not fit the data: {}",
+                    rec.diagnostics.reason));
 }
 
 void setup_fit(CLI::App& app) {
   auto a = std::make_shared<FitArgs>();
-  CLI::App* cmd = app.add_subcommand("fit", "Reconstruct the rotation of one session and estimate its parameters with sigmas");
-  cmd->add_option("--tle", a->tle, "TLE file (2- or 3-line sets; the set nearest the session's middle is used)")->required()->check(CLI::ExistingFile);
-  cmd->add_option("--norad", a->norad, "Catalogue number of the satellite in a multi-object TLE file")->check(CLI::Range(1L, 999999999L));
+  CLI::App* cmd =
+      app.add_subcommand("fit", "Reconstruct the rotation of one session and estimate its parameters with sigmas");
+  cmd->add_option("--tle", a->tle, "TLE file (2- or 3-line sets; the set nearest the session's middle is used)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--norad", a->norad, "Catalogue number of the satellite in a multi-object TLE file")
+      ->check(CLI::Range(1L, 999999999L));
   cmd->add_option("--name", a->name, "Name (or part of it) of the satellite in a multi-object TLE file");
-  cmd->add_option("--measurements", a->measurements, "Measurements CSV: time,h1,h2,h3 or columns mapped by --columns (UTC; nT unless --units; device frame)")->required()->check(CLI::ExistingFile);
+  cmd->add_option(
+         "--measurements", a->measurements,
+         "Measurements CSV: time,h1,h2,h3 or columns mapped by --columns (UTC; nT unless --units; device frame)")
+      ->required()
+      ->check(CLI::ExistingFile);
   cmd->add_option("--columns", a->columns, "Columns of the measurements file: 'time=utc,h1=mag_x,h2=mag_y,h3=mag_z'");
   cmd->add_option("--units", a->units, "Unit of h1..h3 in the measurements file: nT, uT, mG, G, T");
-  cmd->add_option("--time-format", a->time_format, "Times of the measurements file: iso (extended, basic, year-day) or unix (seconds)");
-  cmd->add_flag("--skip-bad-rows", a->skip_bad_rows, "Drop unreadable rows of the measurements (and gyro) file (counted in a warning)");
-  cmd->add_option("--gyro", a->gyro, "Gyro CSV to check the reconstructed angular velocity against (device frame; may be the measurements file)")->check(CLI::ExistingFile);
+  cmd->add_option("--time-format", a->time_format,
+                  "Times of the measurements file: iso (extended, basic, year-day) or unix (seconds)");
+  cmd->add_flag("--skip-bad-rows", a->skip_bad_rows,
+                "Drop unreadable rows of the measurements (and gyro) file (counted in a warning)");
+  cmd->add_option(
+         "--gyro", a->gyro,
+         "Gyro CSV to check the reconstructed angular velocity against (device frame; may be the measurements file)")
+      ->check(CLI::ExistingFile);
   cmd->add_option("--gyro-columns", a->gyro_columns, "Columns of the gyro file: 'time=utc,w1=acc_x,w2=acc_y,w3=acc_z'");
-  cmd->add_option("--gyro-units", a->gyro_units, "Unit of w1..w3 in the gyro file: deg/s or rad/s (required unless the header says)");
-  cmd->add_option("--gyro-time-format", a->gyro_time_format, "Times of the gyro file: iso or unix (default: as --time-format)");
-  cmd->add_option("--config", a->config, "FIT.toml with the options below and more (docs/cli.md)")->check(CLI::ExistingFile);
-  cmd->add_option("--initial", a->initial, "Start from a report.json or truth.json instead of the global search")->check(CLI::ExistingFile);
+  cmd->add_option("--gyro-units", a->gyro_units,
+                  "Unit of w1..w3 in the gyro file: deg/s or rad/s (required unless the header says)");
+  cmd->add_option("--gyro-time-format", a->gyro_time_format,
+                  "Times of the gyro file: iso or unix (default: as --time-format)");
+  cmd->add_option("--config", a->config, "FIT.toml with the options below and more (docs/cli.md)")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--initial", a->initial, "Start from a report.json or truth.json instead of the global search")
+      ->check(CLI::ExistingFile);
   cmd->add_option("--out", a->out, "Output directory")->capture_default_str();
-  cmd->add_option("--fix", a->fix, "Hold parameters fixed: 'lambda=1.2,alpha=0' (m1=0.01 [A m^2] with --inertia-kg-m2), or bare names at the --initial file's value");
+  cmd->add_option("--fix", a->fix,
+                  "Hold parameters fixed: 'lambda=1.2,alpha=0' (m1=0.01 [A m^2] with --inertia-kg-m2), or bare names "
+                  "at the --initial file's value");
   cmd->add_option("--inertia-kg-m2", a->inertia_kg_m2,
                   "Moment of inertia I1 [kg m^2] (or I1,I2,I3, which also fixes lambda, mu): report inertia, dipole "
                   "and torque in SI");
@@ -278,8 +308,10 @@ void setup_fit(CLI::App& app) {
   cmd->add_option("--max-iterations", a->max_iterations, "Trust-region iterations (0: evaluate at the initial values)");
   cmd->add_option("--threads", a->threads, "Worker threads of the global search")->check(CLI::Range(1, 256));
   cmd->add_option("--seed", a->seed, "Seed of the global search's choices (results are reproducible)");
-  cmd->add_option("--robust", a->robust, "Robust loss for outliers: none, huber, cauchy")->check(CLI::IsMember({"none", "huber", "cauchy"}));
-  cmd->add_option("--robust-scale", a->robust_scale_nT, "Scale of the robust loss [nT] (default: 3 robust sigma of the plain fit's residuals)");
+  cmd->add_option("--robust", a->robust, "Robust loss for outliers: none, huber, cauchy")
+      ->check(CLI::IsMember({"none", "huber", "cauchy"}));
+  cmd->add_option("--robust-scale", a->robust_scale_nT,
+                  "Scale of the robust loss [nT] (default: 3 robust sigma of the plain fit's residuals)");
   cmd->add_option("--aem", a->aem, "Also write the attitude as a CCSDS AEM 2.0 file");
   cmd->add_option("--search-budget", a->search_budget_s,
                   "Wall time [s] the global search may spend on further rounds while the fit is suspect "
@@ -287,15 +319,24 @@ void setup_fit(CLI::App& app) {
       ->check(CLI::PositiveNumber);
   cmd->add_option("--search-rounds", a->search_rounds, "Rounds of the global search at most (default 8)")
       ->check(CLI::Range(1, 100));
-  cmd->add_flag("--keep-outliers", a->keep_outliers,
-                "Do not exclude gross outliers (zero rows, field magnitudes far from IGRF's) or residuals beyond 6 robust sigma");
-  cmd->add_option("--frame", a->frame, "Reference frame of the AEM attitude: TEME or GCRF")->capture_default_str()->check(CLI::IsMember({"TEME", "GCRF"}, CLI::ignore_case));
-  cmd->add_option("--step", a->step_s, "Also write motion-grid.csv (and the AEM) on a uniform grid of this step [s]")->check(CLI::PositiveNumber);
-  cmd->add_option("--calibration", a->calibration, "Magnetometer calibration S in h = S A h + bias: auto (default: chosen from the data), none, scale, symmetric, full")->check(CLI::IsMember({"auto", "none", "scale", "symmetric", "full"}));
+  cmd->add_flag(
+      "--keep-outliers", a->keep_outliers,
+      "Do not exclude gross outliers (zero rows, field magnitudes far from IGRF's) or residuals beyond 6 robust sigma");
+  cmd->add_option("--frame", a->frame, "Reference frame of the AEM attitude: TEME or GCRF")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"TEME", "GCRF"}, CLI::ignore_case));
+  cmd->add_option("--step", a->step_s, "Also write motion-grid.csv (and the AEM) on a uniform grid of this step [s]")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--calibration", a->calibration,
+                  "Magnetometer calibration S in h = S A h + bias: auto (default: chosen from the data), none, scale, "
+                  "symmetric, full")
+      ->check(CLI::IsMember({"auto", "none", "scale", "symmetric", "full"}));
   cmd->add_flag("--bias-drift", a->bias_drift, "Also estimate a linear drift of the bias [nT/s]");
-  cmd->add_option("--bias-regressors", a->bias_regressors,
-                  "Columns of the measurements file the bias follows linearly: 'sun2,sun3' (nT per unit of each, per axis)");
-  cmd->add_flag("--bias-eclipse", a->bias_eclipse, "Also fit a bias step in the Earth's shadow (eclipse indicator from the orbit and the Sun)");
+  cmd->add_option(
+      "--bias-regressors", a->bias_regressors,
+      "Columns of the measurements file the bias follows linearly: 'sun2,sun3' (nT per unit of each, per axis)");
+  cmd->add_flag("--bias-eclipse", a->bias_eclipse,
+                "Also fit a bias step in the Earth's shadow (eclipse indicator from the orbit and the Sun)");
   cmd->add_option("--bias-eclipse-relax", a->bias_eclipse_relax,
                   "Also fit first-order responses of the eclipse indicator with these time constants [s]: '600,1800'");
   cmd->add_option("--torque-axis", a->torque_axis,

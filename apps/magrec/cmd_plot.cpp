@@ -58,8 +58,7 @@ void setup_plot(CLI::App& app) {
       "  magrec plot magrec-out\n"
       "  magrec plot magrec-out --out-prefix figures/session1-   # figures/session1-fit.png, ...");
   cmd->add_option("DIR", args->dir, "Result directory (with report.json and motion.csv)")->required();
-  cmd->add_option("--out-prefix", args->out_prefix,
-                  "Put this before fit.png, fit.pdf, correlation.png (default DIR/)");
+  cmd->add_option("--out-prefix", args->out_prefix, "Put this before fit.png, fit.pdf, correlation.png (default DIR/)");
   cmd->add_option("--dump-series", args->dump_series, "Also write the plotted arrays to this JSON file");
   cmd->callback([args]() { run_plot(*args); });
 }

@@ -19,8 +19,8 @@
 #include "magrec/core/error.hpp"
 #include "magrec/field/igrf.hpp"
 #include "magrec/frames/geodetic.hpp"
-#include "magrec/io/fit_config.hpp"
 #include "magrec/frames/teme_greenwich.hpp"
+#include "magrec/io/fit_config.hpp"
 #include "magrec/orbit/sgp4.hpp"
 #include "magrec/orbit/tle.hpp"
 #include "magrec/time/utc_instant.hpp"
@@ -88,13 +88,13 @@ class CsvSink {
       std::remove(temp_.c_str());
       fail_errno("cannot close the output file");
     }
-    std::filesystem::permissions(temp_,
-                                 std::filesystem::perms::owner_read | std::filesystem::perms::owner_write |
-                                     std::filesystem::perms::group_read | std::filesystem::perms::others_read);
+    std::filesystem::permissions(temp_, std::filesystem::perms::owner_read | std::filesystem::perms::owner_write |
+                                            std::filesystem::perms::group_read | std::filesystem::perms::others_read);
     if (std::rename(temp_.c_str(), path_.c_str()) != 0) {
       const int err = errno;
       std::remove(temp_.c_str());
-      throw InputError(InputLocation{path_, 0, "--out"}, fmt::format("cannot rename into place: {}", std::strerror(err)));
+      throw InputError(InputLocation{path_, 0, "--out"},
+                       fmt::format("cannot rename into place: {}", std::strerror(err)));
     }
   }
 
@@ -112,7 +112,8 @@ void run_propagate(const PropagateArgs& args) {
   const UtcInstant start = parse_time_option(args.start, "--start");
   const UtcInstant stop = parse_time_option(args.stop, "--stop");
   if (!std::isfinite(args.step_s) || !(args.step_s > 0.0))
-    throw InputError(InputLocation{"", 0, "--step"}, fmt::format("the step must be a positive number of seconds, got {}", args.step_s));
+    throw InputError(InputLocation{"", 0, "--step"},
+                     fmt::format("the step must be a positive number of seconds, got {}", args.step_s));
   if (stop < start)
     throw InputError(InputLocation{"", 0, "--stop"},
                      fmt::format("stop {} is before start {}", stop.iso8601(3), start.iso8601(3)));
@@ -127,7 +128,8 @@ void run_propagate(const PropagateArgs& args) {
                                  "allowed: use a larger step or a shorter interval",
                                  rows_real, static_cast<double>(span_ns) * 1e-9, args.step_s, kMaxRows));
   // A step longer than the interval gives the single row at start.
-  const std::int64_t step_ns = step_ns_real > static_cast<double>(span_ns) ? 1 : static_cast<std::int64_t>(step_ns_real);
+  const std::int64_t step_ns =
+      step_ns_real > static_cast<double>(span_ns) ? 1 : static_cast<std::int64_t>(step_ns_real);
   const std::int64_t rows = step_ns_real > static_cast<double>(span_ns) ? 1 : span_ns / step_ns + 1;
 
   const std::vector<Tle> sets = read_tle_file(args.tle);
@@ -140,8 +142,9 @@ void run_propagate(const PropagateArgs& args) {
     fmt::print(stderr, "magrec propagate: using TLE {}{} (line {} of {}), epoch {}\n", tle.catalog_number,
                tle.name.empty() ? "" : " " + tle.name, tle.line_number, tle.source, tle.epoch.iso8601(3));
     if (epoch_gap_days > kEpochWarnDays)
-      fmt::print(stderr, "magrec propagate: warning: the TLE epoch is {:.1f} days from the requested interval "
-                         "(more than {:.0f}); SGP4 accuracy degrades with age\n",
+      fmt::print(stderr,
+                 "magrec propagate: warning: the TLE epoch is {:.1f} days from the requested interval "
+                 "(more than {:.0f}); SGP4 accuracy degrades with age\n",
                  epoch_gap_days, kEpochWarnDays);
   }
   const Sgp4 sgp4(tle, parse_gravity_model(args.gravity, InputLocation{"", 0, "--gravity"}),
@@ -182,8 +185,8 @@ void run_propagate(const PropagateArgs& args) {
       const IgrfSnapshot snapshot = field->at(t.decimal_year());
       const Eigen::Vector3d b_teme_nT = greenwich_to_teme_matrix * snapshot.field_greenwich_nT(r_greenwich_km);
       const LocalField ned = snapshot.field_geodetic(g);
-      fmt::format_to(std::back_inserter(buffer), ",{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f}", b_teme_nT.x(), b_teme_nT.y(),
-                     b_teme_nT.z(), ned.x_nT, ned.y_nT, ned.z_nT);
+      fmt::format_to(std::back_inserter(buffer), ",{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f}", b_teme_nT.x(),
+                     b_teme_nT.y(), b_teme_nT.z(), ned.x_nT, ned.y_nT, ned.z_nT);
     }
     buffer.push_back('\n');
     if (buffer.size() > (1u << 20)) {
@@ -199,7 +202,8 @@ void setup_propagate(CLI::App& app) {
   auto args = std::make_shared<PropagateArgs>();
   CLI::App* cmd = app.add_subcommand(
       "propagate", "SGP4 ephemeris of a TLE as CSV: TEME position/velocity and WGS-84 latitude/longitude/altitude");
-  cmd->add_option("--tle", args->tle, "TLE file (2- or 3-line sets; the set nearest the middle of the interval is used)")
+  cmd->add_option("--tle", args->tle,
+                  "TLE file (2- or 3-line sets; the set nearest the middle of the interval is used)")
       ->required();
   cmd->add_option("--start", args->start, "First time, ISO-8601 UTC (e.g. 2013-05-16T12:00:00Z)")->required();
   cmd->add_option("--stop", args->stop, "Last time, ISO-8601 UTC (included when on the step grid)")->required();
@@ -216,7 +220,8 @@ void setup_propagate(CLI::App& app) {
   cmd->footer(
       "Columns: time,x,y,z,vx,vy,vz (TEME, km, km/s),lat,lon,alt (WGS-84 geodetic, deg, deg, km),\n"
       "bx,by,bz (IGRF-14 field, TEME, nT),bn,be,bd (the same field in geodetic north/east/down, nT).\n"
-      "Example:\n  magrec propagate --tle examples/aist-2013-05-16/satellite-synthetic.tle --start 2013-05-16T12:00:00Z "
+      "Example:\n  magrec propagate --tle examples/aist-2013-05-16/satellite-synthetic.tle --start "
+      "2013-05-16T12:00:00Z "
       "--stop 2013-05-16T13:36:00Z --step 60");
   cmd->callback([args] { run_propagate(*args); });
 }

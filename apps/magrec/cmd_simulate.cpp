@@ -8,10 +8,10 @@
 #include <nlohmann/json.hpp>
 
 #include "command.hpp"
-#include "magrec/io/case_toml.hpp"
 #include "magrec/core/atomic_file.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/estimate/parameters.hpp"
+#include "magrec/io/case_toml.hpp"
 #include "magrec/io/simulation_files.hpp"
 #include "magrec/orbit/tle.hpp"
 #include "magrec/simulate/mission.hpp"
@@ -34,8 +34,8 @@ void run_simulate_session(const SimulateArgs& args) {
   const SimulatedSession& s = simulated.session;
   write_simulated_session(args.out, c, tle, s);
   if (!global_options().quiet)
-    fmt::print("simulated {} samples over {:.1f} min from {} (sigma {} nT) into {}/\n", s.t_s.size(), s.t_s.back() / 60.0,
-               s.time.front().iso8601(3), c.sigma_nT, args.out);
+    fmt::print("simulated {} samples over {:.1f} min from {} (sigma {} nT) into {}/\n", s.t_s.size(),
+               s.t_s.back() / 60.0, s.time.front().iso8601(3), c.sigma_nT, args.out);
 }
 
 void run_simulate_mission(const SimulateArgs& args) {
@@ -48,13 +48,14 @@ void run_simulate_mission(const SimulateArgs& args) {
   for (const SimulatedMissionSession& s : sessions)
     fmt::print("{}: {} samples over {:.1f} min from {}, TLE epoch {}\n", s.plan.id, s.data.t_s.size(),
                s.data.t_s.back() / 60.0, s.data.time.front().iso8601(3), s.plan.tle.epoch.iso8601(3));
-  fmt::print("simulated a mission of {} sessions (sigma {} nT) into {}/ ({})\n", sessions.size(),
-             mission.base.sigma_nT, args.out, manifest);
+  fmt::print("simulated a mission of {} sessions (sigma {} nT) into {}/ ({})\n", sessions.size(), mission.base.sigma_nT,
+             args.out, manifest);
 }
 
 void run_simulate(const SimulateArgs& args) {
   if (args.config.empty() == args.mission.empty())
-    throw InputError(InputLocation{"", 0, "--config/--mission"}, "give exactly one of --config CASE.toml and --mission CASE.toml");
+    throw InputError(InputLocation{"", 0, "--config/--mission"},
+                     "give exactly one of --config CASE.toml and --mission CASE.toml");
   if (args.sessions != 0 && args.mission.empty())
     throw InputError(InputLocation{"", 0, "--sessions"}, "only with --mission");
   if (!args.mission.empty()) {
@@ -66,8 +67,10 @@ void run_simulate(const SimulateArgs& args) {
 
 void setup_simulate(CLI::App& app) {
   auto args = std::make_shared<SimulateArgs>();
-  CLI::App* cmd = app.add_subcommand("simulate", "Make a synthetic session with known truth (measurements.csv, satellite.tle, truth.json)");
-  cmd->add_option("--config", args->config, "Case file (TOML: [satellite], [session], [truth], [noise]; see docs/cli.md)")
+  CLI::App* cmd = app.add_subcommand(
+      "simulate", "Make a synthetic session with known truth (measurements.csv, satellite.tle, truth.json)");
+  cmd->add_option("--config", args->config,
+                  "Case file (TOML: [satellite], [session], [truth], [noise]; see docs/cli.md)")
       ->check(CLI::ExistingFile);
   cmd->add_option("--mission", args->mission,
                   "Mission case: a case file with an optional [mission] table; writes one folder per session and "

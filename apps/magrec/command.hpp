@@ -21,7 +21,12 @@ int register_command(int order, CommandSetup setup);
 
 // Exit codes of the program (documented in docs/cli.md).
 enum ExitCode : int {
-  kExitOk = 0, kExitNotConverged = 1, kExitBadInput = 2, kExitInternal = 3, kExitSuspect = 4, kExitInterrupted = 130
+  kExitOk = 0,
+  kExitNotConverged = 1,
+  kExitBadInput = 2,
+  kExitInternal = 3,
+  kExitSuspect = 4,
+  kExitInterrupted = 130
 };
 
 // Thrown by a command that finished its work (outputs written) but whose fit did not converge.
@@ -60,5 +65,6 @@ GlobalOptions& global_options();
 
 #define MAGREC_CLI_CONCAT_INNER(a, b) a##b
 #define MAGREC_CLI_CONCAT(a, b) MAGREC_CLI_CONCAT_INNER(a, b)
-#define MAGREC_COMMAND(order, setup) \
-  static const int MAGREC_CLI_CONCAT(magrec_command_registered_, __COUNTER__) = ::magrec::cli::register_command(order, setup)
+#define MAGREC_COMMAND(order, setup)                                            \
+  static const int MAGREC_CLI_CONCAT(magrec_command_registered_, __COUNTER__) = \
+      ::magrec::cli::register_command(order, setup)

@@ -34,7 +34,8 @@ GlobalOptions& global_options() {
 
 int main(int argc, char** argv) {
   using namespace magrec::cli;
-  CLI::App app{"magrec: reconstruct the uncontrolled rotation of a satellite from magnetometer data and its TLE", "magrec"};
+  CLI::App app{"magrec: reconstruct the uncontrolled rotation of a satellite from magnetometer data and its TLE",
+               "magrec"};
   // Wide enough for "--config TEXT:FILE REQUIRED" and a gap: docs/cli.md's tables are read from --help.
   app.get_formatter()->column_width(36);
   app.set_version_flag("--version", std::string("magrec ") + magrec::kVersionString);

@@ -36,7 +36,7 @@ MpiBatchRun run_batch_over_mpi(const BatchManifest& manifest, const BatchOptions
   if (const char* p = std::getenv("MAGREC_MPI_PLUGIN"); p != nullptr && *p != '\0') {
     candidates.emplace_back(p);  // only this one
   } else if (const fs::path exe = fs::read_symlink("/proc/self/exe", ec); !ec) {
-    candidates.push_back((exe.parent_path() / "libmagrec_mpi.so").string());                         // build tree
+    candidates.push_back((exe.parent_path() / "libmagrec_mpi.so").string());                            // build tree
     candidates.push_back((exe.parent_path() / ".." / "lib" / "magrec" / "libmagrec_mpi.so").string());  // installed
   }
   std::string tried;
@@ -55,10 +55,10 @@ MpiBatchRun run_batch_over_mpi(const BatchManifest& manifest, const BatchOptions
     if (!out.error.empty()) throw ExternalToolError("MPI: " + out.error);
     return out;  // the plugin stays loaded: MPI is finalised, its libraries may still run atexit code
   }
-  throw ExternalToolError(fmt::format(
-      "started by mpirun with {} ranks, but this magrec has no MPI plugin (looked for {}); rebuild with "
-      "libopenmpi-dev installed, or run without mpirun (sessions then run on --threads threads)",
-      mpi_world_size_from_environment(), tried));
+  throw ExternalToolError(
+      fmt::format("started by mpirun with {} ranks, but this magrec has no MPI plugin (looked for {}); rebuild with "
+                  "libopenmpi-dev installed, or run without mpirun (sessions then run on --threads threads)",
+                  mpi_world_size_from_environment(), tried));
 }
 
 }  // namespace magrec::cli

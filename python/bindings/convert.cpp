@@ -43,8 +43,8 @@ Instants to_instants(const py::handle& times, const char* what) {
   for (const py::handle item : flat) {
     const std::string field = out.shape.empty() ? std::string(what) : std::string(what) + "[" + std::to_string(i) + "]";
     if (!py::isinstance<py::str>(item) && !py::isinstance<py::bytes>(item))
-      throw InputError(InputLocation{"", 0, field}, "expected an ISO-8601 UTC string, got " +
-                                                        py::str(py::type::of(item)).cast<std::string>());
+      throw InputError(InputLocation{"", 0, field},
+                       "expected an ISO-8601 UTC string, got " + py::str(py::type::of(item)).cast<std::string>());
     try {
       out.values.push_back(UtcInstant::parse(item.cast<std::string>()));
     } catch (const InputError& e) {
@@ -96,8 +96,10 @@ Instants to_instants_any(const py::handle& times, const char* what) {
   for (py::ssize_t i = 0; i < flat.size(); ++i) {
     // |t| <= 9e9 s (years 1685-2255) keeps the microseconds exact in a double and the ns in an int64.
     if (!std::isfinite(s[i]) || std::abs(s[i]) > 9e9)
-      throw InputError(InputLocation{"", 0, out.shape.empty() ? std::string(what) : std::string(what) + "[" + std::to_string(i) + "]"},
-                       "not a finite unix time in seconds");
+      throw InputError(
+          InputLocation{"", 0,
+                        out.shape.empty() ? std::string(what) : std::string(what) + "[" + std::to_string(i) + "]"},
+          "not a finite unix time in seconds");
     const auto us = static_cast<std::int64_t>(std::llround(s[i] * 1e6));
     out.values.push_back(UtcInstant::from_ns_since_2000(us * 1000 - kNsFrom1970To2000));
   }

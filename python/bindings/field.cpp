@@ -51,8 +51,7 @@ void define_field(py::module_& m) {
         std::vector<py::ssize_t> shape(shape_source.shape(), shape_source.shape() + shape_source.ndim());
         std::vector<std::vector<double>> in(4);
         for (std::size_t k = 0; k < 4; ++k) {
-          const py::array_t<double, py::array::c_style | py::array::forcecast> a =
-              np.attr("ascontiguousarray")(b[k]);
+          const py::array_t<double, py::array::c_style | py::array::forcecast> a = np.attr("ascontiguousarray")(b[k]);
           in[k].assign(a.data(), a.data() + a.size());
         }
         const std::size_t n = in[0].size();

@@ -60,8 +60,7 @@ Create with Tle.parse(text), Tle.read(path) (lists of every set) or Tle.from_lin
           py::arg("text"), py::arg("source") = "<string>",
           "Every set in a text (2-line or 3-line sets, '#' comments); raises magrec.InputError naming line and column.")
       .def_static(
-          "read", [](const std::string& path) { return read_tle_file(path); }, py::arg("path"),
-          "Every set in a file.")
+          "read", [](const std::string& path) { return read_tle_file(path); }, py::arg("path"), "Every set in a file.")
       .def_static(
           "from_lines",
           [](const std::string& line1, const std::string& line2, const std::string& name) {
@@ -119,8 +118,8 @@ Raises magrec.InputError for bad times, magrec.NumericalError when SGP4 fails (e
 
   m.def(
       "propagate_minutes",
-      [](const Tle& tle, const py::array_t<double, py::array::c_style | py::array::forcecast>& minutes, const std::string& gravity,
-         const std::string& opsmode) {
+      [](const Tle& tle, const py::array_t<double, py::array::c_style | py::array::forcecast>& minutes,
+         const std::string& gravity, const std::string& opsmode) {
         std::vector<py::ssize_t> shape(minutes.shape(), minutes.shape() + minutes.ndim());
         std::vector<double> flat(minutes.data(), minutes.data() + minutes.size());
         return propagate_at(tle, flat, shape, gravity, opsmode);

@@ -36,9 +36,7 @@ struct ParameterEstimate {
   bool fixed = false;
 };
 
-py::object json_to_python(const nlohmann::json& j) {
-  return py::module_::import("json").attr("loads")(j.dump());
-}
+py::object json_to_python(const nlohmann::json& j) { return py::module_::import("json").attr("loads")(j.dump()); }
 
 // The motion records as columns (1-D arrays of the same length): the layout of motion.csv with
 // SI angles and the unit in each name. `measurement_columns` adds the model field and residuals.
@@ -143,7 +141,8 @@ void write_outputs(const FitOutcome& o, const std::string& dir, const std::optio
 }  // namespace
 
 void define_result(py::module_& m) {
-  py::class_<ParameterEstimate>(m, "Parameter", "A fitted parameter: value, sigma (None when fixed, NaN when undetermined), unit.")
+  py::class_<ParameterEstimate>(m, "Parameter",
+                                "A fitted parameter: value, sigma (None when fixed, NaN when undetermined), unit.")
       .def_readonly("value", &ParameterEstimate::value)
       .def_readonly("sigma", &ParameterEstimate::sigma)
       .def_readonly("unit", &ParameterEstimate::unit)
@@ -153,7 +152,9 @@ void define_result(py::module_& m) {
              return py::iter(py::make_tuple(p.value, p.sigma ? py::cast(*p.sigma) : py::none(), p.unit));
            })
       .def("__repr__", [](const ParameterEstimate& p) {
-        const std::string sigma = p.fixed ? "fixed" : std::isfinite(*p.sigma) ? py::repr(py::float_(*p.sigma)).cast<std::string>() : "undetermined";
+        const std::string sigma = p.fixed                   ? "fixed"
+                                  : std::isfinite(*p.sigma) ? py::repr(py::float_(*p.sigma)).cast<std::string>()
+                                                            : "undetermined";
         return "<magrec.Parameter " + py::repr(py::float_(p.value)).cast<std::string>() + " +- " + sigma + " [" +
                p.unit + "]>";
       });
@@ -199,14 +200,19 @@ report_json(): the report.json text `magrec fit` writes; write(dir) / plot(dir):
           },
           "With inertia_kg_m2: I1, I2, I3 [kg m^2], m1..m3 [A m^2] (and torque [N m] with a torque axis) -> "
           "Parameter; given inputs are marked fixed. None without inertia_kg_m2.")
-      .def_property_readonly("initial_state",
-                             [](const FitOutcome& o) { return json_to_python(nlohmann::json::parse(o.report_json)["initial_state"]); })
-      .def_property_readonly("calibration",
-                             [](const FitOutcome& o) { return json_to_python(nlohmann::json::parse(o.report_json)["calibration"]); },
-                             "The report's calibration block: S, bias and drift with their sigmas.")
-      .def_property_readonly("parameter_order", [](const FitOutcome& o) { return o.fit.reconstruction.fit.parameter_order; })
-      .def_property_readonly("covariance", [](const FitOutcome& o) { return matrix_array(o.fit.reconstruction.fit.covariance); })
-      .def_property_readonly("correlation", [](const FitOutcome& o) { return matrix_array(o.fit.reconstruction.fit.correlation); })
+      .def_property_readonly(
+          "initial_state",
+          [](const FitOutcome& o) { return json_to_python(nlohmann::json::parse(o.report_json)["initial_state"]); })
+      .def_property_readonly(
+          "calibration",
+          [](const FitOutcome& o) { return json_to_python(nlohmann::json::parse(o.report_json)["calibration"]); },
+          "The report's calibration block: S, bias and drift with their sigmas.")
+      .def_property_readonly("parameter_order",
+                             [](const FitOutcome& o) { return o.fit.reconstruction.fit.parameter_order; })
+      .def_property_readonly("covariance",
+                             [](const FitOutcome& o) { return matrix_array(o.fit.reconstruction.fit.covariance); })
+      .def_property_readonly("correlation",
+                             [](const FitOutcome& o) { return matrix_array(o.fit.reconstruction.fit.correlation); })
       .def_property_readonly("sigma_nT", [](const FitOutcome& o) { return o.fit.reconstruction.fit.sigma_nT; })
       .def_property_readonly("bias_nT",
                              [](const FitOutcome& o) {
@@ -218,16 +224,18 @@ report_json(): the report.json text `magrec fit` writes; write(dir) / plot(dir):
       .def_property_readonly("N", [](const FitOutcome& o) { return o.fit.reconstruction.fit.N; })
       .def_property_readonly("t1", [](const FitOutcome& o) { return to_datetime64(o.fit.reconstruction.fit.t1); })
       .def_property_readonly("tN", [](const FitOutcome& o) { return to_datetime64(o.fit.reconstruction.fit.tN); })
-      .def_property_readonly("used",
-                             [](const FitOutcome& o) {
-                               const std::vector<std::size_t>& u = o.fit.reconstruction.used;
-                               py::array_t<std::int64_t> out(static_cast<py::ssize_t>(u.size()));
-                               std::copy(u.begin(), u.end(), out.mutable_data());
-                               return out;
-                             },
-                             "Indices (into the session's samples) of the samples the fit used.")
-      .def_property_readonly("warnings",
-                             [](const FitOutcome& o) { return json_to_python(nlohmann::json::parse(o.report_json)["warnings"]); })
+      .def_property_readonly(
+          "used",
+          [](const FitOutcome& o) {
+            const std::vector<std::size_t>& u = o.fit.reconstruction.used;
+            py::array_t<std::int64_t> out(static_cast<py::ssize_t>(u.size()));
+            std::copy(u.begin(), u.end(), out.mutable_data());
+            return out;
+          },
+          "Indices (into the session's samples) of the samples the fit used.")
+      .def_property_readonly(
+          "warnings",
+          [](const FitOutcome& o) { return json_to_python(nlohmann::json::parse(o.report_json)["warnings"]); })
       .def_property_readonly("diagnostics",
                              [](const FitOutcome& o) {
                                py::dict d = json_to_python(nlohmann::json::parse(o.report_json)["diagnostics"]);
@@ -236,8 +244,9 @@ report_json(): the report.json text `magrec fit` writes; write(dir) / plot(dir):
                                d["converged"] = o.fit.reconstruction.fit.converged;
                                return d;
                              })
-      .def_property_readonly("notes", [](const FitOutcome& o) { return o.fit.notes; },
-                             "What was done beyond the plain fit (an initial state carried forward to t1).")
+      .def_property_readonly(
+          "notes", [](const FitOutcome& o) { return o.fit.notes; },
+          "What was done beyond the plain fit (an initial state carried forward to t1).")
       .def_property_readonly("suspect", [](const FitOutcome& o) { return o.fit.reconstruction.diagnostics.suspect; })
       .def_property_readonly(
           "motion", [](const FitOutcome& o) { return motion_columns(o.motion, o.session->t1(), true); },
@@ -248,10 +257,12 @@ report_json(): the report.json text `magrec fit` writes; write(dir) / plot(dir):
            R"(The reconstructed motion at `times` (ISO-8601 UTC strings, datetime64 or unix seconds; any order,
 inside [t1, tN]) from the integrator's dense output, as `magrec fit --step` computes motion-grid.csv.
 Returns the columns of `motion` without the model field and residuals.)")
-      .def("report_json", [](const FitOutcome& o) { return o.report_json; },
-           "The report.json text, byte for byte what `magrec fit` writes for the same inputs and options.")
-      .def("report", [](const FitOutcome& o) { return json_to_python(nlohmann::json::parse(o.report_json)); },
-           "report.json as a dict.")
+      .def(
+          "report_json", [](const FitOutcome& o) { return o.report_json; },
+          "The report.json text, byte for byte what `magrec fit` writes for the same inputs and options.")
+      .def(
+          "report", [](const FitOutcome& o) { return json_to_python(nlohmann::json::parse(o.report_json)); },
+          "report.json as a dict.")
       .def(
           "write",
           [](const FitOutcome& o, const py::object& out_dir, const std::optional<double>& step_s, const py::object& aem,
@@ -289,9 +300,10 @@ relative to frame "TEME" or "GCRF" (on the grid when step_s is given), as --aem 
 (python/magrec_plot.py with /usr/bin/python3 and matplotlib, as `magrec plot`); returns the figures' paths.)")
       .def("__repr__", [](const FitOutcome& o) {
         const FitResult& r = o.fit.reconstruction.fit;
-        return "<magrec.Reconstruction N=" + std::to_string(r.N) + " sigma=" +
-               py::repr(py::float_(r.sigma_nT)).cast<std::string>() + " nT " +
-               (o.fit.reconstruction.diagnostics.suspect ? "suspect" : "good") + (r.converged ? "" : " not converged") + ">";
+        return "<magrec.Reconstruction N=" + std::to_string(r.N) +
+               " sigma=" + py::repr(py::float_(r.sigma_nT)).cast<std::string>() + " nT " +
+               (o.fit.reconstruction.diagnostics.suspect ? "suspect" : "good") + (r.converged ? "" : " not converged") +
+               ">";
       });
 }
 

@@ -45,7 +45,8 @@ std::optional<UtcInstant> optional_instant(const py::object& value, const char* 
   if (py::isinstance<py::str>(value)) return parse_utc_option(value.cast<std::string>(), option);
   const Instants t = to_instants_any(value, option);
   if (!t.shape.empty() || t.values.size() != 1)
-    throw InputError(InputLocation{"", 0, option}, "expected one time (an ISO-8601 UTC string, datetime64 or unix seconds)");
+    throw InputError(InputLocation{"", 0, option},
+                     "expected one time (an ISO-8601 UTC string, datetime64 or unix seconds)");
   return t.values.front();
 }
 
@@ -60,7 +61,8 @@ std::pair<std::vector<Tle>, std::string> element_sets(const py::object& tle) {
     for (const py::handle line : items) text += py::str(line).cast<std::string>() + "\n";
     return {parse_tle_text(text, kTleTextSource), kTleTextSource};
   }
-  throw InputError(InputLocation{"", 0, "tle"}, "expected TLE text, a list of its lines, a magrec.Tle or a list of them");
+  throw InputError(InputLocation{"", 0, "tle"},
+                   "expected TLE text, a list of its lines, a magrec.Tle or a list of them");
 }
 
 // Rows of (N, 3) readings and their times, checked as the CSV reader checks a file's rows.
@@ -69,8 +71,8 @@ MeasurementSeries series_from_arrays(const py::object& times, const py::object& 
   if (h.ndim() != 2 || h.shape(1) != 3) {
     std::string shape = "(";
     for (py::ssize_t i = 0; i < h.ndim(); ++i) shape += (i ? ", " : "") + std::to_string(h.shape(i));
-    throw InputError(InputLocation{"", 0, "h_device_nT"}, "expected an array of shape (N, 3), got " + shape +
-                                                              (h.ndim() == 1 ? ",)" : ")"));
+    throw InputError(InputLocation{"", 0, "h_device_nT"},
+                     "expected an array of shape (N, 3), got " + shape + (h.ndim() == 1 ? ",)" : ")"));
   }
   const Instants t = to_instants_any(times, "times");
   const auto n = static_cast<std::size_t>(h.shape(0));
@@ -93,8 +95,8 @@ MeasurementSeries series_from_arrays(const py::object& times, const py::object& 
     }
     if (k > 0 && !(m.time[k - 1] < m.time[k]))
       throw InputError(InputLocation{"", 0, "times[" + std::to_string(k) + "]"},
-                       m.time[k].iso8601(6) + " does not follow times[" + std::to_string(k - 1) + "] = " +
-                           m.time[k - 1].iso8601(6) + ": times must increase");
+                       m.time[k].iso8601(6) + " does not follow times[" + std::to_string(k - 1) +
+                           "] = " + m.time[k - 1].iso8601(6) + ": times must increase");
   }
   return m;
 }
@@ -163,8 +165,9 @@ its message) and issue its warnings as Python warnings.)")
             FitConfig c = session_config(config, from, to);
             MeasurementsReadOptions& read = c.input;
             if (!columns.is_none()) {
-              read.columns = py::isinstance<py::dict>(columns) ? columns.cast<std::map<std::string, std::string>>()
-                                                               : parse_column_map(columns.cast<std::string>(), "--columns");
+              read.columns = py::isinstance<py::dict>(columns)
+                                 ? columns.cast<std::map<std::string, std::string>>()
+                                 : parse_column_map(columns.cast<std::string>(), "--columns");
               read.columns_source = "--columns";
             }
             if (units) {
@@ -238,13 +241,16 @@ the header gives it), gyro_time_format: an onboard gyro to check the fitted moti
           R"(A session from arrays: times (N: unix seconds t_unix_s, ISO-8601 UTC strings or datetime64; unix
 seconds are rounded to the microsecond), h_device_nT (N x 3, nT, device frame) and the element sets
 (TLE text, its lines, a magrec.Tle or a list of them). from_, to and config as from_files.)")
-      .def_property_readonly("time", [](const PythonSession& s) { return to_datetime64_array(s.session->measurements().time); },
-                             "The sample times used (inside from_/to), datetime64[ns] UTC.")
-      .def_property_readonly("t_s", [](const PythonSession& s) {
-                               const std::vector<double>& t = s.session->t_s();
-                               return make_array(t, {static_cast<py::ssize_t>(t.size())}, {});
-                             },
-                             "Seconds since the first sample.")
+      .def_property_readonly(
+          "time", [](const PythonSession& s) { return to_datetime64_array(s.session->measurements().time); },
+          "The sample times used (inside from_/to), datetime64[ns] UTC.")
+      .def_property_readonly(
+          "t_s",
+          [](const PythonSession& s) {
+            const std::vector<double>& t = s.session->t_s();
+            return make_array(t, {static_cast<py::ssize_t>(t.size())}, {});
+          },
+          "Seconds since the first sample.")
       .def_property_readonly("h_device_nT",
                              [](const PythonSession& s) {
                                const Eigen::Matrix3Xd& h = s.session->measurements().h_device_nT;
@@ -253,7 +259,8 @@ seconds are rounded to the microsecond), h_device_nT (N x 3, nT, device frame) a
                                return out;
                              })
       .def_property_readonly("N", [](const PythonSession& s) { return s.session->measurements().size(); })
-      .def_property_readonly("tle", [](const PythonSession& s) { return s.session->tle(); }, "The element set used.")
+      .def_property_readonly(
+          "tle", [](const PythonSession& s) { return s.session->tle(); }, "The element set used.")
       .def_property_readonly("tle_age_days", [](const PythonSession& s) { return s.session->tle_age_days(); })
       .def_property_readonly("warnings", [](const PythonSession& s) { return s.session->warnings(); })
       .def("__repr__", [](const PythonSession& p) {
@@ -286,7 +293,8 @@ seconds are rounded to the microsecond), h_device_nT (N x 3, nT, device frame) a
         o.config_path = session.config_path;
         if (robust) options.robust_loss = parse_robust_loss(*robust, InputLocation{"", 0, "--robust"});
         if (robust_scale_nT) options.robust_scale_nT = *robust_scale_nT;
-        if (calibration) o.config.calibration = parse_calibration_choice(*calibration, InputLocation{"", 0, "--calibration"});
+        if (calibration)
+          o.config.calibration = parse_calibration_choice(*calibration, InputLocation{"", 0, "--calibration"});
         if (bias_drift) options.bias_drift = true;
         if (torque_axis) {
           if (*torque_axis < 1 || *torque_axis > 3)
@@ -299,8 +307,7 @@ seconds are rounded to the microsecond), h_device_nT (N x 3, nT, device frame) a
             o.config.inertia = parse_inertia_kg_m2(inertia_kg_m2.cast<std::string>(), "--inertia-kg-m2");
           else if (py::isinstance<py::float_>(inertia_kg_m2) || py::isinstance<py::int_>(inertia_kg_m2))
             o.config.inertia = inertia_from_values({inertia_kg_m2.cast<double>()}, "--inertia-kg-m2");
-          else
-            o.config.inertia = inertia_from_values(inertia_kg_m2.cast<std::vector<double>>(), "--inertia-kg-m2");
+          else o.config.inertia = inertia_from_values(inertia_kg_m2.cast<std::vector<double>>(), "--inertia-kg-m2");
         }
         o.search_budget_s = search_budget_s;
         if (search_rounds) o.max_search_rounds = *search_rounds;

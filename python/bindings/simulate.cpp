@@ -19,9 +19,9 @@
 #include <toml++/toml.h>
 
 #include "convert.hpp"
-#include "magrec/io/case_toml.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/estimate/parameters.hpp"
+#include "magrec/io/case_toml.hpp"
 #include "magrec/orbit/tle.hpp"
 #include "magrec/simulate/session_case.hpp"
 #include "magrec/simulate/simulate_session.hpp"
@@ -163,8 +163,8 @@ void define_simulate(py::module_& m) {
       [](const py::object& case_spec, const py::object& base_dir) {
         SessionCase c;
         if (py::isinstance<py::dict>(case_spec)) {
-          const std::string dir = base_dir.is_none() ? std::filesystem::current_path().string()
-                                                     : py::str(base_dir).cast<std::string>();
+          const std::string dir =
+              base_dir.is_none() ? std::filesystem::current_path().string() : py::str(base_dir).cast<std::string>();
           c = case_from_dict(case_spec.cast<py::dict>(), dir);
         } else {
           const py::object path = py::module_::import("os").attr("fspath")(case_spec);

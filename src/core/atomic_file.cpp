@@ -19,7 +19,8 @@ void write_file_atomically(const std::string& path, std::string_view content) {
   const std::filesystem::path dir = target.has_parent_path() ? target.parent_path() : std::filesystem::path(".");
   std::string temp = (dir / ("." + target.filename().string() + ".tmpXXXXXX")).string();
   const int fd = mkstemp(temp.data());
-  if (fd < 0) throw InputError(InputLocation{path, 0, ""}, std::string("cannot create a file here: ") + std::strerror(errno));
+  if (fd < 0)
+    throw InputError(InputLocation{path, 0, ""}, std::string("cannot create a file here: ") + std::strerror(errno));
   std::size_t written = 0;
   while (written < content.size()) {
     const ssize_t n = ::write(fd, content.data() + written, content.size() - written);

@@ -9,8 +9,7 @@ std::string format_input_error(const InputLocation& where, const std::string& wh
   std::string prefix;
   if (!where.file.empty())
     prefix = where.line > 0 ? fmt::format("{}:{}: ", where.file, where.line) : fmt::format("{}: ", where.file);
-  else if (where.line > 0)
-    prefix = fmt::format("line {}: ", where.line);
+  else if (where.line > 0) prefix = fmt::format("line {}: ", where.line);
   if (!where.field.empty()) prefix = fmt::format("{}{}: ", prefix, where.field);
   return fmt::format("{}{}", prefix, what);
 }

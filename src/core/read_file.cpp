@@ -14,7 +14,8 @@ namespace magrec {
 
 std::string read_file_text(const std::string& path, std::string_view what) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(InputLocation{path, 0, ""}, fmt::format("cannot open the {}: {}", what, std::strerror(errno)));
+  if (!in)
+    throw InputError(InputLocation{path, 0, ""}, fmt::format("cannot open the {}: {}", what, std::strerror(errno)));
   std::ostringstream buffer;
   buffer << in.rdbuf();
   if (in.bad()) throw InputError(InputLocation{path, 0, ""}, fmt::format("cannot read the {}", what));

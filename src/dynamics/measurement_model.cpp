@@ -122,8 +122,8 @@ void MeasurementModel::Impl::predict_with_jacobian(const RotationalEquations& eq
     Eigen::Vector3d x, h;
     environment_at(tau, x, h);
     RotationalVector dy_state;
-    eq.rhs_with_sensitivities(y.head<kStateSize>(), Eigen::Map<const TangentSensitivity>(y.data() + kStateSize), x,
-                              h, dy_state, Eigen::Map<TangentSensitivity>(dy.data() + kStateSize));
+    eq.rhs_with_sensitivities(y.head<kStateSize>(), Eigen::Map<const TangentSensitivity>(y.data() + kStateSize), x, h,
+                              dy_state, Eigen::Map<TangentSensitivity>(dy.data() + kStateSize));
     dy.head<kStateSize>() = dy_state;
   };
   auto observer = [&](std::size_t n, double, const FullVector& y) {
@@ -145,8 +145,7 @@ void MeasurementModel::Impl::predict_with_jacobian(const RotationalEquations& eq
     rows.col(kAlpha) = da.d_alpha * h_body;
     rows.col(kBeta) = da.d_beta * h_body;
   };
-  integrate_dop853<kStateSize>(rhs, scale(), 0.0, full0, std::span<const double>(times_seed), observer,
-                               dop_options());
+  integrate_dop853<kStateSize>(rhs, scale(), 0.0, full0, std::span<const double>(times_seed), observer, dop_options());
 }
 
 MeasurementModel::MeasurementModel(std::shared_ptr<const Environment> environment, std::vector<double> times_s,

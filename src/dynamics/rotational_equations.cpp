@@ -72,8 +72,8 @@ RotationalEquations::RotationalEquations(double lambda, double mu, const Eigen::
 struct RotationalEquations::Point {
   Eigen::Vector3d w, x, h;  // ω, body position, body field
   Quaternion4 q;
-  double nu;                // 3 μ_E / |X|⁵ (0 without gravity gradient)
-  Eigen::Vector3d g, tau;   // g_i = ω_jω_k − ν x_j x_k, τ = magnetic cross terms
+  double nu;               // 3 μ_E / |X|⁵ (0 without gravity gradient)
+  Eigen::Vector3d g, tau;  // g_i = ω_jω_k − ν x_j x_k, τ = magnetic cross terms
 };
 
 RotationalEquations::Point RotationalEquations::point(const RotationalVector& y, const Eigen::Vector3d& x_teme,
@@ -180,7 +180,7 @@ void RotationalEquations::rhs_with_sensitivities(const RotationalVector& y, Eige
     ds_dt(4, c) = s1 - (w2 * s3 - w0 * s5);
     ds_dt(5, c) = s2 - (w0 * s4 - w1 * s3);
   }
-  ds_dt.block<3, 5>(0, 6) += jp;  // columns p1, p2, p3, λ, μ
+  ds_dt.block<3, 5>(0, 6) += jp;                                                     // columns p1, p2, p3, λ, μ
   if (torque_axis_ != 0) ds_dt(torque_axis_ - 1, kNumDynamicParameters - 1) += 1.0;  // ε: ∂ω_k'/∂ε = 1
 }
 

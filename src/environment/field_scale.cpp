@@ -41,10 +41,11 @@ FieldScale measure_field_scale(const Eigen::Matrix3Xd& h_device_nT, const Sessio
 std::optional<std::string> field_scale_warning(const FieldScale& s, const std::string& source) {
   const auto inside = [](double r) { return r >= kLow && r <= kHigh; };
   if (!(s.ratio > 0.1 && s.ratio < 10.0) || inside(s.ratio) || inside(s.centered_ratio)) return std::nullopt;
-  return fmt::format("{}: the measured field magnitude is {:.2f} times IGRF's along the orbit (median {:.0f} nT "
-                     "against {:.0f} nT): a scale error of the data by a factor {:.2f} is likely (check the unit, "
-                     "--units, and the magnetometer's calibration)",
-                     source, s.ratio, s.measured_median_nT, s.model_median_nT, s.ratio);
+  return fmt::format(
+      "{}: the measured field magnitude is {:.2f} times IGRF's along the orbit (median {:.0f} nT "
+      "against {:.0f} nT): a scale error of the data by a factor {:.2f} is likely (check the unit, "
+      "--units, and the magnetometer's calibration)",
+      source, s.ratio, s.measured_median_nT, s.model_median_nT, s.ratio);
 }
 
 }  // namespace magrec

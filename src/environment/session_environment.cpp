@@ -12,7 +12,7 @@
 namespace magrec {
 namespace {
 
-constexpr int kPoints = 8;        // Lagrange interpolation order + 1
+constexpr int kPoints = 8;  // Lagrange interpolation order + 1
 constexpr int kMarginNodes = kPoints / 2 - 1 + 3;
 
 // Barycentric-free Lagrange weights for equispaced nodes 0..7 at abscissa u (in node steps).

@@ -37,14 +37,14 @@ Discs discs(const Eigen::Vector3d& r_sat_km, const Eigen::Vector3d& r_sun_km) {
 
 double fraction_of(const Discs& d) {
   const double a = d.a, b = d.b, c = d.c;
-  if (c >= a + b) return 1.0;                  // the discs do not overlap
-  if (c <= b - a) return 0.0;                  // the Sun's disc wholly behind the Earth's
+  if (c >= a + b) return 1.0;                      // the discs do not overlap
+  if (c <= b - a) return 0.0;                      // the Sun's disc wholly behind the Earth's
   if (c <= a - b) return 1.0 - (b * b) / (a * a);  // the Earth's disc wholly inside the Sun's
   // Overlap of two circles of radii a, b at distance c (flat-sky form; the edges above are exact).
   const double x = (c * c + a * a - b * b) / (2.0 * c);
   const double y = std::sqrt(std::max(0.0, a * a - x * x));
-  const double area = a * a * std::acos(std::clamp(x / a, -1.0, 1.0)) +
-                      b * b * std::acos(std::clamp((c - x) / b, -1.0, 1.0)) - c * y;
+  const double area =
+      a * a * std::acos(std::clamp(x / a, -1.0, 1.0)) + b * b * std::acos(std::clamp((c - x) / b, -1.0, 1.0)) - c * y;
   return std::clamp(1.0 - area / (std::numbers::pi * a * a), 0.0, 1.0);
 }
 

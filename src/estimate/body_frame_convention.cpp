@@ -21,8 +21,7 @@ Eigen::Vector3d device_angles_from_matrix(const Eigen::Matrix3d& a) {
 }
 
 Eigen::Matrix3d canonicalise_body_frame(RotationalState& state, ModelParameters& params) {
-  const Eigen::Matrix3d a =
-      device_matrix(params.gamma_rad, params.alpha_rad, params.beta_rad);
+  const Eigen::Matrix3d a = device_matrix(params.gamma_rad, params.alpha_rad, params.beta_rad);
   // The 24 proper signed permutation matrices.
   Eigen::Matrix3d best = Eigen::Matrix3d::Identity();
   double best_trace = a.trace();

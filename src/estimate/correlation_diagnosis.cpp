@@ -34,9 +34,8 @@ Cause cause_of(const std::string& a, const std::string& b) {
 // Parameter names in the fit's own order (lambda, mu before gamma ...), for stable sentences.
 std::vector<std::string> ordered(const std::set<std::string>& names) {
   std::vector<std::string> v(names.begin(), names.end());
-  std::sort(v.begin(), v.end(), [](const std::string& x, const std::string& y) {
-    return fit_parameter_index(x) < fit_parameter_index(y);
-  });
+  std::sort(v.begin(), v.end(),
+            [](const std::string& x, const std::string& y) { return fit_parameter_index(x) < fit_parameter_index(y); });
   return v;
 }
 
@@ -103,25 +102,29 @@ CorrelationDiagnosis diagnose_correlations(const FitResult& result, double thres
         std::set<std::string> fix;
         for (const std::string& n : g.involved)
           if (is_device_angle(n)) fix.insert(n);
-        sentence = fmt::format("the rotation about the symmetry axis is not determined: fix {} or give a longer "
-                               "session{}",
-                               join_names(ordered(fix)), detail);
+        sentence = fmt::format(
+            "the rotation about the symmetry axis is not determined: fix {} or give a longer "
+            "session{}",
+            join_names(ordered(fix)), detail);
         break;
       }
       case Cause::kTorque:
-        sentence = fmt::format("the torque parameters are not separated from the rotation: fix p or give a longer "
-                               "session{}",
-                               detail);
+        sentence = fmt::format(
+            "the torque parameters are not separated from the rotation: fix p or give a longer "
+            "session{}",
+            detail);
         break;
       case Cause::kSpinTorque:
-        sentence = fmt::format("the constant torque is not separated from the rotation: over a short span epsilon "
-                               "acts like a change of the rate; fix epsilon or give a longer session{}",
-                               detail);
+        sentence = fmt::format(
+            "the constant torque is not separated from the rotation: over a short span epsilon "
+            "acts like a change of the rate; fix epsilon or give a longer session{}",
+            detail);
         break;
       case Cause::kAttitudeRate:
-        sentence = fmt::format("the attitude and the rate are not separated: the session covers too little of the "
-                               "rotation; give a longer session{}",
-                               detail);
+        sentence = fmt::format(
+            "the attitude and the rate are not separated: the session covers too little of the "
+            "rotation; give a longer session{}",
+            detail);
         break;
       case Cause::kOther:
         sentence = fmt::format("some parameters are not separated by the data{}", detail);

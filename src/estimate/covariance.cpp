@@ -25,10 +25,8 @@ CovarianceAnalysis analyse_covariance(const Eigen::MatrixXd& jacobian, double si
   Eigen::VectorXd scale = jacobian.colwise().norm().transpose();
   Eigen::MatrixXd scaled = jacobian;
   for (Eigen::Index j = 0; j < m; ++j) {
-    if (scale[j] > 0.0 && std::isfinite(scale[j]))
-      scaled.col(j) /= scale[j];
-    else
-      scaled.col(j).setZero();
+    if (scale[j] > 0.0 && std::isfinite(scale[j])) scaled.col(j) /= scale[j];
+    else scaled.col(j).setZero();
   }
   Eigen::MatrixXd r;
   if (scaled.rows() >= m) {

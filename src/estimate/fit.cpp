@@ -6,20 +6,20 @@
 
 #include <ceres/ceres.h>
 
-#include <Eigen/Eigenvalues>
 #include <fmt/format.h>
+#include <Eigen/Eigenvalues>
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
+#include "fit_problem.hpp"
+#include "fit_statistics.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/core/robust_stats.hpp"
 #include "magrec/estimate/bias_projection.hpp"
 #include "magrec/estimate/covariance.hpp"
 #include "magrec/estimate/linear_terms.hpp"
-#include "fit_problem.hpp"
-#include "fit_statistics.hpp"
 #include "projected_residual_cost.hpp"
 
 namespace magrec {
@@ -58,8 +58,7 @@ SolveOutcome solve_weighted(const ForwardModel& model, const Eigen::Matrix3Xd& h
   detail::ScalarBlocks blocks;
   for (int b = 0; b < kNumScalarBlocks; ++b) blocks[static_cast<std::size_t>(b)] = xs.data() + b;
   detail::add_session_residual_block(
-      problem,
-      new ProjectedResidualCost(model, h, weights, cache, true, linear_spec(options), inertia_k3, torque_axis),
+      problem, new ProjectedResidualCost(model, h, weights, cache, true, linear_spec(options), inertia_k3, torque_axis),
       q.data(), blocks, fixed, inertia_k3);
   const ceres::Solver::Options solver_options = detail::local_fit_solver_options(options, ceres::DENSE_QR);
   ceres::Solver::Summary summary;
@@ -155,7 +154,7 @@ void evaluate_solution(const ForwardModel& model, const Eigen::Matrix3Xd& h, con
   Eigen::MatrixXd jf(jacobian.projected.rows(), m);
   for (int c = 0; c < m; ++c) jf.col(c) = jacobian.projected.col(result.free_indices[static_cast<std::size_t>(c)]);
   const double sigma2 = result.degrees_of_freedom > 0.0 ? result.phi_nT2 / result.degrees_of_freedom
-                                                       : std::numeric_limits<double>::quiet_NaN();
+                                                        : std::numeric_limits<double>::quiet_NaN();
   const CovarianceAnalysis cov = analyse_covariance(jf, sigma2, options.rank_tolerance);
   detail::fill_fit_statistics(cov, sigma2, jacobian, spec, options.correlation_warning, result);
 }
@@ -184,9 +183,10 @@ FitResult fit(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT, 
   state.q_body_to_teme /= qn;
   std::string constraint;
   if (hold_device)
-    constraint = fmt::format("device angles gamma, alpha, beta held at ({:.6g}, {:.6g}, {:.6g}) rad, their initial "
-                             "values: a full S absorbs the rotation A",
-                             params.gamma_rad, params.alpha_rad, params.beta_rad);
+    constraint = fmt::format(
+        "device angles gamma, alpha, beta held at ({:.6g}, {:.6g}, {:.6g}) rad, their initial "
+        "values: a full S absorbs the rotation A",
+        params.gamma_rad, params.alpha_rad, params.beta_rad);
   if (!inertia_ratios_physical(params.lambda, params.mu)) {
     if (fixed[kLambda] && fixed[kMu]) {
       throw InputError(InputLocation{"", 0, "lambda, mu"},
@@ -259,9 +259,10 @@ std::string implausible_calibration(const Eigen::Matrix3d& s) {
   const Eigen::Matrix3d symmetric = 0.5 * (s + s.transpose());
   const Eigen::Vector3d eigenvalues = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(symmetric).eigenvalues();
   if (eigenvalues.minCoeff() >= 0.5 && eigenvalues.maxCoeff() <= 1.5) return "";
-  return fmt::format("the calibration matrix found is not a magnetometer's (eigenvalues {:.3f}, {:.3f}, {:.3f} of its "
-                     "symmetric part, outside [0.5, 1.5]): it compensates a wrong motion",
-                     eigenvalues[0], eigenvalues[1], eigenvalues[2]);
+  return fmt::format(
+      "the calibration matrix found is not a magnetometer's (eigenvalues {:.3f}, {:.3f}, {:.3f} of its "
+      "symmetric part, outside [0.5, 1.5]): it compensates a wrong motion",
+      eigenvalues[0], eigenvalues[1], eigenvalues[2]);
 }
 
 FitResult fit_choosing_calibration(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT,
@@ -279,9 +280,10 @@ FitResult fit_choosing_calibration(const ForwardModel& model, const Eigen::Matri
     return r0;
   };
   if (n_eff < 10.0 * unknowns) {
-    return keep_none(fmt::format("{:.0f} measured components are too few to consider a symmetric calibration (fewer "
-                                 "than 10 per unknown, {} unknowns)",
-                                 n_eff, unknowns));
+    return keep_none(
+        fmt::format("{:.0f} measured components are too few to consider a symmetric calibration (fewer "
+                    "than 10 per unknown, {} unknowns)",
+                    n_eff, unknowns));
   }
   // Φ with a symmetric S eliminated at the none minimum (no refit: ĝ = ĥ − Δ' t − Σ k r there, S = I).
   const auto& times = model.times_s();
@@ -297,10 +299,11 @@ FitResult fit_choosing_calibration(const ForwardModel& model, const Eigen::Matri
   r0.calibration.selection_statistic = statistic;
   r0.calibration.selection_threshold = threshold;
   if (!(statistic > threshold)) {
-    return keep_none(fmt::format("a symmetric calibration is not significant: 3N ln(Phi_none/Phi_symmetric) = {:.4g} "
-                                 "<= 6 ln(3N) = {:.4g} (Bayesian information criterion, S eliminated at the none "
-                                 "minimum)",
-                                 statistic, threshold));
+    return keep_none(
+        fmt::format("a symmetric calibration is not significant: 3N ln(Phi_none/Phi_symmetric) = {:.4g} "
+                    "<= 6 ln(3N) = {:.4g} (Bayesian information criterion, S eliminated at the none "
+                    "minimum)",
+                    statistic, threshold));
   }
   FitResult r1;
   try {

@@ -58,7 +58,8 @@ double sigma_from_differences(const Eigen::VectorXd& x, const std::vector<std::p
     if (end - begin <= d) continue;
     work.assign(x.data() + begin, x.data() + end);
     for (int order = 0; order < d; ++order) {
-      for (std::size_t k = 0; k + 1 < work.size() - static_cast<std::size_t>(order); ++k) work[k] = work[k + 1] - work[k];
+      for (std::size_t k = 0; k + 1 < work.size() - static_cast<std::size_t>(order); ++k)
+        work[k] = work[k + 1] - work[k];
     }
     diffs.insert(diffs.end(), work.begin(), work.end() - d);
   }
@@ -107,7 +108,8 @@ NoiseEstimate estimate_noise(const std::vector<double>& times_s, const Eigen::Ma
         if (by_order[static_cast<std::size_t>(d)] <= 1.05 * lowest) best_d = d;
       std::vector<double> plateau;
       for (int d = best_d; d <= std::min(best_d + 4, kMaxDifferenceOrder); ++d)
-        if (std::isfinite(by_order[static_cast<std::size_t>(d)])) plateau.push_back(by_order[static_cast<std::size_t>(d)]);
+        if (std::isfinite(by_order[static_cast<std::size_t>(d)]))
+          plateau.push_back(by_order[static_cast<std::size_t>(d)]);
       best = median_of(plateau);
       // An unresolved rotation keeps shrinking slowly with the order instead of levelling off.
       const double tail_12 = by_order[12], tail_16 = by_order[16];
@@ -167,9 +169,10 @@ FitDiagnostics diagnose_fit(const std::vector<double>& times_s, const Eigen::Mat
   if (!std::isfinite(d.noise.value_nT)) {
     // Fewer than ~60 evenly sampled values: nothing independent of the model to check it against,
     // and with so few data neighbouring minima are close in Φ.
-    problems.push_back(fmt::format("the noise cannot be measured from so few evenly sampled data (N = {}), so "
-                                   "nothing independent of the model confirms the fit",
-                                   n));
+    problems.push_back(
+        fmt::format("the noise cannot be measured from so few evenly sampled data (N = {}), so "
+                    "nothing independent of the model confirms the fit",
+                    n));
   }
   if (fit.free[kLambda] || fit.free[kMu]) {
     // On an edge of the physical domain (a rod or a flat plate) the minimum is a constrained one:
@@ -177,11 +180,12 @@ FitDiagnostics diagnose_fit(const std::vector<double>& times_s, const Eigen::Mat
     const double mu = fit.parameters.mu, k3 = fit.parameters.lambda * (1.0 - mu) - 1.0;
     constexpr double kEdge = 1e-4;
     if (std::abs(mu) > 1.0 - kEdge || std::abs(k3) > 1.0 - kEdge) {
-      problems.push_back(fmt::format("the inertia ratios ran to the edge of the physical domain (lambda {:.4g}, mu "
-                                     "{:.4g}: a moment equals the sum of the other two), where the formal sigmas do "
-                                     "not hold; the data do not determine the inertia: fix lambda, mu (e.g. from a "
-                                     "CAD model) or give a longer session",
-                                     fit.parameters.lambda, mu));
+      problems.push_back(
+          fmt::format("the inertia ratios ran to the edge of the physical domain (lambda {:.4g}, mu "
+                      "{:.4g}: a moment equals the sum of the other two), where the formal sigmas do "
+                      "not hold; the data do not determine the inertia: fix lambda, mu (e.g. from a "
+                      "CAD model) or give a longer session",
+                      fit.parameters.lambda, mu));
     }
   }
   if (fit.calibration.mode != Calibration::kNone) {
@@ -189,14 +193,16 @@ FitDiagnostics diagnose_fit(const std::vector<double>& times_s, const Eigen::Mat
   }
   const bool ratio_high = std::isfinite(d.sigma_ratio) && d.sigma_ratio > policy.max_sigma_ratio;
   if (ratio_high) {
-    problems.push_back(fmt::format("the residuals are {:.2f} times the noise measured from the data themselves "
-                                   "(sigma {:.1f} nT against {:.1f} nT)",
-                                   d.sigma_ratio, fit.sigma_nT, d.noise.value_nT));
+    problems.push_back(
+        fmt::format("the residuals are {:.2f} times the noise measured from the data themselves "
+                    "(sigma {:.1f} nT against {:.1f} nT)",
+                    d.sigma_ratio, fit.sigma_nT, d.noise.value_nT));
   }
   if (max_lag1 > policy.max_lag1) {
-    problems.push_back(fmt::format("the residuals are correlated in time (lag-1 autocorrelation up to {:.2f}, "
-                                   "about 0 for a fit down to white noise)",
-                                   max_lag1));
+    problems.push_back(
+        fmt::format("the residuals are correlated in time (lag-1 autocorrelation up to {:.2f}, "
+                    "about 0 for a fit down to white noise)",
+                    max_lag1));
   }
   const double total = static_cast<double>(rejected + n);
   if (total > 0 && rejected > policy.max_rejected_fraction * total) {
@@ -208,20 +214,23 @@ FitDiagnostics diagnose_fit(const std::vector<double>& times_s, const Eigen::Mat
     std::string text = problems.front();
     for (std::size_t k = 1; k < problems.size(); ++k) text += (k + 1 == problems.size() ? " and " : ", ") + problems[k];
     if (ratio_high || max_lag1 > policy.max_lag1) {
-      text += ": the fitted motion does not follow the data (a wrong minimum, or a model that cannot describe this "
-              "sensor)";
+      text +=
+          ": the fitted motion does not follow the data (a wrong minimum, or a model that cannot describe this "
+          "sensor)";
     }
     d.reason = text;
   } else {
     const std::string noise_part =
         d.noise.resolved && std::isfinite(d.sigma_ratio)
-            ? fmt::format("residuals at the noise level measured from the data (sigma {:.1f} nT against {:.1f} nT, "
-                          "ratio {:.2f})",
-                          fit.sigma_nT, d.noise.value_nT, d.sigma_ratio)
-            : std::string("the noise could not be measured from the data alone (the sampling does not resolve the "
-                          "rotation), so the fit is judged by the whiteness of its residuals only");
-    d.reason = fmt::format("{}; residuals uncorrelated in time (lag-1 autocorrelation at most {:.2f})", noise_part,
-                           max_lag1);
+            ? fmt::format(
+                  "residuals at the noise level measured from the data (sigma {:.1f} nT against {:.1f} nT, "
+                  "ratio {:.2f})",
+                  fit.sigma_nT, d.noise.value_nT, d.sigma_ratio)
+            : std::string(
+                  "the noise could not be measured from the data alone (the sampling does not resolve the "
+                  "rotation), so the fit is judged by the whiteness of its residuals only");
+    d.reason =
+        fmt::format("{}; residuals uncorrelated in time (lag-1 autocorrelation at most {:.2f})", noise_part, max_lag1);
   }
   return d;
 }

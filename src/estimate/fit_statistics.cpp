@@ -16,8 +16,8 @@
 namespace magrec::detail {
 
 void evaluate_fit_values(const ForwardModel& model, const Eigen::Matrix3Xd& h, const Eigen::VectorXd& weights,
-                         const std::array<bool, kNumFitParameters>& fixed, const LinearTermsSpec& spec,
-                         int torque_axis, const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumScalarBlocks, 1>& x,
+                         const std::array<bool, kNumFitParameters>& fixed, const LinearTermsSpec& spec, int torque_axis,
+                         const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumScalarBlocks, 1>& x,
                          EvaluationCache& cache, FitResult& result, SolutionJacobian* jacobian) {
   RotationalState state;
   ModelParameters params;
@@ -156,9 +156,10 @@ void fill_fit_statistics(const CovarianceAnalysis& cov, double sigma2, const Sol
   if (spec.bias_drift)
     for (int i = 0; i < 3; ++i) cal.drift_sigma_nT_s[i] = cal.sigma[bias_index + 3 + i];
   if (jacobian.rank < static_cast<int>(num_linear)) {
-    result.warnings.push_back(fmt::format("the linear terms (calibration, bias, drift) are not all determined by the "
-                                          "data (rank {} of {})",
-                                          jacobian.rank, num_linear));
+    result.warnings.push_back(
+        fmt::format("the linear terms (calibration, bias, drift) are not all determined by the "
+                    "data (rank {} of {})",
+                    jacobian.rank, num_linear));
   }
   // Strong correlations of the calibration, drift and regressor terms (the bias's are those of the
   // seed).

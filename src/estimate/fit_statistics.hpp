@@ -30,8 +30,8 @@ struct SolutionJacobian {
 // and σ_nT; σ's NaN. `cache` is used when it holds this point. With `jacobian` non-null the model
 // Jacobian is evaluated and projected into it.
 void evaluate_fit_values(const ForwardModel& model, const Eigen::Matrix3Xd& h, const Eigen::VectorXd& weights,
-                         const std::array<bool, kNumFitParameters>& fixed, const LinearTermsSpec& spec,
-                         int torque_axis, const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumScalarBlocks, 1>& x,
+                         const std::array<bool, kNumFitParameters>& fixed, const LinearTermsSpec& spec, int torque_axis,
+                         const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumScalarBlocks, 1>& x,
                          EvaluationCache& cache, FitResult& result, SolutionJacobian* jacobian);
 
 // Step 2: `cov` is the analysis of the covariance of result.free_indices (in that order) and

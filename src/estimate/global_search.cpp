@@ -34,9 +34,9 @@ constexpr int kUnpolishedFamily = 1000;
 
 struct Candidate {
   InitialGuess guess;
-  double phi = kInf;      // Φ on the candidate's current window
-  double score = kInf;    // Φ / (the data's variance about their mean on that window): comparable across windows
-  double window_s = 0.0;  // its current window [t1, t1 + window_s]
+  double phi = kInf;           // Φ on the candidate's current window
+  double score = kInf;         // Φ / (the data's variance about their mean on that window): comparable across windows
+  double window_s = 0.0;       // its current window [t1, t1 + window_s]
   double next_window_s = 0.0;  // continuation: the window of its next fit
   bool converged = false;
   bool finished = false;  // fitted on the whole session with everything free: never refitted
@@ -77,7 +77,8 @@ double attitude_angle(const Quaternion4& a, const Quaternion4& b) {
 bool same_solution(const Candidate& a, const Candidate& b, const GlobalSearchPolicy& policy) {
   const double omega_scale = std::max(a.guess.state.omega_body_rad_s.norm(), 1e-5);
   return attitude_angle(a.guess.state.q_body_to_teme, b.guess.state.q_body_to_teme) < policy.same_attitude_rad &&
-         (a.guess.state.omega_body_rad_s - b.guess.state.omega_body_rad_s).norm() < policy.same_rate_fraction * omega_scale &&
+         (a.guess.state.omega_body_rad_s - b.guess.state.omega_body_rad_s).norm() <
+             policy.same_rate_fraction * omega_scale &&
          std::abs(a.guess.parameters.lambda - b.guess.parameters.lambda) < policy.same_inertia_ratio &&
          std::abs(a.guess.parameters.mu - b.guess.parameters.mu) < policy.same_inertia_ratio;
 }
@@ -85,7 +86,7 @@ bool same_solution(const Candidate& a, const Candidate& b, const GlobalSearchPol
 // Which candidates prune() keeps, best score first (index breaks ties), failures (non-finite
 // score) and duplicates of a better one (same_solution) always dropped.
 struct PruneRule {
-  std::size_t at_least = 0;                                     // kept whatever their scores
+  std::size_t at_least = 0;                                       // kept whatever their scores
   std::size_t at_most = std::numeric_limits<std::size_t>::max();  // never more (but every_family)
   double score_ratio = kInf;  // beyond at_least, only those within this factor of the best score
   double phi_bound = kInf;    // an unfinished candidate with Φ above this is dropped
@@ -193,9 +194,9 @@ struct SearchContext {
   const GlobalSearchOptions& options;
   const GlobalSearchPolicy& policy;
   SearchSession session;
-  FitOptions search_fit;                         // defaults with the user's fixed set (no torque)
+  FitOptions search_fit;  // defaults with the user's fixed set (no torque)
   std::array<bool, kNumFitParameters> user_fixed{};
-  ModelParameters base_params;                   // user-fixed values, defaults (A = I, p = 0) elsewhere
+  ModelParameters base_params;                            // user-fixed values, defaults (A = I, p = 0) elsewhere
   std::vector<std::pair<double, double>> lambda_mu_grid;  // the (λ, μ) starts, given what is fixed
   int threads = 1;
   std::function<void(const std::string&, double)> report;
@@ -260,8 +261,7 @@ std::vector<RateGroup> rate_candidates(SearchContext& ctx) {
   const std::vector<Eigen::Vector3d> directions = sphere_directions(policy.directions, ctx.options.seed);
   auto add_group = [&](double magnitude, double window, int family) {
     RateGroup g{window, {}, family};
-    if (magnitude == 0.0)
-      g.omegas.push_back(Eigen::Vector3d::Zero());
+    if (magnitude == 0.0) g.omegas.push_back(Eigen::Vector3d::Zero());
     else
       for (const auto& d : directions) g.omegas.push_back(magnitude * d);
     groups.push_back(std::move(g));
@@ -293,12 +293,13 @@ std::vector<RateGroup> rate_candidates(SearchContext& ctx) {
     }
     groups.push_back(std::move(g));
   }
-  ctx.result.log.push_back(fmt::format("rate spectrum: {} peaks ({} deg/s)", ctx.result.rate_candidates_rad_s.size(), [&] {
-    std::string text;
-    for (double r : ctx.result.rate_candidates_rad_s)
-      text += fmt::format("{}{:.4g}", text.empty() ? "" : ", ", r * 180.0 / std::numbers::pi);
-    return text;
-  }()));
+  ctx.result.log.push_back(
+      fmt::format("rate spectrum: {} peaks ({} deg/s)", ctx.result.rate_candidates_rad_s.size(), [&] {
+        std::string text;
+        for (double r : ctx.result.rate_candidates_rad_s)
+          text += fmt::format("{}{:.4g}", text.empty() ? "" : ", ", r * 180.0 / std::numbers::pi);
+        return text;
+      }()));
   return groups;
 }
 
@@ -403,10 +404,9 @@ std::vector<Candidate> variants_of(const Candidate& base, double window, bool mi
         const Eigen::Matrix3d turn = rotation_matrix_from_vector(a);
         Candidate v = base;
         v.finished = false;
-        const Eigen::Matrix3d device =
-            device_matrix(base.guess.parameters.gamma_rad, base.guess.parameters.alpha_rad,
-                          base.guess.parameters.beta_rad) *
-            turn;
+        const Eigen::Matrix3d device = device_matrix(base.guess.parameters.gamma_rad, base.guess.parameters.alpha_rad,
+                                                     base.guess.parameters.beta_rad) *
+                                       turn;
         const Eigen::Vector3d angles = device_angles_from_matrix(device);
         v.guess.parameters.gamma_rad = angles[0];
         v.guess.parameters.alpha_rad = angles[1];
@@ -440,7 +440,9 @@ void continue_candidate(const SearchContext& ctx, Candidate& c, int level, bool 
   const GlobalSearchPolicy& policy = ctx.policy;
   const std::vector<double>& times_s = session.t;
   const double growth = std::max(policy.min_window_growth, policy.window_growth);
-  auto snap = [&](double w) { return w >= policy.snap_to_span * session.span ? session.span : std::min(w, session.span); };
+  auto snap = [&](double w) {
+    return w >= policy.snap_to_span * session.span ? session.span : std::min(w, session.span);
+  };
   c.window_s = c.next_window_s;
   const std::size_t count = session.count_within(c.window_s);
   try {
@@ -448,8 +450,9 @@ void continue_candidate(const SearchContext& ctx, Candidate& c, int level, bool 
     FitOptions window_options = stage_options;
     if (level >= kMaxLevel) {
       for (const BiasRegressor& b : ctx.options.stage_regressors)
-        window_options.bias_regressors.push_back(
-            BiasRegressor{b.name, b.unit, std::vector<double>(b.values.begin(), b.values.begin() + static_cast<std::ptrdiff_t>(count))});
+        window_options.bias_regressors.push_back(BiasRegressor{
+            b.name, b.unit,
+            std::vector<double>(b.values.begin(), b.values.begin() + static_cast<std::ptrdiff_t>(count))});
     }
     const FitResult r = fit(*model, session.h.leftCols(static_cast<Eigen::Index>(count)), c.guess, window_options);
     c.guess.state = r.initial_state;
@@ -470,7 +473,8 @@ void continue_candidate(const SearchContext& ctx, Candidate& c, int level, bool 
     Eigen::Matrix3Xd h_model;
     longer->predict(c.guess.state, c.guess.parameters, h_model, nullptr);
     h_model = r.calibration.matrix * h_model;  // S = I but in a calibrated continuation
-    const auto regressors_at = static_cast<Eigen::Index>(r.calibration.terms.size() - 3 * window_options.bias_regressors.size());
+    const auto regressors_at =
+        static_cast<Eigen::Index>(r.calibration.terms.size() - 3 * window_options.bias_regressors.size());
     for (std::size_t j = 0; j < window_options.bias_regressors.size(); ++j) {
       const Eigen::Vector3d k = r.calibration.value.segment<3>(regressors_at + 3 * static_cast<Eigen::Index>(j));
       const std::vector<double>& values = ctx.options.stage_regressors[j].values;
@@ -488,8 +492,10 @@ void continue_candidate(const SearchContext& ctx, Candidate& c, int level, bool 
     // ×5 over 26 min), its 0.1-signal horizon put the next window where every candidate lost
     // the track.
     const double signal_ms = session.variance_sum(count) / (3.0 * static_cast<double>(count));
-    const double drift_ms = level >= kMaxLevel ? policy.horizon_signal_fraction * policy.horizon_signal_fraction * signal_ms : 0.0;
-    const double limit = std::max(policy.horizon_sigmas * policy.horizon_sigmas * r.phi_nT2 / (3.0 * static_cast<double>(count)), drift_ms);
+    const double drift_ms =
+        level >= kMaxLevel ? policy.horizon_signal_fraction * policy.horizon_signal_fraction * signal_ms : 0.0;
+    const double limit = std::max(
+        policy.horizon_sigmas * policy.horizon_sigmas * r.phi_nT2 / (3.0 * static_cast<double>(count)), drift_ms);
     double horizon = trial;
     const auto run = static_cast<std::size_t>(policy.horizon_run);
     for (std::size_t k = count; k + run <= trial_count; ++k) {
@@ -555,7 +561,7 @@ std::vector<Candidate> continuation(SearchContext& ctx, const std::vector<Candid
     return c.phi / std::max(1.0, dof);
   };
   int reseeds = 0;
-  std::optional<Candidate> best_leader;  // the leader with the lowest residual variance so far
+  std::optional<Candidate> best_leader;              // the leader with the lowest residual variance so far
   std::vector<std::pair<Candidate, double>> reseed;  // bases, window
   double last_scan_window = 0.0;
   for (int s = 0; s < policy.max_steps; ++s) {
@@ -571,8 +577,9 @@ std::vector<Candidate> continuation(SearchContext& ctx, const std::vector<Candid
     }
     const Candidate leader_before = candidates.front();
     const double best_window = candidates.front().window_s;
-    ctx.report(fmt::format("dynamic fit, step {} ({} candidates, window {:.0f} s)", s + 1, candidates.size(), best_window),
-               0.1 + 0.9 * std::log(best_window / first_min) / std::max(1e-9, std::log(session.span / first_min)));
+    ctx.report(
+        fmt::format("dynamic fit, step {} ({} candidates, window {:.0f} s)", s + 1, candidates.size(), best_window),
+        0.1 + 0.9 * std::log(best_window / first_min) / std::max(1e-9, std::log(session.span / first_min)));
     FitOptions stage_options = ctx.stage_options(fixed_for(free_set_of_step(level), user_fixed));
     // The continuation was tuned with the solver in (λ, μ); the (k1, k3) coordinates straighten
     // the final fit's valley but change which basin short windows fall into (measured: the
@@ -607,16 +614,16 @@ std::vector<Candidate> continuation(SearchContext& ctx, const std::vector<Candid
       const double window = candidates.front().window_s;
       reseed.emplace_back(leader_before, window);
       if (best_leader->window_s != leader_before.window_s) reseed.emplace_back(*best_leader, window);
-      ctx.result.log.push_back(fmt::format("step {}: track loss (residual variance ×{:.2f} the best so far), re-seeding "
-                                           "from the {:.0f} s fit{}",
-                                           s + 1, residual_variance(candidates.front()) / residual_variance(*best_leader),
-                                           leader_before.window_s,
-                                           reseed.size() > 1 ? fmt::format(" and the {:.0f} s one", best_leader->window_s) : ""));
+      ctx.result.log.push_back(fmt::format(
+          "step {}: track loss (residual variance ×{:.2f} the best so far), re-seeding "
+          "from the {:.0f} s fit{}",
+          s + 1, residual_variance(candidates.front()) / residual_variance(*best_leader), leader_before.window_s,
+          reseed.size() > 1 ? fmt::format(" and the {:.0f} s one", best_leader->window_s) : ""));
     }
-    ctx.result.log.push_back(fmt::format("step {}: {} fits, {} kept, best window {:.0f} s, unexplained variance {:.4g}, "
-                                         "Φ {:.6g} nT²",
-                                         s + 1, fits, candidates.size(), candidates.front().window_s,
-                                         candidates.front().score, candidates.front().phi));
+    ctx.result.log.push_back(fmt::format(
+        "step {}: {} fits, {} kept, best window {:.0f} s, unexplained variance {:.4g}, "
+        "Φ {:.6g} nT²",
+        s + 1, fits, candidates.size(), candidates.front().window_s, candidates.front().score, candidates.front().phi));
     bool done = level >= kMaxLevel;
     for (const Candidate& c : candidates) done = done && c.window_s >= session.span;
     if (done) break;

@@ -10,9 +10,11 @@ namespace magrec {
 
 GyroComparison compare_with_gyro(std::shared_ptr<const Environment> environment, const IntegratorOptions& integrator,
                                  double span_s, const RotationalState& initial, const ModelParameters& parameters,
-                                 const std::vector<double>& gyro_times_s, const Eigen::Matrix3Xd& omega_gyro_device_rad_s) {
+                                 const std::vector<double>& gyro_times_s,
+                                 const Eigen::Matrix3Xd& omega_gyro_device_rad_s) {
   if (omega_gyro_device_rad_s.cols() != static_cast<Eigen::Index>(gyro_times_s.size()))
-    throw InputError(fmt::format("gyro: {} rate columns for {} times", omega_gyro_device_rad_s.cols(), gyro_times_s.size()));
+    throw InputError(
+        fmt::format("gyro: {} rate columns for {} times", omega_gyro_device_rad_s.cols(), gyro_times_s.size()));
   GyroComparison out;
   for (std::size_t k = 0; k < gyro_times_s.size(); ++k) {
     const double t = gyro_times_s[k];
@@ -21,8 +23,7 @@ GyroComparison compare_with_gyro(std::shared_ptr<const Environment> environment,
     out.used.push_back(k);
   }
   const auto m = static_cast<Eigen::Index>(out.times_s.size());
-  if (m < 2)
-    throw InputError(fmt::format("gyro: only {} samples inside the fitted interval [0, {:.1f}] s", m, span_s));
+  if (m < 2) throw InputError(fmt::format("gyro: only {} samples inside the fitted interval [0, {:.1f}] s", m, span_s));
   const MeasurementModel model(std::move(environment), out.times_s, integrator);
   const std::vector<RotationalState> states = model.propagate(initial, parameters);
   const Eigen::Matrix3d a = device_matrix(parameters.gamma_rad, parameters.alpha_rad, parameters.beta_rad);
@@ -30,7 +31,8 @@ GyroComparison compare_with_gyro(std::shared_ptr<const Environment> environment,
   out.omega_gyro_device_rad_s.resize(3, m);
   for (Eigen::Index k = 0; k < m; ++k) {
     out.omega_model_device_rad_s.col(k) = a * states[static_cast<std::size_t>(k)].omega_body_rad_s;
-    out.omega_gyro_device_rad_s.col(k) = omega_gyro_device_rad_s.col(static_cast<Eigen::Index>(out.used[static_cast<std::size_t>(k)]));
+    out.omega_gyro_device_rad_s.col(k) =
+        omega_gyro_device_rad_s.col(static_cast<Eigen::Index>(out.used[static_cast<std::size_t>(k)]));
   }
   const Eigen::Matrix3Xd difference = out.omega_gyro_device_rad_s - out.omega_model_device_rad_s;
   out.bias_rad_s = difference.rowwise().mean();

@@ -7,8 +7,8 @@
 
 #include <ceres/ceres.h>
 
-#include <Eigen/QR>
 #include <fmt/format.h>
+#include <Eigen/QR>
 
 #include <algorithm>
 #include <cmath>
@@ -16,11 +16,11 @@
 #include <mutex>
 #include <set>
 
+#include "fit_problem.hpp"
+#include "fit_statistics.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/core/text.hpp"
 #include "magrec/estimate/covariance.hpp"
-#include "fit_problem.hpp"
-#include "fit_statistics.hpp"
 #include "parallel.hpp"
 #include "projected_residual_cost.hpp"
 
@@ -43,7 +43,7 @@ struct SessionState {
   std::string id;
   const ForwardModel* model = nullptr;
   const Eigen::Matrix3Xd* h = nullptr;
-  Mask fixed{};            // shared and own, as this session's residual block sees them
+  Mask fixed{};             // shared and own, as this session's residual block sees them
   bool inertia_k3 = false;  // this session's residual block takes the λ slot as k3
   int torque_axis = 0;      // of its constant torque (ε is always a session's own parameter)
   Eigen::Vector4d q = Eigen::Vector4d::Zero();
@@ -130,7 +130,8 @@ Setup build_setup(const std::vector<JointSession>& sessions, const JointFitOptio
     const JointSession& in = sessions[k];
     SessionState st;
     st.id = in.id.empty() ? fmt::format("s{}", k + 1) : in.id;
-    if (!ids.insert(st.id).second) throw InputError(InputLocation{"", 0, "id"}, fmt::format("duplicate session id '{}'", st.id));
+    if (!ids.insert(st.id).second)
+      throw InputError(InputLocation{"", 0, "id"}, fmt::format("duplicate session id '{}'", st.id));
     if (!in.model) throw InputError(fmt::format("joint fit: session '{}' has no model", st.id));
     st.model = in.model.get();
     st.h = &in.h_measured_nT;
@@ -214,9 +215,9 @@ Setup build_setup(const std::vector<JointSession>& sessions, const JointFitOptio
     double lambda = packed[k][kLambda], mu = packed[k][kMu];
     if (!inertia_ratios_physical(lambda, mu)) {
       if (st.fixed[kLambda] && st.fixed[kMu])
-        throw InputError(InputLocation{"", 0, "lambda, mu"},
-                         fmt::format("session '{}': lambda = {}, mu = {} are not physical inertia ratios", st.id,
-                                     lambda, mu));
+        throw InputError(
+            InputLocation{"", 0, "lambda, mu"},
+            fmt::format("session '{}': lambda = {}, mu = {} are not physical inertia ratios", st.id, lambda, mu));
       clamp_inertia_ratios(lambda, mu);
       // Only a session's own ratio may move here (both shared were handled above).
       if (s.shared[kLambda]) lambda = packed[k][kLambda];
@@ -236,8 +237,8 @@ Setup build_setup(const std::vector<JointSession>& sessions, const JointFitOptio
     if (s.shared[static_cast<std::size_t>(j)]) s.shared_solver[slot(j)] = shared_value[static_cast<std::size_t>(j)];
 
   // Solver coordinates of the inertia ratios: (k3, μ) when both are free and on the same side.
-  s.shared_k3 = fo.inertia_in_k1_k3 && s.shared[kLambda] && s.shared[kMu] && !s.shared_fixed[kLambda] &&
-                !s.shared_fixed[kMu];
+  s.shared_k3 =
+      fo.inertia_in_k1_k3 && s.shared[kLambda] && s.shared[kMu] && !s.shared_fixed[kLambda] && !s.shared_fixed[kMu];
   if (s.shared_k3) detail::inertia_to_k3(s.shared_solver[slot(kLambda)], s.shared_solver[slot(kMu)]);
   for (SessionState& st : s.sessions) {
     const bool own_k3 = !s.shared[kLambda] && !s.shared[kMu] && detail::solve_inertia_in_k3(fo, st.fixed);
@@ -254,10 +255,10 @@ Setup build_setup(const std::vector<JointSession>& sessions, const JointFitOptio
       if (!s.shared[static_cast<std::size_t>(j)] && !st.fixed[static_cast<std::size_t>(j)]) ++num_free_total;
   const int unknowns = num_free_total + num_linear * static_cast<int>(num_sessions);
   if (3 * s.n_total - unknowns <= 0)
-    throw InputError(fmt::format("joint fit: {} measurements (3N = {}) are too few for {} free parameters and {} "
-                                 "linear terms",
-                                 s.n_total, 3 * s.n_total, num_free_total,
-                                 num_linear * static_cast<int>(num_sessions)));
+    throw InputError(
+        fmt::format("joint fit: {} measurements (3N = {}) are too few for {} free parameters and {} "
+                    "linear terms",
+                    s.n_total, 3 * s.n_total, num_free_total, num_linear * static_cast<int>(num_sessions)));
   return s;
 }
 
@@ -340,8 +341,7 @@ ColumnLayout make_layout(const Setup& s) {
 
 // Step 1 of the statistics (fit_statistics.hpp) for every session at the current values, in
 // parallel: values, residuals, linear terms and (with `jacobians`) the projected Jacobians.
-void evaluate_sessions(Setup& s, std::vector<FitResult>& results,
-                       std::vector<detail::SolutionJacobian>* jacobians) {
+void evaluate_sessions(Setup& s, std::vector<FitResult>& results, std::vector<detail::SolutionJacobian>* jacobians) {
   const auto num_sessions = static_cast<int>(s.sessions.size());
   results.assign(s.sessions.size(), FitResult{});
   if (jacobians != nullptr) jacobians->assign(s.sessions.size(), detail::SolutionJacobian{});
@@ -350,8 +350,7 @@ void evaluate_sessions(Setup& s, std::vector<FitResult>& results,
     SessionState& st = s.sessions[u];
     const Scalars x = values_from_solver(session_solver_scalars(s, st), st.inertia_k3);
     detail::evaluate_fit_values(*st.model, *st.h, st.weights, st.fixed, s.spec, st.torque_axis, st.q, x, *st.cache,
-                                results[u],
-                                jacobians != nullptr ? &(*jacobians)[u] : nullptr);
+                                results[u], jacobians != nullptr ? &(*jacobians)[u] : nullptr);
   });
 }
 
@@ -376,11 +375,13 @@ std::vector<int> parse_shared_parameters(std::string_view text, std::string_view
     } else if (std::find(shareable_names().begin(), shareable_names().end(), name) != shareable_names().end()) {
       out.insert(fit_parameter_index(name));
     } else if (name == "epsilon") {
-      throw InputError(where, "'epsilon' cannot be shared: a constant torque is each session's own (its axis from "
-                              "the fit options or the session's start)");
+      throw InputError(where,
+                       "'epsilon' cannot be shared: a constant torque is each session's own (its axis from "
+                       "the fit options or the session's start)");
     } else if (name == "calibration") {
-      throw InputError(where, "sharing the calibration is not supported yet: each session's linear terms (bias, "
-                              "calibration, drift) are its own");
+      throw InputError(where,
+                       "sharing the calibration is not supported yet: each session's linear terms (bias, "
+                       "calibration, drift) are its own");
     } else if (name.rfind("theta", 0) == 0 || name.rfind("omega", 0) == 0 || name == "attitude" ||
                name == "quaternion") {
       throw InputError(where, fmt::format("'{}' cannot be shared: each session's initial state is its own", name));
@@ -409,12 +410,12 @@ JointFitResult joint_fit(const std::vector<JointSession>& sessions, const JointF
   for (SessionState& st : s.sessions) {
     detail::ScalarBlocks blocks;
     for (int j = 3; j < kNumFitParameters; ++j)
-      blocks[slot(j)] = s.shared[static_cast<std::size_t>(j)] ? s.shared_solver.data() + slot(j) : st.own.data() + slot(j);
-    detail::add_session_residual_block(
-        problem,
-        new detail::ProjectedResidualCost(*st.model, *st.h, st.weights, *st.cache, true, s.spec, st.inertia_k3,
-                                          st.torque_axis),
-        st.q.data(), blocks, st.fixed, st.inertia_k3);
+      blocks[slot(j)] =
+          s.shared[static_cast<std::size_t>(j)] ? s.shared_solver.data() + slot(j) : st.own.data() + slot(j);
+    detail::add_session_residual_block(problem,
+                                       new detail::ProjectedResidualCost(*st.model, *st.h, st.weights, *st.cache, true,
+                                                                         s.spec, st.inertia_k3, st.torque_axis),
+                                       st.q.data(), blocks, st.fixed, st.inertia_k3);
   }
 
   JointFitResult result;

@@ -169,8 +169,8 @@ LinearTerms::LinearTerms(const LinearTermsSpec& spec, const std::vector<double>&
     if (std::isnan(held_value_[k])) continue;
     fill_column(k, g_nT, column);
     const double e_value =
-        kind_[static_cast<std::size_t>(k)] == Kind::kS && entry_[static_cast<std::size_t>(k)].first ==
-                                                              entry_[static_cast<std::size_t>(k)].second
+        kind_[static_cast<std::size_t>(k)] == Kind::kS &&
+                entry_[static_cast<std::size_t>(k)].first == entry_[static_cast<std::size_t>(k)].second
             ? held_value_[k] - 1.0
             : held_value_[k];
     held_part_ += e_value * Eigen::Map<const Eigen::Matrix3Xd>(column.data(), 3, n);

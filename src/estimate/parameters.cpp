@@ -18,9 +18,9 @@
 namespace magrec {
 
 const std::array<std::string, kNumFitParameters>& fit_parameter_names() {
-  static const std::array<std::string, kNumFitParameters> names = {
-      "theta1", "theta2", "theta3", "omega1",  "omega2", "omega3", "p1",  "p2",
-      "p3",     "lambda", "mu",     "epsilon", "gamma",  "alpha",  "beta"};
+  static const std::array<std::string, kNumFitParameters> names = {"theta1", "theta2",  "theta3", "omega1", "omega2",
+                                                                   "omega3", "p1",      "p2",     "p3",     "lambda",
+                                                                   "mu",     "epsilon", "gamma",  "alpha",  "beta"};
   return names;
 }
 
@@ -140,7 +140,8 @@ FixedParameters FixedParameters::parse(std::string_view text, std::string_view s
     if (eq != std::string::npos) {
       const std::string number(trim(std::string_view(item).substr(eq + 1)));
       value = parse_finite_double(number);
-      if (!value) throw InputError(InputLocation{std::string(source), 0, name}, "not a finite number: '" + number + "'");
+      if (!value)
+        throw InputError(InputLocation{std::string(source), 0, name}, "not a finite number: '" + number + "'");
     }
     if (members_of(name).empty()) {
       throw InputError(InputLocation{std::string(source), 0, "fix"}, "unknown parameter '" + name + "'");
@@ -170,10 +171,12 @@ int fit_torque_axis(int requested, const ModelParameters& initial, std::string_v
                      fmt::format("the initial values' torque axis {} is not 1, 2 or 3", initial.torque_axis));
   if (requested == 0) return initial.torque_axis;
   if (initial.torque_axis != 0 && initial.torque_axis != requested && initial.epsilon_rad_s2 != 0.0)
-    throw InputError(InputLocation{src, 0, "torque_axis"},
-                     fmt::format("torque axis {} requested, but the initial values have epsilon = {:.6g} rad/s^2 about "
-                                 "axis {}: give the same axis (or none, to keep the file's), or remove parameters.epsilon from the file",
-                                 requested, initial.epsilon_rad_s2, initial.torque_axis));
+    throw InputError(
+        InputLocation{src, 0, "torque_axis"},
+        fmt::format(
+            "torque axis {} requested, but the initial values have epsilon = {:.6g} rad/s^2 about "
+            "axis {}: give the same axis (or none, to keep the file's), or remove parameters.epsilon from the file",
+            requested, initial.epsilon_rad_s2, initial.torque_axis));
   return requested;
 }
 
@@ -240,14 +243,16 @@ void check_fixed_values(const FixedParameters& fixed, std::string_view source) {
                      fmt::format("lambda = {:g} is not a physical inertia ratio: lambda = I1/I3 must lie in {} .. {}",
                                  *lambda, kLambdaMin, kLambdaMax));
   if (mu && !(*mu >= -1.0 && *mu <= 1.0))
-    throw InputError(InputLocation{src, 0, "mu"},
-                     fmt::format("mu = {:g} is not a physical inertia ratio: mu = (I2 - I3)/I1 must lie in -1 .. 1", *mu));
+    throw InputError(
+        InputLocation{src, 0, "mu"},
+        fmt::format("mu = {:g} is not a physical inertia ratio: mu = (I2 - I3)/I1 must lie in -1 .. 1", *mu));
   if (lambda && mu && !inertia_ratios_physical(*lambda, *mu)) {
     const auto [lo, hi] = physical_mu_range(*lambda);
-    throw InputError(InputLocation{src, 0, "lambda, mu"},
-                     fmt::format("lambda = {:g}, mu = {:g} are not physical inertia ratios (I1 = lambda, I2 = 1 + lambda "
-                                 "mu, I3 = 1 violate a triangle inequality); with lambda = {:g}, mu must lie in {:.4g} .. {:.4g}",
-                                 *lambda, *mu, *lambda, lo, hi));
+    throw InputError(
+        InputLocation{src, 0, "lambda, mu"},
+        fmt::format("lambda = {:g}, mu = {:g} are not physical inertia ratios (I1 = lambda, I2 = 1 + lambda "
+                    "mu, I3 = 1 violate a triangle inequality); with lambda = {:g}, mu must lie in {:.4g} .. {:.4g}",
+                    *lambda, *mu, *lambda, lo, hi));
   }
 }
 
@@ -256,10 +261,11 @@ void check_fixed_with_initial(const FixedParameters& fixed, const ModelParameter
   ModelParameters p = params;
   fixed.apply(state, p);
   if (!inertia_ratios_physical(p.lambda, p.mu))
-    throw InputError(InputLocation{std::string(source), 0, "lambda, mu"},
-                     fmt::format("with the initial values, lambda = {:g}, mu = {:g} are not physical inertia ratios: fix "
-                                 "both, or a value inside the range the other allows",
-                                 p.lambda, p.mu));
+    throw InputError(
+        InputLocation{std::string(source), 0, "lambda, mu"},
+        fmt::format("with the initial values, lambda = {:g}, mu = {:g} are not physical inertia ratios: fix "
+                    "both, or a value inside the range the other allows",
+                    p.lambda, p.mu));
 }
 
 void require_fixed_values(const FixedParameters& fixed, std::string_view source) {
@@ -272,7 +278,8 @@ void require_fixed_values(const FixedParameters& fixed, std::string_view source)
                      "(e.g. lambda=3.5) or give --initial");
 }
 
-std::vector<std::pair<double, double>> lambda_mu_grid_given_fixed(std::optional<double> lambda, std::optional<double> mu,
+std::vector<std::pair<double, double>> lambda_mu_grid_given_fixed(std::optional<double> lambda,
+                                                                  std::optional<double> mu,
                                                                   const std::vector<std::pair<double, double>>& grid) {
   if (lambda && mu) return {{*lambda, *mu}};
   constexpr std::array<double, 5> fractions = {0.1, 0.3, 0.5, 0.7, 0.9};

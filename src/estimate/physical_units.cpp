@@ -47,8 +47,9 @@ InertiaInput inertia_from_values(const std::vector<double>& values_kg_m2, std::s
   for (std::size_t i = 0; i < values_kg_m2.size(); ++i) {
     const double v = values_kg_m2[i];
     if (!(std::isfinite(v) && v > 0.0 && v <= kMaxMoment_kg_m2))
-      throw inertia_error(source, fmt::format("I{} = {:g} kg m^2: a principal moment must be > 0 and at most {:g} kg m^2",
-                                              i + 1, v, kMaxMoment_kg_m2));
+      throw inertia_error(
+          source, fmt::format("I{} = {:g} kg m^2: a principal moment must be > 0 and at most {:g} kg m^2", i + 1, v,
+                              kMaxMoment_kg_m2));
   }
   InertiaInput out;
   out.source = std::string(source);
@@ -60,9 +61,10 @@ InertiaInput inertia_from_values(const std::vector<double>& values_kg_m2, std::s
     for (int i = 0; i < 3; ++i) {
       const double others = m.sum() - m[i];
       if (m[i] > others * (1.0 + 1e-9))
-        throw inertia_error(source, fmt::format("I1, I2, I3 = {:g}, {:g}, {:g} kg m^2 are not the principal moments of a "
-                                                "body: I{} exceeds the sum of the other two",
-                                                m[0], m[1], m[2], i + 1));
+        throw inertia_error(source,
+                            fmt::format("I1, I2, I3 = {:g}, {:g}, {:g} kg m^2 are not the principal moments of a "
+                                        "body: I{} exceeds the sum of the other two",
+                                        m[0], m[1], m[2], i + 1));
     }
   }
   return out;
@@ -72,15 +74,14 @@ InertiaInput parse_inertia_kg_m2(std::string_view text, std::string_view source)
   std::vector<double> values;
   for (const std::string& item : split_trimmed(text, ',')) {
     const std::optional<double> v = parse_finite_double(item);
-    if (!v) throw inertia_error(source, fmt::format("not a finite number: '{}' (expects I1 or I1,I2,I3 in kg m^2)", item));
+    if (!v)
+      throw inertia_error(source, fmt::format("not a finite number: '{}' (expects I1 or I1,I2,I3 in kg m^2)", item));
     values.push_back(*v);
   }
   return inertia_from_values(values, source);
 }
 
-std::pair<double, double> inertia_ratios_of(const Eigen::Vector3d& m) {
-  return {m[0] / m[2], (m[1] - m[2]) / m[0]};
-}
+std::pair<double, double> inertia_ratios_of(const Eigen::Vector3d& m) { return {m[0] / m[2], (m[1] - m[2]) / m[0]}; }
 
 FixedParameters fixed_in_model_units(const FixedParameters& fixed, const std::optional<InertiaInput>& inertia,
                                      std::string_view fix_source) {
@@ -96,7 +97,8 @@ FixedParameters fixed_in_model_units(const FixedParameters& fixed, const std::op
                        fmt::format("{} = {:g} A m^2 needs the moment of inertia I1 to become p{} (p = m / I1): give "
                                    "--inertia-kg-m2 (or FIT.toml [fit] inertia_kg_m2), or fix {} in seed units",
                                    name, *value, name.substr(1), p_name));
-    out.by_name[p_name] = value ? std::optional<double>(*value / (seed_units::kDipoleSI * inertia->I1_kg_m2())) : std::nullopt;
+    out.by_name[p_name] =
+        value ? std::optional<double>(*value / (seed_units::kDipoleSI * inertia->I1_kg_m2())) : std::nullopt;
   }
   if (inertia && inertia->full) {
     for (const char* name : {"lambda", "mu", "inertia"})

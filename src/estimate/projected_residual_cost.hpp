@@ -46,8 +46,8 @@ inline double lambda_from_k3(double k3, double mu) { return (1.0 + k3) / (1.0 - 
 
 // The state and parameters of solver values (x in (λ, μ)); `torque_axis` is the fit's (0: none,
 // ε then 0 whatever x holds).
-inline void to_state(const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumScalarBlocks, 1>& x,
-                     int torque_axis, RotationalState& state, ModelParameters& params) {
+inline void to_state(const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumScalarBlocks, 1>& x, int torque_axis,
+                     RotationalState& state, ModelParameters& params) {
   Eigen::Matrix<double, kNumFitParameters, 1> full;
   full.head<3>().setZero();
   full.tail<kNumScalarBlocks>() = x;

@@ -22,9 +22,7 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double seconds_since(Clock::time_point start) {
-  return std::chrono::duration<double>(Clock::now() - start).count();
-}
+double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
 
 // One fit from `guess` on the samples `used`, with residual outliers rejected and refitted.
 struct Attempt {
@@ -84,7 +82,8 @@ Attempt fit_and_screen(const std::shared_ptr<const Environment>& environment, co
     FitOptions fit_options = options.fit;
     fit_options.bias_regressors = regressors_at(options.bias_regressors, used);
     const auto fit_from = [&](const InitialGuess& start) {
-      if (!options.calibration) return fit_choosing_calibration(MeasurementForwardModel(*a.model), s.h, start, fit_options);
+      if (!options.calibration)
+        return fit_choosing_calibration(MeasurementForwardModel(*a.model), s.h, start, fit_options);
       FitOptions calibrated = fit_options;
       calibrated.calibration = *options.calibration;
       FitResult r = fit(*a.model, s.h, start, calibrated);
@@ -104,18 +103,21 @@ Attempt fit_and_screen(const std::shared_ptr<const Environment>& environment, co
     }
     if (!options.screen_outliers || pass + 1 == kMaxPasses) {
       a.used = used;
-      a.diagnostics = diagnose_fit(s.t, s.h, a.fit, static_cast<int>(gross_rejected + a.rejected.size()), options.policy);
+      a.diagnostics =
+          diagnose_fit(s.t, s.h, a.fit, static_cast<int>(gross_rejected + a.rejected.size()), options.policy);
       return a;
     }
-    const std::vector<std::size_t> out = residual_outliers(a.fit.residual_nT, options.residual_outlier_sigma,
-                                                           options.policy.max_rejected_fraction);
+    const std::vector<std::size_t> out =
+        residual_outliers(a.fit.residual_nT, options.residual_outlier_sigma, options.policy.max_rejected_fraction);
     if (out.empty()) {
       a.used = used;
-      a.diagnostics = diagnose_fit(s.t, s.h, a.fit, static_cast<int>(gross_rejected + a.rejected.size()), options.policy);
+      a.diagnostics =
+          diagnose_fit(s.t, s.h, a.fit, static_cast<int>(gross_rejected + a.rejected.size()), options.policy);
       return a;
     }
     std::vector<double> norms(static_cast<std::size_t>(a.fit.residual_nT.cols()));
-    for (std::size_t k = 0; k < norms.size(); ++k) norms[k] = a.fit.residual_nT.col(static_cast<Eigen::Index>(k)).norm();
+    for (std::size_t k = 0; k < norms.size(); ++k)
+      norms[k] = a.fit.residual_nT.col(static_cast<Eigen::Index>(k)).norm();
     const double robust_sigma = median_of(norms) / kChi3Median;
     std::vector<bool> drop(used.size(), false);
     for (std::size_t k : out) {
@@ -160,7 +162,8 @@ GlobalSearchSettings schedule_of(const GlobalSearchSettings& base, int round, st
 
 double search_budget_for(double first_round_s) { return std::clamp(10.0 * first_round_s, 60.0, 900.0); }
 
-MagnitudeCalibrationTest magnitude_calibration_test(const Eigen::Matrix3Xd& h_nT, const Eigen::VectorXd& field_magnitude_nT) {
+MagnitudeCalibrationTest magnitude_calibration_test(const Eigen::Matrix3Xd& h_nT,
+                                                    const Eigen::VectorXd& field_magnitude_nT) {
   const Eigen::Index n = h_nT.cols();
   MagnitudeCalibrationTest out;
   if (n < 30) {
@@ -193,7 +196,8 @@ MagnitudeCalibrationTest magnitude_calibration_test(const Eigen::Matrix3Xd& h_nT
   return out;
 }
 
-std::vector<RejectedSample> screen_gross_outliers(const Eigen::Matrix3Xd& h_nT, const Eigen::VectorXd& field_magnitude_nT) {
+std::vector<RejectedSample> screen_gross_outliers(const Eigen::Matrix3Xd& h_nT,
+                                                  const Eigen::VectorXd& field_magnitude_nT) {
   std::vector<RejectedSample> out;
   const Eigen::Index n = h_nT.cols();
   std::vector<double> excess;
@@ -261,8 +265,8 @@ Reconstruction reconstruct(std::shared_ptr<const Environment> environment, const
     if (!gross[k]) used.push_back(k);
   const std::size_t gross_count = out.rejected.size();
   if (used.size() < 10 && !initial)
-    throw InputError(fmt::format("{} of {} samples are left after the outlier screening: too few for a search",
-                                 used.size(), n));
+    throw InputError(
+        fmt::format("{} of {} samples are left after the outlier screening: too few for a search", used.size(), n));
 
   std::optional<Attempt> best;
   auto consider = [&](Attempt a) {
@@ -273,7 +277,8 @@ Reconstruction reconstruct(std::shared_ptr<const Environment> environment, const
   } else {
     const Subset s = subset(times_s, h_measured_nT, used);
     Eigen::VectorXd used_field(static_cast<Eigen::Index>(used.size()));
-    for (std::size_t k = 0; k < used.size(); ++k) used_field[static_cast<Eigen::Index>(k)] = field[static_cast<Eigen::Index>(used[k])];
+    for (std::size_t k = 0; k < used.size(); ++k)
+      used_field[static_cast<Eigen::Index>(k)] = field[static_cast<Eigen::Index>(used[k])];
     const MagnitudeCalibrationTest magnitudes = magnitude_calibration_test(s.h, used_field);
     const ForwardModelFactory factory = measurement_model_factory(environment, integrator);
     const auto start = Clock::now();
@@ -299,7 +304,7 @@ Reconstruction reconstruct(std::shared_ptr<const Environment> environment, const
       // (Not on the word of an earlier round's fit: at a wrong minimum a symmetric S absorbs part
       // of any misfit, so its criterion prefers one there even for data without a calibration —
       // measured on the trust case intermediate_axis_46dps.)
-      Calibration continuation = options.calibration ? *options.calibration
+      Calibration continuation = options.calibration      ? *options.calibration
                                  : magnitudes.indicated() ? Calibration::kSymmetric
                                                           : Calibration::kNone;
       if (continuation == Calibration::kFull) continuation = Calibration::kSymmetric;  // the search keeps A free
@@ -319,7 +324,8 @@ Reconstruction reconstruct(std::shared_ptr<const Environment> environment, const
       for (std::size_t f = 1; f < found.finalists.size() && f < 4; ++f) starts.push_back(found.finalists[f].guess);
       for (std::size_t k = 0; k < starts.size(); ++k) {
         if (k > 0 && round_best && !round_best->diagnostics.suspect) break;
-        Attempt a = fit_and_screen(environment, times_s, h_measured_nT, integrator, starts[k], used, gross_count, options);
+        Attempt a =
+            fit_and_screen(environment, times_s, h_measured_nT, integrator, starts[k], used, gross_count, options);
         if (!round_best || better(a, *round_best)) round_best = std::move(a);
       }
       last_round_s = seconds_since(round_start);

@@ -74,8 +74,9 @@ class TableParser {
       fail(line_number, fmt::format("header column {}", tokens.size()),
            fmt::format("'{}' is not a secular-variation span such as '2025-30'", tokens.back()));
     if (sv_start != epochs.back())
-      fail(line_number, fmt::format("header column {}", tokens.size()),
-           fmt::format("secular-variation span '{}' does not start at the last epoch {}", tokens.back(), epochs.back()));
+      fail(
+          line_number, fmt::format("header column {}", tokens.size()),
+          fmt::format("secular-variation span '{}' does not start at the last epoch {}", tokens.back(), epochs.back()));
   }
 
  private:
@@ -187,8 +188,8 @@ void IgrfModel::check_date(double decimal_year, const InputLocation& where, cons
 IgrfSnapshot IgrfModel::at(double decimal_year) const {
   if (!(decimal_year >= valid_from() && decimal_year <= valid_until()))
     throw InputError(InputLocation{source_, 0, ""},
-                     fmt::format("date {} (decimal year) is outside the model's range {:.1f}-{:.1f}", decimal_year, valid_from(),
-                                 valid_until()));
+                     fmt::format("date {} (decimal year) is outside the model's range {:.1f}-{:.1f}", decimal_year,
+                                 valid_from(), valid_until()));
   IgrfSnapshot snap;
   snap.decimal_year_ = decimal_year;
   const std::size_t count = static_cast<std::size_t>(IgrfSnapshot::index(max_degree_, max_degree_) + 1);

@@ -57,7 +57,8 @@ LocalField IgrfSnapshot::synthesize(double radius_km, double c, double s, double
   std::array<double, kN + 1> ratio_power{};
   const double ratio = kIgrfReferenceRadius_km / radius_km;
   ratio_power[0] = ratio * ratio;
-  for (int n = 1; n <= degree; ++n) ratio_power[static_cast<std::size_t>(n)] = ratio_power[static_cast<std::size_t>(n - 1)] * ratio;
+  for (int n = 1; n <= degree; ++n)
+    ratio_power[static_cast<std::size_t>(n)] = ratio_power[static_cast<std::size_t>(n - 1)] * ratio;
 
   double x = 0.0, y = 0.0, z = 0.0;
   // Column m: base = P_n^m (m = 0) or Q_n^m = P_n^m / sin θ (m ≥ 1); sigma = P / base.

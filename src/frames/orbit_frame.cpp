@@ -9,7 +9,8 @@ namespace magrec {
 
 Eigen::Matrix3d orbit_frame_to_teme(const Eigen::Vector3d& r, const Eigen::Vector3d& v) {
   const Eigen::Vector3d h = r.cross(v);
-  if (!(h.norm() > 1e-12 * r.norm() * v.norm())) throw NumericalError("orbit frame: position and velocity are parallel");
+  if (!(h.norm() > 1e-12 * r.norm() * v.norm()))
+    throw NumericalError("orbit frame: position and velocity are parallel");
   const Eigen::Vector3d z2 = h.normalized();
   const Eigen::Vector3d node = Eigen::Vector3d::UnitZ().cross(z2);
   if (!(node.norm() > 1e-12)) throw NumericalError("orbit frame: equatorial orbit, the line of nodes is undefined");

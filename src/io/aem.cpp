@@ -28,7 +28,6 @@ namespace {
 
 constexpr double kUnitTolerance = 1e-3;  // |‖q‖ − 1| accepted on reading (files print few digits)
 
-
 // An epoch of 504.0-B-2 6.8.9: YYYY-MM-DDThh:mm:ss[.d...][Z] or YYYY-DDDThh:mm:ss[.d...][Z].
 UtcInstant parse_epoch(std::string_view text) {
   text = trim(text);
@@ -54,20 +53,20 @@ UtcInstant parse_epoch(std::string_view text) {
 // Expected number of values after the epoch for an attitude type, 0 if unknown.
 int values_per_line(const std::string& type) {
   static const std::map<std::string, int> counts = {
-      {"QUATERNION", 4},          {"QUATERNION/DERIVATIVE", 8}, {"QUATERNION/ANGVEL", 7},
-      {"QUATERNION/RATE", 7},     {"EULER_ANGLE", 3},           {"EULER_ANGLE/DERIVATIVE", 6},
-      {"EULER_ANGLE/ANGVEL", 6},  {"EULER_ANGLE/RATE", 6},      {"SPIN", 4},
-      {"SPIN/NUTATION", 7},       {"SPIN/NUTATION_MOM", 7}};
+      {"QUATERNION", 4},  {"QUATERNION/DERIVATIVE", 8},  {"QUATERNION/ANGVEL", 7},  {"QUATERNION/RATE", 7},
+      {"EULER_ANGLE", 3}, {"EULER_ANGLE/DERIVATIVE", 6}, {"EULER_ANGLE/ANGVEL", 6}, {"EULER_ANGLE/RATE", 6},
+      {"SPIN", 4},        {"SPIN/NUTATION", 7},          {"SPIN/NUTATION_MOM", 7}};
   const auto it = counts.find(type);
   return it == counts.end() ? 0 : it->second;
 }
 
 bool type_in_version(const std::string& type, int major) {
-  static const std::set<std::string> v1 = {"QUATERNION",  "QUATERNION/DERIVATIVE", "QUATERNION/RATE", "EULER_ANGLE",
-                                           "EULER_ANGLE/RATE", "SPIN", "SPIN/NUTATION"};
-  static const std::set<std::string> v2 = {"QUATERNION",         "QUATERNION/DERIVATIVE", "QUATERNION/ANGVEL",
-                                           "EULER_ANGLE",        "EULER_ANGLE/DERIVATIVE", "EULER_ANGLE/ANGVEL",
-                                           "SPIN",               "SPIN/NUTATION",         "SPIN/NUTATION_MOM"};
+  static const std::set<std::string> v1 = {"QUATERNION",   "QUATERNION/DERIVATIVE", "QUATERNION/RATE",
+                                           "EULER_ANGLE",  "EULER_ANGLE/RATE",      "SPIN",
+                                           "SPIN/NUTATION"};
+  static const std::set<std::string> v2 = {"QUATERNION",  "QUATERNION/DERIVATIVE",  "QUATERNION/ANGVEL",
+                                           "EULER_ANGLE", "EULER_ANGLE/DERIVATIVE", "EULER_ANGLE/ANGVEL",
+                                           "SPIN",        "SPIN/NUTATION",          "SPIN/NUTATION_MOM"};
   return major == 1 ? v1.contains(type) : v2.contains(type);
 }
 
@@ -79,11 +78,11 @@ const std::set<std::string>& header_keywords() {
   return k;
 }
 const std::set<std::string>& metadata_keywords() {
-  static const std::set<std::string> k = {
-      "OBJECT_NAME",   "OBJECT_ID",          "CENTER_NAME",       "REF_FRAME_A",          "REF_FRAME_B",
-      "ATTITUDE_DIR",  "TIME_SYSTEM",        "START_TIME",        "USEABLE_START_TIME",   "USEABLE_STOP_TIME",
-      "STOP_TIME",     "ATTITUDE_TYPE",      "QUATERNION_TYPE",   "EULER_ROT_SEQ",        "RATE_FRAME",
-      "ANGVEL_FRAME",  "INTERPOLATION_METHOD", "INTERPOLATION_DEGREE"};
+  static const std::set<std::string> k = {"OBJECT_NAME",          "OBJECT_ID",           "CENTER_NAME", "REF_FRAME_A",
+                                          "REF_FRAME_B",          "ATTITUDE_DIR",        "TIME_SYSTEM", "START_TIME",
+                                          "USEABLE_START_TIME",   "USEABLE_STOP_TIME",   "STOP_TIME",   "ATTITUDE_TYPE",
+                                          "QUATERNION_TYPE",      "EULER_ROT_SEQ",       "RATE_FRAME",  "ANGVEL_FRAME",
+                                          "INTERPOLATION_METHOD", "INTERPOLATION_DEGREE"};
   return k;
 }
 
@@ -118,7 +117,8 @@ class Parser {
       const std::string_view line = trim(raw);
       if (line.empty()) continue;
 
-      const bool is_comment = line.substr(0, 7) == "COMMENT" && (line.size() == 7 || std::isspace(static_cast<unsigned char>(line[7])));
+      const bool is_comment =
+          line.substr(0, 7) == "COMMENT" && (line.size() == 7 || std::isspace(static_cast<unsigned char>(line[7])));
       const std::string comment = is_comment ? std::string(trim(line.substr(7))) : std::string();
 
       if (!saw_version) {
@@ -188,7 +188,8 @@ class Parser {
           break;
         case State::kData:
           if (is_comment) {
-            if (!segment_.records.empty()) fail("COMMENT", "comments are allowed only at the beginning of the data section");
+            if (!segment_.records.empty())
+              fail("COMMENT", "comments are allowed only at the beginning of the data section");
             segment_.data_comments.push_back(comment);
           } else if (line == "DATA_STOP") {
             finish_segment();
@@ -265,12 +266,15 @@ class Parser {
   void finish_metadata(const std::map<std::string, KeyValue>& meta, int meta_line) {
     AemMetadata& m = segment_.metadata;
     m.line = meta_line;
-    const auto get = [&](const char* key) -> std::string { return meta.contains(key) ? meta.at(key).value : std::string(); };
+    const auto get = [&](const char* key) -> std::string {
+      return meta.contains(key) ? meta.at(key).value : std::string();
+    };
     const auto line_of = [&](const char* key) { return meta.contains(key) ? meta.at(key).line : line_; };
     for (const char* key : {"OBJECT_NAME", "OBJECT_ID", "REF_FRAME_A", "REF_FRAME_B", "TIME_SYSTEM", "START_TIME",
                             "STOP_TIME", "ATTITUDE_TYPE"}) {
-      if (!meta.contains(key)) fail_at(line_, key, "mandatory metadata keyword missing (META_START at line " +
-                                                       std::to_string(meta_line) + ")");
+      if (!meta.contains(key))
+        fail_at(line_, key,
+                "mandatory metadata keyword missing (META_START at line " + std::to_string(meta_line) + ")");
     }
     m.object_name = get("OBJECT_NAME");
     m.object_id = get("OBJECT_ID");
@@ -312,18 +316,21 @@ class Parser {
       fail_at(line_of("ATTITUDE_DIR"), "ATTITUDE_DIR", "must be A2B or B2A, got '" + get("ATTITUDE_DIR") + "'");
     m.quaternion_type = to_upper(get("QUATERNION_TYPE"));
     if (!m.quaternion_type.empty() && m.quaternion_type != "FIRST" && m.quaternion_type != "LAST")
-      fail_at(line_of("QUATERNION_TYPE"), "QUATERNION_TYPE", "must be FIRST or LAST, got '" + get("QUATERNION_TYPE") + "'");
+      fail_at(line_of("QUATERNION_TYPE"), "QUATERNION_TYPE",
+              "must be FIRST or LAST, got '" + get("QUATERNION_TYPE") + "'");
     if (major_ == 1) {
       if (m.attitude_dir.empty()) fail_at(line_, "ATTITUDE_DIR", "mandatory in a version 1 AEM (A2B or B2A)");
       if (is_quaternion_type(type) && m.quaternion_type.empty())
         fail_at(line_, "QUATERNION_TYPE", "mandatory in a version 1 AEM with quaternions (FIRST or LAST)");
-      if (meta.contains("ANGVEL_FRAME")) warn(line_of("ANGVEL_FRAME"), "ANGVEL_FRAME is a version 2 keyword (v1: RATE_FRAME)");
+      if (meta.contains("ANGVEL_FRAME"))
+        warn(line_of("ANGVEL_FRAME"), "ANGVEL_FRAME is a version 2 keyword (v1: RATE_FRAME)");
     } else {
       if (meta.contains("ATTITUDE_DIR"))
         warn(line_of("ATTITUDE_DIR"), "ATTITUDE_DIR was removed in version 2 (504.0-B-2 annex J); honoured");
       if (meta.contains("QUATERNION_TYPE"))
         warn(line_of("QUATERNION_TYPE"), "QUATERNION_TYPE was removed in version 2 (504.0-B-2 annex J); honoured");
-      if (meta.contains("RATE_FRAME")) warn(line_of("RATE_FRAME"), "RATE_FRAME is a version 1 keyword (v2: ANGVEL_FRAME)");
+      if (meta.contains("RATE_FRAME"))
+        warn(line_of("RATE_FRAME"), "RATE_FRAME is a version 1 keyword (v2: ANGVEL_FRAME)");
     }
     m.angvel_frame = meta.contains("ANGVEL_FRAME") ? get("ANGVEL_FRAME") : get("RATE_FRAME");
     m.euler_rot_seq = to_upper(get("EULER_ROT_SEQ"));
@@ -333,7 +340,8 @@ class Parser {
       int degree = 0;
       const auto [ptr, ec] = std::from_chars(v.data(), v.data() + v.size(), degree);
       if (ec != std::errc() || ptr != v.data() + v.size() || degree < 0)
-        fail_at(line_of("INTERPOLATION_DEGREE"), "INTERPOLATION_DEGREE", "must be a non-negative integer, got '" + v + "'");
+        fail_at(line_of("INTERPOLATION_DEGREE"), "INTERPOLATION_DEGREE",
+                "must be a non-negative integer, got '" + v + "'");
       m.interpolation_degree = degree;
     } else if (meta.contains("INTERPOLATION_METHOD")) {
       warn(line_of("INTERPOLATION_METHOD"), "INTERPOLATION_METHOD without INTERPOLATION_DEGREE");
@@ -354,7 +362,8 @@ class Parser {
     }
     const int expected = values_per_line(m.attitude_type);
     if (static_cast<int>(tokens.size()) - 1 != expected)
-      fail("", fmt::format("{} values after the epoch, ATTITUDE_TYPE {} has {}", tokens.size() - 1, m.attitude_type, expected));
+      fail("", fmt::format("{} values after the epoch, ATTITUDE_TYPE {} has {}", tokens.size() - 1, m.attitude_type,
+                           expected));
     for (std::size_t i = 1; i < tokens.size(); ++i) {
       const auto v = parse_finite_double(tokens[i]);
       if (!v) fail(fmt::format("value {}", i), "not a finite number: '" + std::string(tokens[i]) + "'");
@@ -375,7 +384,8 @@ class Parser {
     const AemMetadata& m = segment_.metadata;
     const std::vector<double>& v = record.values;
     const bool scalar_first = m.quaternion_type == "FIRST";
-    Eigen::Vector4d q = scalar_first ? Eigen::Vector4d(v[1], v[2], v[3], v[0]) : Eigen::Vector4d(v[0], v[1], v[2], v[3]);
+    Eigen::Vector4d q =
+        scalar_first ? Eigen::Vector4d(v[1], v[2], v[3], v[0]) : Eigen::Vector4d(v[0], v[1], v[2], v[3]);
     const double norm = q.norm();
     if (std::abs(norm - 1.0) > kUnitTolerance)
       fail("quaternion", fmt::format("not a unit quaternion (norm {:.6f})", norm));
@@ -408,7 +418,9 @@ class Parser {
   bool warned_span_ = false;
 };
 
-bool names_body(const std::string& frame, const std::string& body_frame) { return to_upper(frame) == to_upper(body_frame); }
+bool names_body(const std::string& frame, const std::string& body_frame) {
+  return to_upper(frame) == to_upper(body_frame);
+}
 
 // A KVN value: one line, no leading/trailing blanks.
 std::string kvn_value(const std::string& value, const char* keyword) {
@@ -463,9 +475,9 @@ AemBodyAttitude body_attitude(const AemSegment& segment, const std::string& body
   const bool body_is_b = names_body(m.ref_frame_b, body_frame);
   const bool body_is_a = names_body(m.ref_frame_a, body_frame);
   if (body_is_a == body_is_b)
-    throw InputError(InputLocation{source, m.line, "REF_FRAME_A"},
-                     "exactly one of REF_FRAME_A (" + m.ref_frame_a + ") and REF_FRAME_B (" + m.ref_frame_b +
-                         ") must be the body frame " + body_frame);
+    throw InputError(InputLocation{source, m.line, "REF_FRAME_A"}, "exactly one of REF_FRAME_A (" + m.ref_frame_a +
+                                                                       ") and REF_FRAME_B (" + m.ref_frame_b +
+                                                                       ") must be the body frame " + body_frame);
   AemBodyAttitude out;
   out.reference_frame = body_is_b ? m.ref_frame_a : m.ref_frame_b;
   const bool has_rate = m.attitude_type == "QUATERNION/ANGVEL" || m.attitude_type == "QUATERNION/RATE";
@@ -508,7 +520,8 @@ AemReferenceFrame aem_reference_frame_from_name(std::string_view name) {
   for (char& ch : upper) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
   if (upper == "TEME" || upper == "TEMEOFDATE") return AemReferenceFrame::kTeme;
   if (upper == "GCRF") return AemReferenceFrame::kGcrf;
-  throw InputError(InputLocation{"<aem>", 0, "frame"}, fmt::format("unknown reference frame '{}': use TEME or GCRF", name));
+  throw InputError(InputLocation{"<aem>", 0, "frame"},
+                   fmt::format("unknown reference frame '{}': use TEME or GCRF", name));
 }
 
 std::string aem_reference_frame_keyword(AemReferenceFrame frame) {
@@ -528,7 +541,8 @@ std::string format_aem(const AemExport& data) {
   }
   const int decimals = time_decimals(data.time);
   const UtcInstant created = data.creation_date.value_or(UtcInstant::from_ns_since_2000(
-      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count() -
+      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
+          .count() -
       946'684'800'000'000'000LL));
 
   std::string out;
@@ -571,8 +585,7 @@ std::string format_aem(const AemExport& data) {
     previous = q;
     const Eigen::Vector3d w_deg_s = w * kDegPerRad;
     out += fmt::format("{} {: .16e} {: .16e} {: .16e} {: .16e} {: .16e} {: .16e} {: .16e}\n",
-                       epoch_text(data.time[k], decimals), q[0], q[1], q[2], q[3], w_deg_s[0], w_deg_s[1],
-                       w_deg_s[2]);
+                       epoch_text(data.time[k], decimals), q[0], q[1], q[2], q[3], w_deg_s[0], w_deg_s[1], w_deg_s[2]);
   }
   out += "DATA_STOP\n";
   return out;

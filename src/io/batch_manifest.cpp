@@ -25,9 +25,12 @@ std::string resolve_manifest_path(const std::string& manifest, const std::string
 }
 
 void check_manifest_entry(const BatchManifestEntry& e, const std::string& source, std::set<std::string>& ids) {
-  const auto bad = [&](const char* key, const std::string& what) { throw InputError(InputLocation{source, e.line, key}, what); };
+  const auto bad = [&](const char* key, const std::string& what) {
+    throw InputError(InputLocation{source, e.line, key}, what);
+  };
   if (e.id.empty()) bad("id", "is required");
-  if (e.id.front() == '.') bad("id", fmt::format("{} must not start with a dot (it names the session's directory)", quoted_text(e.id)));
+  if (e.id.front() == '.')
+    bad("id", fmt::format("{} must not start with a dot (it names the session's directory)", quoted_text(e.id)));
   for (const char c : e.id)
     if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '_' || c == '-'))
       bad("id", fmt::format("{} may hold only letters, digits, '.', '_' and '-' (it names the session's directory)",
@@ -62,7 +65,8 @@ BatchManifest parse_batch_manifest_toml(const std::string& text, const std::stri
           const std::string name(sk.str());
           const std::string full = "session." + name;
           if (name == "id") e.id = tv::string(source, v, full);
-          else if (name == "measurements") e.measurements_path = resolve_manifest_path(source, tv::string(source, v, full));
+          else if (name == "measurements")
+            e.measurements_path = resolve_manifest_path(source, tv::string(source, v, full));
           else if (name == "tle") e.tle_path = resolve_manifest_path(source, tv::string(source, v, full));
           else if (name == "from") e.from = tv::instant(source, v, full);
           else if (name == "to") e.to = tv::instant(source, v, full);
@@ -84,7 +88,8 @@ BatchManifest parse_batch_manifest_toml(const std::string& text, const std::stri
     if (e.config_path.empty()) e.config_path = default_config;
     check_manifest_entry(e, source, ids);
   }
-  if (m.sessions.empty()) throw InputError(InputLocation{source, 0, "session"}, "the manifest lists no session ([[session]])");
+  if (m.sessions.empty())
+    throw InputError(InputLocation{source, 0, "session"}, "the manifest lists no session ([[session]])");
   return m;
 }
 
@@ -106,15 +111,16 @@ BatchManifest parse_batch_manifest_csv(const std::string& text, const std::strin
     std::size_t from = 0;
     while (true) {
       const std::size_t comma = line.find(',', from);
-      cells.emplace_back(trim(std::string_view(line).substr(from, comma == std::string::npos ? std::string::npos : comma - from)));
+      cells.emplace_back(
+          trim(std::string_view(line).substr(from, comma == std::string::npos ? std::string::npos : comma - from)));
       if (comma == std::string::npos) break;
       from = comma + 1;
     }
     if (columns.empty()) {
       columns = cells;
       for (const std::string& c : columns)
-        if (c != "id" && c != "measurements" && c != "tle" && c != "from" && c != "to" && c != "config" && c != "initial" &&
-            c != "fix" && c != "seed")
+        if (c != "id" && c != "measurements" && c != "tle" && c != "from" && c != "to" && c != "config" &&
+            c != "initial" && c != "fix" && c != "seed")
           throw InputError(InputLocation{source, line_number, c},
                            "unknown column (id, measurements, tle, from, to, config, initial, fix, seed)");
       continue;
@@ -151,17 +157,21 @@ BatchManifest parse_batch_manifest_csv(const std::string& text, const std::strin
         } catch (const std::exception&) {
           used = 0;
         }
-        if (used != v.size() || v.front() == '-') throw InputError(where, fmt::format("{} is not a non-negative integer", quoted_text(v)));
+        if (used != v.size() || v.front() == '-')
+          throw InputError(where, fmt::format("{} is not a non-negative integer", quoted_text(v)));
         e.seed = seed;
       }
     }
     check_manifest_entry(e, source, ids);
     m.sessions.push_back(std::move(e));
   }
-  if (columns.empty()) throw InputError(InputLocation{source, 0, ""}, "empty manifest: a header row (id,measurements,tle,...) and one row per session");
+  if (columns.empty())
+    throw InputError(InputLocation{source, 0, ""},
+                     "empty manifest: a header row (id,measurements,tle,...) and one row per session");
   for (const char* required : {"id", "measurements", "tle"})
     if (std::find(columns.begin(), columns.end(), required) == columns.end())
-      throw InputError(InputLocation{source, 1, required}, "the header has no such column (id, measurements and tle are required)");
+      throw InputError(InputLocation{source, 1, required},
+                       "the header has no such column (id, measurements and tle are required)");
   if (m.sessions.empty()) throw InputError(InputLocation{source, 0, ""}, "the manifest lists no session");
   return m;
 }

@@ -8,9 +8,9 @@
 #include <utility>
 #include <vector>
 
-#include <Eigen/Core>
 #include <fmt/format.h>
 #include <toml++/toml.h>
+#include <Eigen/Core>
 
 #include "magrec/core/error.hpp"
 #include "magrec/simulate/session_case.hpp"

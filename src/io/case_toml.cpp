@@ -5,9 +5,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <map>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 
 #include <fmt/format.h>
@@ -16,8 +16,8 @@
 #include "case_reader.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/core/read_file.hpp"
-#include "magrec/time/toml_instant.hpp"
 #include "magrec/estimate/parameters.hpp"
+#include "magrec/time/toml_instant.hpp"
 
 namespace magrec::detail {
 
@@ -25,8 +25,7 @@ toml::table parse_case_toml(const std::string& toml_text, const std::string& sou
   try {
     return toml::parse(toml_text, source);
   } catch (const toml::parse_error& e) {
-    throw InputError(InputLocation{source, static_cast<int>(e.source().begin.line), ""},
-                     std::string(e.description()));
+    throw InputError(InputLocation{source, static_cast<int>(e.source().begin.line), ""}, std::string(e.description()));
   }
 }
 
@@ -37,7 +36,8 @@ SessionCase session_case_from_table(const toml::table& root, const std::string& 
 
   const auto tle_inline = r.string("satellite.tle");
   const auto tle_file = r.string("satellite.tle_file");
-  if (tle_inline && tle_file) r.fail(r.node("satellite.tle_file"), "satellite", "give either tle or tle_file, not both");
+  if (tle_inline && tle_file)
+    r.fail(r.node("satellite.tle_file"), "satellite", "give either tle or tle_file, not both");
   if (tle_inline) {
     c.tle_text = *tle_inline;
     c.tle_source = source + " [satellite.tle]";
@@ -187,10 +187,9 @@ MissionSpec read_mission_table(const detail::CaseReader& r) {
   if (table_node == nullptr) return m;
   const toml::table* table = table_node->as_table();
   if (table == nullptr) r.fail(table_node, "mission", "must be a table");
-  static const std::vector<std::string> kKeys = {"sessions",        "interval_days",   "jitter_h",
-                                                 "omega_scatter",   "random_omega_direction",
-                                                 "random_attitude", "bias_scatter_nT", "dipole_scatter",
-                                                 "tle_age_h",       "seed"};
+  static const std::vector<std::string> kKeys = {
+      "sessions",        "interval_days",   "jitter_h",       "omega_scatter", "random_omega_direction",
+      "random_attitude", "bias_scatter_nT", "dipole_scatter", "tle_age_h",     "seed"};
   for (const auto& [key, value] : *table) {
     if (std::find(kKeys.begin(), kKeys.end(), std::string(key.str())) == kKeys.end())
       r.fail(&value, "mission." + std::string(key.str()), "unknown key");

@@ -105,7 +105,9 @@ FitConfig parse_fit_config(const std::string& toml_text, const std::string& sour
   for (const auto& [section_key, section_node] : root) {
     const std::string section(section_key.str());
     const toml::table* table = section_node.as_table();
-    if (table == nullptr) tv::fail(source, section_node, section, "must be a table ([fit], [bias], [integrator], [environment], [input], [gyro], [orbit])");
+    if (table == nullptr)
+      tv::fail(source, section_node, section,
+               "must be a table ([fit], [bias], [integrator], [environment], [input], [gyro], [orbit])");
     for (const auto& [k, node] : *table) {
       const std::string key = section + "." + std::string(k.str());
       const InputLocation where{source, tv::line_of(node), key};
@@ -139,7 +141,8 @@ FitConfig parse_fit_config(const std::string& toml_text, const std::string& sour
         c.input.columns_source = source + " [input.columns]";
         if (const toml::table* map = node.as_table()) {
           std::string text;
-          for (const auto& [role, name] : *map) text += std::string(role.str()) + "=" + tv::string(source, name, key + "." + std::string(role.str())) + ",";
+          for (const auto& [role, name] : *map)
+            text += std::string(role.str()) + "=" + tv::string(source, name, key + "." + std::string(role.str())) + ",";
           c.input.columns = parse_column_map(text, c.input.columns_source);
         } else {
           try {
@@ -166,12 +169,15 @@ FitConfig parse_fit_config(const std::string& toml_text, const std::string& sour
         const std::string file = tv::string(source, node, key);
         if (file.empty()) tv::fail(source, node, key, "must not be empty");
         const std::filesystem::path path(file);
-        c.gyro_file = path.is_absolute() ? file : (std::filesystem::path(source).parent_path() / path).lexically_normal().string();
+        c.gyro_file = path.is_absolute()
+                          ? file
+                          : (std::filesystem::path(source).parent_path() / path).lexically_normal().string();
       } else if (key == "gyro.columns") {
         c.gyro.columns_source = source + " [gyro.columns]";
         std::string text;
         if (const toml::table* map = node.as_table()) {
-          for (const auto& [role, name] : *map) text += std::string(role.str()) + "=" + tv::string(source, name, key + "." + std::string(role.str())) + ",";
+          for (const auto& [role, name] : *map)
+            text += std::string(role.str()) + "=" + tv::string(source, name, key + "." + std::string(role.str())) + ",";
         } else {
           text = tv::string(source, node, key);
         }
@@ -216,7 +222,8 @@ FitConfig parse_fit_config(const std::string& toml_text, const std::string& sour
         c.options.bias_drift = *v;
       } else if (key == "bias.regressors") {
         try {
-          c.bias.columns = parse_bias_regressor_columns(list_text(source, node, key, false), source + " [bias.regressors]");
+          c.bias.columns =
+              parse_bias_regressor_columns(list_text(source, node, key, false), source + " [bias.regressors]");
         } catch (const InputError& e) {
           tv::fail(source, node, key, e.description());
         }
@@ -226,7 +233,8 @@ FitConfig parse_fit_config(const std::string& toml_text, const std::string& sour
         c.bias.eclipse = *v;
       } else if (key == "bias.eclipse_relax_s") {
         try {
-          c.bias.eclipse_relax_s = parse_relaxation_times(list_text(source, node, key, true), source + " [bias.eclipse_relax_s]");
+          c.bias.eclipse_relax_s =
+              parse_relaxation_times(list_text(source, node, key, true), source + " [bias.eclipse_relax_s]");
         } catch (const InputError& e) {
           tv::fail(source, node, key, e.description());
         }
@@ -247,7 +255,8 @@ FitConfig parse_fit_config(const std::string& toml_text, const std::string& sour
       } else if (key == "integrator.relative_tolerance" || key == "integrator.absolute_tolerance") {
         const double v = tv::finite_number(source, node, key);
         if (!(v > 0 && v < 1e-3)) tv::fail(source, node, key, "must be in (0, 1e-3)");
-        (key == "integrator.relative_tolerance" ? c.integrator.relative_tolerance : c.integrator.absolute_tolerance) = v;
+        (key == "integrator.relative_tolerance" ? c.integrator.relative_tolerance : c.integrator.absolute_tolerance) =
+            v;
       } else if (key == "environment.dut1_s") {
         c.dut1_s = tv::finite_number(source, node, key);
         if (std::abs(c.dut1_s) > 1.0) tv::fail(source, node, key, "|UT1 - UTC| is below 0.9 s by definition");

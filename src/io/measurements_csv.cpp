@@ -129,10 +129,14 @@ char detect_separator(std::string_view header) {
 
 std::string separator_name(char sep) {
   switch (sep) {
-    case ',': return "','";
-    case ';': return "';'";
-    case '\t': return "tab";
-    default: return "blanks";
+    case ',':
+      return "','";
+    case ';':
+      return "';'";
+    case '\t':
+      return "tab";
+    default:
+      return "blanks";
   }
 }
 
@@ -153,8 +157,8 @@ double parse_number(std::string_view text, const InputLocation& where, bool deci
       throw InputError(where, fmt::format("cannot read a number from {}", quoted_text(text)));
   }
   for (const char c : s) {
-    const bool ok = std::isdigit(static_cast<unsigned char>(c)) || c == '.' || c == '-' || c == '+' || c == 'e' ||
-                    c == 'E';
+    const bool ok =
+        std::isdigit(static_cast<unsigned char>(c)) || c == '.' || c == '-' || c == '+' || c == 'e' || c == 'E';
     if (!ok) {
       const std::string l = to_lower(s);
       if (l.find("nan") != std::string::npos || l.find("inf") != std::string::npos)
@@ -205,7 +209,8 @@ UtcInstant parse_unix_seconds(std::string_view text) {
   const std::string_view fraction = dot == std::string_view::npos ? std::string_view() : s.substr(dot + 1);
   if (whole.empty() || !all_digits(whole, 0, whole.size()) || !all_digits(fraction, 0, fraction.size()))
     throw InputError(fmt::format("{} is not Unix seconds (digits with an optional decimal point)", quoted_text(text)));
-  if (whole.size() > 11) throw InputError(fmt::format("{} Unix seconds is outside the years 1708..2291", quoted_text(text)));
+  if (whole.size() > 11)
+    throw InputError(fmt::format("{} Unix seconds is outside the years 1708..2291", quoted_text(text)));
   std::int64_t seconds = 0;
   for (const char c : whole) seconds = seconds * 10 + (c - '0');
   std::int64_t ns = 0;
@@ -230,7 +235,8 @@ UtcInstant parse_unix_seconds(std::string_view text) {
 
 namespace detail {
 
-std::map<std::string, std::string> parse_role_map(std::string_view text, std::string_view source, const VectorCsvKind& kind) {
+std::map<std::string, std::string> parse_role_map(std::string_view text, std::string_view source,
+                                                  const VectorCsvKind& kind) {
   const auto& roles = kind.roles;
   const std::string role_list = fmt::format("{}, {}, {}, {}", roles[0], roles[1], roles[2], roles[3]);
   const std::string_view example = kind.map_example;
@@ -264,8 +270,17 @@ std::map<std::string, std::string> parse_role_map(std::string_view text, std::st
 }
 
 const VectorCsvKind& magnetometer_csv_kind() {
-  static const VectorCsvKind kind{{"time", "h1", "h2", "h3"}, &role_aliases(), &field_unit_to_nT, "nT, uT, mG, G, T",
-                                  "field", "nT", "--columns", "--units", "time=utc,h1=mag_x,h2=mag_y,h3=mag_z", false, true};
+  static const VectorCsvKind kind{{"time", "h1", "h2", "h3"},
+                                  &role_aliases(),
+                                  &field_unit_to_nT,
+                                  "nT, uT, mG, G, T",
+                                  "field",
+                                  "nT",
+                                  "--columns",
+                                  "--units",
+                                  "time=utc,h1=mag_x,h2=mag_y,h3=mag_z",
+                                  false,
+                                  true};
   return kind;
 }
 
@@ -340,8 +355,8 @@ MeasurementSeries parse_measurements_csv(std::string_view text, std::string_view
 
 namespace detail {
 
-MeasurementSeries parse_vector_csv(std::string_view text, std::string_view source, const MeasurementsReadOptions& options,
-                                   const VectorCsvKind& kind) {
+MeasurementSeries parse_vector_csv(std::string_view text, std::string_view source,
+                                   const MeasurementsReadOptions& options, const VectorCsvKind& kind) {
   const auto& kRoles = kind.roles;
   const std::string header_example = fmt::format("{},{},{},{}", kRoles[0], kRoles[1], kRoles[2], kRoles[3]);
   MeasurementSeries series;
@@ -365,8 +380,9 @@ MeasurementSeries parse_vector_csv(std::string_view text, std::string_view sourc
     }
     if (lines.empty())
       throw InputError(InputLocation{file, 0, ""},
-                       number == 0 ? fmt::format("empty file: expected a header line `{}` and data rows", header_example)
-                                   : std::string("no header line: the file has only blank or comment lines"));
+                       number == 0
+                           ? fmt::format("empty file: expected a header line `{}` and data rows", header_example)
+                           : std::string("no header line: the file has only blank or comment lines"));
   }
 
   // Header: separator, names, unit suffixes.
@@ -403,8 +419,9 @@ MeasurementSeries parse_vector_csv(std::string_view text, std::string_view sourc
   std::array<int, 4> index{-1, -1, -1, -1};  // column of time, h1, h2, h3
   for (const auto& [role, name] : options.columns)
     if (std::find(kRoles.begin(), kRoles.end(), role) == kRoles.end())
-      throw InputError(InputLocation{options.columns_source, 0, role},
-                       fmt::format("unknown role (the roles are {}, {}, {}, {})", kRoles[0], kRoles[1], kRoles[2], kRoles[3]));
+      throw InputError(
+          InputLocation{options.columns_source, 0, role},
+          fmt::format("unknown role (the roles are {}, {}, {}, {})", kRoles[0], kRoles[1], kRoles[2], kRoles[3]));
   for (std::size_t r = 0; r < kRoles.size(); ++r) {  // in role order: the time column is named first
     const auto mapped = options.columns.find(std::string(kRoles[r]));
     if (mapped == options.columns.end()) continue;
@@ -438,8 +455,8 @@ MeasurementSeries parse_vector_csv(std::string_view text, std::string_view sourc
     throw InputError(InputLocation{file, header_line, std::string(kRoles[r])},
                      fmt::format("missing required column {}: the header has columns {} (separator {}); no {} column: "
                                  "use {} {}=NAME{}",
-                                 quoted_text(kRoles[r]), header_list(), separator_name(sep), kRoles[r], kind.columns_option,
-                                 kRoles[r], hint));
+                                 quoted_text(kRoles[r]), header_list(), separator_name(sep), kRoles[r],
+                                 kind.columns_option, kRoles[r], hint));
   }
   for (std::size_t a = 0; a < kRoles.size(); ++a)
     for (std::size_t b = 0; b < a; ++b)
@@ -454,8 +471,9 @@ MeasurementSeries parse_vector_csv(std::string_view text, std::string_view sourc
   if (!options.unit.empty()) {
     option_unit = kind.unit_factor(options.unit);
     if (!option_unit)
-      throw InputError(InputLocation{options.unit_source, 0, ""},
-                       fmt::format("unknown {} unit {} ({})", kind.quantity, quoted_text(options.unit), kind.unit_list));
+      throw InputError(
+          InputLocation{options.unit_source, 0, ""},
+          fmt::format("unknown {} unit {} ({})", kind.quantity, quoted_text(options.unit), kind.unit_list));
   }
   for (std::size_t i = 0; i < 3; ++i) {
     const HeaderName& h = header[static_cast<std::size_t>(index[i + 1])];
@@ -474,8 +492,8 @@ MeasurementSeries parse_vector_csv(std::string_view text, std::string_view sourc
                                    kRoles[i + 1], h.full, kind.units_option, kind.unit_list));
     if (has_suffix && option_unit && suffix != *option_unit)
       throw InputError(InputLocation{file, header_line, h.full},
-                       fmt::format("the header says {}, {} says {}: remove one", quoted_text(h.unit), options.unit_source,
-                                   quoted_text(options.unit)));
+                       fmt::format("the header says {}, {} says {}: remove one", quoted_text(h.unit),
+                                   options.unit_source, quoted_text(options.unit)));
     to_nT[i] = option_unit ? *option_unit : (has_suffix ? suffix : 1.0);
   }
 
@@ -492,8 +510,9 @@ MeasurementSeries parse_vector_csv(std::string_view text, std::string_view sourc
   if (kind.warn_unused_columns) {
     std::vector<std::size_t> unused;
     for (std::size_t c = 0; c < names.size(); ++c) {
-      const bool used = std::find(index.begin(), index.end(), static_cast<int>(c)) != index.end() ||
-                        std::any_of(extras.begin(), extras.end(), [c](const auto& e) { return e.second == static_cast<int>(c); });
+      const bool used =
+          std::find(index.begin(), index.end(), static_cast<int>(c)) != index.end() ||
+          std::any_of(extras.begin(), extras.end(), [c](const auto& e) { return e.second == static_cast<int>(c); });
       if (!used) unused.push_back(c);
     }
     if (unused.size() == 1)
@@ -539,8 +558,9 @@ MeasurementSeries parse_vector_csv(std::string_view text, std::string_view sourc
       }
       for (std::size_t i = 0; i < 3; ++i) {
         const auto column = static_cast<std::size_t>(index[i + 1]);
-        const std::string field = header[column].base == kRoles[i + 1] ? std::string(names[column])
-                                                                        : fmt::format("{} ({})", kRoles[i + 1], names[column]);
+        const std::string field = header[column].base == kRoles[i + 1]
+                                      ? std::string(names[column])
+                                      : fmt::format("{} ({})", kRoles[i + 1], names[column]);
         value[static_cast<Eigen::Index>(i)] =
             parse_number(fields[column], InputLocation{file, number, field}, decimal_comma) * to_nT[i];
         if (!std::isfinite(value[static_cast<Eigen::Index>(i)]))
@@ -569,9 +589,9 @@ MeasurementSeries parse_vector_csv(std::string_view text, std::string_view sourc
           if (duplicate_lines.size() < kMaxBadLinesKept) duplicate_lines.push_back(number);
           continue;
         }
-        throw InputError(InputLocation{file, number, "time"},
-                         fmt::format("duplicate time {} (also on line {}) with different values", readable(t),
-                                     series.line[j]));
+        throw InputError(
+            InputLocation{file, number, "time"},
+            fmt::format("duplicate time {} (also on line {}) with different values", readable(t), series.line[j]));
       }
       throw InputError(InputLocation{file, number, "time"},
                        fmt::format("time {} is earlier than {} on line {}: times must increase", readable(t),
@@ -589,16 +609,16 @@ MeasurementSeries parse_vector_csv(std::string_view text, std::string_view sourc
     return s;
   };
   if (series.duplicates_dropped > 0)
-    series.warnings.push_back(fmt::format("{}: dropped {} duplicated row{} (identical to an earlier row of the same "
-                                          "time; line{} {})",
-                                          file, series.duplicates_dropped, series.duplicates_dropped == 1 ? "" : "s",
-                                          series.duplicates_dropped == 1 ? "" : "s",
-                                          line_list(duplicate_lines, series.duplicates_dropped)));
+    series.warnings.push_back(
+        fmt::format("{}: dropped {} duplicated row{} (identical to an earlier row of the same "
+                    "time; line{} {})",
+                    file, series.duplicates_dropped, series.duplicates_dropped == 1 ? "" : "s",
+                    series.duplicates_dropped == 1 ? "" : "s", line_list(duplicate_lines, series.duplicates_dropped)));
   if (series.bad_rows_dropped > 0) {
     if (series.time.empty())
-      throw InputError(InputLocation{file, 0, ""},
-                       fmt::format("no readable rows: all {} rows were skipped; the first: {}", series.bad_rows_dropped,
-                                   first_bad));
+      throw InputError(
+          InputLocation{file, 0, ""},
+          fmt::format("no readable rows: all {} rows were skipped; the first: {}", series.bad_rows_dropped, first_bad));
     series.warnings.push_back(fmt::format("{}: skipped {} unreadable row{} (--skip-bad-rows; lines {}); the first: {}",
                                           file, series.bad_rows_dropped, series.bad_rows_dropped == 1 ? "" : "s",
                                           line_list(series.bad_row_lines, series.bad_rows_dropped), first_bad));
@@ -658,8 +678,9 @@ std::string format_measurements_csv(const MeasurementSeries& series, int decimal
     for (int i = 0; i < 3; ++i)
       if (!std::isfinite(series.h_device_nT(i, col)))
         throw InputError(fmt::format("measurement row {} has a non-finite h{}", k + 1, i + 1));
-    out += fmt::format("{},{:.{}f},{:.{}f},{:.{}f}\n", series.time[k].iso8601(time_decimals), series.h_device_nT(0, col),
-                       decimals, series.h_device_nT(1, col), decimals, series.h_device_nT(2, col), decimals);
+    out +=
+        fmt::format("{},{:.{}f},{:.{}f},{:.{}f}\n", series.time[k].iso8601(time_decimals), series.h_device_nT(0, col),
+                    decimals, series.h_device_nT(1, col), decimals, series.h_device_nT(2, col), decimals);
   }
   return out;
 }

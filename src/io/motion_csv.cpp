@@ -6,8 +6,8 @@
 #include <limits>
 #include <utility>
 
-#include <Eigen/Geometry>
 #include <fmt/format.h>
+#include <Eigen/Geometry>
 
 #include "magrec/core/angle_units.hpp"
 #include "magrec/core/error.hpp"
@@ -67,15 +67,18 @@ std::vector<MotionRecord> reconstruct_motion_on_grid(std::shared_ptr<const Sessi
                                                      const FitResult& result, double step_s, double end_s,
                                                      const IntegratorOptions& options) {
   const InputLocation where{"--step", 0, "step"};
-  if (!(step_s > 0) || !std::isfinite(step_s)) throw InputError(where, fmt::format("the grid step {} s is not positive", step_s));
-  if (!(end_s >= 0) || !std::isfinite(end_s)) throw InputError(where, fmt::format("the grid end {} s is not valid", end_s));
+  if (!(step_s > 0) || !std::isfinite(step_s))
+    throw InputError(where, fmt::format("the grid step {} s is not positive", step_s));
+  if (!(end_s >= 0) || !std::isfinite(end_s))
+    throw InputError(where, fmt::format("the grid end {} s is not valid", end_s));
   const double count = std::floor(end_s / step_s * (1.0 + 1e-12)) + 1.0;  // k step ≤ end, k = 0 included
   if (count > 1e7)
-    throw InputError(where, fmt::format("a step of {} s over {:.0f} s gives {:.3g} points (more than 10^7)", step_s,
-                                        end_s, count));
+    throw InputError(
+        where, fmt::format("a step of {} s over {:.0f} s gives {:.3g} points (more than 10^7)", step_s, end_s, count));
   std::vector<double> grid_s;
   grid_s.reserve(static_cast<std::size_t>(count));
-  for (std::size_t k = 0; k < static_cast<std::size_t>(count); ++k) grid_s.push_back(std::min(static_cast<double>(k) * step_s, end_s));
+  for (std::size_t k = 0; k < static_cast<std::size_t>(count); ++k)
+    grid_s.push_back(std::min(static_cast<double>(k) * step_s, end_s));
   if (grid_s.size() > 1 && grid_s.back() <= grid_s[grid_s.size() - 2]) grid_s.pop_back();
   return reconstruct_motion_at(std::move(environment), result, grid_s, options, where);
 }
@@ -107,17 +110,17 @@ std::string format_motion_csv(const std::vector<MotionRecord>& records, bool mea
   out += "q_gcrf0,q_gcrf1,q_gcrf2,q_gcrf3,q_lvlh0,q_lvlh1,q_lvlh2,q_lvlh3\n";
   for (const MotionRecord& m : records) {
     const Eigen::Vector3d w = m.omega_body_rad_s * kDegPerRad, e = m.euler313_rad * kDegPerRad;
-    out += fmt::format("{},{:.12f},{:.12f},{:.12f},{:.12f},{:.9f},{:.9f},{:.9f},{:.6f},{:.6f},{:.6f},", m.time.iso8601(3),
-                       m.q_body_to_teme[0], m.q_body_to_teme[1], m.q_body_to_teme[2], m.q_body_to_teme[3], w[0], w[1],
-                       w[2], e[0], e[1], e[2]);
+    out += fmt::format("{},{:.12f},{:.12f},{:.12f},{:.12f},{:.9f},{:.9f},{:.9f},{:.6f},{:.6f},{:.6f},",
+                       m.time.iso8601(3), m.q_body_to_teme[0], m.q_body_to_teme[1], m.q_body_to_teme[2],
+                       m.q_body_to_teme[3], w[0], w[1], w[2], e[0], e[1], e[2]);
     if (std::isfinite(m.delta_rad)) out += fmt::format("{:.6f}", m.delta_rad * kDegPerRad);
     out += ',';
     if (measurement_columns)
       out += fmt::format("{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},", m.h_model_device_nT[0], m.h_model_device_nT[1],
                          m.h_model_device_nT[2], m.residual_nT[0], m.residual_nT[1], m.residual_nT[2]);
     const Quaternion4 &g = m.q_body_to_gcrf, &l = m.q_body_to_lvlh;
-    out += fmt::format("{:.12f},{:.12f},{:.12f},{:.12f},{:.12f},{:.12f},{:.12f},{:.12f}\n", g[0], g[1], g[2], g[3], l[0],
-                       l[1], l[2], l[3]);
+    out += fmt::format("{:.12f},{:.12f},{:.12f},{:.12f},{:.12f},{:.12f},{:.12f},{:.12f}\n", g[0], g[1], g[2], g[3],
+                       l[0], l[1], l[2], l[3]);
   }
   return out;
 }

@@ -37,9 +37,11 @@ void prepare_output_directory(const std::string& dir, std::string_view option) {
   if (fs::exists(p, ec) && !fs::is_directory(p, ec))
     throw InputError(where, fmt::format("{} is a file, not a directory", quoted_text(dir, 200)));
   fs::create_directories(p, ec);
-  if (ec) throw InputError(where, fmt::format("cannot create the directory {}: {}", quoted_text(dir, 200), ec.message()));
+  if (ec)
+    throw InputError(where, fmt::format("cannot create the directory {}: {}", quoted_text(dir, 200), ec.message()));
   if (!can_create_file_in(p))
-    throw InputError(where, fmt::format("cannot write into the directory {} (permission denied)", quoted_text(dir, 200)));
+    throw InputError(where,
+                     fmt::format("cannot write into the directory {} (permission denied)", quoted_text(dir, 200)));
 }
 
 void check_output_file(const std::string& path, std::string_view option) {

@@ -95,8 +95,8 @@ ProcessResult run_process(const std::vector<std::string>& args) {
 bool is_executable(const char* path) { return access(path, X_OK) == 0; }
 
 std::string how_to_get_figures(const std::string& dir) {
-  return "to get the figures, install matplotlib (`apt-get install python3-matplotlib`), then run `magrec plot " +
-         dir + "`";
+  return "to get the figures, install matplotlib (`apt-get install python3-matplotlib`), then run `magrec plot " + dir +
+         "`";
 }
 
 std::string trim_trailing(std::string s) {
@@ -112,8 +112,7 @@ std::string plot_script_path() {
     candidates.push_back(fs::path(dir) / kScriptName);
   std::error_code ec;
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  if (!ec && !exe.empty())
-    candidates.push_back(exe.parent_path() / ".." / "share" / "magrec" / "python" / kScriptName);
+  if (!ec && !exe.empty()) candidates.push_back(exe.parent_path() / ".." / "share" / "magrec" / "python" / kScriptName);
   if (const std::string install_data = MAGREC_INSTALL_DATA_DIR; !install_data.empty())
     candidates.push_back(fs::path(install_data) / "python" / kScriptName);
   if (const std::string source_data = MAGREC_SOURCE_DATA_DIR; !source_data.empty())
@@ -134,7 +133,10 @@ PlotRun run_plot_script(const std::string& result_dir, const std::string& out_pr
                         const std::string& dump_series_json) {
   PlotRun run;
   if (!is_executable(kPlotPython)) {
-    run.message = std::string("figures not drawn: ") + kPlotPython + " not found; install python3 and matplotlib (`apt-get install python3-matplotlib`), then run `magrec plot " + result_dir + "`";
+    run.message =
+        std::string("figures not drawn: ") + kPlotPython +
+        " not found; install python3 and matplotlib (`apt-get install python3-matplotlib`), then run `magrec plot " +
+        result_dir + "`";
     return run;
   }
   const std::string script = plot_script_path();
@@ -179,7 +181,8 @@ PlotRun run_trends_script(const std::string& sessions_csv, const std::string& pn
   PlotRun run;
   const std::string script = plot_script_path();
   if (!is_executable(kPlotPython) || script.empty()) {
-    run.message = std::string("trends not drawn: ") + (script.empty() ? std::string(kScriptName) : std::string(kPlotPython)) +
+    run.message = std::string("trends not drawn: ") +
+                  (script.empty() ? std::string(kScriptName) : std::string(kPlotPython)) +
                   " not found; install python3-matplotlib (and magrec's share/ files)";
     return run;
   }
@@ -188,7 +191,8 @@ PlotRun run_trends_script(const std::string& sessions_csv, const std::string& pn
   run.exit_code = r.exit_code;
   run.ok = r.started && r.exit_code == 0;
   if (!run.ok)
-    run.message = "trends not drawn (" + script + (r.started ? " exited with code " + std::to_string(r.exit_code) : ": " + r.error) +
+    run.message = "trends not drawn (" + script +
+                  (r.started ? " exited with code " + std::to_string(r.exit_code) : ": " + r.error) +
                   "): " + trim_trailing(r.output);
   return run;
 }

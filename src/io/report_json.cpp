@@ -9,9 +9,9 @@
 
 #include "magrec/core/angle_units.hpp"
 #include "magrec/core/atomic_file.hpp"
-#include "magrec/estimate/correlation_diagnosis.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/core/read_file.hpp"
+#include "magrec/estimate/correlation_diagnosis.hpp"
 #include "magrec/version.hpp"
 
 namespace magrec {

@@ -39,39 +39,41 @@ nlohmann::json simulation_truth_json(const SessionCase& c, const Tle& tle, const
   using simulation_files_internal::as_vector;
   nlohmann::json params = nlohmann::json::object();
   const ModelParameters& t = c.truth;
-  const std::pair<const char*, double> values[] = {{"lambda", t.lambda},    {"mu", t.mu},
-                                                   {"gamma", t.gamma_rad},  {"alpha", t.alpha_rad},
-                                                   {"beta", t.beta_rad},    {"p1", t.p_seed[0]},
-                                                   {"p2", t.p_seed[1]},     {"p3", t.p_seed[2]}};
+  const std::pair<const char*, double> values[] = {{"lambda", t.lambda},   {"mu", t.mu},         {"gamma", t.gamma_rad},
+                                                   {"alpha", t.alpha_rad}, {"beta", t.beta_rad}, {"p1", t.p_seed[0]},
+                                                   {"p2", t.p_seed[1]},    {"p3", t.p_seed[2]}};
   for (const auto& [name, value] : values)
-    params[name] = {{"value", value}, {"unit", fit_parameter_units()[static_cast<std::size_t>(fit_parameter_index(name))]}};
+    params[name] = {{"value", value},
+                    {"unit", fit_parameter_units()[static_cast<std::size_t>(fit_parameter_index(name))]}};
   if (t.torque_axis != 0)
-    params["epsilon"] = {{"value", t.epsilon_rad_s2}, {"unit", fit_parameter_units()[kEpsilon]}, {"axis", t.torque_axis}};
-  nlohmann::json states = {{"t_s", s.t_s}, {"omega_rad_s", nlohmann::json::array()}, {"quaternion", nlohmann::json::array()}};
+    params["epsilon"] = {
+        {"value", t.epsilon_rad_s2}, {"unit", fit_parameter_units()[kEpsilon]}, {"axis", t.torque_axis}};
+  nlohmann::json states = {
+      {"t_s", s.t_s}, {"omega_rad_s", nlohmann::json::array()}, {"quaternion", nlohmann::json::array()}};
   for (const RotationalState& st : s.states) {
     states["omega_rad_s"].push_back(as_vector(st.omega_body_rad_s));
     states["quaternion"].push_back(as_vector(st.q_body_to_teme));
   }
-  return {{"simulated", true},
-          {"N", s.t_s.size()},
-          {"t1", s.time.front().iso8601(3)},
-          {"tN", s.time.back().iso8601(3)},
-          {"parameters", params},
-          {"initial_state",
-           {{"t1", s.time.front().iso8601(3)},
-            {"omega_rad_s", as_vector(c.initial.omega_body_rad_s)},
-            {"quaternion", as_vector(c.initial.q_body_to_teme)}}},
-          {"sigma_nT", c.sigma_nT},
-          {"bias_nT", as_vector(c.bias_nT)},
-          {"calibration",
-           {{"matrix",
-             {as_vector(c.calibration.row(0)), as_vector(c.calibration.row(1)), as_vector(c.calibration.row(2))}},
-            {"bias_drift_nT_s", as_vector(c.bias_drift_nT_s)}}},
-          {"outlier_fraction", c.outlier_fraction},
-          {"seed", c.seed},
-          {"tle",
-           {{"name", tle.name}, {"line1", tle.line1}, {"line2", tle.line2.substr(0, 69)}, {"epoch", tle.epoch.iso8601(3)}}},
-          {"states", states}};
+  return {
+      {"simulated", true},
+      {"N", s.t_s.size()},
+      {"t1", s.time.front().iso8601(3)},
+      {"tN", s.time.back().iso8601(3)},
+      {"parameters", params},
+      {"initial_state",
+       {{"t1", s.time.front().iso8601(3)},
+        {"omega_rad_s", as_vector(c.initial.omega_body_rad_s)},
+        {"quaternion", as_vector(c.initial.q_body_to_teme)}}},
+      {"sigma_nT", c.sigma_nT},
+      {"bias_nT", as_vector(c.bias_nT)},
+      {"calibration",
+       {{"matrix", {as_vector(c.calibration.row(0)), as_vector(c.calibration.row(1)), as_vector(c.calibration.row(2))}},
+        {"bias_drift_nT_s", as_vector(c.bias_drift_nT_s)}}},
+      {"outlier_fraction", c.outlier_fraction},
+      {"seed", c.seed},
+      {"tle",
+       {{"name", tle.name}, {"line1", tle.line1}, {"line2", tle.line2.substr(0, 69)}, {"epoch", tle.epoch.iso8601(3)}}},
+      {"states", states}};
 }
 
 std::string tle_file_text(const Tle& tle) {

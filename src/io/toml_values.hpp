@@ -27,7 +27,8 @@ inline toml::table parse_document(const std::string& text, const std::string& so
 
 inline int line_of(const toml::node& node) { return static_cast<int>(node.source().begin.line); }
 
-[[noreturn]] inline void fail(const std::string& source, const toml::node& node, const std::string& key, const std::string& what) {
+[[noreturn]] inline void fail(const std::string& source, const toml::node& node, const std::string& key,
+                              const std::string& what) {
   throw InputError(InputLocation{source, line_of(node), key}, what);
 }
 
@@ -37,7 +38,8 @@ inline double finite_number(const std::string& source, const toml::node& node, c
   return *v;
 }
 
-inline long long integer(const std::string& source, const toml::node& node, const std::string& key, long long lo, long long hi) {
+inline long long integer(const std::string& source, const toml::node& node, const std::string& key, long long lo,
+                         long long hi) {
   const std::optional<long long> v = node.value_exact<long long>();
   if (!v) fail(source, node, key, "must be an integer");
   if (*v < lo || *v > hi) fail(source, node, key, fmt::format("must be in {} .. {}", lo, hi));
@@ -60,6 +62,5 @@ inline UtcInstant instant(const std::string& source, const toml::node& node, con
     fail(source, node, key, e.description());
   }
 }
-
 
 }  // namespace magrec::toml_values

@@ -16,22 +16,19 @@ namespace {
   what << "SGP4 error " << code << " for satellite "
        << (tle.catalog_number.empty() ? std::to_string(tle.satnum) : tle.catalog_number);
   what.precision(6);
-  what << std::fixed << " at " << minutes << " min from epoch: "
-       << sgp4_detail::describe_error(code, offending);
+  what << std::fixed << " at " << minutes << " min from epoch: " << sgp4_detail::describe_error(code, offending);
   throw Sgp4Error(code, minutes, what.str());
 }
 
 void require_finite(const Tle& tle, double value, const char* field) {
   if (!std::isfinite(value)) {
-    throw InputError(InputLocation{tle.source, tle.line_number, field},
-                     std::string("SGP4 needs a finite ") + field);
+    throw InputError(InputLocation{tle.source, tle.line_number, field}, std::string("SGP4 needs a finite ") + field);
   }
 }
 
 }  // namespace
 
-Sgp4::Sgp4(const Tle& tle, GravityModel gravity, OpsMode mode)
-    : tle_(tle), gravity_(gravity), mode_(mode) {
+Sgp4::Sgp4(const Tle& tle, GravityModel gravity, OpsMode mode) : tle_(tle), gravity_(gravity), mode_(mode) {
   require_finite(tle, tle.mean_motion_rev_per_day, "mean motion");
   require_finite(tle, tle.eccentricity, "eccentricity");
   require_finite(tle, tle.inclination_deg, "inclination");
@@ -53,8 +50,8 @@ Sgp4::Sgp4(const Tle& tle, GravityModel gravity, OpsMode mode)
 TemeState Sgp4::propagate_minutes(double minutes_since_epoch) const {
   if (!(std::fabs(minutes_since_epoch) <= kMaxMinutesFromEpoch)) {  // also catches NaN
     std::ostringstream what;
-    what << "SGP4: time since epoch " << minutes_since_epoch << " min is not finite or beyond "
-         << kMaxMinutesFromEpoch << " min";
+    what << "SGP4: time since epoch " << minutes_since_epoch << " min is not finite or beyond " << kMaxMinutesFromEpoch
+         << " min";
     throw InputError(what.str());
   }
   const sgp4_detail::Outcome outcome = sgp4_detail::propagate_model(*model_, minutes_since_epoch);
@@ -62,9 +59,7 @@ TemeState Sgp4::propagate_minutes(double minutes_since_epoch) const {
   return outcome.state;
 }
 
-TemeState Sgp4::propagate(const UtcInstant& t) const {
-  return propagate_minutes(t.seconds_since(tle_.epoch) / 60.0);
-}
+TemeState Sgp4::propagate(const UtcInstant& t) const { return propagate_minutes(t.seconds_since(tle_.epoch) / 60.0); }
 
 bool Sgp4::deep_space() const noexcept { return model_->deep_space; }
 

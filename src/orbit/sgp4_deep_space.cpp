@@ -13,16 +13,16 @@ namespace magrec::sgp4_detail {
 namespace {
 
 // ---- Constants of the solar and lunar theories (STR#3 §10).
-constexpr double kSolarEccentricity = 0.01675;       // zes
-constexpr double kLunarEccentricity = 0.05490;       // zel
-constexpr double kSolarMeanMotion = 1.19459e-5;      // zns [rad/min]
-constexpr double kLunarMeanMotion = 1.5835218e-4;    // znl [rad/min]
+constexpr double kSolarEccentricity = 0.01675;           // zes
+constexpr double kLunarEccentricity = 0.05490;           // zel
+constexpr double kSolarMeanMotion = 1.19459e-5;          // zns [rad/min]
+constexpr double kLunarMeanMotion = 1.5835218e-4;        // znl [rad/min]
 constexpr double kSolarPerturbationCoef = 2.9864797e-6;  // c1ss
 constexpr double kLunarPerturbationCoef = 4.7968065e-7;  // c1l
-constexpr double kSinObliquity = 0.39785416;         // zsinis (sin ε of the ecliptic)
-constexpr double kCosObliquity = 0.91744867;         // zcosis
-constexpr double kCosSolarPerigee = 0.1945905;       // zcosgs
-constexpr double kSinSolarPerigee = -0.98088458;     // zsings
+constexpr double kSinObliquity = 0.39785416;             // zsinis (sin ε of the ecliptic)
+constexpr double kCosObliquity = 0.91744867;             // zcosis
+constexpr double kCosSolarPerigee = 0.1945905;           // zcosgs
+constexpr double kSinSolarPerigee = -0.98088458;         // zsings
 
 // ---- Resonance constants (STR#3 §10 DPINIT / DPSEC).
 constexpr double kEarthRotation = 4.37526908801129966e-3;  // rptim, rad/min (7.29211514668855e-5 rad/s)
@@ -32,8 +32,8 @@ constexpr double kRoot52 = 1.1428639e-7, kRoot54 = 2.1765803e-9;
 constexpr double kFasx2 = 0.13130908, kFasx4 = 2.8843198, kFasx6 = 0.37448087;  // λ31, λ22, λ33
 constexpr double kG22 = 5.7686396, kG32 = 0.95240898, kG44 = 1.8014998;
 constexpr double kG52 = 1.0508330, kG54 = 4.4108898;
-constexpr double kStep_min = 720.0;                 // integrator step
-constexpr double kHalfStepSquared = 259200.0;       // step² / 2
+constexpr double kStep_min = 720.0;            // integrator step
+constexpr double kHalfStepSquared = 259200.0;  // step² / 2
 
 // Inclination below 3 deg (or above 177 deg): the lunar-solar node rate is set to zero.
 constexpr double kLowInclination = 5.2359877e-2;
@@ -86,8 +86,7 @@ BodyTerms third_body_terms(const BodyGeometry& b, const SatelliteAngles& s) {
   t.z2 = 6.0 * (a1 * a3 + a2 * a4) + t.z32 * s.emsq;
   t.z3 = 3.0 * (a3 * a3 + a4 * a4) + t.z33 * s.emsq;
   t.z11 = -6.0 * a1 * a5 + s.emsq * (-24.0 * x1 * x7 - 6.0 * x3 * x5);
-  t.z12 = -6.0 * (a1 * a6 + a3 * a5) +
-          s.emsq * (-24.0 * (x2 * x7 + x1 * x8) - 6.0 * (x3 * x6 + x4 * x5));
+  t.z12 = -6.0 * (a1 * a6 + a3 * a5) + s.emsq * (-24.0 * (x2 * x7 + x1 * x8) - 6.0 * (x3 * x6 + x4 * x5));
   t.z13 = -6.0 * a3 * a6 + s.emsq * (-24.0 * x2 * x8 - 6.0 * x4 * x6);
   t.z21 = 6.0 * a2 * a5 + s.emsq * (24.0 * x1 * x5 - 6.0 * x3 * x7);
   t.z22 = 6.0 * (a4 * a5 + a2 * a6) + s.emsq * (24.0 * (x2 * x5 + x1 * x6) - 6.0 * (x4 * x7 + x3 * x8));
@@ -141,8 +140,7 @@ BodyRates secular_rates(const BodyTerms& t, double body_mean_motion, double emsq
 struct BodyPerturbation {
   double e, i, l, gh, h;
 };
-BodyPerturbation body_perturbation(const BodyPeriodics& p, double mean_motion, double body_eccentricity,
-                                   double t_min) {
+BodyPerturbation body_perturbation(const BodyPeriodics& p, double mean_motion, double body_eccentricity, double t_min) {
   const double zm = p.mean_anomaly_epoch_rad + mean_motion * t_min;
   const double zf = zm + 2.0 * body_eccentricity * std::sin(zm);  // true anomaly to first order
   const double sinzf = std::sin(zf);
@@ -192,10 +190,15 @@ void initialize_deep_space(Model& m, const DeepSpaceInitInputs& in) {
   const double zcosgl = std::cos(zx);
   const double zsingl = std::sin(zx);
 
-  const BodyGeometry sun_geometry{kCosSolarPerigee, kSinSolarPerigee, kCosObliquity, kSinObliquity,
-                                  cnodm, snodm, kSolarPerturbationCoef};
-  const BodyGeometry moon_geometry{zcosgl, zsingl, zcosil, zsinil, zcoshl * cnodm + zsinhl * snodm,
-                                   snodm * zcoshl - cnodm * zsinhl, kLunarPerturbationCoef};
+  const BodyGeometry sun_geometry{kCosSolarPerigee,      kSinSolarPerigee, kCosObliquity, kSinObliquity, cnodm, snodm,
+                                  kSolarPerturbationCoef};
+  const BodyGeometry moon_geometry{zcosgl,
+                                   zsingl,
+                                   zcosil,
+                                   zsinil,
+                                   zcoshl * cnodm + zsinhl * snodm,
+                                   snodm * zcoshl - cnodm * zsinhl,
+                                   kLunarPerturbationCoef};
   const BodyTerms sun = third_body_terms(sun_geometry, sat);
   const BodyTerms moon = third_body_terms(moon_geometry, sat);
 
@@ -234,7 +237,7 @@ void initialize_deep_space(Model& m, const DeepSpaceInitInputs& in) {
   if (nm >= 8.26e-3 && nm <= 9.24e-3 && em >= 0.5) res.kind = Resonance::kHalfDay;
   if (res.kind == Resonance::kNone) return;
 
-  const double theta = std::fmod(m.gsto, kTwoPi);  // Greenwich angle at t = 0
+  const double theta = std::fmod(m.gsto, kTwoPi);                // Greenwich angle at t = 0
   const double aonv = std::pow(nm / m.gravity.xke, kTwoThirds);  // 1 / a
   const double sinim = sat.sinim;
   const double cosim = sat.cosim;
@@ -260,10 +263,8 @@ void initialize_deep_space(Model& m, const DeepSpaceInitInputs& in) {
       g322 = -342.585 + 1554.908 * e - 2366.899 * esq + 1215.972 * eoc;
       g410 = -1052.797 + 4758.686 * e - 7193.992 * esq + 3651.957 * eoc;
       g422 = -3581.690 + 16178.110 * e - 24462.770 * esq + 12422.520 * eoc;
-      if (e > 0.715)
-        g520 = -5149.66 + 29936.92 * e - 54087.36 * esq + 31324.56 * eoc;
-      else
-        g520 = 1464.74 - 4664.75 * e + 3763.64 * esq;
+      if (e > 0.715) g520 = -5149.66 + 29936.92 * e - 54087.36 * esq + 31324.56 * eoc;
+      else g520 = 1464.74 - 4664.75 * e + 3763.64 * esq;
     }
     double g533, g521, g532;
     if (e < 0.7) {
@@ -284,8 +285,7 @@ void initialize_deep_space(Model& m, const DeepSpaceInitInputs& in) {
     const double f441 = 35.0 * sini2 * f220;
     const double f442 = 39.3750 * sini2 * sini2;
     const double f522 = 9.84375 * sinim *
-                        (sini2 * (1.0 - 2.0 * cosim - 5.0 * cosisq) +
-                         0.33333333 * (-2.0 + 4.0 * cosim + 6.0 * cosisq));
+                        (sini2 * (1.0 - 2.0 * cosim - 5.0 * cosisq) + 0.33333333 * (-2.0 + 4.0 * cosim + 6.0 * cosisq));
     const double f523 = sinim * (4.92187512 * sini2 * (-2.0 - 4.0 * cosim + 10.0 * cosisq) +
                                  6.56250012 * (1.0 + 2.0 * cosim - 3.0 * cosisq));
     const double f542 = 29.53125 * sinim * (2.0 - 8.0 * cosim + cosisq * (-12.0 + 8.0 * cosim + 10.0 * cosisq));
@@ -390,10 +390,8 @@ void apply_deep_space_secular(const Model& m, double t, MeanElements& el) {
   }
   const double nm = xni + xndt * ft + xnddt * ft * ft * 0.5;
   const double xl = xli + xldot * ft + xndt * ft * ft * 0.5;
-  if (res.kind == Resonance::kOneDay)
-    el.mean_anomaly = xl - el.node - el.argp + theta;
-  else
-    el.mean_anomaly = xl - 2.0 * el.node + 2.0 * theta;
+  if (res.kind == Resonance::kOneDay) el.mean_anomaly = xl - el.node - el.argp + theta;
+  else el.mean_anomaly = xl - 2.0 * el.node + 2.0 * theta;
   const double dndt = nm - m.no_unkozai;
   el.mean_motion = m.no_unkozai + dndt;
 }
@@ -444,10 +442,8 @@ void apply_lunar_solar_periodics(const Model& m, double t, MeanElements& el) {
   if (nodep < 0.0 && afspc) nodep = nodep + kTwoPi;
   // Keep the new node on the same branch as the old one.
   if (std::fabs(xnoh - nodep) > kPi) {
-    if (nodep < xnoh)
-      nodep = nodep + kTwoPi;
-    else
-      nodep = nodep - kTwoPi;
+    if (nodep < xnoh) nodep = nodep + kTwoPi;
+    else nodep = nodep - kTwoPi;
   }
   el.mean_anomaly = el.mean_anomaly + pl;
   el.argp = xls - el.mean_anomaly - cosip * nodep;

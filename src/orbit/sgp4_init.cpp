@@ -22,10 +22,10 @@ double gsto_afspc(double epoch_days_since_1950) {
   const double days_since_1970 = epoch_days_since_1950 - 7305.0;
   const double whole_days = std::floor(days_since_1970 + 1.0e-8);
   const double day_fraction = days_since_1970 - whole_days;
-  constexpr double kRatePerDay = 1.72027916940703639e-2;      // rad/day beyond one turn
-  constexpr double kAngleAt1970 = 1.7321343856509374;         // rad at 1970 Jan 1 0h
-  constexpr double kQuadratic = 5.07551419432269442e-15;      // rad/day²
-  const double rate_with_turn = kRatePerDay + kTwoPi;         // full rotation rate per day
+  constexpr double kRatePerDay = 1.72027916940703639e-2;  // rad/day beyond one turn
+  constexpr double kAngleAt1970 = 1.7321343856509374;     // rad at 1970 Jan 1 0h
+  constexpr double kQuadratic = 5.07551419432269442e-15;  // rad/day²
+  const double rate_with_turn = kRatePerDay + kTwoPi;     // full rotation rate per day
   double gsto = std::fmod(kAngleAt1970 + kRatePerDay * whole_days + rate_with_turn * day_fraction +
                               days_since_1970 * days_since_1970 * kQuadratic,
                           kTwoPi);
@@ -76,14 +76,13 @@ Model initialize_model(const Tle& tle, GravityModel gravity, OpsMode mode) {
   delta = d1 / (a0 * a0);
   m.no_unkozai = m.no_kozai / (1.0 + delta);
   const double ao = std::pow(g.xke / m.no_unkozai, kTwoThirds);  // a''_o [er]
-  const double po = ao * omeosq;                                  // semi-latus rectum [er]
+  const double po = ao * omeosq;                                 // semi-latus rectum [er]
   const double con42 = 1.0 - 5.0 * cosio2;
   m.con41 = -con42 - cosio2 - cosio2;  // 3cos²i - 1
   const double posq = po * po;
   const double rp = ao * (1.0 - m.ecco);  // perigee radius [er]
 
-  m.gsto = (mode == OpsMode::kAfspc) ? gsto_afspc(m.epoch_days_since_1950)
-                                     : gmst_iau82_rad(jd_epoch);
+  m.gsto = (mode == OpsMode::kAfspc) ? gsto_afspc(m.epoch_days_since_1950) : gmst_iau82_rad(jd_epoch);
 
   // ---- Atmosphere: s and (q0 - s)^4 with q0 = 120 km, s = 78 km above the surface, lowered for
   // perigees below 156 km (s = perigee - 78 km, but not below 20 km when perigee < 98 km).
@@ -130,8 +129,8 @@ Model initialize_model(const Tle& tle, GravityModel gravity, OpsMode mode) {
   const double temp1 = 1.5 * g.j2 * pinvsq * m.no_unkozai;
   const double temp2 = 0.5 * temp1 * g.j2 * pinvsq;
   const double temp3 = -0.46875 * g.j4 * pinvsq * pinvsq * m.no_unkozai;
-  m.mdot = m.no_unkozai + 0.5 * temp1 * rteosq * m.con41 +
-           0.0625 * temp2 * rteosq * (13.0 - 78.0 * cosio2 + 137.0 * cosio4);
+  m.mdot =
+      m.no_unkozai + 0.5 * temp1 * rteosq * m.con41 + 0.0625 * temp2 * rteosq * (13.0 - 78.0 * cosio2 + 137.0 * cosio4);
   m.argpdot = -0.5 * temp1 * con42 + 0.0625 * temp2 * (7.0 - 114.0 * cosio2 + 395.0 * cosio4) +
               temp3 * (3.0 - 36.0 * cosio2 + 49.0 * cosio4);
   const double xhdot1 = -temp1 * cosio;
@@ -168,8 +167,7 @@ Model initialize_model(const Tle& tle, GravityModel gravity, OpsMode mode) {
     m.d4 = 0.5 * temp * ao * tsi * (221.0 * ao + 31.0 * sfour) * m.cc1;
     m.t3cof = m.d2 + 2.0 * cc1sq;
     m.t4cof = 0.25 * (3.0 * m.d3 + m.cc1 * (12.0 * m.d2 + 10.0 * cc1sq));
-    m.t5cof = 0.2 * (3.0 * m.d4 + 12.0 * m.cc1 * m.d3 + 6.0 * m.d2 * m.d2 +
-                     15.0 * cc1sq * (2.0 * m.d2 + cc1sq));
+    m.t5cof = 0.2 * (3.0 * m.d4 + 12.0 * m.cc1 * m.d3 + 6.0 * m.d2 * m.d2 + 15.0 * cc1sq * (2.0 * m.d2 + cc1sq));
   }
   return m;
 }

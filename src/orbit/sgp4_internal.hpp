@@ -22,9 +22,9 @@ inline constexpr double kSmallOnePlusCosI = 1.5e-12;
 
 // Earth constants of one gravity model (STR#3 §12 / Vallado 2006 getgravconst).
 struct GravityConstants {
-  double mu_km3_s2 = 0.0;        // gravitational parameter
-  double radius_km = 0.0;        // equatorial radius aE = 1 er
-  double xke = 0.0;              // sqrt(GM) in er^1.5 / min
+  double mu_km3_s2 = 0.0;         // gravitational parameter
+  double radius_km = 0.0;         // equatorial radius aE = 1 er
+  double xke = 0.0;               // sqrt(GM) in er^1.5 / min
   double minutes_per_unit = 0.0;  // 1 / xke
   double j2 = 0.0, j3 = 0.0, j4 = 0.0;
   double j3_over_j2 = 0.0;
@@ -35,12 +35,12 @@ GravityConstants gravity_constants(GravityModel model);
 // each element is X2 f2 + X3 f3 (+ X4 sin f), f the body's true anomaly (Vallado names in brackets
 // for the sun [se2 ...] / the moon [ee2 ...]).
 struct BodyPeriodics {
-  double e2 = 0.0, e3 = 0.0;              // eccentricity    [se2 se3 / ee2 e3]
-  double i2 = 0.0, i3 = 0.0;              // inclination     [si2 si3 / xi2 xi3]
-  double l2 = 0.0, l3 = 0.0, l4 = 0.0;    // mean longitude  [sl2..sl4 / xl2..xl4]
+  double e2 = 0.0, e3 = 0.0;               // eccentricity    [se2 se3 / ee2 e3]
+  double i2 = 0.0, i3 = 0.0;               // inclination     [si2 si3 / xi2 xi3]
+  double l2 = 0.0, l3 = 0.0, l4 = 0.0;     // mean longitude  [sl2..sl4 / xl2..xl4]
   double gh2 = 0.0, gh3 = 0.0, gh4 = 0.0;  // arg. perigee + node [sgh2.. / xgh2..]
-  double h2 = 0.0, h3 = 0.0;              // node            [sh2 sh3 / xh2 xh3]
-  double mean_anomaly_epoch_rad = 0.0;    // body's mean anomaly at epoch [zmos / zmol]
+  double h2 = 0.0, h3 = 0.0;               // node            [sh2 sh3 / xh2 xh3]
+  double mean_anomaly_epoch_rad = 0.0;     // body's mean anomaly at epoch [zmos / zmol]
 };
 
 // Deep-space resonance class (Vallado irez).
@@ -71,22 +71,22 @@ struct Model {
   double epoch_days_since_1950 = 0.0;  // days since 1949-12-31 00:00 UTC
   double gsto = 0.0;                   // Greenwich sidereal angle at epoch [rad]
 
-  bool deep_space = false;        // SDP4 (period >= 225 min)
-  bool simplified_drag = false;   // perigee below 220 km: drop the t^3..t^5 drag terms
+  bool deep_space = false;       // SDP4 (period >= 225 min)
+  bool simplified_drag = false;  // perigee below 220 km: drop the t^3..t^5 drag terms
 
   // Near-earth secular and drag coefficients (STR#3 §6).
-  double eta = 0.0;                       // η
-  double cc1 = 0.0, cc4 = 0.0, cc5 = 0.0;  // C1, C4, C5
-  double d2 = 0.0, d3 = 0.0, d4 = 0.0;    // D2, D3, D4
+  double eta = 0.0;                                           // η
+  double cc1 = 0.0, cc4 = 0.0, cc5 = 0.0;                     // C1, C4, C5
+  double d2 = 0.0, d3 = 0.0, d4 = 0.0;                        // D2, D3, D4
   double t2cof = 0.0, t3cof = 0.0, t4cof = 0.0, t5cof = 0.0;  // mean-longitude drag polynomial
-  double mdot = 0.0;      // secular rate of the mean anomaly Ṁ [rad/min]
-  double argpdot = 0.0;   // secular rate of the argument of perigee ω̇
-  double nodedot = 0.0;   // secular rate of the node Ω̇
-  double nodecf = 0.0;    // node drag coefficient (times t²)
-  double omgcof = 0.0;    // B* C3 cos ω_o
-  double xmcof = 0.0;     // -2/3 (q0 - s)^4 B* ξ^4 / (e η)
-  double delmo = 0.0;     // (1 + η cos M_o)^3
-  double sinmao = 0.0;    // sin M_o
+  double mdot = 0.0;                                          // secular rate of the mean anomaly Ṁ [rad/min]
+  double argpdot = 0.0;                                       // secular rate of the argument of perigee ω̇
+  double nodedot = 0.0;                                       // secular rate of the node Ω̇
+  double nodecf = 0.0;                                        // node drag coefficient (times t²)
+  double omgcof = 0.0;                                        // B* C3 cos ω_o
+  double xmcof = 0.0;                                         // -2/3 (q0 - s)^4 B* ξ^4 / (e η)
+  double delmo = 0.0;                                         // (1 + η cos M_o)^3
+  double sinmao = 0.0;                                        // sin M_o
   // Long-period (J3) and short-period (J2) coefficients for the epoch inclination.
   double aycof = 0.0, xlcof = 0.0;
   double con41 = 0.0, x1mth2 = 0.0, x7thm1 = 0.0;  // 3cos²i-1, 1-cos²i, 7cos²i-1
@@ -120,9 +120,9 @@ void apply_lunar_solar_periodics(const Model& model, double t_min, MeanElements&
 
 // Result of one propagation without exceptions (for the hot path and the checks).
 struct Outcome {
-  int error = 0;          // 0 or an Sgp4ErrorCode
+  int error = 0;           // 0 or an Sgp4ErrorCode
   double offending = 0.0;  // the value that failed the check (eccentricity, radius, ...)
-  TemeState state;        // valid when error == 0 (also filled for error 6)
+  TemeState state;         // valid when error == 0 (also filled for error 6)
 };
 Outcome propagate_model(const Model& model, double t_min);
 

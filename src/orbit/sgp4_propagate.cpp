@@ -170,9 +170,9 @@ Outcome propagate_model(const Model& m, double t) {
   // ---- Position (km) and velocity (km/s).
   const double v_km_s_per_unit = g.radius_km * g.xke / 60.0;
   out.state.r_km = Eigen::Vector3d((mrt * ux) * g.radius_km, (mrt * uy) * g.radius_km, (mrt * uz) * g.radius_km);
-  out.state.v_km_s = Eigen::Vector3d((mvt * ux + rvdot * vx) * v_km_s_per_unit,
-                                     (mvt * uy + rvdot * vy) * v_km_s_per_unit,
-                                     (mvt * uz + rvdot * vz) * v_km_s_per_unit);
+  out.state.v_km_s =
+      Eigen::Vector3d((mvt * ux + rvdot * vx) * v_km_s_per_unit, (mvt * uy + rvdot * vy) * v_km_s_per_unit,
+                      (mvt * uz + rvdot * vz) * v_km_s_per_unit);
   if (mrt < 1.0) {
     out.error = kSgp4Decayed;
     out.offending = mrt;

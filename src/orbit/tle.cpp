@@ -71,8 +71,7 @@ class ElementLine {
     }
     long value = 0;
     for (; i < s.size(); ++i) {
-      if (!is_digit(s[i]))
-        fail(field, fmt::format("expected digits (right-aligned), found {}", quoted_text(s)));
+      if (!is_digit(s[i])) fail(field, fmt::format("expected digits (right-aligned), found {}", quoted_text(s)));
       value = value * 10 + (s[i] - '0');
     }
     return value;
@@ -102,7 +101,8 @@ class ElementLine {
         point = true;
         normalized += '.';
       } else {
-        fail(field, fmt::format("expected a decimal number (optional sign, digits, one '.'), found {}", quoted_text(raw)));
+        fail(field,
+             fmt::format("expected a decimal number (optional sign, digits, one '.'), found {}", quoted_text(raw)));
       }
     }
     if (digits == 0) fail(field, fmt::format("expected a decimal number, found {}", quoted_text(raw)));
@@ -135,7 +135,8 @@ class ElementLine {
       fail(field, fmt::format("expected '+' or '-' as the exponent sign in column {}, found {}", first + 6,
                               quoted_text(s.substr(6, 1))));
     if (!is_digit(s[7]))
-      fail(field, fmt::format("expected an exponent digit in column {}, found {}", first + 7, quoted_text(s.substr(7, 1))));
+      fail(field,
+           fmt::format("expected an exponent digit in column {}, found {}", first + 7, quoted_text(s.substr(7, 1))));
     const int exponent = (exp_sign == '-' ? -1 : 1) * (s[7] - '0');
     const double value = static_cast<double>(mantissa) * 1e-5 * std::pow(10.0, exponent);
     return sign == '-' ? -value : value;
@@ -165,9 +166,9 @@ class ElementLine {
     const std::string field = fmt::format("columns 70-{} (after the element set)", text_.size());
     const std::string_view extra = text_.substr(kElementLineLength);
     if (tle_line_ == 1 || !is_blank(extra[0]))
-      fail(field, fmt::format("line is {} characters long; only whitespace{} may follow column 69, found {}",
-                              text_.size(), tle_line_ == 2 ? " or the verification start/stop/step minutes" : "",
-                              quoted_text(trim(extra))));
+      fail(field,
+           fmt::format("line is {} characters long; only whitespace{} may follow column 69, found {}", text_.size(),
+                       tle_line_ == 2 ? " or the verification start/stop/step minutes" : "", quoted_text(trim(extra))));
     double values[3] = {0, 0, 0};
     int count = 0;
     std::string_view rest = trim(extra);
@@ -195,7 +196,8 @@ class ElementLine {
   bool check_checksum(bool verify) const {
     const std::string field = field_name(69, 69, "checksum");
     const char c = text_[68];
-    if (!is_digit(c)) fail(field, fmt::format("the checksum must be a digit, found {}", quoted_text(std::string_view(&c, 1))));
+    if (!is_digit(c))
+      fail(field, fmt::format("the checksum must be a digit, found {}", quoted_text(std::string_view(&c, 1))));
     const int expected = tle_checksum(text_);
     const int found = c - '0';
     if (expected != found && verify) fail(field, fmt::format("bad checksum: expected {}, found {}", expected, found));
@@ -223,8 +225,9 @@ class ElementLine {
 void check_range(const ElementLine& line, int first, int last, std::string_view quantity, double value, double lo,
                  double hi, bool hi_inclusive, std::string_view unit) {
   if (value < lo || value > hi || (!hi_inclusive && value == hi))
-    line.fail(ElementLine::field_name(first, last, quantity),
-              fmt::format("{} {}{} is out of range [{}, {}{}", quantity, value, unit, lo, hi, hi_inclusive ? "]" : ")"));
+    line.fail(
+        ElementLine::field_name(first, last, quantity),
+        fmt::format("{} {}{} is out of range [{}, {}{}", quantity, value, unit, lo, hi, hi_inclusive ? "]" : ")"));
 }
 
 // Epoch columns 19-32: two-digit year and day of year with fraction, decoded exactly to ns.
@@ -246,7 +249,8 @@ void parse_epoch(const ElementLine& line, Tle& tle) {
   bool ok = !whole.empty() && whole.size() <= 3 && !s.empty() && trim_right(raw).size() == raw.size();
   for (const char c : whole) ok = ok && is_digit(c);
   for (const char c : fraction) ok = ok && is_digit(c);
-  if (!ok) line.fail(day_field, fmt::format("expected a day of year such as '136.50000000', found {}", quoted_text(raw)));
+  if (!ok)
+    line.fail(day_field, fmt::format("expected a day of year such as '136.50000000', found {}", quoted_text(raw)));
   int day = 0;
   for (const char c : whole) day = day * 10 + (c - '0');
   // fraction digits f with k <= 11 digits: ns = f * 86400e9 / 10^k, exact in integers since
@@ -316,8 +320,8 @@ void parse_line2(const ElementLine& line, Tle& tle, bool verify) {
   const long satnum2 = line.catalog_number();
   if (satnum2 != tle.satnum)
     line.fail(ElementLine::field_name(3, 7, "catalogue number"),
-              fmt::format("catalogue number {} on line 2 does not match {} on line 1", quoted_text(trim(line.columns(3, 7))),
-                          quoted_text(tle.catalog_number)));
+              fmt::format("catalogue number {} on line 2 does not match {} on line 1",
+                          quoted_text(trim(line.columns(3, 7))), quoted_text(tle.catalog_number)));
 
   tle.inclination_deg = line.decimal(9, 16, "inclination");
   check_range(line, 9, 16, "inclination", tle.inclination_deg, 0.0, 180.0, true, " deg");
@@ -389,7 +393,8 @@ int tle_checksum(std::string_view line) {
 }
 
 long decode_catalog_number(std::string_view field) {
-  if (field.size() != 5) throw InputError(fmt::format("a catalogue number has 5 columns, found {}", quoted_text(field)));
+  if (field.size() != 5)
+    throw InputError(fmt::format("a catalogue number has 5 columns, found {}", quoted_text(field)));
   static constexpr std::string_view kAlpha5Letters = "ABCDEFGHJKLMNPQRSTUVWXYZ";  // no I, no O
   std::size_t i = 0;
   long value = 0;
@@ -397,8 +402,9 @@ long decode_catalog_number(std::string_view field) {
   if (first >= 'A' && first <= 'Z') {
     const std::size_t index = kAlpha5Letters.find(first);
     if (index == std::string_view::npos)
-      throw InputError(fmt::format("Alpha-5 catalogue numbers do not use the letter {} (I and O are excluded), found {}",
-                                   first, quoted_text(field)));
+      throw InputError(
+          fmt::format("Alpha-5 catalogue numbers do not use the letter {} (I and O are excluded), found {}", first,
+                      quoted_text(field)));
     value = static_cast<long>(10 + index);
     i = 1;
   } else {
@@ -407,7 +413,8 @@ long decode_catalog_number(std::string_view field) {
   }
   for (; i < field.size(); ++i) {
     if (!is_digit(field[i]))
-      throw InputError(fmt::format("expected five digits or an Alpha-5 number such as 'A0001', found {}", quoted_text(field)));
+      throw InputError(
+          fmt::format("expected five digits or an Alpha-5 number such as 'A0001', found {}", quoted_text(field)));
     value = value * 10 + (field[i] - '0');
   }
   return value;
@@ -460,16 +467,17 @@ std::vector<Tle> parse_tle_text(std::string_view text, std::string_view source, 
       name_line = line_no(i);
       ++i;
       if (i >= n)
-        fail(name_line, "", fmt::format("the file ends after the title line {}; element lines 1 and 2 are missing",
-                                         quoted_text(name)));
+        fail(
+            name_line, "",
+            fmt::format("the file ends after the title line {}; element lines 1 and 2 are missing", quoted_text(name)));
       if (!starts_element_line(lines[i], '1')) {
         if (starts_element_line(lines[i], '2') || looks_like_element_line(lines[i]))
           fail(line_no(i), "column 1 (line number)",
                fmt::format("expected line number 1 after the title line {}, found {}", quoted_text(name),
                            quoted_text(lines[i].substr(0, 1))));
         fail(line_no(i), "",
-             fmt::format("expected element line 1 after the title line {} (line {}), found {}", quoted_text(name), name_line,
-                         quoted_text(trim(lines[i]).substr(0, 40))));
+             fmt::format("expected element line 1 after the title line {} (line {}), found {}", quoted_text(name),
+                         name_line, quoted_text(trim(lines[i]).substr(0, 40))));
       }
     }
     const std::size_t l1 = i;
@@ -536,9 +544,10 @@ std::vector<Tle> select_tle_object(const std::vector<Tle>& sets, const TleSelect
   const long first = chosen.front().satnum;
   const bool one_object = std::all_of(chosen.begin(), chosen.end(), [&](const Tle& s) { return s.satnum == first; });
   if (!one_object)
-    throw InputError(InputLocation{src, 0, selecting ? "--name" : ""},
-                     fmt::format("the file holds element sets of {} objects: {}; choose one with --norad N or --name TEXT",
-                                 objects.size(), list()));
+    throw InputError(
+        InputLocation{src, 0, selecting ? "--name" : ""},
+        fmt::format("the file holds element sets of {} objects: {}; choose one with --norad N or --name TEXT",
+                    objects.size(), list()));
   return chosen;
 }
 

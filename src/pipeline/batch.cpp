@@ -32,7 +32,9 @@ class BatchFingerprint {
     for (const char c : bytes) hash_ = (hash_ ^ static_cast<unsigned char>(c)) * 1099511628211ULL;
     hash_ = (hash_ ^ 0xffU) * 1099511628211ULL;  // a separator, so that ("ab","c") differs from ("a","bc")
   }
-  void add_file(const std::string& path, std::string_view what) { add(path.empty() ? std::string() : read_file_text(path, what)); }
+  void add_file(const std::string& path, std::string_view what) {
+    add(path.empty() ? std::string() : read_file_text(path, what));
+  }
   std::string hex() const { return fmt::format("{:016x}", hash_); }
 
  private:
@@ -56,7 +58,6 @@ PlannedSession plan_for(const BatchManifestEntry& e) {
   plan.start = e.initial_path.empty() ? "global search" : "initial file " + e.initial_path;
   return plan;
 }
-
 
 std::string fingerprint_of(const BatchManifestEntry& e, const std::string& initial_path, const BatchOptions& options) {
   BatchFingerprint f;
@@ -125,7 +126,8 @@ BatchSessionResult fit_one_session(const PlannedSession& plan, const BatchOption
     fs::create_directories(partial);
     SessionFitOptions fit_options;
     fit_options.config = batch_session_config(e, options, search_threads);
-    fit_options.fix_source = !e.fix.empty() ? e.id + " fix" : (!options.fix.empty() ? "--fix" : e.config_path + " [fit.fix]");
+    fit_options.fix_source =
+        !e.fix.empty() ? e.id + " fix" : (!options.fix.empty() ? "--fix" : e.config_path + " [fit.fix]");
     fit_options.initial_path = plan.initial_path;
     fit_options.config_path = e.config_path;
     const Session session = Session::from_files(e.measurements_path, e.tle_path, fit_options.config);
@@ -145,7 +147,8 @@ BatchSessionResult fit_one_session(const PlannedSession& plan, const BatchOption
       r.start += ", then global search (the chained start was " +
                  std::string(fit.reconstruction.fit.converged ? "suspect" : "not converged") + ")";
     }
-    r.report = write_session_outputs(session, fit, fit_options, SessionOutputOptions{partial.string(), std::nullopt, "", {}});
+    r.report =
+        write_session_outputs(session, fit, fit_options, SessionOutputOptions{partial.string(), std::nullopt, "", {}});
     const Reconstruction& rec = fit.reconstruction;
     r.exit_code = !rec.fit.converged ? 1 : (rec.diagnostics.suspect ? 4 : 0);
     if (r.exit_code == 1) r.error = "the fit did not converge (" + rec.fit.termination + ")";
@@ -164,8 +167,12 @@ BatchSessionResult fit_one_session(const PlannedSession& plan, const BatchOption
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   try {
     fs::create_directories(partial);
-    const nlohmann::json status = {{"id", r.id},           {"exit_code", r.exit_code}, {"error", r.error},
-                                   {"start", r.start},     {"wall_s", r.wall_s},       {"fingerprint", fingerprint},
+    const nlohmann::json status = {{"id", r.id},
+                                   {"exit_code", r.exit_code},
+                                   {"error", r.error},
+                                   {"start", r.start},
+                                   {"wall_s", r.wall_s},
+                                   {"fingerprint", fingerprint},
                                    {"magrec_version", kVersionString}};
     write_file_atomically((partial / "status.json").string(), status.dump(1) + "\n");
     publish_session_directory(partial, target);
@@ -199,7 +206,8 @@ std::vector<BatchSessionResult> run_batch(const BatchManifest& manifest, const B
     for (std::size_t k = 0; k < n && !stop(); ++k) {
       PlannedSession plan = plan_for(manifest.sessions[k]);
       const BatchSessionResult* previous = k > 0 ? &results[k - 1] : nullptr;
-      if (previous != nullptr && plan.initial_path.empty() && previous->exit_code == 0 && previous->report.is_object()) {
+      if (previous != nullptr && plan.initial_path.empty() && previous->exit_code == 0 &&
+          previous->report.is_object()) {
         plan.chain_report_path = (fs::path(options.out_dir) / previous->id / "report.json").string();
         plan.chain_id = previous->id;
         plan.chain_tN = UtcInstant::parse(previous->report.at("tN").get<std::string>());
@@ -261,7 +269,7 @@ BatchSessionResult run_batch_session(const BatchManifest& manifest, std::size_t 
 }
 
 nlohmann::json batch_result_to_json(const BatchSessionResult& r) {
-  return {{"id", r.id},         {"exit_code", r.exit_code}, {"error", r.error}, {"start", r.start},
+  return {{"id", r.id},         {"exit_code", r.exit_code}, {"error", r.error},  {"start", r.start},
           {"wall_s", r.wall_s}, {"resumed", r.resumed},     {"report", r.report}};
 }
 
@@ -278,9 +286,14 @@ BatchSessionResult batch_result_from_json(const nlohmann::json& j) {
 }
 
 std::string format_sessions_csv(const std::vector<BatchSessionResult>& results) {
-  static const std::array<std::pair<const char*, const char*>, 8> kColumns = {
-      {{"lambda", "lambda"}, {"mu", "mu"}, {"gamma", "gamma_rad"}, {"alpha", "alpha_rad"}, {"beta", "beta_rad"},
-       {"p1", "p1"}, {"p2", "p2"}, {"p3", "p3"}}};
+  static const std::array<std::pair<const char*, const char*>, 8> kColumns = {{{"lambda", "lambda"},
+                                                                               {"mu", "mu"},
+                                                                               {"gamma", "gamma_rad"},
+                                                                               {"alpha", "alpha_rad"},
+                                                                               {"beta", "beta_rad"},
+                                                                               {"p1", "p1"},
+                                                                               {"p2", "p2"},
+                                                                               {"p3", "p3"}}};
   const auto quoted = [](const std::string& s) {
     std::string q = "\"";
     for (const char c : s) q += (c == '"') ? std::string("\"\"") : std::string(1, c == '\n' ? ' ' : c);
@@ -311,8 +324,9 @@ std::string format_sessions_csv(const std::vector<BatchSessionResult>& results) 
       }
       const nlohmann::json d = j.value("diagnostics", nlohmann::json::object());
       const nlohmann::json noise = d.is_object() ? d.value("noise_nT", nlohmann::json::object()) : nlohmann::json();
-      row += "," + number(j.at("sigma_nT")) + "," + (noise.is_object() ? number(noise.value("value", nlohmann::json())) : "") +
-             "," + (d.is_object() ? d.value("verdict", std::string()) : std::string());
+      row += "," + number(j.at("sigma_nT")) + "," +
+             (noise.is_object() ? number(noise.value("value", nlohmann::json())) : "") + "," +
+             (d.is_object() ? d.value("verdict", std::string()) : std::string());
     } else {
       row += ",,,";
       for (std::size_t c = 0; c < kColumns.size(); ++c) row += ",,";

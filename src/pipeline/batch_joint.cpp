@@ -33,7 +33,8 @@ BatchJointFit run_batch_joint_fit(const BatchManifest& manifest, const std::vect
   for (std::size_t k = 0; k < results.size() && k < manifest.sessions.size(); ++k) {
     const BatchSessionResult& r = results[k];
     if (r.exit_code != 0 || !r.report.is_object()) {
-      out.warnings.push_back(fmt::format("session {} left out of the joint fit: not good (exit {})", r.id, r.exit_code));
+      out.warnings.push_back(
+          fmt::format("session {} left out of the joint fit: not good (exit {})", r.id, r.exit_code));
       continue;
     }
     const BatchManifestEntry& e = manifest.sessions[k];
@@ -41,7 +42,8 @@ BatchJointFit run_batch_joint_fit(const BatchManifest& manifest, const std::vect
     const Session s = Session::from_files(e.measurements_path, e.tle_path, config);
     std::set<std::string> rejected;
     if (const auto d = r.report.find("diagnostics"); d != r.report.end() && d->is_object())
-      for (const nlohmann::json& x : d->value("rejected", nlohmann::json::array())) rejected.insert(x.value("time", ""));
+      for (const nlohmann::json& x : d->value("rejected", nlohmann::json::array()))
+        rejected.insert(x.value("time", ""));
     std::vector<double> t_s;
     std::vector<Eigen::Index> columns;
     for (std::size_t n = 0; n < s.t_s().size(); ++n)
@@ -50,17 +52,20 @@ BatchJointFit run_batch_joint_fit(const BatchManifest& manifest, const std::vect
         columns.push_back(static_cast<Eigen::Index>(n));
       }
     Eigen::Matrix3Xd h(3, static_cast<Eigen::Index>(columns.size()));
-    for (std::size_t c = 0; c < columns.size(); ++c) h.col(static_cast<Eigen::Index>(c)) = s.measurements().h_device_nT.col(columns[c]);
+    for (std::size_t c = 0; c < columns.size(); ++c)
+      h.col(static_cast<Eigen::Index>(c)) = s.measurements().h_device_nT.col(columns[c]);
     const std::filesystem::path report_path = std::filesystem::path(options.out_dir) / r.id / "report.json";
     const InitialValues start = read_initial_json(report_path.string());
-    auto model = std::make_shared<MeasurementForwardModel>(std::make_unique<MeasurementModel>(s.environment(), t_s, config.integrator));
+    auto model = std::make_shared<MeasurementForwardModel>(
+        std::make_unique<MeasurementModel>(s.environment(), t_s, config.integrator));
     sessions.push_back(JointSession{r.id, model, h, start.guess, config.options.fixed});
     out.ids.push_back(r.id);
     const nlohmann::json calibration = r.report.value("calibration", nlohmann::json::object());
     modes.insert(calibration.value("mode", std::string("none")));
     drift = drift || calibration.value("bias_drift", false);
   }
-  if (sessions.empty()) throw InputError(InputLocation{manifest.source, 0, "--joint"}, "no good session to fit jointly");
+  if (sessions.empty())
+    throw InputError(InputLocation{manifest.source, 0, "--joint"}, "no good session to fit jointly");
   // Shared names are not each session's own fixed ones.
   for (JointSession& js : sessions)
     for (const std::string& name : joint_options.shared) js.fixed.by_name.erase(name);
@@ -93,14 +98,19 @@ nlohmann::json batch_joint_to_json(const BatchJointFit& joint) {
     for (const int i : report_parameter_indices()) {
       const auto u = static_cast<std::size_t>(i);
       if (std::find(r.shared_indices.begin(), r.shared_indices.end(), i) != r.shared_indices.end()) continue;
-      own[fit_parameter_names()[u]] = {{"value", joint_number(f.value[u])}, {"sigma", joint_number(f.sigma[u])}, {"unit", units[u]}};
+      own[fit_parameter_names()[u]] = {
+          {"value", joint_number(f.value[u])}, {"sigma", joint_number(f.sigma[u])}, {"unit", units[u]}};
     }
     sessions.push_back({{"id", joint.ids[s]},
                         {"t1", f.t1.iso8601(3)},
                         {"N", f.N},
                         {"sigma_nT", joint_number(f.sigma_nT)},
-                        {"omega_rad_s", {f.initial_state.omega_body_rad_s[0], f.initial_state.omega_body_rad_s[1], f.initial_state.omega_body_rad_s[2]}},
-                        {"quaternion", {f.initial_state.q_body_to_teme[0], f.initial_state.q_body_to_teme[1], f.initial_state.q_body_to_teme[2], f.initial_state.q_body_to_teme[3]}},
+                        {"omega_rad_s",
+                         {f.initial_state.omega_body_rad_s[0], f.initial_state.omega_body_rad_s[1],
+                          f.initial_state.omega_body_rad_s[2]}},
+                        {"quaternion",
+                         {f.initial_state.q_body_to_teme[0], f.initial_state.q_body_to_teme[1],
+                          f.initial_state.q_body_to_teme[2], f.initial_state.q_body_to_teme[3]}},
                         {"bias_nT", {f.bias_nT[0], f.bias_nT[1], f.bias_nT[2]}},
                         {"parameters", own}});
   }

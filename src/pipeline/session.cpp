@@ -11,15 +11,16 @@
 #include "magrec/core/angle_units.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/core/read_file.hpp"
+#include "magrec/core/robust_stats.hpp"
 #include "magrec/core/sha256.hpp"
 #include "magrec/environment/field_scale.hpp"
-#include "magrec/core/robust_stats.hpp"
 
 namespace magrec {
 namespace {
 
 // The measured magnitude against IGRF's: a factor of ~1e-9, 1e-5 or 1e-3 is a unit error.
-void check_session_field_units(const MeasurementSeries& m, const SessionEnvironment& env, const std::vector<double>& t_s) {
+void check_session_field_units(const MeasurementSeries& m, const SessionEnvironment& env,
+                               const std::vector<double>& t_s) {
   std::vector<double> measured, model;
   for (std::size_t n = 0; n < t_s.size(); ++n) {
     Eigen::Vector3d r, h;
@@ -49,12 +50,13 @@ SessionInputFile describe_input_file(const std::string& role, const std::string&
   return SessionInputFile{role, path, bytes.size(), sha256_hex(bytes)};
 }
 
-Session Session::from_files(const std::string& measurements_path, const std::string& tle_path, const FitConfig& config) {
+Session Session::from_files(const std::string& measurements_path, const std::string& tle_path,
+                            const FitConfig& config) {
   const GyroReadOptions& gyro_read = config.gyro;
   if (config.gyro_file.empty() && (!gyro_read.columns.empty() || !gyro_read.unit.empty() || gyro_read.time_format))
     throw InputError(InputLocation{!gyro_read.columns.empty() ? gyro_read.columns_source
                                    : !gyro_read.unit.empty()  ? gyro_read.unit_source
-                                                         : std::string("gyro time format"),
+                                                              : std::string("gyro time format"),
                                    0, ""},
                      "describes a gyro file, but none is given: add --gyro FILE (or [gyro] file)");
   // Each file read once: parsed and fingerprinted from the same bytes.
@@ -74,7 +76,8 @@ Session Session::from_files(const std::string& measurements_path, const std::str
                       std::filesystem::path(measurements_path).lexically_normal();
     const std::string gyro_text = same ? measurements_text : read_file_text(config.gyro_file, "gyro file");
     s.set_gyro(parse_gyro_csv(gyro_text, config.gyro_file, config.gyro, config.input.time_format));
-    s.inputs_.push_back({"gyro", config.gyro_file, gyro_text.size(), same ? s.inputs_.front().sha256 : sha256_hex(gyro_text)});
+    s.inputs_.push_back(
+        {"gyro", config.gyro_file, gyro_text.size(), same ? s.inputs_.front().sha256 : sha256_hex(gyro_text)});
   }
   return s;
 }
@@ -94,13 +97,14 @@ void Session::set_gyro(GyroSeries all) {
     if (k < all.line.size()) g.line.push_back(all.line[k]);
   }
   if (kept.size() < 2) {
-    const std::string span = all.time.empty() ? std::string("none")
-                                              : fmt::format("{} .. {}", all.time.front().iso8601(3), all.time.back().iso8601(3));
-    throw InputError(InputLocation{all.source, 0, "time"},
-                     fmt::format("{} of the gyro's {} samples ({}) {} inside the fitted window {} .. {}: the gyro file "
-                                 "does not cover the session",
-                                 kept.size(), all.size(), span, kept.size() == 1 ? "is" : "are", first.iso8601(3),
-                                 last.iso8601(3)));
+    const std::string span = all.time.empty()
+                                 ? std::string("none")
+                                 : fmt::format("{} .. {}", all.time.front().iso8601(3), all.time.back().iso8601(3));
+    throw InputError(
+        InputLocation{all.source, 0, "time"},
+        fmt::format("{} of the gyro's {} samples ({}) {} inside the fitted window {} .. {}: the gyro file "
+                    "does not cover the session",
+                    kept.size(), all.size(), span, kept.size() == 1 ? "is" : "are", first.iso8601(3), last.iso8601(3)));
   }
   g.omega_device_rad_s.resize(3, static_cast<Eigen::Index>(kept.size()));
   for (std::size_t k = 0; k < kept.size(); ++k)
@@ -140,14 +144,18 @@ Session Session::from_series(MeasurementSeries all, const std::vector<Tle>& sets
                                    all.time[k - 1].iso8601(3)));
 
   // The window [from, to].
-  const IndexRange range = select_interval(all.time, config.from ? &*config.from : nullptr, config.to ? &*config.to : nullptr);
+  const IndexRange range =
+      select_interval(all.time, config.from ? &*config.from : nullptr, config.to ? &*config.to : nullptr);
   s.first_row_ = range.begin;
   MeasurementSeries& m = s.window_;
   m.source = all.source;
-  m.time.assign(all.time.begin() + static_cast<std::ptrdiff_t>(range.begin), all.time.begin() + static_cast<std::ptrdiff_t>(range.end));
-  m.h_device_nT = all.h_device_nT.middleCols(static_cast<Eigen::Index>(range.begin), static_cast<Eigen::Index>(range.end - range.begin));
+  m.time.assign(all.time.begin() + static_cast<std::ptrdiff_t>(range.begin),
+                all.time.begin() + static_cast<std::ptrdiff_t>(range.end));
+  m.h_device_nT = all.h_device_nT.middleCols(static_cast<Eigen::Index>(range.begin),
+                                             static_cast<Eigen::Index>(range.end - range.begin));
   for (const auto& [name, values] : all.extra)
-    m.extra[name].assign(values.begin() + static_cast<std::ptrdiff_t>(range.begin), values.begin() + static_cast<std::ptrdiff_t>(range.end));
+    m.extra[name].assign(values.begin() + static_cast<std::ptrdiff_t>(range.begin),
+                         values.begin() + static_cast<std::ptrdiff_t>(range.end));
   {
     const std::array<bool, kNumFitParameters> fixed = fit_fixed_mask(config.options.fixed, config.options.torque_axis);
     check_enough_measurements(all, m.size(), config.from.has_value() || config.to.has_value(),
@@ -196,7 +204,8 @@ Session Session::from_series(MeasurementSeries all, const std::vector<Tle>& sets
                                       s.tle_.epoch.iso8601(0), s.tle_age_days_));
 
   // The field.
-  if (!config.igrf_coefficients.empty()) s.field_owned_ = std::make_shared<const IgrfModel>(IgrfModel::from_file(config.igrf_coefficients));
+  if (!config.igrf_coefficients.empty())
+    s.field_owned_ = std::make_shared<const IgrfModel>(IgrfModel::from_file(config.igrf_coefficients));
   s.field_ = s.field_owned_ ? s.field_owned_.get() : &IgrfModel::igrf14();
   for (const std::size_t k : {std::size_t{0}, m.size() - 1})
     s.field_->check_date(m.time[k].decimal_year(), InputLocation{m.source, s.line_of(k), "time"},

@@ -52,9 +52,11 @@ FitOptions model_fit_options(const SessionFitOptions& options) {
 namespace {
 
 // The start from an initial file, checked against the fixed set and carried to t1.
-InitialGuess initial_guess_from_file(const Session& session, const SessionFitOptions& options, std::vector<std::string>& notes) {
+InitialGuess initial_guess_from_file(const Session& session, const SessionFitOptions& options,
+                                     std::vector<std::string>& notes) {
   const std::string& path = options.initial_path;
-  const InitialValues init = options.initial_text ? parse_initial_json(*options.initial_text, path) : read_initial_json(path);
+  const InitialValues init =
+      options.initial_text ? parse_initial_json(*options.initial_text, path) : read_initial_json(path);
   InitialGuess guess = init.guess;
   if (!inertia_ratios_physical(guess.parameters.lambda, guess.parameters.mu))
     throw InputError(InputLocation{path, 0, "parameters.lambda"},
@@ -63,8 +65,9 @@ InitialGuess initial_guess_from_file(const Session& session, const SessionFitOpt
                                  guess.parameters.lambda, guess.parameters.mu));
   check_fixed_with_initial(model_fit_options(options).fixed, guess.parameters, options.fix_source);
   if (!init.has_initial_state)
-    throw InputError(InputLocation{path, 0, "initial_state"},
-                     "needs omega_rad_s and quaternion to start a fit from it (or omit --initial for the global search)");
+    throw InputError(
+        InputLocation{path, 0, "initial_state"},
+        "needs omega_rad_s and quaternion to start a fit from it (or omit --initial for the global search)");
   if (init.t1 && std::abs(init.t1->seconds_since(session.t1())) > 1e-3) {
     guess.state = carry_initial_state(*init.t1, session.t1(), guess, session, options.config, path);
     notes.push_back(fmt::format("initial state propagated from {} to the first measurement {} ({:.1f} s)",
@@ -86,7 +89,8 @@ void check_session_fit_options(const SessionFitOptions& options) {
     (void)fit_fixed_mask(fit.fixed, fit.torque_axis);  // a value for epsilon needs an axis (the file may give one)
   }
   if (fit.robust_loss == RobustLoss::kNone && fit.robust_scale_nT != 0.0)
-    throw InputError(InputLocation{"", 0, "--robust-scale"}, "has no effect without a robust loss: add --robust huber or --robust cauchy");
+    throw InputError(InputLocation{"", 0, "--robust-scale"},
+                     "has no effect without a robust loss: add --robust huber or --robust cauchy");
   if (fit.robust_loss != RobustLoss::kNone && !(fit.robust_scale_nT >= 0.0))
     throw InputError(InputLocation{"", 0, "--robust-scale"}, "must be > 0 nT (omit it for the automatic scale)");
   if (options.search_budget_s && !(*options.search_budget_s > 0.0))
@@ -138,10 +142,11 @@ std::vector<std::string> gyro_check_warnings(const GyroComparison& check, const 
       axes += fmt::format("{}{:.3g} deg/s RMS on axis {}", axes.empty() ? "" : ", ", rms_deg_s, i + 1);
   }
   if (axes.empty()) return out;
-  out.push_back(fmt::format("gyro check ({}): the reconstructed angular velocity differs from the gyro by {} (more than "
-                            "{} deg/s, after a constant gyro bias): the motion found is not the gyro's, or the gyro is "
-                            "not aligned with the magnetometer's axes",
-                            gyro_source, axes, kGyroCheckBound_deg_s));
+  out.push_back(
+      fmt::format("gyro check ({}): the reconstructed angular velocity differs from the gyro by {} (more than "
+                  "{} deg/s, after a constant gyro bias): the motion found is not the gyro's, or the gyro is "
+                  "not aligned with the magnetometer's axes",
+                  gyro_source, axes, kGyroCheckBound_deg_s));
   // Magnitudes ~57 apart are a unit mix-up, not a wrong motion.
   const auto m = check.omega_gyro_device_rad_s.cols();
   std::vector<double> gyro_norm, model_norm;
@@ -155,13 +160,15 @@ std::vector<std::string> gyro_check_warnings(const GyroComparison& check, const 
   };
   const double ratio = median(gyro_norm) / median(model_norm);
   if (ratio > 40.0 && ratio < 80.0)
-    out.push_back(fmt::format("gyro check ({}): the gyro's rates are {:.1f} times the reconstructed ones: a gyro in deg/s "
-                              "read as rad/s? (--gyro-units deg/s)",
-                              gyro_source, ratio));
+    out.push_back(
+        fmt::format("gyro check ({}): the gyro's rates are {:.1f} times the reconstructed ones: a gyro in deg/s "
+                    "read as rad/s? (--gyro-units deg/s)",
+                    gyro_source, ratio));
   else if (ratio > 1.0 / 80.0 && ratio < 1.0 / 40.0)
-    out.push_back(fmt::format("gyro check ({}): the gyro's rates are 1/{:.1f} of the reconstructed ones: a gyro in rad/s "
-                              "read as deg/s? (--gyro-units rad/s)",
-                              gyro_source, 1.0 / ratio));
+    out.push_back(
+        fmt::format("gyro check ({}): the gyro's rates are 1/{:.1f} of the reconstructed ones: a gyro in rad/s "
+                    "read as deg/s? (--gyro-units rad/s)",
+                    gyro_source, 1.0 / ratio));
   return out;
 }
 
@@ -213,7 +220,8 @@ nlohmann::json session_options_json(const SessionFitOptions& options) {
   const FitConfig& c = options.config;
   const FitOptions& f = c.options;
   nlohmann::json fixed = nlohmann::json::object();
-  for (const auto& [name, value] : f.fixed.by_name) fixed[name] = value ? nlohmann::json(*value) : nlohmann::json("initial value");
+  for (const auto& [name, value] : f.fixed.by_name)
+    fixed[name] = value ? nlohmann::json(*value) : nlohmann::json("initial value");
   const char* losses[] = {"none", "huber", "cauchy"};
   const char* gravity[] = {"wgs72old", "wgs72", "wgs84"};
   nlohmann::json columns = nlohmann::json::object();
@@ -237,10 +245,12 @@ nlohmann::json session_options_json(const SessionFitOptions& options) {
       {"seed", c.seed},
       {"max_iterations", f.max_iterations},
       {"robust_loss", losses[static_cast<int>(f.robust_loss)]},
-      {"robust_scale_nT", f.robust_loss == RobustLoss::kNone ? nlohmann::json(nullptr)
-                                                              : (f.robust_scale_nT > 0 ? nlohmann::json(f.robust_scale_nT)
-                                                                                       : nlohmann::json("automatic"))},
-      {"calibration", c.calibration ? nlohmann::json(std::string(calibration_name(*c.calibration))) : nlohmann::json("auto")},
+      {"robust_scale_nT",
+       f.robust_loss == RobustLoss::kNone
+           ? nlohmann::json(nullptr)
+           : (f.robust_scale_nT > 0 ? nlohmann::json(f.robust_scale_nT) : nlohmann::json("automatic"))},
+      {"calibration",
+       c.calibration ? nlohmann::json(std::string(calibration_name(*c.calibration))) : nlohmann::json("auto")},
       {"bias_drift", f.bias_drift},
       {"bias_regressors",
        {{"columns", c.bias.columns},
@@ -248,15 +258,19 @@ nlohmann::json session_options_json(const SessionFitOptions& options) {
         {"eclipse_relax_s", c.bias.eclipse_relax_s}}},
       // As given (null: none; the axis of the fit may then come from --initial, parameters.epsilon.axis).
       {"torque_axis", f.torque_axis != 0 ? nlohmann::json(f.torque_axis) : nlohmann::json(nullptr)},
-      {"search_budget_s", options.search_budget_s ? nlohmann::json(*options.search_budget_s) : nlohmann::json("automatic")},
+      {"search_budget_s",
+       options.search_budget_s ? nlohmann::json(*options.search_budget_s) : nlohmann::json("automatic")},
       {"search_rounds", options.max_search_rounds},
       {"screen_outliers", options.screen_outliers},
-      {"integrator", {{"relative_tolerance", c.integrator.relative_tolerance}, {"absolute_tolerance", c.integrator.absolute_tolerance}}},
+      {"integrator",
+       {{"relative_tolerance", c.integrator.relative_tolerance},
+        {"absolute_tolerance", c.integrator.absolute_tolerance}}},
       {"environment",
        {{"dut1_s", c.dut1_s},
         {"gravity", gravity[static_cast<int>(c.gravity)]},
         {"opsmode", c.opsmode == OpsMode::kImproved ? "i" : "a"},
-        {"igrf_coefficients", c.igrf_coefficients.empty() ? nlohmann::json("IGRF-14 (bundled)") : nlohmann::json(c.igrf_coefficients)}}},
+        {"igrf_coefficients",
+         c.igrf_coefficients.empty() ? nlohmann::json("IGRF-14 (bundled)") : nlohmann::json(c.igrf_coefficients)}}},
       {"input",
        {{"columns", columns},
         {"units", c.input.unit.empty() ? nlohmann::json(nullptr) : nlohmann::json(c.input.unit)},
@@ -307,13 +321,13 @@ nlohmann::json session_report_json(const Session& session, const SessionFit& fit
   if (!options.config_path.empty()) files.push_back(describe_input_file("config", options.config_path));
   if (options.initial_text)  // given as text (Python): recorded from the bytes that were used
     files.push_back({"initial", options.initial_path, options.initial_text->size(), sha256_hex(*options.initial_text)});
-  else if (!options.initial_path.empty())
-    files.push_back(describe_input_file("initial", options.initial_path));
+  else if (!options.initial_path.empty()) files.push_back(describe_input_file("initial", options.initial_path));
   for (const SessionInputFile& f : files)
     inputs.push_back({{"role", f.role}, {"path", f.path}, {"bytes", f.bytes}, {"sha256", f.sha256}});
   context.extra["inputs"] = inputs;
   context.extra["options"] = session_options_json(options);
-  context.extra["physical"] = options.config.inertia ? physical_json(rec.fit, *options.config.inertia) : nlohmann::json(nullptr);
+  context.extra["physical"] =
+      options.config.inertia ? physical_json(rec.fit, *options.config.inertia) : nlohmann::json(nullptr);
   context.extra["gyro_check"] = fit.gyro ? gyro_check_json(*fit.gyro, session.gyro()->source) : nlohmann::json(nullptr);
   return report_to_json(rec.fit, context);
 }
@@ -324,11 +338,12 @@ std::vector<MotionRecord> session_motion(const Session& session, const SessionFi
 
 std::vector<MotionRecord> session_motion_on_grid(const Session& session, const SessionFit& fit, double step_s,
                                                  const IntegratorOptions& integrator) {
-  return reconstruct_motion_on_grid(session.environment(), fit.reconstruction.fit, step_s, session.t_s().back(), integrator);
+  return reconstruct_motion_on_grid(session.environment(), fit.reconstruction.fit, step_s, session.t_s().back(),
+                                    integrator);
 }
 
-nlohmann::json write_session_outputs(const Session& session, const SessionFit& fit, const SessionFitOptions& fit_options,
-                                     const SessionOutputOptions& output) {
+nlohmann::json write_session_outputs(const Session& session, const SessionFit& fit,
+                                     const SessionFitOptions& fit_options, const SessionOutputOptions& output) {
   const auto path = [&](const char* name) { return (std::filesystem::path(output.directory) / name).string(); };
   nlohmann::json report = session_report_json(session, fit, fit_options);
   write_file_atomically(path("report.json"), report.dump(1) + "\n");

@@ -60,14 +60,15 @@ Tle shift_tle_epoch(const Tle& tle, const UtcInstant& epoch) {
   const double p_km = a_km * (1.0 - e * e);
   const double ci = std::cos(tle.inclination_deg * kRadPerDeg);
   const double k = 1.5 * kJ2 * (kEarthRadius_km / p_km) * (kEarthRadius_km / p_km) * n_rad_s;
-  const double raan_rate = -k * ci;                                                   // rad/s
-  const double perigee_rate = 0.5 * k * (5.0 * ci * ci - 1.0);                        // rad/s
+  const double raan_rate = -k * ci;                                                                // rad/s
+  const double perigee_rate = 0.5 * k * (5.0 * ci * ci - 1.0);                                     // rad/s
   const double anomaly_rate = n_rad_s + 0.5 * k * std::sqrt(1.0 - e * e) * (3.0 * ci * ci - 1.0);  // rad/s
   const double dt_s = epoch.seconds_since(tle.epoch);
   const double raan = wrap_degrees(tle.raan_deg + raan_rate * dt_s * kDegPerRad);
   const double perigee = wrap_degrees(tle.arg_perigee_deg + perigee_rate * dt_s * kDegPerRad);
   const double anomaly = wrap_degrees(tle.mean_anomaly_deg + anomaly_rate * dt_s * kDegPerRad);
-  const long revolutions = tle.revolution_number + static_cast<long>(std::floor(anomaly_rate * dt_s / (2.0 * std::numbers::pi)));
+  const long revolutions =
+      tle.revolution_number + static_cast<long>(std::floor(anomaly_rate * dt_s / (2.0 * std::numbers::pi)));
   const long rev = ((revolutions % 100000) + 100000) % 100000;
 
   std::string line1 = with_columns(tle.line1.substr(0, 69), 19, epoch_text);
@@ -117,7 +118,8 @@ std::vector<MissionSessionPlan> plan_mission(const MissionCase& mission, std::op
     if (k > 0) {
       // Whole seconds after the first start, so the readings' times stay exact in a CSV (ms).
       c.t1 = base.t1.plus_seconds(std::round(k * m.interval_days * 86400.0 + jitter_s));
-      const Eigen::Vector3d axis = m.random_omega_direction ? Eigen::Vector3d(random_direction.normalized()) : direction;
+      const Eigen::Vector3d axis =
+          m.random_omega_direction ? Eigen::Vector3d(random_direction.normalized()) : direction;
       c.initial.omega_body_rad_s = rate * std::abs(rate_factor) * axis;
       if (m.random_attitude) c.initial.q_body_to_teme = random_q.normalized();
       c.bias_nT = base.bias_nT + bias_offset;

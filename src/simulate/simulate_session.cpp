@@ -47,9 +47,9 @@ std::vector<double> session_sample_times(const SessionCase& c) {
   if (c.n_samples) {
     const auto n = static_cast<std::size_t>(*c.n_samples);
     if (n > t.size())
-      throw InputError(InputLocation{"", 0, "session.N"},
-                       fmt::format("N = {} but the steps and gaps give only {} samples over {} min", n, t.size(),
-                                   c.span_s / 60.0));
+      throw InputError(
+          InputLocation{"", 0, "session.N"},
+          fmt::format("N = {} but the steps and gaps give only {} samples over {} min", n, t.size(), c.span_s / 60.0));
     // Keep the first and the last; choose the rest by a partial Fisher-Yates shuffle.
     std::vector<std::size_t> interior(t.size() - 2);
     for (std::size_t i = 0; i < interior.size(); ++i) interior[i] = i + 1;

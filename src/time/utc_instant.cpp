@@ -129,8 +129,7 @@ UtcInstant UtcInstant::from_year_day(int year, int day_of_year, std::int64_t ns_
   if (day_of_year < 1 || day_of_year > days_in_year(year))
     throw InputError(fmt::format("day of year {} does not exist in {}{}", day_of_year, year,
                                  day_of_year == 366 ? " (not a leap year)" : ""));
-  if (ns_of_day < 0 || ns_of_day >= kNanosecondsPerDay)
-    throw InputError("time of day is outside [0, 1) day");
+  if (ns_of_day < 0 || ns_of_day >= kNanosecondsPerDay) throw InputError("time of day is outside [0, 1) day");
   return UtcInstant(midnight_ns(year, 1, 1) + (day_of_year - 1) * kNanosecondsPerDay + ns_of_day);
 }
 
@@ -173,8 +172,7 @@ UtcInstant UtcInstant::parse(std::string_view text) {
         throw InputError(fmt::format("UTC offset {}{:02d}:{:02d} given; times must be UTC", sign, oh, om));
     }
   }
-  if (!c.done())
-    throw InputError(fmt::format("unexpected character '{}' at position {}", c.peek(), c.position() + 1));
+  if (!c.done()) throw InputError(fmt::format("unexpected character '{}' at position {}", c.peek(), c.position() + 1));
   if (second == 60) throw InputError("second 60 (a leap second) is not representable");
   const UtcInstant base = from_calendar(year, month, day, hour, minute, static_cast<double>(second));
   return UtcInstant(base.ns_ + frac_ns);

@@ -66,7 +66,8 @@ TEST_F(DocsCli, EveryHelpOptionIsDocumentedWithTheSameText) {
     for (const HelpOption& o : options) {
       const std::string row = "| `" + o.name + "` | " + o.description + " |";
       EXPECT_NE(docs.find(row), std::string::npos)
-          << "docs/cli.md lacks the row of `magrec " << command << " --help`:\n" << row;
+          << "docs/cli.md lacks the row of `magrec " << command << " --help`:\n"
+          << row;
       ++checked;
     }
   }

@@ -71,8 +71,9 @@ TEST_F(FitCli, ConvergesFromPerturbedStartAndWritesDesignSchema) {
   std::ifstream motion(path("out") / "motion.csv");
   std::string header, line;
   std::getline(motion, header);
-  EXPECT_EQ(header, "time,q0,q1,q2,q3,omega1,omega2,omega3,psi,theta,phi,delta,h1_model,h2_model,h3_model,res1,res2,res3,"
-                    "q_gcrf0,q_gcrf1,q_gcrf2,q_gcrf3,q_lvlh0,q_lvlh1,q_lvlh2,q_lvlh3");
+  EXPECT_EQ(header,
+            "time,q0,q1,q2,q3,omega1,omega2,omega3,psi,theta,phi,delta,h1_model,h2_model,h3_model,res1,res2,res3,"
+            "q_gcrf0,q_gcrf1,q_gcrf2,q_gcrf3,q_lvlh0,q_lvlh1,q_lvlh2,q_lvlh3");
   int rows = 0;
   while (std::getline(motion, line)) ++rows;
   EXPECT_EQ(rows, 2098);
@@ -80,8 +81,9 @@ TEST_F(FitCli, ConvergesFromPerturbedStartAndWritesDesignSchema) {
 
 TEST_F(FitCli, ExitOneWhenNotConvergedButResultsWritten) {
   write("initial.json", perturbed_initial(1.0));
-  const auto r = run("fit --no-plot --max-iterations 1 --tle " + kSession + "/satellite.tle --measurements " + kSession +
-                     "/measurements.csv --initial " + path("initial.json").string() + " --out " + path("out").string());
+  const auto r =
+      run("fit --no-plot --max-iterations 1 --tle " + kSession + "/satellite.tle --measurements " + kSession +
+          "/measurements.csv --initial " + path("initial.json").string() + " --out " + path("out").string());
   EXPECT_EQ(r.exit_code, 1) << r.out << r.err;
   EXPECT_NE(r.err.find("did not converge"), std::string::npos) << r.err;
   const nlohmann::json report = read_json(path("out") / "report.json");
@@ -89,8 +91,9 @@ TEST_F(FitCli, ExitOneWhenNotConvergedButResultsWritten) {
 }
 
 TEST_F(FitCli, EvaluateOnlyWithZeroIterations) {
-  const auto r = run("fit --no-plot --max-iterations 0 --tle " + kSession + "/satellite.tle --measurements " + kSession +
-                     "/measurements.csv --initial " + kSession + "/truth.json --out " + path("out").string());
+  const auto r =
+      run("fit --no-plot --max-iterations 0 --tle " + kSession + "/satellite.tle --measurements " + kSession +
+          "/measurements.csv --initial " + kSession + "/truth.json --out " + path("out").string());
   EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
   const nlohmann::json report = read_json(path("out") / "report.json");
   // At the truth the residual scatter is the simulated noise.
@@ -112,7 +115,8 @@ TEST_F(FitCli, CalibrationOptionsReachTheReport) {
   EXPECT_EQ(c["terms"].size(), 12u);
   for (int i = 0; i < 3; ++i) {
     for (int j = 0; j < 3; ++j) {
-      EXPECT_LT(std::abs(c["matrix"][i][j].get<double>() - (i == j ? 1.0 : 0.0)), 4 * c["matrix_sigma"][i][j].get<double>());
+      EXPECT_LT(std::abs(c["matrix"][i][j].get<double>() - (i == j ? 1.0 : 0.0)),
+                4 * c["matrix_sigma"][i][j].get<double>());
       EXPECT_EQ(c["matrix"][i][j], c["matrix"][j][i]);
     }
     EXPECT_LT(std::abs(c["bias_drift_nT_s"][i].get<double>()), 4 * c["bias_drift_sigma_nT_s"][i].get<double>());
@@ -139,9 +143,9 @@ TEST_F(FitCli, InitialStateBeforeTheIntervalIsCarriedForward) {
   nlohmann::json later = read_json(kSession + "/truth.json");
   later["initial_state"]["t1"] = "2013-05-16T21:00:00Z";
   write("later.json", later.dump());
-  const auto back = run("fit --no-plot --max-iterations 0 --tle " + kSession + "/satellite.tle --measurements " +
-                        kSession + "/measurements.csv --initial " + path("later.json").string() + " --out " +
-                        path("out2").string());
+  const auto back =
+      run("fit --no-plot --max-iterations 0 --tle " + kSession + "/satellite.tle --measurements " + kSession +
+          "/measurements.csv --initial " + path("later.json").string() + " --out " + path("out2").string());
   EXPECT_EQ(back.exit_code, 2) << back.out << back.err;
   EXPECT_NE(back.err.find("carried forward"), std::string::npos) << back.err;
 }
@@ -152,9 +156,9 @@ TEST_F(FitCli, OutputsAreByteIdenticalWhateverTheNumberOfThreads) {
   std::string report[2], motion[2];
   for (int k = 0; k < 2; ++k) {
     const fs::path out = path("threads" + std::to_string(k + 1));
-    const auto r = run("fit --no-plot --quiet --seed 7 --threads " + std::to_string(k + 1) +
-                       " --to 2013-05-16T21:00:00Z --tle " + kSession + "/satellite.tle --measurements " + kSession +
-                       "/measurements.csv --out " + out.string());
+    const auto r =
+        run("fit --no-plot --quiet --seed 7 --threads " + std::to_string(k + 1) + " --to 2013-05-16T21:00:00Z --tle " +
+            kSession + "/satellite.tle --measurements " + kSession + "/measurements.csv --out " + out.string());
     ASSERT_LE(r.exit_code, 1) << r.out << r.err;
     report[k] = magrec::test::slurp(out / "report.json");
     motion[k] = magrec::test::slurp(out / "motion.csv");
@@ -196,7 +200,8 @@ TEST_F(FitCli, ExitThreeOnNumericalFailure) {
   for (int hour = 0; hour < 24; ++hour)  // enough samples for the 17 unknowns, so that the orbit fails first
     csv += "2024-04-12T" + std::string(hour < 10 ? "0" : "") + std::to_string(hour) + ":00:00Z,30000,1000,-20000\n";
   write("decay.csv", csv);
-  const auto r = run("fit --no-plot --tle " + path("decay.tle").string() + " --measurements " + path("decay.csv").string());
+  const auto r =
+      run("fit --no-plot --tle " + path("decay.tle").string() + " --measurements " + path("decay.csv").string());
   EXPECT_EQ(r.exit_code, 3) << r.out << r.err;
   EXPECT_NE(r.err.find("numerical failure"), std::string::npos) << r.err;
 }

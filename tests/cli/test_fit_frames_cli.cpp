@@ -37,7 +37,8 @@ using fit_frames_cli::kBase;
 class FitFramesCli : public CliTest {};
 
 TEST_F(FitFramesCli, StepWritesTheGridAndTheAemInGcrf) {
-  const auto r = run(kBase + " --out " + path("out").string() + " --step 60 --frame GCRF --aem " + path("a.aem").string());
+  const auto r =
+      run(kBase + " --out " + path("out").string() + " --step 60 --frame GCRF --aem " + path("a.aem").string());
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto grid = csv_rows(magrec::test::slurp(path("out") / "motion-grid.csv"));
   // The example spans 214.4 min from its first sample: grid 0, 60, ..., 12840 s → 215 rows.

@@ -21,7 +21,8 @@ namespace {
 
 const std::string kCase = R"(
 [satellite]
-tle_file = ")" + std::string(MAGREC_SOURCE_DATA_DIR) + R"(/../examples/aist-2013-05-16/satellite-synthetic.tle"
+tle_file = ")" + std::string(MAGREC_SOURCE_DATA_DIR) +
+                          R"(/../examples/aist-2013-05-16/satellite-synthetic.tle"
 [session]
 t1 = "2013-05-16T20:25:29Z"
 span_min = 10.0
@@ -57,8 +58,8 @@ class GyroCli : public CliTest {
       const auto& w = states["omega_rad_s"][k];
       const Eigen::Vector3d w_body(w[0].get<double>(), w[1].get<double>(), w[2].get<double>());
       const Eigen::Vector3d g = scale * (a * w_body) + bias_rad_s;
-      csv += fmt::format("{},{:.12g},{:.12g},{:.12g}\n", t1.plus_seconds(states["t_s"][k].get<double>()).iso8601(3), g[0],
-                         g[1], g[2]);
+      csv += fmt::format("{},{:.12g},{:.12g},{:.12g}\n", t1.plus_seconds(states["t_s"][k].get<double>()).iso8601(3),
+                         g[0], g[1], g[2]);
     }
     return csv;
   }
@@ -77,7 +78,8 @@ TEST_F(GyroCli, GyroCheckReachesTheReportTheTableAndTheSummary) {
   const auto r = run(fit_args("out") + " --gyro " + path("gyro.csv").string());
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
   EXPECT_NE(r.out.find("  gyro check: RMS ("), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("deg/s after a gyro bias (0.125, -0.060, 0.030) deg/s, 121 samples"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("deg/s after a gyro bias (0.125, -0.060, 0.030) deg/s, 121 samples"), std::string::npos)
+      << r.out;
   std::ifstream in(path("out") / "report.json");
   const nlohmann::json report = nlohmann::json::parse(in);
   ASSERT_TRUE(report["gyro_check"].is_object()) << report.dump(1);
@@ -117,17 +119,20 @@ TEST_F(GyroCli, ADisagreeingGyroIsWarnedOfAndBadGyroOptionsAreExitTwo) {
   std::ifstream in(path("out") / "report.json");
   const nlohmann::json report = nlohmann::json::parse(in);
   bool warned = false;
-  for (const auto& w : report["warnings"]) warned = warned || w.get<std::string>().find("gyro check") != std::string::npos;
+  for (const auto& w : report["warnings"])
+    warned = warned || w.get<std::string>().find("gyro check") != std::string::npos;
   EXPECT_TRUE(warned) << report["warnings"].dump();
 
   const auto no_file = run(fit_args("out2") + " --gyro-units deg/s");
   EXPECT_EQ(no_file.exit_code, 2);
-  EXPECT_NE(no_file.err.find("--gyro-units: describes a gyro file, but none is given: add --gyro FILE"), std::string::npos)
+  EXPECT_NE(no_file.err.find("--gyro-units: describes a gyro file, but none is given: add --gyro FILE"),
+            std::string::npos)
       << no_file.err;
   write("bare.csv", "time,w1,w2,w3\n2013-05-16T20:25:29Z,0,0,0\n");
   const auto no_unit = run(fit_args("out2") + " --gyro " + path("bare.csv").string());
   EXPECT_EQ(no_unit.exit_code, 2);
-  EXPECT_NE(no_unit.err.find(path("bare.csv").string() + ":1: w1: the unit of w1 is not in the header"), std::string::npos)
+  EXPECT_NE(no_unit.err.find(path("bare.csv").string() + ":1: w1: the unit of w1 is not in the header"),
+            std::string::npos)
       << no_unit.err;
   const auto bad_unit = run(fit_args("out2") + " --gyro " + path("bare.csv").string() + " --gyro-units rpm");
   EXPECT_EQ(bad_unit.exit_code, 2);

@@ -37,7 +37,8 @@ TEST_F(IngestCli, QuietPrintsErrorsOnlyAndWarningsStayInTheReport) {
   std::ifstream in(path("quiet") / "report.json");
   const nlohmann::json report = nlohmann::json::parse(in);
   bool found = false;
-  for (const auto& w : report["warnings"]) found = found || w.get<std::string>().find("temperature_C") != std::string::npos;
+  for (const auto& w : report["warnings"])
+    found = found || w.get<std::string>().find("temperature_C") != std::string::npos;
   EXPECT_TRUE(found) << report["warnings"].dump();
 }
 

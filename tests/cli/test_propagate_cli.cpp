@@ -61,7 +61,9 @@ std::string reference_script(const std::vector<double>& tsince_min, const char* 
       "except ImportError:\n"
       "    print('MISSING'); sys.exit(0)\n"
       "s = Satrec()\n"
-      "twoline2rv('" + kLine1 + "', '" + kLine2 + "', earth_gravity." + gravity + ", '" + opsmode + "', s)\n"
+      "twoline2rv('" +
+      kLine1 + "', '" + kLine2 + "', earth_gravity." + gravity + ", '" + opsmode +
+      "', s)\n"
       "a = 6378.137; f = 1 / 298.257223563; e2 = f * (2 - f)\n"
       "for t in [";
   for (const double t : tsince_min) {
@@ -119,8 +121,8 @@ void compare_with_python(const std::string& csv, const std::vector<double>& tsin
     for (int i = 0; i < 3; ++i) {
       const double dr = std::abs(std::stod(row[1 + static_cast<std::size_t>(i)]) - p[i]);
       const double dv = std::abs(std::stod(row[4 + static_cast<std::size_t>(i)]) - p[3 + i]);
-      EXPECT_LE(dr, 2e-6) << "row " << k << " r" << i;     // printed to 1e-6 km
-      EXPECT_LE(dv, 2e-9) << "row " << k << " v" << i;     // printed to 1e-9 km/s
+      EXPECT_LE(dr, 2e-6) << "row " << k << " r" << i;  // printed to 1e-6 km
+      EXPECT_LE(dv, 2e-9) << "row " << k << " v" << i;  // printed to 1e-9 km/s
       max_dr = std::max(max_dr, dr);
       max_dv = std::max(max_dv, dv);
     }
@@ -134,15 +136,15 @@ void compare_with_python(const std::string& csv, const std::vector<double>& tsin
     max_dangle = std::max({max_dangle, dlat, dlon});
     max_dalt = std::max(max_dalt, dalt);
   }
-  std::printf("[ %s/%s ] max |dr| %.2e km, |dv| %.2e km/s, |dlat|,|dlon| %.2e deg, |dalt| %.2e km\n", gravity,
-              opsmode, max_dr, max_dv, max_dangle, max_dalt);
+  std::printf("[ %s/%s ] max |dr| %.2e km, |dv| %.2e km/s, |dlat|,|dlon| %.2e deg, |dalt| %.2e km\n", gravity, opsmode,
+              max_dr, max_dv, max_dangle, max_dalt);
 }
 
 TEST_F(PropagateCli, MatchesPythonSgp4AndGeodetic) {
   // From 30 min before the epoch to 95 min after, 10-min steps: the stop is off the grid, so the
   // last row is at +90 min.
-  const CliResult r = run("propagate --tle " + kTle +
-                    " --start 2013-05-16T11:30:00Z --stop 2013-05-16T13:35:00Z --step 600");
+  const CliResult r =
+      run("propagate --tle " + kTle + " --start 2013-05-16T11:30:00Z --stop 2013-05-16T13:35:00Z --step 600");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   std::vector<double> t;
   for (int k = 0; k <= 12; ++k) t.push_back(-30.0 + 10.0 * k);
@@ -156,8 +158,9 @@ TEST_F(PropagateCli, MatchesPythonSgp4AndGeodetic) {
 
 TEST_F(PropagateCli, GravityAndOpsmodeOptionsToFile) {
   const std::string out = (dir_ / "eph.csv").string();
-  const CliResult r = run("propagate --tle " + kTle + " --start 2013-05-17T00:00:00Z --stop 2013-05-17T00:00:07.5Z --step 2.5" +
-                    " --gravity wgs84 --opsmode a --format csv --out " + out);
+  const CliResult r =
+      run("propagate --tle " + kTle + " --start 2013-05-17T00:00:00Z --stop 2013-05-17T00:00:07.5Z --step 2.5" +
+          " --gravity wgs84 --opsmode a --format csv --out " + out);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_TRUE(r.out.empty());
   // Only the output file is left in the directory besides the captured streams.
@@ -173,7 +176,8 @@ TEST_F(PropagateCli, DecayStopsWithSgp4ErrorCode) {
   const fs::path tle = dir_ / "minotaur.tle";
   std::ofstream(tle) << "1 28872U 05037B   05333.02012661  .25992681  00000-0  24476-3 0  1534\n"
                         "2 28872  96.4736 157.9986 0303955 244.0492 110.6523 16.46015938 10708\n";
-  const CliResult r = run("propagate --tle " + tle.string() + " --start 2005-11-29T00:30:00Z --stop 2005-11-29T02:00:00Z --step 60");
+  const CliResult r =
+      run("propagate --tle " + tle.string() + " --start 2005-11-29T00:30:00Z --stop 2005-11-29T02:00:00Z --step 60");
   EXPECT_EQ(r.exit_code, 3) << r.err;
   EXPECT_NE(r.err.find("SGP4 error code 6"), std::string::npos) << r.err;
   // The rows before the failure were written; python3-sgp4 agrees that the last printed time
@@ -190,14 +194,16 @@ TEST_F(PropagateCli, DecayStopsWithSgp4ErrorCode) {
       "s = Satrec.twoline2rv('1 28872U 05037B   05333.02012661  .25992681  00000-0  24476-3 0  1534',\n"
       "                      '2 28872  96.4736 157.9986 0303955 244.0492 110.6523 16.46015938 10708')\n"
       "t0 = (30 * 60 - 0.02012661 * 86400) / 60.0  # start 00:30:00 in minutes since the epoch\n"
-      "print(s.sgp4_tsince(t0 + " + std::to_string(last) + ")[0], s.sgp4_tsince(t0 + " + std::to_string(last + 1) + ")[0])\n";
+      "print(s.sgp4_tsince(t0 + " +
+      std::to_string(last) + ")[0], s.sgp4_tsince(t0 + " + std::to_string(last + 1) + ")[0])\n";
   const std::string output = magrec::test::run_python(script);
   if (output.find("MISSING") != std::string::npos) GTEST_SKIP() << "python3-sgp4 is not installed";
   EXPECT_EQ(magrec::test::parse_numbers(output), (std::vector<double>{0, 6})) << output;
 }
 
 TEST_F(PropagateCli, WarnsWhenTheEpochIsOld) {
-  const CliResult r = run("propagate --tle " + kTle + " --start 2013-05-20T12:00:00Z --stop 2013-05-20T12:01:00Z --step 60");
+  const CliResult r =
+      run("propagate --tle " + kTle + " --start 2013-05-20T12:00:00Z --stop 2013-05-20T12:01:00Z --step 60");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.err.find("warning: the TLE epoch is 4.0 days"), std::string::npos) << r.err;
   EXPECT_EQ(csv_rows(r.out).size(), 3u);
@@ -209,22 +215,23 @@ TEST_F(PropagateCli, BadOptionsExitWithCode2) {
     std::string args;
     std::string words;
   };
-  for (const Bad& b : {Bad{"--start 2013-05-16T12:00:00Z --stop 2013-05-16T11:00:00Z --step 60", "before start"},
-                       Bad{"--start 2013-05-16T12:00:00Z --stop 2013-05-16T13:00:00Z --step 0", "positive"},
-                       Bad{"--start 2013-05-16T12:00:00Z --stop 2013-05-16T13:00:00Z --step -5", "positive"},
-                       Bad{"--start 2013-05-16T12:00:00Z --stop 2013-05-26T13:00:00Z --step 0.01", "at most 10000000 rows"},
-                       Bad{"--start 2013-13-16T12:00:00Z --stop 2013-05-16T13:00:00Z --step 60", "--start"},
-                       Bad{"--start 2013-05-16T12:00:00Z --stop 2013-05-16T13:00:00Z --step 60 --gravity egm96", "egm96"},
-                       Bad{"--start 2013-05-16T12:00:00Z --stop 2013-05-16T13:00:00Z --step 60 --opsmode x", "opsmode"},
-                       Bad{"--start 2013-05-16T12:00:00Z --stop 2013-05-16T13:00:00Z --step 60 --format json", "json"},
-                       Bad{"--start 2013-05-16T12:00:00Z --stop 2013-05-16T13:00:00Z --step 60 --out /nonexistent/x.csv",
-                           "/nonexistent/x.csv"}}) {
+  for (const Bad& b :
+       {Bad{"--start 2013-05-16T12:00:00Z --stop 2013-05-16T11:00:00Z --step 60", "before start"},
+        Bad{"--start 2013-05-16T12:00:00Z --stop 2013-05-16T13:00:00Z --step 0", "positive"},
+        Bad{"--start 2013-05-16T12:00:00Z --stop 2013-05-16T13:00:00Z --step -5", "positive"},
+        Bad{"--start 2013-05-16T12:00:00Z --stop 2013-05-26T13:00:00Z --step 0.01", "at most 10000000 rows"},
+        Bad{"--start 2013-13-16T12:00:00Z --stop 2013-05-16T13:00:00Z --step 60", "--start"},
+        Bad{"--start 2013-05-16T12:00:00Z --stop 2013-05-16T13:00:00Z --step 60 --gravity egm96", "egm96"},
+        Bad{"--start 2013-05-16T12:00:00Z --stop 2013-05-16T13:00:00Z --step 60 --opsmode x", "opsmode"},
+        Bad{"--start 2013-05-16T12:00:00Z --stop 2013-05-16T13:00:00Z --step 60 --format json", "json"},
+        Bad{"--start 2013-05-16T12:00:00Z --stop 2013-05-16T13:00:00Z --step 60 --out /nonexistent/x.csv",
+            "/nonexistent/x.csv"}}) {
     const CliResult r = run(base + b.args);
     EXPECT_EQ(r.exit_code, 2) << b.args << "\n" << r.err;
     EXPECT_NE(r.err.find(b.words), std::string::npos) << b.args << "\n" << r.err;
   }
   const CliResult missing = run("propagate --tle " + (dir_ / "none.tle").string() +
-                          " --start 2013-05-16T12:00:00Z --stop 2013-05-16T13:00:00Z --step 60");
+                                " --start 2013-05-16T12:00:00Z --stop 2013-05-16T13:00:00Z --step 60");
   EXPECT_EQ(missing.exit_code, 2);
   EXPECT_NE(missing.err.find("cannot open the TLE file"), std::string::npos) << missing.err;
 }

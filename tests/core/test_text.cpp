@@ -15,7 +15,10 @@ TEST(Text, TrimRemovesEveryAsciiWhiteSpaceAtBothEndsOnly) {
   EXPECT_EQ(trim(" \r\n"), "");
   EXPECT_EQ(trim(""), "");
   // A UTF-8 no-break space (C2 A0) is not ASCII white space: kept, so a parser reports it.
-  EXPECT_EQ(trim("\xc2\xa0" "1"), "\xc2\xa0" "1");
+  EXPECT_EQ(trim("\xc2\xa0"
+                 "1"),
+            "\xc2\xa0"
+            "1");
 }
 
 TEST(Text, QuotedShowsNonPrintableBytesInHexAndCutsLongText) {

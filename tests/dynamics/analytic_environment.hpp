@@ -26,11 +26,11 @@ namespace magrec::test {
 class AnalyticEnvironment : public Environment {
  public:
   struct Config {
-    double radius_km = 6871.0;                              // 500 km altitude
+    double radius_km = 6871.0;  // 500 km altitude
     double inclination_rad = 97.4 * std::numbers::pi / 180;
     double raan_rad = 0.6;
     double argument_of_latitude0_rad = 0.3;
-    double dipole_equator_surface_nT = 40000.0;             // B0 at R = 6371.2 km
+    double dipole_equator_surface_nT = 40000.0;  // B0 at R = 6371.2 km
     double dipole_tilt_rad = 10.0 * std::numbers::pi / 180;
     double dipole_longitude0_rad = 1.1;
     double span_s = 43200.0;

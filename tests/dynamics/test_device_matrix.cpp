@@ -4,8 +4,8 @@
 #include <fstream>
 #include <random>
 
-#include <Eigen/Dense>
 #include <gtest/gtest.h>
+#include <Eigen/Dense>
 #include <nlohmann/json.hpp>
 
 #include "magrec/dynamics/device_matrix.hpp"

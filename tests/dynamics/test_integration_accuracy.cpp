@@ -9,8 +9,8 @@
 
 #include <gtest/gtest.h>
 
-#include "common/angles.hpp"
 #include "analytic_environment.hpp"
+#include "common/angles.hpp"
 #include "magrec/dynamics/measurement_model.hpp"
 
 namespace magrec {
@@ -45,7 +45,8 @@ TEST(IntegrationAccuracy, ThreePointSixHoursAtAFewDegreesPerSecond) {
 }
 
 TEST(IntegrationAccuracy, TwelveHoursUpTo100DegreesPerSecond) {
-  for (double rate : {0.01, 1.0, 30.0, 100.0}) EXPECT_LE(model_error_nT(12 * 3600, 10.0, rate), 0.1) << rate << " deg/s";
+  for (double rate : {0.01, 1.0, 30.0, 100.0})
+    EXPECT_LE(model_error_nT(12 * 3600, 10.0, rate), 0.1) << rate << " deg/s";
 }
 
 }  // namespace

@@ -7,8 +7,8 @@
 #include <iostream>
 #include <random>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 
 #include "common/random_vector.hpp"
@@ -102,12 +102,12 @@ TEST(RotationalEquations, EulerEquationsWithDirectTorquesInSI) {
                                    epsilon_rad_s2 / seed_units::kAcceleration_rad_s2);
       const Eigen::Vector3d dw_si = eq.rhs(c.y, c.x_teme_Mm, c.h_teme_nT).head<3>() * 1e-6;  // rad/s²
       const Eigen::Vector3d lhs = inertia.cwiseProduct(dw_si);
-      const Eigen::Vector3d rhs = gyro + (gravity ? tau_gg : Eigen::Vector3d::Zero()) +
-                                  (variant == 0 ? Eigen::Vector3d::Zero() : tau_mag) +
-                                  (variant == 3 ? Eigen::Vector3d(torque_Nm * Eigen::Vector3d::Unit(axis - 1))
-                                                : Eigen::Vector3d::Zero());
+      const Eigen::Vector3d rhs =
+          gyro + (gravity ? tau_gg : Eigen::Vector3d::Zero()) + (variant == 0 ? Eigen::Vector3d::Zero() : tau_mag) +
+          (variant == 3 ? Eigen::Vector3d(torque_Nm * Eigen::Vector3d::Unit(axis - 1)) : Eigen::Vector3d::Zero());
       const double scale = gyro.norm() + tau_gg.norm() + tau_mag.norm() + std::abs(torque_Nm);
-      for (int i = 0; i < 3; ++i) EXPECT_NEAR(lhs[i], rhs[i], 1e-12 * scale) << "trial " << trial << " variant " << variant;
+      for (int i = 0; i < 3; ++i)
+        EXPECT_NEAR(lhs[i], rhs[i], 1e-12 * scale) << "trial " << trial << " variant " << variant;
       worst = std::max(worst, (lhs - rhs).cwiseAbs().maxCoeff() / scale);
     }
   }
@@ -145,7 +145,7 @@ TEST(RotationalEquations, JacobiansMatchFiniteDifferences) {
   for (int trial = 0; trial < 100; ++trial) {
     const RandomCase c = random_case(rng);
     const bool gravity = trial % 4 != 3;
-    const int axis = trial % 4;  // 0: no constant torque
+    const int axis = trial % 4;                       // 0: no constant torque
     const double epsilon = 1e-3 * (1.0 + trial % 5);  // seed units (1e-6 rad/s²)
     const RotationalEquations eq(c.lambda, c.mu, c.p_seed, gravity, axis, epsilon);
     Eigen::Matrix<double, 3, 6> j;
@@ -230,7 +230,8 @@ TEST(RotationalEquations, TangentKinematicsMatchFiniteDifferences) {
     RotationalVector dy;
     eq.rhs_with_sensitivities(c.y, Eigen::Map<const TangentSensitivity>(s.data()), c.x_teme_Mm, c.h_teme_nT, dy,
                               Eigen::Map<TangentSensitivity>(ds.data()));
-    const Eigen::Matrix<double, 4, kNumDynamicParameters> dq = RotationalEquations::quaternion_sensitivities(c.y.tail<4>(), s);
+    const Eigen::Matrix<double, 4, kNumDynamicParameters> dq =
+        RotationalEquations::quaternion_sensitivities(c.y.tail<4>(), s);
     for (int col = 0; col < kNumDynamicParameters; ++col) {
       // d/dt (∂Q/∂q) must equal ∂(Q')/∂q = ½ (∂Q/∂q)∘(0,ω) + ½ Q∘(0, ∂ω/∂q).
       const Quaternion4 w4(0, c.y[0], c.y[1], c.y[2]);

@@ -13,8 +13,8 @@
 
 #include <gtest/gtest.h>
 
-#include "common/angles.hpp"
 #include "analytic_environment.hpp"
+#include "common/angles.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/dynamics/measurement_model.hpp"
 #include "magrec/frames/rotations.hpp"
@@ -85,7 +85,7 @@ TEST(Sensitivities, AllFifteenColumnsMatchCentralDifferences) {
   // Steps balancing truncation (∝ δ²) against the integration noise of the tight runs (∝ 1/δ);
   // scanned: the differences are flat to ~1e-8 of the column maximum around these values. ε's
   // turns the body by ~ δ t²/2 = 1.6e-5 rad at the end, as the θ steps do.
-  const double step[kNumModelParameters] = {1e-5, 1e-5, 1e-5, 3e-8, 3e-8, 3e-8, 1e-8, 1e-8,
+  const double step[kNumModelParameters] = {1e-5, 1e-5, 1e-5, 3e-8,  3e-8, 3e-8, 1e-8, 1e-8,
                                             1e-8, 1e-6, 1e-6, 1e-11, 1e-5, 1e-5, 1e-5};
   for (int k = 0; k < kNumModelParameters; ++k) {
     RotationalState sp = s0, sm = s0;

@@ -1,19 +1,19 @@
 // Torque-free motion (p = 0, gravity gradient switched off) through MeasurementModel::propagate
 // with tight integrator options (rtol 1e-13; at the default 2e-12 the energy stays within 2e-11 but
-// the TEME momentum and |Q| drift reach 6e-10 / 4e-10 at 88 deg/s, printed for information): conservation of kinetic energy and of the angular momentum
-// in TEME, |Q| drift, the axisymmetric regular precession and the triaxial Euler–Poinsot solution
-// (Jacobi elliptic functions from Boost.Math), all over 12 hours; and a constant torque about the
-// axis of a pure spin against its closed form (uniform angular acceleration).
+// the TEME momentum and |Q| drift reach 6e-10 / 4e-10 at 88 deg/s, printed for information): conservation of kinetic
+// energy and of the angular momentum in TEME, |Q| drift, the axisymmetric regular precession and the triaxial
+// Euler–Poinsot solution (Jacobi elliptic functions from Boost.Math), all over 12 hours; and a constant torque about
+// the axis of a pure spin against its closed form (uniform angular acceleration).
 #include <cmath>
 #include <iostream>
 #include <memory>
 #include <numbers>
 
-#include <boost/math/special_functions/jacobi_elliptic.hpp>
 #include <gtest/gtest.h>
+#include <boost/math/special_functions/jacobi_elliptic.hpp>
 
-#include "common/angles.hpp"
 #include "analytic_environment.hpp"
+#include "common/angles.hpp"
 #include "magrec/dynamics/measurement_model.hpp"
 #include "magrec/frames/rotations.hpp"
 
@@ -50,9 +50,8 @@ struct ConservationCase {
 };
 
 TEST(TorqueFree, EnergyMomentumAndNormConservedOver12Hours) {
-  const ConservationCase cases[] = {{1.226, 0.306, {2.0, -3.0, 1.5}},
-                                    {0.6, -0.3, {10.0, 4.0, -20.0}},
-                                    {1.5, 0.1, {60.0, -40.0, 50.0}}};
+  const ConservationCase cases[] = {
+      {1.226, 0.306, {2.0, -3.0, 1.5}}, {0.6, -0.3, {10.0, 4.0, -20.0}}, {1.5, 0.1, {60.0, -40.0, 50.0}}};
   for (const auto& c : cases) {
     const MeasurementModel model(any_environment(), test::uniform_times(kTwelveHours_s, 60.0), tight());
     RotationalState s0;
@@ -60,7 +59,9 @@ TEST(TorqueFree, EnergyMomentumAndNormConservedOver12Hours) {
     s0.q_body_to_teme = Eigen::Vector4d(0.3, -0.5, 0.7, 0.2).normalized();
     const auto states = model.propagate(s0, torque_free(c.lambda, c.mu));
     const Eigen::Vector3d inertia = inertia_of(c.lambda, c.mu);
-    auto energy = [&](const RotationalState& s) { return 0.5 * s.omega_body_rad_s.dot(inertia.cwiseProduct(s.omega_body_rad_s)); };
+    auto energy = [&](const RotationalState& s) {
+      return 0.5 * s.omega_body_rad_s.dot(inertia.cwiseProduct(s.omega_body_rad_s));
+    };
     auto momentum = [&](const RotationalState& s) {
       return Eigen::Vector3d(quaternion_to_matrix(s.q_body_to_teme) * inertia.cwiseProduct(s.omega_body_rad_s));
     };
@@ -78,15 +79,16 @@ TEST(TorqueFree, EnergyMomentumAndNormConservedOver12Hours) {
     EXPECT_LT(max_l, 1e-10);
     EXPECT_LT(max_q, 1e-10);
     // For information: the same at the default options (not asserted; see the header comment).
-    const auto states_default =
-        MeasurementModel(any_environment(), test::uniform_times(kTwelveHours_s, 60.0)).propagate(s0, torque_free(c.lambda, c.mu));
+    const auto states_default = MeasurementModel(any_environment(), test::uniform_times(kTwelveHours_s, 60.0))
+                                    .propagate(s0, torque_free(c.lambda, c.mu));
     double def_e = 0, def_l = 0, def_q = 0;
     for (const auto& s : states_default) {
       def_e = std::max(def_e, std::abs(energy(s) - e0) / e0);
       def_l = std::max(def_l, (momentum(s) - l0).cwiseAbs().maxCoeff() / l0.norm());
       def_q = std::max(def_q, std::abs(s.q_body_to_teme.norm() - 1));
     }
-    std::cout << "[ info ]   at default options: energy " << def_e << ", momentum " << def_l << ", |Q|-1 " << def_q << "\n";
+    std::cout << "[ info ]   at default options: energy " << def_e << ", momentum " << def_l << ", |Q|-1 " << def_q
+              << "\n";
   }
 }
 
@@ -109,9 +111,9 @@ TEST(TorqueFree, AxisymmetricRegularPrecession) {
     const double phi = -rate_body * t;  // ω⊥ turns by −(1−λ)ω1 t about e1
     const Eigen::Vector3d w_ref(w0[0], std::cos(phi) * w0[1] - std::sin(phi) * w0[2],
                                 std::sin(phi) * w0[1] + std::cos(phi) * w0[2]);
-    const Quaternion4 q_ref =
-        quaternion_multiply(quaternion_multiply(quaternion_from_rotation_vector(l_teme.normalized() * rate_precession * t), q0),
-                            quaternion_from_rotation_vector(Eigen::Vector3d::UnitX() * rate_body * t));
+    const Quaternion4 q_ref = quaternion_multiply(
+        quaternion_multiply(quaternion_from_rotation_vector(l_teme.normalized() * rate_precession * t), q0),
+        quaternion_from_rotation_vector(Eigen::Vector3d::UnitX() * rate_body * t));
     max_w = std::max(max_w, (states[n].omega_body_rad_s - w_ref).cwiseAbs().maxCoeff() / w0.norm());
     max_q = std::max(max_q, (states[n].q_body_to_teme - q_ref).cwiseAbs().maxCoeff());
   }
@@ -193,14 +195,16 @@ TEST(ConstantTorque, SpinAxisTorqueIsAUniformAngularAcceleration) {
   for (std::size_t n = 0; n < states.size(); ++n) {
     const double t = times[n];
     const double phi = omega0 * t + 0.5 * epsilon * t * t;
-    const Quaternion4 expected = quaternion_multiply(s0.q_body_to_teme, quaternion_from_rotation_vector(phi * Eigen::Vector3d::UnitY()));
+    const Quaternion4 expected =
+        quaternion_multiply(s0.q_body_to_teme, quaternion_from_rotation_vector(phi * Eigen::Vector3d::UnitY()));
     const Eigen::Vector3d w = states[n].omega_body_rad_s;
     EXPECT_NEAR(w[0], 0.0, 1e-15);
     EXPECT_NEAR(w[1], omega0 + epsilon * t, 1e-12 * omega0) << "t = " << t;
     EXPECT_NEAR(w[2], 0.0, 1e-15);
     // Angle between the two attitudes: 2 asin |vector part of expected⁻¹ ∘ got|.
     const Quaternion4 conj(expected[0], -expected[1], -expected[2], -expected[3]);
-    const double angle = 2.0 * std::asin(std::min(1.0, quaternion_multiply(conj, states[n].q_body_to_teme).tail<3>().norm()));
+    const double angle =
+        2.0 * std::asin(std::min(1.0, quaternion_multiply(conj, states[n].q_body_to_teme).tail<3>().norm()));
     EXPECT_LT(angle, 1e-9) << "t = " << t;
     worst_rate = std::max(worst_rate, std::abs(w[1] - omega0 - epsilon * t));
     worst_angle = std::max(worst_angle, angle);

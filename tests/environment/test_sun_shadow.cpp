@@ -6,8 +6,8 @@
 #include <cmath>
 #include <numbers>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include "magrec/core/error.hpp"
 #include "magrec/environment/sun_shadow.hpp"
@@ -52,15 +52,16 @@ TEST(Shadow, BehindTheEarthSunwardAndAbove) {
   const Eigen::Vector3d s = Eigen::Vector3d(1, 2, -0.5).normalized();
   const Eigen::Vector3d r_sun = s * 1.496e8;
   const Eigen::Vector3d across = s.cross(Eigen::Vector3d::UnitZ()).normalized();
-  EXPECT_EQ(illumination_fraction(-7000.0 * s, r_sun), 0.0);  // on the axis behind the Earth
-  EXPECT_EQ(illumination_fraction(7000.0 * s, r_sun), 1.0);   // between the Earth and the Sun
+  EXPECT_EQ(illumination_fraction(-7000.0 * s, r_sun), 0.0);      // on the axis behind the Earth
+  EXPECT_EQ(illumination_fraction(7000.0 * s, r_sun), 1.0);       // between the Earth and the Sun
   EXPECT_EQ(illumination_fraction(7000.0 * across, r_sun), 1.0);  // over the terminator
   // Either side of the umbra's edge 1000 km behind the Earth's centre, where the umbra's radius is
   // R − x (R_sun − R)/d to 0.1 km (R = 6378.137 km, x = 1000 km, d the Sun's distance).
   const double umbra_radius_km = 6378.137 - 1000.0 * (696000.0 - 6378.137) / 1.496e8;
   EXPECT_EQ(illumination_fraction(-1000.0 * s + (umbra_radius_km - 0.5) * across, r_sun), 0.0);
   EXPECT_GT(illumination_fraction(-1000.0 * s + (umbra_radius_km + 0.5) * across, r_sun), 0.0);
-  EXPECT_LT(illumination_fraction(-1000.0 * s + (umbra_radius_km + 0.5) * across, r_sun), 0.05);  // penumbra ~9 km wide there
+  EXPECT_LT(illumination_fraction(-1000.0 * s + (umbra_radius_km + 0.5) * across, r_sun),
+            0.05);  // penumbra ~9 km wide there
   // Beyond the umbra's apex (~1.38 million km) the Earth's disc is inside the Sun's: annular.
   const double f = illumination_fraction(-3.0e6 * s, r_sun);
   const double a = std::asin(696000.0 / (1.496e8 + 3.0e6)), b = std::asin(6378.137 / 3.0e6);

@@ -19,12 +19,14 @@ namespace magrec {
 namespace {
 
 // A solar-array-current-like series (mA): a clipped sinusoid of the orbit, 0 in shadow.
-double sun_current_mA(double t_s) { return std::max(0.0, 120.0 * std::sin(2.0 * std::numbers::pi * t_s / 5700.0 + 0.4)); }
+double sun_current_mA(double t_s) {
+  return std::max(0.0, 120.0 * std::sin(2.0 * std::numbers::pi * t_s / 5700.0 + 0.4));
+}
 // An eclipse-like step: 1 from t = 1900 s on (a short linear penumbra of 8 s).
 double eclipse_step(double t_s) { return std::clamp((t_s - 1900.0) / 8.0, 0.0, 1.0); }
 
-const Eigen::Vector3d kSunCoefficient(35.0, -12.0, -56.0);   // nT per mA
-const Eigen::Vector3d kStep(2500.0, -1200.0, 4700.0);        // nT
+const Eigen::Vector3d kSunCoefficient(35.0, -12.0, -56.0);  // nT per mA
+const Eigen::Vector3d kStep(2500.0, -1200.0, 4700.0);       // nT
 
 std::vector<BiasRegressor> regressors_at(const std::vector<double>& t) {
   BiasRegressor sun{"sun", "mA", {}}, step{"eclipse", "1", {}};
@@ -85,8 +87,10 @@ TEST(BiasRegressors, EliminationEqualsExplicitWeightedLeastSquares) {
   const Eigen::Matrix3Xd varying = varying_bias_nT(spec, t, values);
   for (int k = 0; k < n; ++k)
     for (int i = 0; i < 3; ++i)
-      EXPECT_NEAR(varying(i, k), c[3 + i] * t[static_cast<std::size_t>(k)] + c[6 + i] * regressors[0].values[static_cast<std::size_t>(k)] +
-                                     c[9 + i] * regressors[1].values[static_cast<std::size_t>(k)],
+      EXPECT_NEAR(varying(i, k),
+                  c[3 + i] * t[static_cast<std::size_t>(k)] +
+                      c[6 + i] * regressors[0].values[static_cast<std::size_t>(k)] +
+                      c[9 + i] * regressors[1].values[static_cast<std::size_t>(k)],
                   1e-6);
 }
 
@@ -139,8 +143,10 @@ TEST(BiasRegressors, DynamicFitRecoversKnownCoefficientsWithin3Sigma) {
   EXPECT_EQ(c.regressors[1].second, "1");
   ASSERT_EQ(c.terms.size(), 9u);  // bias 3, sun 3, eclipse 3
   for (int i = 0; i < 3; ++i) {
-    EXPECT_LT(std::abs(c.value[3 + i] - kSunCoefficient[i]), 3.0 * c.sigma[3 + i]) << "sun_" << i + 1 << " sigma " << c.sigma[3 + i];
-    EXPECT_LT(std::abs(c.value[6 + i] - kStep[i]), 3.0 * c.sigma[6 + i]) << "eclipse_" << i + 1 << " sigma " << c.sigma[6 + i];
+    EXPECT_LT(std::abs(c.value[3 + i] - kSunCoefficient[i]), 3.0 * c.sigma[3 + i])
+        << "sun_" << i + 1 << " sigma " << c.sigma[3 + i];
+    EXPECT_LT(std::abs(c.value[6 + i] - kStep[i]), 3.0 * c.sigma[6 + i])
+        << "eclipse_" << i + 1 << " sigma " << c.sigma[6 + i];
     EXPECT_LT(std::abs(r.bias_nT[i] - e.session.bias_nT[i]), 3.0 * r.bias_sigma_nT[i]) << "bias" << i + 1;
   }
   // ĥ + Δ + residual = h: the model output carries the regressors' part.

@@ -35,8 +35,8 @@ Eigen::Matrix3d true_calibration() {
   return s;
 }
 
-const Eigen::Vector3d kTrueDrift(0.8, -1.5, 0.4);     // nT/s
-const Eigen::Vector3d kTrueBias(1e5, -6e4, 3e4);      // nT
+const Eigen::Vector3d kTrueDrift(0.8, -1.5, 0.4);  // nT/s
+const Eigen::Vector3d kTrueBias(1e5, -6e4, 3e4);   // nT
 
 // The model h = S g + Δ + Δ' t at term values c, written for each mode from its definition
 // (symmetric: S = [[c0 c1 c2] [c1 c3 c4] [c2 c4 c5]]); `with_offsets` false drops Δ, Δ'.
@@ -128,13 +128,14 @@ TEST(LinearTerms, EliminationEqualsExplicitWeightedLeastSquares) {
       Eigen::Matrix3Xd e = h - g;
       const Eigen::VectorXd values = terms.eliminate(e);
       const Eigen::Matrix3Xd expected_residual = y - model_of(mode, drift, c, g, t);
-      const Eigen::Matrix3d s_expected = mode == Calibration::kNone
-                                             ? Eigen::Matrix3d(Eigen::Matrix3d::Identity())
-                                             : Eigen::Matrix3d(model_of(mode, false, c, Eigen::Matrix3d::Identity(),
-                                                                        {0.0, 0.0, 0.0}, false));
+      const Eigen::Matrix3d s_expected =
+          mode == Calibration::kNone
+              ? Eigen::Matrix3d(Eigen::Matrix3d::Identity())
+              : Eigen::Matrix3d(model_of(mode, false, c, Eigen::Matrix3d::Identity(), {0.0, 0.0, 0.0}, false));
       const Eigen::Matrix3d s = terms.calibration_matrix(values);
       for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j) EXPECT_NEAR(s(i, j), s_expected(i, j), 1e-7) << i << j;  // the normal equations square the condition
+        for (int j = 0; j < 3; ++j)
+          EXPECT_NEAR(s(i, j), s_expected(i, j), 1e-7) << i << j;  // the normal equations square the condition
       const int k0 = num_calibration_terms(mode);
       for (int k = k0; k < x.cols(); ++k) EXPECT_NEAR(values[k], c[k], 1e-7 * (1.0 + std::abs(c[k]))) << k;
       for (int k = 0; k < n; ++k)
@@ -222,7 +223,8 @@ TEST(ProjectedResidualCost, CalibratedJacobianMatchesFiniteDifferences) {
     if (jac) {
       jac->assign(kNumFitParameters - 2, {});
       (*jac)[0].resize(static_cast<std::size_t>(4 * rows));
-      for (int b = 1; b < kNumFitParameters - 2; ++b) (*jac)[static_cast<std::size_t>(b)].resize(static_cast<std::size_t>(rows));
+      for (int b = 1; b < kNumFitParameters - 2; ++b)
+        (*jac)[static_cast<std::size_t>(b)].resize(static_cast<std::size_t>(rows));
       for (auto& v : *jac) jp.push_back(v.data());
     }
     EXPECT_TRUE(cost.Evaluate(blocks.data(), r.data(), jac ? jp.data() : nullptr));
@@ -233,11 +235,13 @@ TEST(ProjectedResidualCost, CalibratedJacobianMatchesFiniteDifferences) {
   detail::BodyRotationManifold manifold;
   Eigen::Matrix<double, 4, 3, Eigen::RowMajor> plus_jac;
   manifold.PlusJacobian(q.data(), plus_jac.data());
-  const Eigen::MatrixXd ambient = Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 4, Eigen::RowMajor>>(jac[0].data(), rows, 4);
+  const Eigen::MatrixXd ambient =
+      Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 4, Eigen::RowMajor>>(jac[0].data(), rows, 4);
   const Eigen::MatrixXd tangent = ambient * plus_jac;
   Eigen::MatrixXd kaufman(rows, kNumFitParameters);
   kaufman.leftCols<3>() = tangent;
-  for (int c = 3; c < kNumFitParameters; ++c) kaufman.col(c) = Eigen::Map<Eigen::VectorXd>(jac[static_cast<std::size_t>(c - 2)].data(), rows);
+  for (int c = 3; c < kNumFitParameters; ++c)
+    kaufman.col(c) = Eigen::Map<Eigen::VectorXd>(jac[static_cast<std::size_t>(c - 2)].data(), rows);
 
   // The exact Jacobian from the written-out design, at this point.
   RotationalState st = s;
@@ -258,7 +262,8 @@ TEST(ProjectedResidualCost, CalibratedJacobianMatchesFiniteDifferences) {
     const Eigen::Matrix3Xd dgc = Eigen::Map<const Eigen::Matrix3Xd>(dg.col(c).data(), 3, n);
     const Eigen::MatrixXd dw = sqrt_w3.asDiagonal() * design(spec.calibration, true, dgc, t, false);
     // ∂(W^½ (h − ĝ − X c))/∂x at fixed c is −W^½ S ∂ĝ; with c moving, the Golub–Pereyra terms.
-    const Eigen::VectorXd yw = sqrt_w3.asDiagonal() * Eigen::Map<const Eigen::VectorXd>(Eigen::Matrix3Xd(h - g).data(), rows);
+    const Eigen::VectorXd yw =
+        sqrt_w3.asDiagonal() * Eigen::Map<const Eigen::VectorXd>(Eigen::Matrix3Xd(h - g).data(), rows);
     const Eigen::VectorXd coef = normal_inv * xw.transpose() * yw;
     const Eigen::VectorXd direct = sqrt_w3.asDiagonal() * Eigen::Map<const Eigen::VectorXd>(dg.col(c).data(), rows);
     exact.col(c) = -projector * (direct + dw * coef) - xw * normal_inv * dw.transpose() * r0;
@@ -297,7 +302,8 @@ TEST(ProjectedResidualCost, CalibratedJacobianMatchesFiniteDifferences) {
   EXPECT_GT(dropped, 1e-5);  // the dropped term is there (the residuals are not zero) ...
   // ... and does not change the gradient: Jᵀr is the same with either Jacobian.
   const Eigen::VectorXd grad_kaufman = kaufman.transpose() * r0, grad_exact = exact.transpose() * r0;
-  for (int c = 0; c < kNumFitParameters; ++c) EXPECT_NEAR(grad_kaufman[c], grad_exact[c], 1e-6 * grad_exact.cwiseAbs().maxCoeff()) << c;
+  for (int c = 0; c < kNumFitParameters; ++c)
+    EXPECT_NEAR(grad_kaufman[c], grad_exact[c], 1e-6 * grad_exact.cwiseAbs().maxCoeff()) << c;
 }
 
 // Everything free on the kinematic toy but p, λ, μ (zero columns there) and the device angles
@@ -352,16 +358,16 @@ TEST(CalibrationFit, DefaultRuleKeepsNoneWithoutAndChoosesSymmetricWithACalibrat
   Eigen::Matrix3Xd g;
   model.predict(kinematic_state(), kinematic_params(), g, nullptr);
   const FitOptions options = kinematic_options(Calibration::kNone, false);
-  const Eigen::Matrix3Xd plain = calibrated(g, model.times_s(), Eigen::Matrix3d::Identity(), kTrueBias,
-                                            Eigen::Vector3d::Zero(), 300.0, 7);
+  const Eigen::Matrix3Xd plain =
+      calibrated(g, model.times_s(), Eigen::Matrix3d::Identity(), kTrueBias, Eigen::Vector3d::Zero(), 300.0, 7);
   const FitResult r0 = fit_choosing_calibration(model, plain, perturbed_kinematic_start(), options);
   EXPECT_EQ(r0.calibration.mode, Calibration::kNone);
   EXPECT_NE(r0.calibration.chosen_by.find("default rule: none"), std::string::npos) << r0.calibration.chosen_by;
   EXPECT_LT(r0.calibration.selection_statistic, r0.calibration.selection_threshold);
   EXPECT_NEAR(r0.calibration.selection_threshold, 6.0 * std::log(1200.0), 1e-9);
   // With a calibration, ~1 % of the field: far above the noise.
-  const Eigen::Matrix3Xd cal = calibrated(g, model.times_s(), true_calibration(), kTrueBias, Eigen::Vector3d::Zero(),
-                                          300.0, 7);
+  const Eigen::Matrix3Xd cal =
+      calibrated(g, model.times_s(), true_calibration(), kTrueBias, Eigen::Vector3d::Zero(), 300.0, 7);
   const FitResult r1 = fit_choosing_calibration(model, cal, perturbed_kinematic_start(), options);
   EXPECT_EQ(r1.calibration.mode, Calibration::kSymmetric) << r1.calibration.chosen_by;
   EXPECT_NE(r1.calibration.chosen_by.find("default rule: symmetric"), std::string::npos) << r1.calibration.chosen_by;

@@ -17,8 +17,8 @@
 
 #include "example_session.hpp"
 #include "magrec/estimate/fit.hpp"
-#include "magrec/io/report_json.hpp"
 #include "magrec/frames/rotations.hpp"
+#include "magrec/io/report_json.hpp"
 
 namespace magrec {
 namespace {
@@ -162,7 +162,8 @@ TEST(ConstantTorque, ProfileOfEpsilonHasTheWidthOfItsFormalSigma) {
   for (double k : {-2.0, 2.0}) {
     FitOptions options = with_torque();
     options.fixed.by_name["epsilon"] = eps + k * sd;
-    const FitResult r = fit(*spinner().model, spinner().h_nT, InitialGuess{best.initial_state, best.parameters}, options);
+    const FitResult r =
+        fit(*spinner().model, spinner().h_nT, InitialGuess{best.initial_state, best.parameters}, options);
     ASSERT_TRUE(r.converged) << r.termination;
     EXPECT_EQ(r.value[kEpsilon], eps + k * sd);
     EXPECT_FALSE(r.free[kEpsilon]);

@@ -18,7 +18,8 @@ namespace {
 
 // A rotating field of ~40 000 nT with a hard-iron bias and a slow orbital trend, turning
 // `turn_fraction` of a revolution per sample, plus white noise of `sigma_nT`.
-Eigen::Matrix3Xd rotating_field(const std::vector<double>& t, double turn_fraction, double sigma_nT, std::uint64_t seed) {
+Eigen::Matrix3Xd rotating_field(const std::vector<double>& t, double turn_fraction, double sigma_nT,
+                                std::uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> noise(0.0, sigma_nT);
   const double w = 2.0 * std::numbers::pi * turn_fraction;  // rad per second at 1-s sampling
@@ -45,7 +46,8 @@ TEST(NoiseEstimate, RecoversTheNoiseUnderARotatingFieldSampledSixTimesPerTurn) {
   const NoiseEstimate e = estimate_noise(t, rotating_field(t, 56.0 / 360.0, 280.0, 1));
   // One axis alone scatters by ~4 % (high-order differences are strongly correlated: few
   // independent values); the three together by ~2.5 %.
-  for (int i = 0; i < 3; ++i) EXPECT_NEAR(e.per_axis_nT[static_cast<std::size_t>(i)], 280.0, 0.09 * 280.0) << "axis " << i;
+  for (int i = 0; i < 3; ++i)
+    EXPECT_NEAR(e.per_axis_nT[static_cast<std::size_t>(i)], 280.0, 0.09 * 280.0) << "axis " << i;
   EXPECT_NEAR(e.value_nT, 280.0, 0.05 * 280.0);
   EXPECT_TRUE(e.resolved);
 }
@@ -203,7 +205,8 @@ TEST(OutlierScreen, FindsTheSpikeAndTheZeroRowAndNothingElse) {
   const std::vector<double> t = even_times(720, 5.0);
   Eigen::Matrix3Xd h = rotating_field(t, 0.01, 100.0, 13);
   Eigen::VectorXd field(720);
-  for (Eigen::Index k = 0; k < 720; ++k) field[k] = 45000.0 + 5000.0 * std::sin(2.0 * std::numbers::pi * t[static_cast<std::size_t>(k)] / 5640.0);
+  for (Eigen::Index k = 0; k < 720; ++k)
+    field[k] = 45000.0 + 5000.0 * std::sin(2.0 * std::numbers::pi * t[static_cast<std::size_t>(k)] / 5640.0);
   h.col(100) = Eigen::Vector3d(1e6, 0.0, 0.0);
   h.col(500).setZero();
   const std::vector<RejectedSample> out = screen_gross_outliers(h, field);

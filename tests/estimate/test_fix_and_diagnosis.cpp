@@ -28,7 +28,8 @@ std::string fix_error(const std::string& text) {
 }
 
 TEST(FixValidation, ImpossibleValuesAreRefusedNotClamped) {
-  EXPECT_NE(fix_error("lambda=-1").find("--fix: lambda: lambda = -1 is not a physical inertia ratio"), std::string::npos);
+  EXPECT_NE(fix_error("lambda=-1").find("--fix: lambda: lambda = -1 is not a physical inertia ratio"),
+            std::string::npos);
   EXPECT_NE(fix_error("mu=2").find("--fix: mu: mu = 2 is not a physical"), std::string::npos);
   EXPECT_NE(fix_error("lambda=1e9").find("lambda = 1e+09"), std::string::npos) << fix_error("lambda=1e9");
   // λ = 3, μ = 0: I = (3, 1, 1), 3 > 1 + 1.
@@ -47,7 +48,8 @@ TEST(FixValidation, ANameGivenTwiceIsRefused) {
     (void)FixedParameters::parse("inertia=0.5, mu=0.2");
     ADD_FAILURE();
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("'mu' is given twice (also through 'inertia')"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("'mu' is given twice (also through 'inertia')"), std::string::npos)
+        << e.what();
   }
   EXPECT_NO_THROW((void)FixedParameters::parse("lambda=3.5,mu=0.5,omega"));
 }
@@ -123,10 +125,13 @@ TEST(CorrelationDiagnosis, OneSentencePerCause) {
   set(0, 1, 0.5);     // below the threshold
   const CorrelationDiagnosis d = diagnose_correlations(result_with(order, c), 0.99);
   ASSERT_EQ(d.sentences.size(), 2u);
-  EXPECT_EQ(d.sentences[0].rfind("the span is too short to determine the inertia: fix lambda, mu or give a longer session", 0), 0u)
+  EXPECT_EQ(d.sentences[0].rfind(
+                "the span is too short to determine the inertia: fix lambda, mu or give a longer session", 0),
+            0u)
       << d.sentences[0];
   EXPECT_NE(d.sentences[0].find("up to 0.9990 among omega1, omega2, lambda, mu"), std::string::npos) << d.sentences[0];
-  EXPECT_EQ(d.sentences[1].rfind("the rotation about the symmetry axis is not determined: fix beta", 0), 0u) << d.sentences[1];
+  EXPECT_EQ(d.sentences[1].rfind("the rotation about the symmetry axis is not determined: fix beta", 0), 0u)
+      << d.sentences[1];
   EXPECT_TRUE(d.undetermined.empty());
 }
 

@@ -37,8 +37,8 @@ test::ExampleSession joint_test_session(int variant, double span_min = 30.0) {
 // The truth moved off the minimum: every degree of freedom a little, the device angles to 0.
 InitialGuess joint_start_off_truth(const InitialGuess& truth) {
   InitialGuess g = truth;
-  g.state.q_body_to_teme =
-      quaternion_multiply(truth.state.q_body_to_teme, quaternion_from_rotation_vector(Eigen::Vector3d(0.01, -0.02, 0.015)));
+  g.state.q_body_to_teme = quaternion_multiply(truth.state.q_body_to_teme,
+                                               quaternion_from_rotation_vector(Eigen::Vector3d(0.01, -0.02, 0.015)));
   g.state.omega_body_rad_s *= 1.0003;
   g.parameters.lambda += 0.01;
   g.parameters.mu -= 0.01;
@@ -112,12 +112,13 @@ TEST(JointFit, OneSessionIsTheSingleSessionFit) {
   // The shared block of the joint covariance is the single fit's λ..β block.
   for (std::size_t a = 0; a < sparse.shared_indices.size(); ++a) {
     EXPECT_LT(joint_relative_difference(sparse.shared_sigma[static_cast<Eigen::Index>(a)],
-                                  single_tight.sigma[static_cast<std::size_t>(sparse.shared_indices[a])]),
+                                        single_tight.sigma[static_cast<std::size_t>(sparse.shared_indices[a])]),
               1e-6);
   }
   std::cout << "one session: " << dense.iterations << " iterations (dense), " << sparse.iterations
             << " (sparse, tight); largest relative difference of a value from fit()'s " << dense_worst << " (dense), "
-            << sparse_worst << " (sparse); lambda " << sparse.shared_value[0] << " +- " << sparse.shared_sigma[0] << "\n";
+            << sparse_worst << " (sparse); lambda " << sparse.shared_value[0] << " +- " << sparse.shared_sigma[0]
+            << "\n";
 }
 
 // The same with each session's linear terms beyond the bias (a symmetric S and a drift): the joint
@@ -159,8 +160,8 @@ TEST(JointFit, JacobianMatchesFiniteDifferences) {
   for (int v = 0; v < 2; ++v) {
     examples.push_back(joint_test_session(v + 1, 15.0));
     const test::ExampleSession& e = examples.back();
-    auto model = std::make_shared<MeasurementForwardModel>(
-        std::make_unique<MeasurementModel>(e.environment, e.times_s, tight));
+    auto model =
+        std::make_shared<MeasurementForwardModel>(std::make_unique<MeasurementModel>(e.environment, e.times_s, tight));
     sessions.push_back(JointSession{"", model, e.h_nT, joint_start_off_truth(e.truth), {}});
   }
   JointFitOptions options;
@@ -198,8 +199,8 @@ TEST(JointFit, JacobianMatchesFiniteDifferences) {
         InitialGuess& g = moved[static_cast<std::size_t>(k)].initial;
         Eigen::Matrix<double, kNumFitParameters, 1> x = pack_parameters(g.state, g.parameters);
         if (j <= kTheta3) {
-          g.state.q_body_to_teme = quaternion_multiply(g.state.q_body_to_teme,
-                                                       quaternion_from_rotation_vector(delta * Eigen::Vector3d::Unit(j)));
+          g.state.q_body_to_teme = quaternion_multiply(
+              g.state.q_body_to_teme, quaternion_from_rotation_vector(delta * Eigen::Vector3d::Unit(j)));
         } else {
           x[j] += delta;
           const Eigen::Vector4d q = g.state.q_body_to_teme;
@@ -238,7 +239,8 @@ TEST(JointFit, StationaryAndBitIdenticalWhateverTheNumberOfThreads) {
   std::vector<JointSession> sessions;
   for (int v = 0; v < 3; ++v) examples.push_back(joint_test_session(v));
   for (int v = 0; v < 3; ++v)
-    sessions.push_back(joint_session(examples[static_cast<std::size_t>(v)], joint_start_off_truth(examples[static_cast<std::size_t>(v)].truth)));
+    sessions.push_back(joint_session(examples[static_cast<std::size_t>(v)],
+                                     joint_start_off_truth(examples[static_cast<std::size_t>(v)].truth)));
   JointFitOptions options;
   options.threads = 1;
   const JointFitResult one = joint_fit(sessions, options);

@@ -52,7 +52,8 @@ struct ExplicitSolution {
 };
 
 ExplicitSolution explicit_bias_solution(const test::LinearToyModel& model, const Eigen::Matrix3Xd& h,
-                                        const std::vector<int>& free, const Eigen::Matrix<double, kNumFitParameters, 1>& fixed_x) {
+                                        const std::vector<int>& free,
+                                        const Eigen::Matrix<double, kNumFitParameters, 1>& fixed_x) {
   const Eigen::Index n = h.cols();
   const Eigen::Index m = static_cast<Eigen::Index>(free.size());
   Eigen::MatrixXd g;

@@ -31,7 +31,8 @@ class FailingModel final : public ForwardModel {
       : inner_(inner), failing_(std::move(failing_calls)), how_(how) {}
   UtcInstant t1() const override { return inner_.t1(); }
   const std::vector<double>& times_s() const override { return inner_.times_s(); }
-  void predict(const RotationalState& s, const ModelParameters& p, Eigen::Matrix3Xd& h, Eigen::MatrixXd* jac) const override {
+  void predict(const RotationalState& s, const ModelParameters& p, Eigen::Matrix3Xd& h,
+               Eigen::MatrixXd* jac) const override {
     int call = 0;
     {
       std::lock_guard<std::mutex> lock(mutex_);
@@ -60,7 +61,8 @@ class InertiaSensitiveModel final : public ForwardModel {
   explicit InertiaSensitiveModel(const ForwardModel& inner) : inner_(inner) {}
   UtcInstant t1() const override { return inner_.t1(); }
   const std::vector<double>& times_s() const override { return inner_.times_s(); }
-  void predict(const RotationalState& s, const ModelParameters& p, Eigen::Matrix3Xd& h, Eigen::MatrixXd* jac) const override {
+  void predict(const RotationalState& s, const ModelParameters& p, Eigen::Matrix3Xd& h,
+               Eigen::MatrixXd* jac) const override {
     inner_.predict(s, p, h, jac);
     const std::vector<double>& t = times_s();
     for (std::size_t k = 0; k < t.size(); ++k) {
@@ -115,7 +117,8 @@ InitialGuess perturbed(const InitialGuess& t) {
 TEST(NumericalGuards, DivergingTrialStepsAreRejectedAndTheFitGoesOn) {
   const KinematicModel kinematic = toy_model();
   const InitialGuess t = truth();
-  const Eigen::Matrix3Xd h = test::simulate(kinematic, t.state, t.parameters, Eigen::Vector3d(1e5, -5e4, 2e4), 200.0, 9);
+  const Eigen::Matrix3Xd h =
+      test::simulate(kinematic, t.state, t.parameters, Eigen::Vector3d(1e5, -5e4, 2e4), 200.0, 9);
   FitOptions options;
   options.fixed = FixedParameters::parse("p,inertia,device");
   const FitResult clean = fit(kinematic, h, perturbed(t), options);
@@ -132,7 +135,8 @@ TEST(NumericalGuards, DivergingTrialStepsAreRejectedAndTheFitGoesOn) {
       EXPECT_TRUE(std::isfinite(r.value[static_cast<std::size_t>(j)])) << j;
       EXPECT_TRUE(std::isfinite(r.sigma[static_cast<std::size_t>(j)])) << j;
       EXPECT_NEAR(r.value[static_cast<std::size_t>(j)], clean.value[static_cast<std::size_t>(j)],
-                  1e-3 * clean.sigma[static_cast<std::size_t>(j)]) << j;
+                  1e-3 * clean.sigma[static_cast<std::size_t>(j)])
+          << j;
     }
   }
   // A start at which the model cannot be evaluated is a NumericalError, not a report of garbage.

@@ -5,8 +5,8 @@
 #include <cmath>
 #include <random>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include "common/random_vector.hpp"
 #include "magrec/core/error.hpp"
@@ -32,7 +32,8 @@ FitResult fake_fit(double lambda, double mu, const Eigen::Vector3d& p_seed, doub
   f.sigma.fill(std::numeric_limits<double>::quiet_NaN());
   for (std::size_t r = 0; r < free_indices.size(); ++r) {
     f.free[static_cast<std::size_t>(free_indices[r])] = true;
-    f.sigma[static_cast<std::size_t>(free_indices[r])] = std::sqrt(covariance(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(r)));
+    f.sigma[static_cast<std::size_t>(free_indices[r])] =
+        std::sqrt(covariance(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(r)));
   }
   return f;
 }
@@ -78,7 +79,8 @@ TEST(PhysicalUnits, InertiaDipoleAndTorqueSatisfyEulersEquationsInSI) {
     const Eigen::Matrix3d c = quaternion_to_matrix(y.tail<4>());
     const Eigen::Vector3d r_m = c.transpose() * x_Mm * 1e6, b_T = c.transpose() * h_nT * 1e-9;
     const Eigen::Vector3d w = y.head<3>() * seed_units::kRate_rad_s;
-    const Eigen::Vector3d rhs = -w.cross(I.cwiseProduct(w)) + 3 * kMuSI / std::pow(r_m.norm(), 5) * r_m.cross(I.cwiseProduct(r_m)) +
+    const Eigen::Vector3d rhs = -w.cross(I.cwiseProduct(w)) +
+                                3 * kMuSI / std::pow(r_m.norm(), 5) * r_m.cross(I.cwiseProduct(r_m)) +
                                 m_Am2.cross(b_T) + torque_Nm * Eigen::Vector3d::Unit(axis - 1);
     const Eigen::Vector3d lhs = I.cwiseProduct(dw_si);
     const double scale = rhs.cwiseAbs().maxCoeff() + (m_Am2.cross(b_T)).norm();

@@ -44,17 +44,33 @@ TEST(ReportJson, HasExactlyTheDesignKeys) {
   const nlohmann::json j = report_to_json(r, context);
   std::set<std::string> keys;
   for (const auto& [k, v] : j.items()) keys.insert(k);
-  EXPECT_EQ(keys, (std::set<std::string>{"magrec_version", "N", "t1", "tN", "sigma_nT", "phi_nT2", "degrees_of_freedom",
-                                         "bias_nT", "converged", "iterations",
-                                         "parameters", "initial_state", "fixed", "undetermined", "parameter_order", "covariance",
-                                         "correlation", "calibration", "tle", "warnings"}));
+  EXPECT_EQ(keys, (std::set<std::string>{"magrec_version",
+                                         "N",
+                                         "t1",
+                                         "tN",
+                                         "sigma_nT",
+                                         "phi_nT2",
+                                         "degrees_of_freedom",
+                                         "bias_nT",
+                                         "converged",
+                                         "iterations",
+                                         "parameters",
+                                         "initial_state",
+                                         "fixed",
+                                         "undetermined",
+                                         "parameter_order",
+                                         "covariance",
+                                         "correlation",
+                                         "calibration",
+                                         "tle",
+                                         "warnings"}));
   EXPECT_DOUBLE_EQ(j["phi_nT2"].get<double>(), r.phi_nT2);
   EXPECT_DOUBLE_EQ(j["degrees_of_freedom"].get<double>(), r.degrees_of_freedom);
   EXPECT_NEAR(j["sigma_nT"].get<double>(), std::sqrt(r.phi_nT2 / r.degrees_of_freedom), 1e-9 * r.sigma_nT);
   // The version of the program that wrote the report: project(VERSION) through magrec/version.hpp.
   EXPECT_EQ(j["magrec_version"], std::string(magrec::kVersionString));
-  EXPECT_EQ(j["magrec_version"], std::to_string(magrec::kVersionMajor) + "." + std::to_string(magrec::kVersionMinor) + "." +
-                                         std::to_string(magrec::kVersionPatch));
+  EXPECT_EQ(j["magrec_version"], std::to_string(magrec::kVersionMajor) + "." + std::to_string(magrec::kVersionMinor) +
+                                     "." + std::to_string(magrec::kVersionPatch));
   // The calibration block of a fit without one: S = I, not estimated; the bias's σ.
   EXPECT_EQ(j["calibration"]["mode"], "none");
   EXPECT_EQ(j["calibration"]["matrix"][1][1], 1.0);
@@ -129,7 +145,8 @@ TEST(ReportJson, ReadsAnIndependentTruthFile) {
   ASSERT_TRUE(v.t1.has_value());
   EXPECT_EQ(v.t1->iso8601(3), "2013-05-16T12:30:00.000Z");
   for (int j = kP1; j < kNumFitParameters; ++j)
-    EXPECT_EQ(v.given[static_cast<std::size_t>(j)], j != kEpsilon) << fit_parameter_names()[static_cast<std::size_t>(j)];
+    EXPECT_EQ(v.given[static_cast<std::size_t>(j)], j != kEpsilon)
+        << fit_parameter_names()[static_cast<std::size_t>(j)];
   EXPECT_EQ(v.guess.parameters.torque_axis, 0);  // a file without a constant torque
 }
 

@@ -73,8 +73,8 @@ TEST(FieldCli, GeocentricPyIgrfVector) {
 TEST(FieldCli, GeodeticNoaaIgrf13WithCoefficientsOption) {
   // NOAA NCEI calculator (IGRF-13), 2020-01-01, 30 N 120 E, 5 km above WGS-84 (0.1 nT given).
   const std::string igrf13 = std::string(MAGREC_TEST_DATA_DIR) + "/field/igrf13coeffs.txt";
-  expect_point("field --time 2020-01-01 --lat 30 --lon 120 --alt 5 --coefficients \"" + igrf13 + "\"", 33758.4,
-               -3316.2, 34620.9, 0.06);
+  expect_point("field --time 2020-01-01 --lat 30 --lon 120 --alt 5 --coefficients \"" + igrf13 + "\"", 33758.4, -3316.2,
+               34620.9, 0.06);
 }
 
 TEST(FieldCli, BadInputExitsWithCode2AndAMessage) {
@@ -82,16 +82,18 @@ TEST(FieldCli, BadInputExitsWithCode2AndAMessage) {
     const char* args;
     const char* message;
   };
-  for (const Case& c : {Case{"field --time 1899-12-31T00:00:00Z --lat 0 --lon 0 --alt 0", "1899-12-31T00:00:00.000Z is outside the years of the field model, 1900.0-2030.0 (decimal year 1899.997)"},
-                        Case{"field --time 2030-02-01 --lat 0 --lon 0 --alt 0", "outside the years of the field model"},
-                        Case{"field --time 2020-13-01 --lat 0 --lon 0 --alt 0", "--time"},
-                        Case{"field --time 2020-01-01 --lat 91 --lon 0 --alt 0", "--lat"},
-                        Case{"field --time 2020-01-01 --lat 10 --lon 0", "--alt"},
-                        Case{"field --time 2020-01-01 --lat 10 --lon 0 --alt 400 --geocentric", "--radius"},
-                        Case{"field --time 2020-01-01 --lat 10 --lon 0 --radius 7000", "--geocentric"},
-                        Case{"field --lat 10 --lon 0 --alt 1", "--time"},
-                        Case{"field --time 2020-01-01 --lat 10 --lon 0 --alt 1 --coefficients /nonexistent/igrf.txt",
-                             "/nonexistent/igrf.txt: cannot open"}}) {
+  for (const Case& c :
+       {Case{"field --time 1899-12-31T00:00:00Z --lat 0 --lon 0 --alt 0",
+             "1899-12-31T00:00:00.000Z is outside the years of the field model, 1900.0-2030.0 (decimal year 1899.997)"},
+        Case{"field --time 2030-02-01 --lat 0 --lon 0 --alt 0", "outside the years of the field model"},
+        Case{"field --time 2020-13-01 --lat 0 --lon 0 --alt 0", "--time"},
+        Case{"field --time 2020-01-01 --lat 91 --lon 0 --alt 0", "--lat"},
+        Case{"field --time 2020-01-01 --lat 10 --lon 0", "--alt"},
+        Case{"field --time 2020-01-01 --lat 10 --lon 0 --alt 400 --geocentric", "--radius"},
+        Case{"field --time 2020-01-01 --lat 10 --lon 0 --radius 7000", "--geocentric"},
+        Case{"field --lat 10 --lon 0 --alt 1", "--time"},
+        Case{"field --time 2020-01-01 --lat 10 --lon 0 --alt 1 --coefficients /nonexistent/igrf.txt",
+             "/nonexistent/igrf.txt: cannot open"}}) {
     const CliRun r = run_cli(c.args);
     EXPECT_EQ(r.exit_code, 2) << c.args << "\n" << r.output;
     EXPECT_NE(r.output.find(c.message), std::string::npos) << c.args << "\n" << r.output;

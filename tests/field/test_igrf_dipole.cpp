@@ -13,10 +13,10 @@
 #include "magrec/field/igrf.hpp"
 
 namespace {
+using Eigen::Vector3d;
 using magrec::GeocentricSpherical;
 using magrec::IgrfModel;
 using magrec::InputError;
-using Eigen::Vector3d;
 
 using magrec::test::kPi;
 constexpr double kA = magrec::kIgrfReferenceRadius_km;
@@ -52,9 +52,8 @@ TEST(IgrfDipole, MatchesAnalyticFieldEverywhereIncludingPoles) {
   std::mt19937_64 rng(20240611);
   std::uniform_real_distribution<double> u01(0.0, 1.0);
   std::vector<GeocentricSpherical> points = {
-      {6371.2, 0.0, 0.0},        {7000.0, 0.0, 1.0},  {7000.0, kPi, 2.5}, {42164.0, kPi, -1.0},
-      {6500.0, 1e-12, 0.3},      {6500.0, kPi - 1e-12, -2.0},          {6778.0, kPi / 2, 0.0},
-      {6778.0, kPi / 2, kPi / 2}};
+      {6371.2, 0.0, 0.0},   {7000.0, 0.0, 1.0},          {7000.0, kPi, 2.5},     {42164.0, kPi, -1.0},
+      {6500.0, 1e-12, 0.3}, {6500.0, kPi - 1e-12, -2.0}, {6778.0, kPi / 2, 0.0}, {6778.0, kPi / 2, kPi / 2}};
   for (int i = 0; i < 200; ++i)
     points.push_back({6371.0 + 40000.0 * u01(rng), std::acos(1.0 - 2.0 * u01(rng)), 2.0 * kPi * u01(rng)});
 
@@ -66,8 +65,8 @@ TEST(IgrfDipole, MatchesAnalyticFieldEverywhereIncludingPoles) {
     const std::string where = "r=" + std::to_string(p.radius_km) + " colat=" + std::to_string(p.colatitude_rad);
 
     const auto local = snap.field_geocentric(p);
-    expect_relative(Vector3d(local.x_nT, local.y_nT, local.z_nT), Vector3d(want.dot(north), want.dot(east), want.dot(down)),
-                    1e-9, "local " + where);
+    expect_relative(Vector3d(local.x_nT, local.y_nT, local.z_nT),
+                    Vector3d(want.dot(north), want.dot(east), want.dot(down)), 1e-9, "local " + where);
     expect_relative(snap.field_greenwich_nT(r_km), want, 1e-9, "greenwich " + where);
   }
   // Exactly on the polar axis the Cartesian input has no longitude; the vector is still exact.

@@ -129,7 +129,8 @@ TEST(IgrfInputErrors, DatesOutsideTheModelAreRejected) {
 
 namespace {
 TEST(DataFile, EnvironmentOverrideComesFirst) {
-  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("magrec-data-test-" + std::to_string(::getpid()));
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("magrec-data-test-" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   { std::ofstream(dir / "igrf14coeffs.txt") << "not a table\n"; }
   ::setenv("MAGREC_DATA_DIR", dir.c_str(), 1);

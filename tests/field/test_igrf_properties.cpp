@@ -95,9 +95,9 @@ TEST(IgrfProperties, DegreeFollowsTheTable) {
   EXPECT_DOUBLE_EQ(m.epochs().front(), 1900.0);
   EXPECT_DOUBLE_EQ(m.epochs().back(), 2025.0);
   EXPECT_EQ(m.max_degree(), 13);
-  EXPECT_EQ(m.degree_at_epoch(0), 10);    // 1900.0
-  EXPECT_EQ(m.degree_at_epoch(19), 10);   // 1995.0
-  EXPECT_EQ(m.degree_at_epoch(20), 13);   // 2000.0
+  EXPECT_EQ(m.degree_at_epoch(0), 10);   // 1900.0
+  EXPECT_EQ(m.degree_at_epoch(19), 10);  // 1995.0
+  EXPECT_EQ(m.degree_at_epoch(20), 13);  // 2000.0
   EXPECT_EQ(m.at(1990.0).degree(), 10);
   EXPECT_EQ(m.at(1997.5).degree(), 13);  // between a degree-10 and a degree-13 epoch
   EXPECT_EQ(m.at(2027.0).degree(), 13);

@@ -46,7 +46,8 @@ TEST(IgrfPublishedValues, AllRowsOfTheCollection) {
   std::ifstream in(kPublishedValuesDir + "igrf_test_values.csv");
   ASSERT_TRUE(in.good());
   const bool have_igrf13 = std::filesystem::exists(kPublishedValuesDir + "igrf13coeffs.txt");
-  const IgrfModel igrf13 = have_igrf13 ? IgrfModel::from_file(kPublishedValuesDir + "igrf13coeffs.txt") : IgrfModel::igrf14();
+  const IgrfModel igrf13 =
+      have_igrf13 ? IgrfModel::from_file(kPublishedValuesDir + "igrf13coeffs.txt") : IgrfModel::igrf14();
   std::string line;
   std::vector<std::string> header;
   struct Tally {

@@ -84,7 +84,8 @@ void check_table(const std::string& file, bool geodetic) {
       ASSERT_NEAR(height_km, r.radius_or_height_km, 0.0051) << r.line;
       b = model.field_geodetic(r.date, GeodeticPoint{(90.0 - r.colat_deg) * kDeg, r.lon_deg * kDeg, height_km});
     } else {
-      b = model.field_geocentric(r.date, GeocentricSpherical{r.radius_or_height_km, r.colat_deg * kDeg, r.lon_deg * kDeg});
+      b = model.field_geocentric(r.date,
+                                 GeocentricSpherical{r.radius_or_height_km, r.colat_deg * kDeg, r.lon_deg * kDeg});
     }
     const std::string label = fmt::format("{} line {}", file, r.line);
     EXPECT_NEAR(b.x_nT, r.x, kTolerance_nT) << label << " X";
@@ -97,8 +98,9 @@ void check_table(const std::string& file, bool geodetic) {
   }
   EXPECT_EQ(checked, 1912);  // 2000 rows, 88 of them after 2030.0
   EXPECT_GT(pole_rows, 10);
-  std::cout << fmt::format("[ igrf ] {}: {} rows (<= 2030.0), {} within 0.5 deg of a pole; max |dX|,|dY|,|dZ| = {:.5f} nT at {}\n",
-                           file, checked, pole_rows, max_error.value, max_error.where);
+  std::cout << fmt::format(
+      "[ igrf ] {}: {} rows (<= 2030.0), {} within 0.5 deg of a pole; max |dX|,|dY|,|dZ| = {:.5f} nT at {}\n", file,
+      checked, pole_rows, max_error.value, max_error.where);
   ::testing::Test::RecordProperty(file + "_max_error_nT", fmt::format("{:.5f}", max_error.value));
 }
 

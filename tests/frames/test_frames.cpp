@@ -5,8 +5,8 @@
 #include <random>
 
 #include <fmt/format.h>
-#include <Eigen/Dense>
 #include <gtest/gtest.h>
+#include <Eigen/Dense>
 
 #include "common/angles.hpp"
 #include "common/python_runner.hpp"
@@ -28,20 +28,21 @@ TEST(TemeGreenwich, MatchesSkyfieldTemeToItrf) {
   std::string cases;
   for (int i = 0; i < 50; ++i) {
     const UtcInstant t = UtcInstant::parse("1990-01-01T00:00:00Z").plus_seconds(day(rng) * 86400.0);
-    const Eigen::Vector3d r = magrec::test::random_vector<3>(unit, rng) * 7000, v = magrec::test::random_vector<3>(unit, rng) * 7;
+    const Eigen::Vector3d r = magrec::test::random_vector<3>(unit, rng) * 7000,
+                          v = magrec::test::random_vector<3>(unit, rng) * 7;
     times.push_back(t);
     r_teme.push_back(r);
     v_teme.push_back(v);
     const JulianDate jd = t.julian_date();
-    cases += fmt::format("({:.1f},{:.17g},[{:.17g},{:.17g},{:.17g}],[{:.17g},{:.17g},{:.17g}]),\n", jd.whole, jd.fraction,
-                         r[0], r[1], r[2], v[0], v[1], v[2]);
+    cases += fmt::format("({:.1f},{:.17g},[{:.17g},{:.17g},{:.17g}],[{:.17g},{:.17g},{:.17g}]),\n", jd.whole,
+                         jd.fraction, r[0], r[1], r[2], v[0], v[1], v[2]);
   }
-  const std::string script = "import numpy as np\nfrom skyfield.sgp4lib import TEME_to_ITRF, theta_GMST1982\ncases=[\n" +
-                             cases +
-                             "]\nfor w,f,r,v in cases:\n"
-                             "    rg,vg=TEME_to_ITRF(w,np.array(r),np.array(v)*86400.0,0.0,0.0,f)\n"
-                             "    th,_=theta_GMST1982(w,f)\n"
-                             "    print(th,*rg,*(vg/86400.0))\n";
+  const std::string script =
+      "import numpy as np\nfrom skyfield.sgp4lib import TEME_to_ITRF, theta_GMST1982\ncases=[\n" + cases +
+      "]\nfor w,f,r,v in cases:\n"
+      "    rg,vg=TEME_to_ITRF(w,np.array(r),np.array(v)*86400.0,0.0,0.0,f)\n"
+      "    th,_=theta_GMST1982(w,f)\n"
+      "    print(th,*rg,*(vg/86400.0))\n";
   const std::vector<double> ref = test::parse_numbers(test::run_python(script));
   ASSERT_EQ(ref.size(), 7 * times.size());
   for (std::size_t i = 0; i < times.size(); ++i) {
@@ -103,9 +104,11 @@ TEST(Rotations, QuaternionMatchesAxisRotations) {
     EXPECT_NEAR((quaternion_to_matrix(qy) - rotation_y(a)).norm(), 0.0, 1e-15);
   }
   // (0,Y) = Q∘(0,x)∘Q⁻¹ agrees with Y = C(Q) x.
-  const Quaternion4 q = Quaternion4(0.7012634122382534, -0.10018048746260763, 0.4007219498504305, 0.5810468272831242).normalized();
+  const Quaternion4 q =
+      Quaternion4(0.7012634122382534, -0.10018048746260763, 0.4007219498504305, 0.5810468272831242).normalized();
   const Eigen::Vector3d x(0.3, -1.2, 2.0);
-  const Quaternion4 y = quaternion_multiply(quaternion_multiply(q, Quaternion4(0, x[0], x[1], x[2])), quaternion_conjugate(q));
+  const Quaternion4 y =
+      quaternion_multiply(quaternion_multiply(q, Quaternion4(0, x[0], x[1], x[2])), quaternion_conjugate(q));
   const Eigen::Vector3d cx = quaternion_to_matrix(q) * x;
   EXPECT_NEAR(y[0], 0.0, 1e-15);
   for (int k = 0; k < 3; ++k) EXPECT_NEAR(y[1 + k], cx[k], 1e-14);
@@ -136,5 +139,6 @@ TEST(Rotations, RoundTrips) {
   const Eigen::Matrix3d r = quaternion_to_matrix(quaternion_from_rotation_vector(phi));
   EXPECT_NEAR((r * phi - phi).norm(), 0.0, 1e-14);
   EXPECT_NEAR(std::acos((r.trace() - 1) / 2), phi.norm(), 1e-12);
-  EXPECT_NEAR((quaternion_from_rotation_vector(Eigen::Vector3d(1e-9, 0, 0)) - Quaternion4(1, 5e-10, 0, 0)).norm(), 0, 1e-18);
+  EXPECT_NEAR((quaternion_from_rotation_vector(Eigen::Vector3d(1e-9, 0, 0)) - Quaternion4(1, 5e-10, 0, 0)).norm(), 0,
+              1e-18);
 }

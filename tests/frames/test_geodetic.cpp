@@ -17,8 +17,8 @@ namespace {
 using Eigen::Vector3d;
 using magrec::GeodeticPoint;
 namespace wgs84 = magrec::wgs84;
-using magrec::test::kPi;
 using magrec::test::kDeg;
+using magrec::test::kPi;
 
 TEST(Geodetic, ConstantsAreWgs84) {
   EXPECT_NEAR(wgs84::kSemiMinorAxis_km, 6356.752314245, 1e-9);  // NIMA TR8350.2 table 3.1

@@ -4,8 +4,8 @@
 // comparison with astropy is tests/frames/celestial_vs_astropy.py.
 #include <cmath>
 
-#include <Eigen/Dense>
 #include <gtest/gtest.h>
+#include <Eigen/Dense>
 
 #include "magrec/core/error.hpp"
 #include "magrec/frames/orbit_frame.hpp"

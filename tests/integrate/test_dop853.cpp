@@ -102,11 +102,12 @@ double fixed_step_error(double h, bool midpoints) {
   for (int k = 1; k <= n; ++k) t_out.push_back(midpoints ? (k - 0.5) * h : k * h);
   if (midpoints) t_out.push_back(4.0);
   double err = 0;
-  integrate_dop853<2>(Oscillator{}, scale, 0.0, Eigen::Vector2d(1, 0), t_out,
-                      [&](std::size_t, double t, const Eigen::Vector2d& y) {
-                        err = std::max(err, std::hypot(y[0] - std::cos(t), y[1] - std::sin(t)));
-                      },
-                      opt);
+  integrate_dop853<2>(
+      Oscillator{}, scale, 0.0, Eigen::Vector2d(1, 0), t_out,
+      [&](std::size_t, double t, const Eigen::Vector2d& y) {
+        err = std::max(err, std::hypot(y[0] - std::cos(t), y[1] - std::sin(t)));
+      },
+      opt);
   return err;
 }
 
@@ -132,14 +133,15 @@ TEST(Dop853, KeplerOrbitWithDenseOutput) {
   std::sort(t_out.begin(), t_out.end());
   double max_err = 0;
   const ComponentwiseScale<4> scale{1e-12, 1e-14};
-  const Dop853Statistics st = integrate_dop853<4>(rhs, scale, 0.0, y0, t_out, [&](std::size_t, double t, const Eigen::Vector4d& y) {
-    // Solve Kepler's equation M = E − e sin E (a = 1, period 2π).
-    const double m = std::fmod(t, 2 * std::numbers::pi);
-    double ea = m;
-    for (int it = 0; it < 50; ++it) ea -= (ea - e * std::sin(ea) - m) / (1 - e * std::cos(ea));
-    const double x = std::cos(ea) - e, yy = std::sqrt(1 - e * e) * std::sin(ea);
-    max_err = std::max(max_err, std::hypot(y[0] - x, y[1] - yy));
-  });
+  const Dop853Statistics st =
+      integrate_dop853<4>(rhs, scale, 0.0, y0, t_out, [&](std::size_t, double t, const Eigen::Vector4d& y) {
+        // Solve Kepler's equation M = E − e sin E (a = 1, period 2π).
+        const double m = std::fmod(t, 2 * std::numbers::pi);
+        double ea = m;
+        for (int it = 0; it < 50; ++it) ea -= (ea - e * std::sin(ea) - m) / (1 - e * std::cos(ea));
+        const double x = std::cos(ea) - e, yy = std::sqrt(1 - e * e) * std::sin(ea);
+        max_err = std::max(max_err, std::hypot(y[0] - x, y[1] - yy));
+      });
   EXPECT_LT(max_err, 1e-8);
   EXPECT_GT(st.accepted_steps, 100);
 }
@@ -169,14 +171,14 @@ TEST(Dop853, ErrorControlOnLeadingBlockOnly) {
   const std::vector<double> t_out = {1.0, 2.0, 10.0};
   const ComponentwiseScale<2> scale{1e-10, 1e-12};
   std::vector<Eigen::Vector2d> small;
-  const Dop853Statistics s1 = integrate_dop853<2>(Oscillator{}, scale, 0.0, Eigen::Vector2d(1, 0), t_out,
-                                                  [&](std::size_t, double, const Eigen::Vector2d& y) { small.push_back(y); });
-  auto rhs3 = [](double t, const Eigen::Vector3d& y, Eigen::Vector3d& f) {
-    f << -y[1], y[0], 1e3 * std::cos(1e3 * t);
-  };
+  const Dop853Statistics s1 =
+      integrate_dop853<2>(Oscillator{}, scale, 0.0, Eigen::Vector2d(1, 0), t_out,
+                          [&](std::size_t, double, const Eigen::Vector2d& y) { small.push_back(y); });
+  auto rhs3 = [](double t, const Eigen::Vector3d& y, Eigen::Vector3d& f) { f << -y[1], y[0], 1e3 * std::cos(1e3 * t); };
   std::vector<Eigen::Vector3d> big;
-  const Dop853Statistics s2 = integrate_dop853<2>(rhs3, scale, 0.0, Eigen::Vector3d(1, 0, 0), t_out,
-                                                  [&](std::size_t, double, const Eigen::Vector3d& y) { big.push_back(y); });
+  const Dop853Statistics s2 =
+      integrate_dop853<2>(rhs3, scale, 0.0, Eigen::Vector3d(1, 0, 0), t_out,
+                          [&](std::size_t, double, const Eigen::Vector3d& y) { big.push_back(y); });
   EXPECT_EQ(s1.accepted_steps, s2.accepted_steps);
   EXPECT_EQ(s1.rejected_steps, s2.rejected_steps);
   for (std::size_t k = 0; k < t_out.size(); ++k) {

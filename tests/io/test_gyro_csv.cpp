@@ -74,7 +74,8 @@ TEST(GyroCsv, ColumnMapAndTimeFormatFollowingTheMeasurements) {
   EXPECT_TRUE(s.warnings.empty());  // the magnetometer's columns beside it are not the gyro's business
   // Its own time format wins.
   o.time_format = TimeFormat::kIso;
-  EXPECT_NE(gyro_error_of(text, o).find("g.csv:2: stamp: cannot read the time"), std::string::npos) << gyro_error_of(text, o);
+  EXPECT_NE(gyro_error_of(text, o).find("g.csv:2: stamp: cannot read the time"), std::string::npos)
+      << gyro_error_of(text, o);
 }
 
 TEST(GyroCsv, BadInputsNameTheFileAndWhatIsWrong) {
@@ -144,7 +145,8 @@ TEST(GyroCsv, RealSuchai3FileReadsAsAGyroFile) {
 TEST(GyroCsv, FitTomlGyroTable) {
   const FitConfig c = parse_fit_config(
       "[input]\ntime_format = \"unix\"\n"
-      "[gyro]\nfile = \"telemetry/s3.csv\"\ncolumns = { time = \"timestamp\", w1 = 'acc_x', w2 = \"acc_y\", w3 = \"acc_z\" }\n"
+      "[gyro]\nfile = \"telemetry/s3.csv\"\ncolumns = { time = \"timestamp\", w1 = 'acc_x', w2 = \"acc_y\", w3 = "
+      "\"acc_z\" }\n"
       "units = 'deg/s'\nskip_bad_rows = true\n",
       "/data/run/FIT.toml");
   EXPECT_EQ(c.gyro_file, "/data/run/telemetry/s3.csv");  // relative to the FIT.toml

@@ -97,11 +97,14 @@ TEST(OutputPaths, CheckedBeforeAnyWork) {
   std::ofstream(file) << "x";
   EXPECT_EQ(path_error(prepare_output_directory, (dir / "new" / "sub").string(), "--out"), "");
   EXPECT_TRUE(fs::is_directory(dir / "new" / "sub"));
-  EXPECT_NE(path_error(prepare_output_directory, file, "--out").find("--out: '" + file + "' is a file"), std::string::npos);
-  EXPECT_NE(path_error(prepare_output_directory, file + "/sub", "--out").find("--out: cannot create"), std::string::npos);
+  EXPECT_NE(path_error(prepare_output_directory, file, "--out").find("--out: '" + file + "' is a file"),
+            std::string::npos);
+  EXPECT_NE(path_error(prepare_output_directory, file + "/sub", "--out").find("--out: cannot create"),
+            std::string::npos);
   EXPECT_EQ(path_error(check_output_file, (dir / "x.aem").string(), "--aem"), "");
   EXPECT_NE(path_error(check_output_file, dir.string(), "--aem").find("is a directory"), std::string::npos);
-  EXPECT_NE(path_error(check_output_file, file + "/x.aem", "--aem").find("is a file, not a directory"), std::string::npos);
+  EXPECT_NE(path_error(check_output_file, file + "/x.aem", "--aem").find("is a file, not a directory"),
+            std::string::npos);
   if (::geteuid() != 0) {  // root writes anywhere
     const fs::path locked = dir / "locked";
     fs::create_directory(locked);

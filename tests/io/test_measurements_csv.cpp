@@ -8,8 +8,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <limits>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -57,7 +57,10 @@ TEST(MeasurementsCsv, MalformedInputsGiveTheirSpecificError) {
       {"header only, comments after", header + "# c\n\n", 1, "", {"no data rows"}},
       {"missing column", "time,h1,h3\n2013-05-16T12:30:00Z,1,3\n", 1, "h2", {"missing required column 'h2'"}},
       {"missing time", "t,h1,h2,h3\n2013-05-16T12:30:00Z,1,2,3\n", 1, "time", {"missing required column 'time'"}},
-      {"misspelt time", "Tiem,h1,h2,h3\n2013-05-16T12:30:00Z,1,2,3\n", 1, "time",
+      {"misspelt time",
+       "Tiem,h1,h2,h3\n2013-05-16T12:30:00Z,1,2,3\n",
+       1,
+       "time",
        {"missing required column 'time'", "header has columns Tiem,h1,h2,h3", "use --columns time=NAME"}},
       {"no header at all", row1 + row1, 1, "time", {"looks like data"}},
       {"duplicate column name", "time,h1,h2,h3,h1\n", 1, "h1", {"appears twice", "columns 2 and 5"}},
@@ -71,13 +74,27 @@ TEST(MeasurementsCsv, MalformedInputsGiveTheirSpecificError) {
       {"infinity", header + "2013-05-16T12:30:00Z,1,2,-inf\n", 2, "h3", {"'-inf' is not a finite number"}},
       {"overflow", header + "2013-05-16T12:30:00Z,1e400,2,3\n", 2, "h1", {"'1e400' is out of the range"}},
       {"empty value", header + "2013-05-16T12:30:00Z,1,,3\n", 2, "h2", {"empty value"}},
-      {"too few fields", header + row1 + "2013-05-16T12:30:05Z,1,2\n", 3, "", {"the row has 3 fields, the header has 4"}},
+      {"too few fields",
+       header + row1 + "2013-05-16T12:30:05Z,1,2\n",
+       3,
+       "",
+       {"the row has 3 fields, the header has 4"}},
       {"too many fields", header + "2013-05-16T12:30:00Z,1,2,3,4\n", 2, "", {"the row has 5 fields, the header has 4"}},
-      {"duplicate time, other values", header + row1 + "# comment\n2013-05-16T12:30:00Z,1,2,4\n", 4, "time",
+      {"duplicate time, other values",
+       header + row1 + "# comment\n2013-05-16T12:30:00Z,1,2,4\n",
+       4,
+       "time",
        {"duplicate time 2013-05-16T12:30:00.000Z", "also on line 2", "different values"}},
-      {"decreasing time", header + row1 + "2013-05-16T12:29:59.999Z,1,2,3\n", 3, "time",
+      {"decreasing time",
+       header + row1 + "2013-05-16T12:29:59.999Z,1,2,3\n",
+       3,
+       "time",
        {"2013-05-16T12:29:59.999Z is earlier than 2013-05-16T12:30:00.000Z on line 2", "times must increase"}},
-      {"bad time", header + "2013-05-16T25:00:00Z,1,2,3\n", 2, "time", {"cannot read the time '2013-05-16T25:00:00Z'", "hour"}},
+      {"bad time",
+       header + "2013-05-16T25:00:00Z,1,2,3\n",
+       2,
+       "time",
+       {"cannot read the time '2013-05-16T25:00:00Z'", "hour"}},
       {"leap second", header + "2016-12-31T23:59:60Z,1,2,3\n", 2, "time", {"cannot read the time"}},
       {"empty time", header + ",1,2,3\n", 2, "time", {"cannot read the time ''"}},
       {"not a time", header + "yesterday,1,2,3\n", 2, "time", {"cannot read the time 'yesterday'"}},
@@ -119,7 +136,9 @@ TEST(MeasurementsCsv, ReferenceSessionMatchesPython) {
       "import csv, datetime\n"
       "utc = datetime.timezone.utc\n"
       "t0 = datetime.datetime(2000, 1, 1, tzinfo=utc)\n"
-      "with open('" + kReference + "', newline='') as f:\n"
+      "with open('" +
+      kReference +
+      "', newline='') as f:\n"
       "    for row in csv.DictReader(f):\n"
       "        t = datetime.datetime.fromisoformat(row['time'].replace('Z', '+00:00'))\n"
       "        us = (t - t0) // datetime.timedelta(microseconds=1)\n"
@@ -201,7 +220,7 @@ TEST(MeasurementsCsv, RoundTripReproducesTheReferenceFile) {
 TEST(MeasurementsCsv, SubMillisecondTimesRoundTripExactly) {
   MeasurementSeries s;
   const UtcInstant t0 = UtcInstant::from_calendar(2013, 5, 16, 12, 30, 0.0);
-  s.time = {t0, UtcInstant::from_ns_since_2000(t0.ns_since_2000() + 1'000), // +1 us
+  s.time = {t0, UtcInstant::from_ns_since_2000(t0.ns_since_2000() + 1'000),  // +1 us
             UtcInstant::from_ns_since_2000(t0.ns_since_2000() + 2'000'000)};
   s.h_device_nT.resize(3, 3);
   s.h_device_nT << 1, 2, 3, 4, 5, 6, 7, 8, 9.126;

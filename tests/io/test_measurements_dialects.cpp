@@ -101,7 +101,8 @@ TEST(MeasurementsDialects, ColumnMapAndItsErrors) {
   EXPECT_NE(s.warnings[0].find("'flag' (2) is not used"), std::string::npos) << s.warnings[0];
   o.columns = parse_column_map("time=utc");
   const std::string missing = error_of("a,b,c\n1,2,3\n", o);
-  EXPECT_NE(missing.find("--columns maps time to 'utc', but the header has columns a,b,c"), std::string::npos) << missing;
+  EXPECT_NE(missing.find("--columns maps time to 'utc', but the header has columns a,b,c"), std::string::npos)
+      << missing;
   const std::string no_time = error_of("a,h1,h2,h3\n1,2,3,4\n");
   EXPECT_NE(no_time.find("header has columns a,h1,h2,h3"), std::string::npos) << no_time;
   EXPECT_NE(no_time.find("no time column: use --columns time=NAME"), std::string::npos) << no_time;
@@ -132,13 +133,13 @@ TEST(MeasurementsDialects, TimeFormats) {
   EXPECT_EQ(parse_measurement_time("2013-05-16T20:25:29Z", TimeFormat::kIso), t);
   // Unix seconds: 1693838903 is 2023-09-04T14:48:23Z (the SUCHAI-3 file's own utc column);
   // 0 is 1970-01-01; fractions are exact to the nanosecond.
-  EXPECT_EQ(parse_measurement_time("1693838903", TimeFormat::kUnix), UtcInstant::from_calendar(2023, 9, 4, 14, 48, 23.0));
+  EXPECT_EQ(parse_measurement_time("1693838903", TimeFormat::kUnix),
+            UtcInstant::from_calendar(2023, 9, 4, 14, 48, 23.0));
   EXPECT_EQ(parse_measurement_time("0", TimeFormat::kUnix), UtcInstant::from_calendar(1970, 1, 1, 0, 0, 0.0));
   EXPECT_EQ(parse_measurement_time("1693838903.000000001", TimeFormat::kUnix).ns_since_2000() -
                 UtcInstant::from_calendar(2023, 9, 4, 14, 48, 23.0).ns_since_2000(),
             1);
-  EXPECT_EQ(parse_measurement_time("-1.5", TimeFormat::kUnix),
-            UtcInstant::from_calendar(1969, 12, 31, 23, 59, 58.5));
+  EXPECT_EQ(parse_measurement_time("-1.5", TimeFormat::kUnix), UtcInstant::from_calendar(1969, 12, 31, 23, 59, 58.5));
   const auto time_error = [](const std::string& text, TimeFormat f) {
     try {
       (void)parse_measurement_time(text, f);
@@ -175,9 +176,9 @@ TEST(MeasurementsDialects, SkipBadRowsCountsAndNamesLines) {
   std::string text = "time,h1,h2,h3\n";
   for (int k = 0; k < 20; ++k) {
     const std::string t = t0().plus_seconds(k).iso8601(0);
-    if (k == 3) text += t + ",1,2\n";                 // short row
-    else if (k == 7) text += t + ",1,x,3\n";          // bad number
-    else if (k == 11) text += "garbage,1,2,3\n";      // bad time
+    if (k == 3) text += t + ",1,2\n";             // short row
+    else if (k == 7) text += t + ",1,x,3\n";      // bad number
+    else if (k == 11) text += "garbage,1,2,3\n";  // bad time
     else text += t + ",1,2,3\n";
   }
   EXPECT_NE(error_of(text).find("d.csv:5"), std::string::npos);  // strict by default
@@ -197,7 +198,8 @@ TEST(MeasurementsDialects, ExtraColumnsAreReturnedByName) {
   MeasurementsReadOptions o;
   o.extra_columns = {"sun2", "Temp"};
   const MeasurementSeries s = parse_measurements_csv(
-      "time,h1,h2,h3,temp,sun2\n2013-05-16T20:25:29Z,1.5,-2,3,20.5,331\n2013-05-16T20:25:30Z,4,5,-6.25,21,0\n", "d.csv", o);
+      "time,h1,h2,h3,temp,sun2\n2013-05-16T20:25:29Z,1.5,-2,3,20.5,331\n2013-05-16T20:25:30Z,4,5,-6.25,21,0\n", "d.csv",
+      o);
   expect_two_rows(s, 1.0);
   EXPECT_TRUE(s.warnings.empty());
   ASSERT_EQ(s.extra.count("sun2"), 1u);

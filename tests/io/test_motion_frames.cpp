@@ -8,8 +8,8 @@
 #include <memory>
 #include <vector>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include "magrec/dynamics/measurement_model.hpp"
 #include "magrec/environment/session_environment.hpp"
@@ -180,9 +180,10 @@ TEST(MotionFrames, AemExportInGcrfCarriesTheGcrfQuaternion) {
     const AemBodyAttitude attitude = body_attitude(message.segments.front());
     EXPECT_EQ(attitude.reference_frame, frame == AemReferenceFrame::kGcrf ? "GCRF" : "TEMEOFDATE");
     for (std::size_t k = 0; k < few.size(); ++k)
-      expect_same_rotation(attitude.q_body_to_ref[k],
-                           (frame == AemReferenceFrame::kGcrf ? few[k].q_body_to_gcrf : few[k].q_body_to_teme).normalized(), 1e-14,
-                           "aem " + std::to_string(k));
+      expect_same_rotation(
+          attitude.q_body_to_ref[k],
+          (frame == AemReferenceFrame::kGcrf ? few[k].q_body_to_gcrf : few[k].q_body_to_teme).normalized(), 1e-14,
+          "aem " + std::to_string(k));
   }
   EXPECT_EQ(aem_reference_frame_from_name("gcrf"), AemReferenceFrame::kGcrf);
   EXPECT_EQ(aem_reference_frame_from_name("TEME"), AemReferenceFrame::kTeme);

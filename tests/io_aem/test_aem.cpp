@@ -146,9 +146,9 @@ TEST(AemPublishedExample, FigureG5SpinnerWithDayOfYearEpochs) {
 // (Q1, Q2, Q3, QC) from A to B, typed in from the standard.
 Eigen::Matrix3d m_ba_annex_f2(double q1, double q2, double q3, double qc) {
   Eigen::Matrix3d m;
-  m << q1 * q1 - q2 * q2 - q3 * q3 + qc * qc, 2 * (q1 * q2 + q3 * qc), 2 * (q1 * q3 - q2 * qc),
-      2 * (q1 * q2 - q3 * qc), -q1 * q1 + q2 * q2 - q3 * q3 + qc * qc, 2 * (q2 * q3 + q1 * qc),
-      2 * (q1 * q3 + q2 * qc), 2 * (q2 * q3 - q1 * qc), -q1 * q1 - q2 * q2 + q3 * q3 + qc * qc;
+  m << q1 * q1 - q2 * q2 - q3 * q3 + qc * qc, 2 * (q1 * q2 + q3 * qc), 2 * (q1 * q3 - q2 * qc), 2 * (q1 * q2 - q3 * qc),
+      -q1 * q1 + q2 * q2 - q3 * q3 + qc * qc, 2 * (q2 * q3 + q1 * qc), 2 * (q1 * q3 + q2 * qc), 2 * (q2 * q3 - q1 * qc),
+      -q1 * q1 - q2 * q2 + q3 * q3 + qc * qc;
   return m;
 }
 
@@ -199,8 +199,8 @@ TEST(AemConvention, WrittenQuaternionObeysAnnexF21Formula) {
     for (int i = 0; i < 3; ++i) EXPECT_NEAR(back[i], x_body[i], 1e-13) << "k " << k << " i " << i;
     // ANGVEL in deg/s, body components.
     for (int i = 0; i < 3; ++i)
-      EXPECT_NEAR(v[static_cast<std::size_t>(4 + i)], data.omega_body_rad_s[static_cast<std::size_t>(k)][i] * 180.0 / kPi,
-                  1e-14);
+      EXPECT_NEAR(v[static_cast<std::size_t>(4 + i)],
+                  data.omega_body_rad_s[static_cast<std::size_t>(k)][i] * 180.0 / kPi, 1e-14);
   }
 }
 
@@ -347,13 +347,12 @@ TEST(AemWriter, MandatoryKeywordsOfTables42And43PresentAndValid) {
   EXPECT_EQ(aem.structure, (std::vector<std::string>{"META_START", "META_STOP", "DATA_START", "DATA_STOP"}));
 
   // Metadata (table 4-3), in the table's order; mandatory ones present; only table keywords.
-  const std::vector<std::string> table_order = {"OBJECT_NAME",   "OBJECT_ID",          "CENTER_NAME",
-                                                "REF_FRAME_A",   "REF_FRAME_B",        "TIME_SYSTEM",
-                                                "START_TIME",    "USEABLE_START_TIME", "USEABLE_STOP_TIME",
-                                                "STOP_TIME",     "ATTITUDE_TYPE",      "EULER_ROT_SEQ",
-                                                "ANGVEL_FRAME",  "INTERPOLATION_METHOD", "INTERPOLATION_DEGREE"};
-  const std::vector<std::string> mandatory = {"OBJECT_NAME", "OBJECT_ID",  "REF_FRAME_A",  "REF_FRAME_B",
-                                              "TIME_SYSTEM", "START_TIME", "STOP_TIME", "ATTITUDE_TYPE"};
+  const std::vector<std::string> table_order = {
+      "OBJECT_NAME",   "OBJECT_ID",     "CENTER_NAME",        "REF_FRAME_A",          "REF_FRAME_B",
+      "TIME_SYSTEM",   "START_TIME",    "USEABLE_START_TIME", "USEABLE_STOP_TIME",    "STOP_TIME",
+      "ATTITUDE_TYPE", "EULER_ROT_SEQ", "ANGVEL_FRAME",       "INTERPOLATION_METHOD", "INTERPOLATION_DEGREE"};
+  const std::vector<std::string> mandatory = {"OBJECT_NAME", "OBJECT_ID",  "REF_FRAME_A", "REF_FRAME_B",
+                                              "TIME_SYSTEM", "START_TIME", "STOP_TIME",   "ATTITUDE_TYPE"};
   std::map<std::string, std::string> meta(aem.metadata.begin(), aem.metadata.end());
   ASSERT_EQ(meta.size(), aem.metadata.size()) << "a metadata keyword repeated";
   int previous = -1;
@@ -571,8 +570,9 @@ TEST(AemReader, MalformedInputsNameFileLineAndField) {
       {"not unit", minimal("", "2024-01-01T00:00:00 0 0 0 1.01\n"), 15, "quaternion"},
       {"keyword in data", minimal("", "2024-01-01T00:00:00 0 0 0 1\nOBJECT_NAME = Y\n"), 16, ""},
       {"no data lines", minimal("", ""), 15, "DATA_STOP"},
-      {"STOP before START", minimal("", "2024-01-01T00:00:00 0 0 0 1\n").replace(
-                                 minimal().find("STOP_TIME = 2024-01-01T01"), 25, "STOP_TIME = 2023-01-01T01"),
+      {"STOP before START",
+       minimal("", "2024-01-01T00:00:00 0 0 0 1\n")
+           .replace(minimal().find("STOP_TIME = 2024-01-01T01"), 25, "STOP_TIME = 2023-01-01T01"),
        11, "STOP_TIME"},
       {"no DATA_STOP", ok.substr(0, ok.find("DATA_STOP")), 15, "DATA_STOP"},
       {"no META_STOP", ok.substr(0, ok.find("META_STOP")), 12, "META_STOP"},

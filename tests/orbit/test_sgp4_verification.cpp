@@ -51,8 +51,8 @@ std::vector<ReferenceBlock> read_reference(const std::string& path) {
     }
     std::istringstream fields(line);
     ReferenceLine ref;
-    if (!(fields >> ref.minutes >> ref.r_km[0] >> ref.r_km[1] >> ref.r_km[2] >> ref.v_km_s[0] >>
-          ref.v_km_s[1] >> ref.v_km_s[2]))
+    if (!(fields >> ref.minutes >> ref.r_km[0] >> ref.r_km[1] >> ref.r_km[2] >> ref.v_km_s[0] >> ref.v_km_s[1] >>
+          ref.v_km_s[2]))
       continue;
     EXPECT_FALSE(blocks.empty());
     if (!blocks.empty()) blocks.back().lines.push_back(ref);

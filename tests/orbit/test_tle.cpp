@@ -54,110 +54,225 @@ std::string set_text(const std::string& l1, const std::string& l2, const std::st
 struct BadCase {
   const char* label;
   std::string text;
-  int line;                // expected InputLocation::line
-  std::string field;       // expected substring of InputLocation::field ("" = field must be empty)
+  int line;                        // expected InputLocation::line
+  std::string field;               // expected substring of InputLocation::field ("" = field must be empty)
   std::vector<std::string> words;  // substrings of the description
 };
 
 std::vector<BadCase> bad_cases() {
   const std::string l1 = kLine1, l2 = kLine2;
   std::vector<BadCase> c;
-  c.push_back({"bad checksum line 1", set_text(edit(l1, 69, "7", false), l2), 2, "column 69 (checksum)",
+  c.push_back({"bad checksum line 1",
+               set_text(edit(l1, 69, "7", false), l2),
+               2,
+               "column 69 (checksum)",
                {"bad checksum: expected 2, found 7"}});
-  c.push_back({"bad checksum line 2", set_text(l1, edit(l2, 69, "0", false)), 3, "column 69 (checksum)",
+  c.push_back({"bad checksum line 2",
+               set_text(l1, edit(l2, 69, "0", false)),
+               3,
+               "column 69 (checksum)",
                {"bad checksum: expected 9, found 0"}});
-  c.push_back({"checksum not a digit", set_text(edit(l1, 69, "X", false), l2), 2, "column 69 (checksum)",
+  c.push_back({"checksum not a digit",
+               set_text(edit(l1, 69, "X", false), l2),
+               2,
+               "column 69 (checksum)",
                {"must be a digit", "'X'"}});
-  c.push_back({"short line 1", set_text(l1.substr(0, 60), l2), 2, "columns 1-69 (line length)",
+  c.push_back({"short line 1",
+               set_text(l1.substr(0, 60), l2),
+               2,
+               "columns 1-69 (line length)",
                {"short line: 60 characters", "69"}});
   c.push_back({"short line 2", set_text(l1, l2.substr(0, 50)), 3, "columns 1-69", {"short line: 50 characters"}});
-  c.push_back({"checksum column missing", set_text(l1, l2.substr(0, 68) + "   "), 3, "columns 1-69",
+  c.push_back({"checksum column missing",
+               set_text(l1, l2.substr(0, 68) + "   "),
+               3,
+               "columns 1-69",
                {"68 characters", "checksum in column 69 is missing"}});
-  c.push_back({"letter in inclination", set_text(l1, edit(l2, 9, " 64.87O0")), 3, "columns 9-16 (inclination)",
+  c.push_back({"letter in inclination",
+               set_text(l1, edit(l2, 9, " 64.87O0")),
+               3,
+               "columns 9-16 (inclination)",
                {"expected a decimal number", "' 64.87O0'"}});
-  c.push_back({"letter in eccentricity", set_text(l1, edit(l2, 27, "0009O00")), 3, "columns 27-33 (eccentricity)",
+  c.push_back({"letter in eccentricity",
+               set_text(l1, edit(l2, 27, "0009O00")),
+               3,
+               "columns 27-33 (eccentricity)",
                {"seven digits", "implied leading decimal point", "'0009O00'"}});
-  c.push_back({"letter in mean motion", set_text(l1, edit(l2, 53, "14.98OOOOOO")), 3, "columns 53-63 (mean motion)",
+  c.push_back({"letter in mean motion",
+               set_text(l1, edit(l2, 53, "14.98OOOOOO")),
+               3,
+               "columns 53-63 (mean motion)",
                {"expected a decimal number"}});
-  c.push_back({"letter in epoch day", set_text(edit(l1, 21, "136.5000000x"), l2), 2,
-               "columns 21-32 (epoch day of year)", {"expected a day of year", "'136.5000000x'"}});
-  c.push_back({"letter in epoch year", set_text(edit(l1, 19, "1a"), l2), 2, "columns 19-20 (epoch year)",
+  c.push_back({"letter in epoch day",
+               set_text(edit(l1, 21, "136.5000000x"), l2),
+               2,
+               "columns 21-32 (epoch day of year)",
+               {"expected a day of year", "'136.5000000x'"}});
+  c.push_back({"letter in epoch year",
+               set_text(edit(l1, 19, "1a"), l2),
+               2,
+               "columns 19-20 (epoch year)",
                {"two-digit year", "'1a'"}});
-  c.push_back({"letter in B* mantissa", set_text(edit(l1, 54, " 5000x-4"), l2), 2, "columns 54-61 (B* drag term)",
+  c.push_back({"letter in B* mantissa",
+               set_text(edit(l1, 54, " 5000x-4"), l2),
+               2,
+               "columns 54-61 (B* drag term)",
                {"five mantissa digits", "' 5000x-4'"}});
-  c.push_back({"bad exponent sign in nddot", set_text(edit(l1, 45, " 00000*0"), l2), 2,
-               "columns 45-52 (second derivative of mean motion)", {"exponent sign", "column 51", "'*'"}});
-  c.push_back({"letter in ndot", set_text(edit(l1, 34, " .0000O500"), l2), 2,
-               "columns 34-43 (first derivative of mean motion)", {"expected a decimal number"}});
-  c.push_back({"letter in revolution number", set_text(l1, edit(l2, 64, " 41O9")), 3,
-               "columns 64-68 (revolution number)", {"expected digits", "' 41O9'"}});
-  c.push_back({"letter in element set number", set_text(edit(l1, 65, " 9X9"), l2), 2,
-               "columns 65-68 (element set number)", {"expected digits"}});
-  c.push_back({"ephemeris type letter", set_text(edit(l1, 63, "E"), l2), 2, "column 63 (ephemeris type)",
+  c.push_back({"bad exponent sign in nddot",
+               set_text(edit(l1, 45, " 00000*0"), l2),
+               2,
+               "columns 45-52 (second derivative of mean motion)",
+               {"exponent sign", "column 51", "'*'"}});
+  c.push_back({"letter in ndot",
+               set_text(edit(l1, 34, " .0000O500"), l2),
+               2,
+               "columns 34-43 (first derivative of mean motion)",
+               {"expected a decimal number"}});
+  c.push_back({"letter in revolution number",
+               set_text(l1, edit(l2, 64, " 41O9")),
+               3,
+               "columns 64-68 (revolution number)",
+               {"expected digits", "' 41O9'"}});
+  c.push_back({"letter in element set number",
+               set_text(edit(l1, 65, " 9X9"), l2),
+               2,
+               "columns 65-68 (element set number)",
+               {"expected digits"}});
+  c.push_back({"ephemeris type letter",
+               set_text(edit(l1, 63, "E"), l2),
+               2,
+               "column 63 (ephemeris type)",
                {"digit or a blank", "'E'"}});
-  c.push_back({"classification", set_text(edit(l1, 8, "X"), l2), 2, "column 8 (classification)",
-               {"U, C or S", "'X'"}});
-  c.push_back({"separator not blank", set_text(edit(l1, 9, "-"), l2), 2, "column 9 (separator)",
-               {"expected a blank", "'-'"}});
-  c.push_back({"line 1 number wrong (3)", set_text(edit(l1, 1, "3"), l2), 2, "column 1 (line number)",
+  c.push_back({"classification", set_text(edit(l1, 8, "X"), l2), 2, "column 8 (classification)", {"U, C or S", "'X'"}});
+  c.push_back(
+      {"separator not blank", set_text(edit(l1, 9, "-"), l2), 2, "column 9 (separator)", {"expected a blank", "'-'"}});
+  c.push_back({"line 1 number wrong (3)",
+               set_text(edit(l1, 1, "3"), l2),
+               2,
+               "column 1 (line number)",
                {"expected line number 1", "'3'"}});
-  c.push_back({"line 1 number wrong (3), no title", set_text(edit(l1, 1, "3"), l2, ""), 1, "column 1 (line number)",
+  c.push_back({"line 1 number wrong (3), no title",
+               set_text(edit(l1, 1, "3"), l2, ""),
+               1,
+               "column 1 (line number)",
                {"expected line number 1", "'3'"}});
-  c.push_back({"line 2 number wrong", set_text(l1, edit(l2, 1, "1")), 3, "column 1 (line number)",
+  c.push_back({"line 2 number wrong",
+               set_text(l1, edit(l2, 1, "1")),
+               3,
+               "column 1 (line number)",
                {"expected line number 2", "'1'"}});
-  c.push_back({"line 2 first", set_text(l2, l1, ""), 1, "column 1 (line number)",
-               {"line 2 without a preceding line 1"}});
-  c.push_back({"mismatched catalogue numbers", set_text(l1, edit(l2, 3, "39134")), 3, "columns 3-7 (catalogue number)",
+  c.push_back(
+      {"line 2 first", set_text(l2, l1, ""), 1, "column 1 (line number)", {"line 2 without a preceding line 1"}});
+  c.push_back({"mismatched catalogue numbers",
+               set_text(l1, edit(l2, 3, "39134")),
+               3,
+               "columns 3-7 (catalogue number)",
                {"'39134' on line 2 does not match '39133' on line 1"}});
-  c.push_back({"letter inside catalogue number", set_text(edit(l1, 3, "39A33"), edit(l2, 3, "39A33")), 2,
-               "columns 3-7 (catalogue number)", {"five digits or an Alpha-5", "'39A33'"}});
-  c.push_back({"Alpha-5 with I", set_text(edit(l1, 3, "I0001"), edit(l2, 3, "I0001")), 2,
-               "columns 3-7 (catalogue number)", {"letter I", "I and O are excluded"}});
-  c.push_back({"Alpha-5 with O", set_text(edit(l1, 3, "O0001"), edit(l2, 3, "O0001")), 2,
-               "columns 3-7 (catalogue number)", {"letter O"}});
-  c.push_back({"day 366 in a non-leap year", set_text(edit(l1, 19, "13366.50000000"), l2), 2,
-               "columns 21-32 (epoch day of year)", {"day of year 366 does not exist in 2013", "not a leap year"}});
-  c.push_back({"day 367 in a leap year", set_text(edit(l1, 19, "12367.00000000"), l2), 2,
-               "columns 21-32 (epoch day of year)", {"day of year 367 does not exist in 2012"}});
-  c.push_back({"day 0", set_text(edit(l1, 19, "13000.50000000"), l2), 2, "columns 21-32 (epoch day of year)",
+  c.push_back({"letter inside catalogue number",
+               set_text(edit(l1, 3, "39A33"), edit(l2, 3, "39A33")),
+               2,
+               "columns 3-7 (catalogue number)",
+               {"five digits or an Alpha-5", "'39A33'"}});
+  c.push_back({"Alpha-5 with I",
+               set_text(edit(l1, 3, "I0001"), edit(l2, 3, "I0001")),
+               2,
+               "columns 3-7 (catalogue number)",
+               {"letter I", "I and O are excluded"}});
+  c.push_back({"Alpha-5 with O",
+               set_text(edit(l1, 3, "O0001"), edit(l2, 3, "O0001")),
+               2,
+               "columns 3-7 (catalogue number)",
+               {"letter O"}});
+  c.push_back({"day 366 in a non-leap year",
+               set_text(edit(l1, 19, "13366.50000000"), l2),
+               2,
+               "columns 21-32 (epoch day of year)",
+               {"day of year 366 does not exist in 2013", "not a leap year"}});
+  c.push_back({"day 367 in a leap year",
+               set_text(edit(l1, 19, "12367.00000000"), l2),
+               2,
+               "columns 21-32 (epoch day of year)",
+               {"day of year 367 does not exist in 2012"}});
+  c.push_back({"day 0",
+               set_text(edit(l1, 19, "13000.50000000"), l2),
+               2,
+               "columns 21-32 (epoch day of year)",
                {"day of year 0 does not exist"}});
   c.push_back({"empty file", "", 0, "", {"empty input"}});
   c.push_back({"blank lines only", "\n  \n\r\n", 0, "", {"empty input"}});
   c.push_back({"comments only", "# nothing here\n#\n", 0, "", {"no two-line element set found"}});
   c.push_back({"missing line 2 at end of file", kTitle + "\n" + l1 + "\n", 2, "", {"missing line 2", "'39133'"}});
-  c.push_back({"missing line 2, blank line instead", kTitle + "\n" + l1 + "\n\n" + l2 + "\n", 3, "",
-               {"missing line 2"}});
-  c.push_back({"comment between line 1 and 2", l1 + "\n# note\n" + l2 + "\n", 2, "column 1 (line number)",
+  c.push_back(
+      {"missing line 2, blank line instead", kTitle + "\n" + l1 + "\n\n" + l2 + "\n", 3, "", {"missing line 2"}});
+  c.push_back({"comment between line 1 and 2",
+               l1 + "\n# note\n" + l2 + "\n",
+               2,
+               "column 1 (line number)",
                {"expected line number 2", "'#'"}});
-  c.push_back({"title at end of file", set_text(l1, l2, "") + "NEXT SAT\n", 3, "",
-               {"ends after the title line 'NEXT SAT'"}});
-  c.push_back({"two title lines", "SAT A\nSAT B\n" + l1 + "\n" + l2 + "\n", 2, "",
+  c.push_back(
+      {"title at end of file", set_text(l1, l2, "") + "NEXT SAT\n", 3, "", {"ends after the title line 'NEXT SAT'"}});
+  c.push_back({"two title lines",
+               "SAT A\nSAT B\n" + l1 + "\n" + l2 + "\n",
+               2,
+               "",
                {"expected element line 1 after the title line 'SAT A'"}});
-  c.push_back({"inclination above 180", set_text(l1, edit(l2, 9, "180.5000")), 3, "columns 9-16 (inclination)",
+  c.push_back({"inclination above 180",
+               set_text(l1, edit(l2, 9, "180.5000")),
+               3,
+               "columns 9-16 (inclination)",
                {"inclination 180.5 deg is out of range [0, 180]"}});
-  c.push_back({"negative inclination", set_text(l1, edit(l2, 9, "-64.8700")), 3, "columns 9-16 (inclination)",
+  c.push_back({"negative inclination",
+               set_text(l1, edit(l2, 9, "-64.8700")),
+               3,
+               "columns 9-16 (inclination)",
                {"out of range"}});
-  c.push_back({"node above 360", set_text(l1, edit(l2, 18, "361.0000")), 3,
-               "columns 18-25 (right ascension of the ascending node)", {"361 deg is out of range [0, 360]"}});
-  c.push_back({"mean motion zero", set_text(l1, edit(l2, 53, " 0.00000000")), 3, "columns 53-63 (mean motion)",
+  c.push_back({"node above 360",
+               set_text(l1, edit(l2, 18, "361.0000")),
+               3,
+               "columns 18-25 (right ascension of the ascending node)",
+               {"361 deg is out of range [0, 360]"}});
+  c.push_back({"mean motion zero",
+               set_text(l1, edit(l2, 53, " 0.00000000")),
+               3,
+               "columns 53-63 (mean motion)",
                {"must be positive"}});
-  c.push_back({"mean motion negative", set_text(l1, edit(l2, 53, "-1.00000000")), 3, "columns 53-63 (mean motion)",
+  c.push_back({"mean motion negative",
+               set_text(l1, edit(l2, 53, "-1.00000000")),
+               3,
+               "columns 53-63 (mean motion)",
                {"must be positive"}});
-  c.push_back({"blank mean motion", set_text(l1, edit(l2, 53, "           ")), 3, "columns 53-63 (mean motion)",
-               {"blank"}});
-  c.push_back({"characters after column 69 of line 1", set_text(l1 + " 0.0 1440.0 120.0", l2), 2,
-               "columns 70-86 (after the element set)", {"only whitespace may follow column 69"}});
-  c.push_back({"text after column 69 of line 2", set_text(l1, l2 + "  hello"), 3, "columns 70-76",
+  c.push_back(
+      {"blank mean motion", set_text(l1, edit(l2, 53, "           ")), 3, "columns 53-63 (mean motion)", {"blank"}});
+  c.push_back({"characters after column 69 of line 1",
+               set_text(l1 + " 0.0 1440.0 120.0", l2),
+               2,
+               "columns 70-86 (after the element set)",
+               {"only whitespace may follow column 69"}});
+  c.push_back({"text after column 69 of line 2",
+               set_text(l1, l2 + "  hello"),
+               3,
+               "columns 70-76",
                {"three numbers", "'hello'"}});
-  c.push_back({"two numbers after column 69 of line 2", set_text(l1, l2 + "  0.0  1440.0"), 3, "columns 70-82",
+  c.push_back({"two numbers after column 69 of line 2",
+               set_text(l1, l2 + "  0.0  1440.0"),
+               3,
+               "columns 70-82",
                {"expected three numbers", "found 2"}});
-  c.push_back({"four numbers after column 69 of line 2", set_text(l1, l2 + "  0.0  1440.0 120.0 5"), 3,
-               "columns 70-90", {"three numbers"}});
-  c.push_back({"extra glued to the checksum", set_text(l1, l2 + "0.0 1440.0 120.0"), 3, "columns 70-",
+  c.push_back({"four numbers after column 69 of line 2",
+               set_text(l1, l2 + "  0.0  1440.0 120.0 5"),
+               3,
+               "columns 70-90",
+               {"three numbers"}});
+  c.push_back({"extra glued to the checksum",
+               set_text(l1, l2 + "0.0 1440.0 120.0"),
+               3,
+               "columns 70-",
                {"only whitespace or the verification start/stop/step minutes"}});
   c.push_back({"error in the second set of a file",
-               set_text(l1, l2) + "\n# second\n" + set_text(l1, edit(l2, 69, "1", false), "0 SECOND"), 8,
-               "column 69 (checksum)", {"bad checksum: expected 9, found 1"}});
+               set_text(l1, l2) + "\n# second\n" + set_text(l1, edit(l2, 69, "1", false), "0 SECOND"),
+               8,
+               "column 69 (checksum)",
+               {"bad checksum: expected 9, found 1"}});
   return c;
 }
 
@@ -405,7 +520,8 @@ TEST(TleParser, Day366AndTwoDigitYears) {
   const Tle leap = parse_tle(edit(kLine1, 19, "12366.50000000"), kLine2);
   EXPECT_EQ(leap.epoch, UtcInstant::from_calendar(2012, 12, 31, 12, 0, 0.0));
   // 2000 is a leap year (divisible by 400).
-  EXPECT_EQ(parse_tle(edit(kLine1, 19, "00366.00000000"), kLine2).epoch, UtcInstant::from_calendar(2000, 12, 31, 0, 0, 0.0));
+  EXPECT_EQ(parse_tle(edit(kLine1, 19, "00366.00000000"), kLine2).epoch,
+            UtcInstant::from_calendar(2000, 12, 31, 0, 0, 0.0));
   EXPECT_THROW(parse_tle(edit(kLine1, 19, "13366.00000000"), kLine2), InputError);
   EXPECT_THROW(parse_tle(edit(kLine1, 19, "01366.00000000"), kLine2), InputError);
   struct YearCase {

@@ -4,9 +4,9 @@
 // others, an interrupted batch, --chain, and the command's exit codes.
 #include <gtest/gtest.h>
 
+#include <fmt/format.h>
 #include <filesystem>
 #include <fstream>
-#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -32,7 +32,8 @@ std::string example_manifest_toml(const std::string& broken_measurements = "") {
   session("a", "2013-05-16T20:25:00Z", "2013-05-16T20:45:00Z", true);
   session("b", "2013-05-16T21:00:00Z", "2013-05-16T21:20:00Z", false);
   session("c", "2013-05-16T21:40:00Z", "2013-05-16T22:00:00Z", true);
-  if (!broken_measurements.empty()) session("d", "2013-05-16T22:00:00Z", "2013-05-16T22:20:00Z", true, broken_measurements);
+  if (!broken_measurements.empty())
+    session("d", "2013-05-16T22:00:00Z", "2013-05-16T22:20:00Z", true, broken_measurements);
   return m;
 }
 
@@ -106,16 +107,20 @@ TEST_F(Batch, ManifestFormsAgreeAndBadEntriesAreRefused) {
     EXPECT_NE(e.find(needle), std::string::npos) << name << ": " << e;
   };
   const std::string s = "measurements = \"x.csv\"\ntle = \"x.tle\"\n";
-  expect_error("dup.toml", "[[session]]\nid = \"a\"\n" + s + "[[session]]\nid = \"a\"\n" + s, "dup.toml:5: id: 'a' names two sessions");
+  expect_error("dup.toml", "[[session]]\nid = \"a\"\n" + s + "[[session]]\nid = \"a\"\n" + s,
+               "dup.toml:5: id: 'a' names two sessions");
   expect_error("slash.toml", "[[session]]\nid = \"a/x\"\n" + s, "may hold only letters");
   expect_error("dot.toml", "[[session]]\nid = \".x\"\n" + s, "must not start with a dot");
   expect_error("key.toml", "[[session]]\nid = \"a\"\nmeasurment = \"x\"\n" + s, "session.measurment: unknown key");
   expect_error("tle.toml", "[[session]]\nid = \"a\"\nmeasurements = \"x.csv\"\n", "tle: is required");
   expect_error("none.toml", "config = \"f.toml\"\n", "lists no session");
-  expect_error("order.toml", "[[session]]\nid = \"a\"\n" + s + "from = 2020-01-02T00:00:00Z\nto = 2020-01-01T00:00:00Z\n", "to: must be after from");
+  expect_error("order.toml",
+               "[[session]]\nid = \"a\"\n" + s + "from = 2020-01-02T00:00:00Z\nto = 2020-01-01T00:00:00Z\n",
+               "to: must be after from");
   expect_error("col.csv", "id,measurements,tle,colour\na,x,y,red\n", "col.csv:1: colour: unknown column");
   expect_error("cells.csv", "id,measurements,tle\na,x,y,z\n", "cells.csv:2: 4 cells");
-  expect_error("seed.csv", "id,measurements,tle,seed\na,x,y,-3\n", "seed.csv:2: seed: '-3' is not a non-negative integer");
+  expect_error("seed.csv", "id,measurements,tle,seed\na,x,y,-3\n",
+               "seed.csv:2: seed: '-3' is not a non-negative integer");
   expect_error("req.csv", "id,tle\na,y\n", "measurements");
 }
 
@@ -127,8 +132,9 @@ TEST_F(Batch, SessionsAreFittedAsMagrecFitFitsThem) {
   for (const BatchSessionResult& r : results) EXPECT_EQ(r.exit_code, 0) << r.id << ": " << r.error;
   EXPECT_EQ(results[1].start, "global search");
   // Session b through the CLI.
-  const auto cli = run("fit --no-plot --quiet --threads 1 --tle " + kExample + "/satellite.tle --measurements " + kExample +
-                       "/measurements.csv --from 2013-05-16T21:00:00Z --to 2013-05-16T21:20:00Z --out " + path("fit-b").string());
+  const auto cli =
+      run("fit --no-plot --quiet --threads 1 --tle " + kExample + "/satellite.tle --measurements " + kExample +
+          "/measurements.csv --from 2013-05-16T21:00:00Z --to 2013-05-16T21:20:00Z --out " + path("fit-b").string());
   ASSERT_EQ(cli.exit_code, 0) << cli.err;
   EXPECT_EQ(test::slurp(path("out/b/report.json")), test::slurp(path("fit-b/report.json")));
   EXPECT_EQ(test::slurp(path("out/b/motion.csv")), test::slurp(path("fit-b/motion.csv")));
@@ -136,7 +142,9 @@ TEST_F(Batch, SessionsAreFittedAsMagrecFitFitsThem) {
   const nlohmann::json report = nlohmann::json::parse(test::slurp(path("fit-b/report.json")));
   const std::string csv = format_sessions_csv(results);
   EXPECT_NE(csv.find(fmt::format("b,{},", report["t1"].get<std::string>())), std::string::npos) << csv;
-  EXPECT_NE(csv.find(fmt::format(",{:.10g},", report["parameters"]["lambda"]["value"].get<double>())), std::string::npos) << csv;
+  EXPECT_NE(csv.find(fmt::format(",{:.10g},", report["parameters"]["lambda"]["value"].get<double>())),
+            std::string::npos)
+      << csv;
   // Nothing half-made is left.
   for (const auto& entry : fs::directory_iterator(path("out")))
     EXPECT_EQ(entry.path().filename().string().find(".partial"), std::string::npos) << entry.path();
@@ -148,12 +156,14 @@ TEST_F(Batch, ThreadsDoNotChangeTheResultsAndAFailureStopsNothing) {
   const std::vector<BatchSessionResult> two = run_batch(m, options("two", 2));
   ASSERT_EQ(one.size(), 4u);
   EXPECT_EQ(one[3].exit_code, 2);
-  EXPECT_NE(one[3].error.find("/nonexistent/measurements.csv: cannot open the measurements file"), std::string::npos) << one[3].error;
+  EXPECT_NE(one[3].error.find("/nonexistent/measurements.csv: cannot open the measurements file"), std::string::npos)
+      << one[3].error;
   EXPECT_TRUE(fs::is_regular_file(path("one/d/status.json")));
   for (int k = 0; k < 3; ++k) EXPECT_EQ(one[k].exit_code, 0) << one[k].id;
   EXPECT_EQ(without_wall_times(format_sessions_csv(one)), without_wall_times(format_sessions_csv(two)));
   for (const char* id : {"a", "b", "c"})
-    EXPECT_EQ(test::slurp(path(std::string("one/") + id + "/report.json")), test::slurp(path(std::string("two/") + id + "/report.json")));
+    EXPECT_EQ(test::slurp(path(std::string("one/") + id + "/report.json")),
+              test::slurp(path(std::string("two/") + id + "/report.json")));
 }
 
 TEST_F(Batch, ARerunKeepsCompleteSessionsAndRedoesChangedAndFailedOnes) {
@@ -194,7 +204,8 @@ TEST_F(Batch, AStopRequestLeavesTheRestNotRun) {
 TEST_F(Batch, ChainStartsFromThePreviousGoodSession) {
   std::string text = example_manifest_toml();
   // Without initial files: a is searched, b and c chained.
-  for (std::size_t at; (at = text.find("initial = ")) != std::string::npos;) text.erase(at, text.find('\n', at) - at + 1);
+  for (std::size_t at; (at = text.find("initial = ")) != std::string::npos;)
+    text.erase(at, text.find('\n', at) - at + 1);
   const BatchManifest m = manifest(text);
   BatchOptions o = options("chain");
   o.chain = true;
@@ -232,12 +243,14 @@ TEST_F(Batch, CommandWritesTheSummaryAndExitsByTheWorstSession) {
   const std::string script = std::string(MAGREC_SOURCE_DATA_DIR) + "/../python/magrec_plot.py";
   const std::string png = path("trends.png").string();
   ASSERT_EQ(std::system(("/usr/bin/python3 " + script + " --trends " + path("out/sessions.csv").string() + " " + png +
-                         " >/dev/null 2>&1").c_str()),
+                         " >/dev/null 2>&1")
+                            .c_str()),
             0);
   EXPECT_EQ(test::slurp(png).substr(1, 3), "PNG");
   write("empty.csv", "id,t1\n");
-  EXPECT_EQ(WEXITSTATUS(std::system(("/usr/bin/python3 " + script + " --trends " + path("empty.csv").string() + " " + png +
-                                     " >/dev/null 2>&1").c_str())),
+  EXPECT_EQ(WEXITSTATUS(std::system(("/usr/bin/python3 " + script + " --trends " + path("empty.csv").string() + " " +
+                                     png + " >/dev/null 2>&1")
+                                        .c_str())),
             2);  // no session with a result: bad input
   // A rerun keeps everything.
   r = run("batch " + path("manifest.toml").string() + " --no-plot --out " + path("out").string());
@@ -286,7 +299,8 @@ TEST_F(Batch, JointFitOfTheExampleMissionRecoversTheTruth) {
   EXPECT_EQ(joint["parameter_order"][0], "lambda");
   EXPECT_EQ(joint["covariance"].size(), joint["parameter_order"].size());
   // A name that cannot be shared is bad input before any work.
-  const auto bad = run("batch " + mission + "/manifest.toml --no-plot --out " + path("bad").string() + " --joint omega1");
+  const auto bad =
+      run("batch " + mission + "/manifest.toml --no-plot --out " + path("bad").string() + " --joint omega1");
   EXPECT_EQ(bad.exit_code, 2) << bad.err;
   EXPECT_FALSE(fs::exists(path("bad")));
 }

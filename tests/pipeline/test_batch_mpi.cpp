@@ -17,11 +17,12 @@ const std::string kMpiExample = std::string(MAGREC_SOURCE_DATA_DIR) + "/../examp
 
 std::string mpi_manifest() {
   std::string m;
-  const char* windows[][2] = {{"20:25", "20:40"}, {"21:00", "21:15"}, {"21:40", "21:55"}, {"22:10", "22:25"}, {"22:50", "23:05"}};
+  const char* windows[][2] = {
+      {"20:25", "20:40"}, {"21:00", "21:15"}, {"21:40", "21:55"}, {"22:10", "22:25"}, {"22:50", "23:05"}};
   for (int k = 0; k < 5; ++k)
-    m += "[[session]]\nid = \"s" + std::to_string(k) + "\"\nmeasurements = \"" + kMpiExample + "/measurements.csv\"\ntle = \"" +
-         kMpiExample + "/satellite.tle\"\nfrom = 2013-05-16T" + windows[k][0] + ":00Z\nto = 2013-05-16T" + windows[k][1] +
-         ":00Z\n";
+    m += "[[session]]\nid = \"s" + std::to_string(k) + "\"\nmeasurements = \"" + kMpiExample +
+         "/measurements.csv\"\ntle = \"" + kMpiExample + "/satellite.tle\"\nfrom = 2013-05-16T" + windows[k][0] +
+         ":00Z\nto = 2013-05-16T" + windows[k][1] + ":00Z\n";
   return m;
 }
 
@@ -42,15 +43,18 @@ class BatchMpi : public test::CliTest {};
 
 TEST_F(BatchMpi, RanksGiveTheNumbersOfTheThreadedBatch) {
   const fs::path plugin = fs::path(MAGREC_CLI_PATH).parent_path() / "libmagrec_mpi.so";
-  if (!fs::exists("/usr/bin/mpirun") || !fs::exists(plugin)) GTEST_SKIP() << "no Open MPI (libopenmpi-dev, openmpi-bin)";
+  if (!fs::exists("/usr/bin/mpirun") || !fs::exists(plugin))
+    GTEST_SKIP() << "no Open MPI (libopenmpi-dev, openmpi-bin)";
   write("m.toml", mpi_manifest());
-  const auto threads = run("batch " + path("m.toml").string() + " --no-plot --threads 2 --out " + path("threads").string());
+  const auto threads =
+      run("batch " + path("m.toml").string() + " --no-plot --threads 2 --out " + path("threads").string());
   ASSERT_EQ(threads.exit_code, 0) << threads.out << threads.err;
   // Root may run mpirun only when told so (CI containers run as root).
   const std::string mpirun =
       "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1 /usr/bin/mpirun "
-      "--oversubscribe -np 3 " + std::string(MAGREC_CLI_PATH) + " batch " + path("m.toml").string() +
-      " --no-plot --out " + path("mpi").string() + " >" + path("mpi.out").string() + " 2>&1";
+      "--oversubscribe -np 3 " +
+      std::string(MAGREC_CLI_PATH) + " batch " + path("m.toml").string() + " --no-plot --out " + path("mpi").string() +
+      " >" + path("mpi.out").string() + " 2>&1";
   const int status = std::system(mpirun.c_str());
   ASSERT_EQ(WEXITSTATUS(status), 0) << test::slurp(path("mpi.out"));
   const std::string log = test::slurp(path("mpi.out"));
@@ -60,7 +64,8 @@ TEST_F(BatchMpi, RanksGiveTheNumbersOfTheThreadedBatch) {
             csv_without_wall_times(test::slurp(path("threads/sessions.csv"))));
   for (int k = 0; k < 5; ++k) {
     const std::string id = "s" + std::to_string(k);
-    EXPECT_EQ(test::slurp(path("mpi/" + id + "/report.json")), test::slurp(path("threads/" + id + "/report.json"))) << id;
+    EXPECT_EQ(test::slurp(path("mpi/" + id + "/report.json")), test::slurp(path("threads/" + id + "/report.json")))
+        << id;
   }
 }
 

@@ -77,7 +77,8 @@ TEST(SessionBiasRegressors, ResponseFollowsTheAnalyticStepResponse) {
   double t_half = -1.0;
   for (std::size_t k = 1; k < indicator.size() && t_half < 0; ++k)
     if (indicator[k - 1] < 0.5 && indicator[k] >= 0.5)
-      t_half = s.t_s()[k - 1] + (0.5 - indicator[k - 1]) / (indicator[k] - indicator[k - 1]) * (s.t_s()[k] - s.t_s()[k - 1]);
+      t_half =
+          s.t_s()[k - 1] + (0.5 - indicator[k - 1]) / (indicator[k] - indicator[k - 1]) * (s.t_s()[k] - s.t_s()[k - 1]);
   ASSERT_GT(t_half, 0.0);
   EXPECT_NEAR(s.t1().plus_seconds(t_half).seconds_since(UtcInstant::parse("2023-09-04T15:07:20.2Z")), 0.0, 1.0);
   for (std::size_t k = 0; k < response.size(); ++k) {
@@ -128,7 +129,8 @@ TEST(SessionBiasRegressors, Refusals) {
   EXPECT_THROW(parse_relaxation_times("0.5", "--bias-eclipse-relax"), InputError);
   EXPECT_EQ(parse_relaxation_times("600, 1800", "x"), (std::vector<double>{600.0, 1800.0}));
   // FIT.toml [bias].
-  const FitConfig parsed = parse_fit_config("[bias]\nregressors = [\"sun2\", \"sun4\"]\neclipse = true\neclipse_relax_s = [600, 1800.5]\n", "F.toml");
+  const FitConfig parsed = parse_fit_config(
+      "[bias]\nregressors = [\"sun2\", \"sun4\"]\neclipse = true\neclipse_relax_s = [600, 1800.5]\n", "F.toml");
   EXPECT_EQ(parsed.bias.columns, (std::vector<std::string>{"sun2", "sun4"}));
   EXPECT_TRUE(parsed.bias.eclipse);
   EXPECT_EQ(parsed.bias.eclipse_relax_s, (std::vector<double>{600.0, 1800.5}));

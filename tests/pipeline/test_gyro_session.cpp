@@ -18,11 +18,11 @@
 #include <fmt/format.h>
 
 #include "common/cli_runner.hpp"
-#include "magrec/io/case_toml.hpp"
 #include "magrec/core/angle_units.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/core/sha256.hpp"
 #include "magrec/dynamics/device_matrix.hpp"
+#include "magrec/io/case_toml.hpp"
 #include "magrec/io/simulation_files.hpp"
 #include "magrec/pipeline/session_fit.hpp"
 #include "magrec/simulate/simulate_session.hpp"
@@ -144,8 +144,9 @@ TEST_F(GyroSession, SimulatedGyroBiasAndNoiseAreRecovered) {
   std::ifstream table(dir_ / "gyro-check.csv");
   std::string header, line;
   std::getline(table, header);
-  EXPECT_EQ(header, "time,t_s,omega_gyro1_deg_s,omega_gyro2_deg_s,omega_gyro3_deg_s,omega_model1_deg_s,"
-                    "omega_model2_deg_s,omega_model3_deg_s");
+  EXPECT_EQ(header,
+            "time,t_s,omega_gyro1_deg_s,omega_gyro2_deg_s,omega_gyro3_deg_s,omega_model1_deg_s,"
+            "omega_model2_deg_s,omega_model3_deg_s");
   std::getline(table, line);
   EXPECT_EQ(line.rfind("2013-05-16T20:25:29.000Z,0.000,", 0), 0u) << line;
   std::size_t rows = 1;
@@ -156,9 +157,11 @@ TEST_F(GyroSession, SimulatedGyroBiasAndNoiseAreRecovered) {
   GyroComparison off = *fit.gyro;
   const Eigen::Index n = off.omega_gyro_device_rad_s.cols();
   for (Eigen::Index k = 0; k < n; ++k)
-    off.omega_gyro_device_rad_s(1, k) += std::sqrt(3.0) * 0.8 * kRadPerDeg * (2.0 * static_cast<double>(k) / static_cast<double>(n - 1) - 1.0);
-  off.rms_rad_s[1] = std::sqrt((off.omega_gyro_device_rad_s.row(1) - off.omega_model_device_rad_s.row(1)).squaredNorm() /
-                               static_cast<double>(n));
+    off.omega_gyro_device_rad_s(1, k) +=
+        std::sqrt(3.0) * 0.8 * kRadPerDeg * (2.0 * static_cast<double>(k) / static_cast<double>(n - 1) - 1.0);
+  off.rms_rad_s[1] =
+      std::sqrt((off.omega_gyro_device_rad_s.row(1) - off.omega_model_device_rad_s.row(1)).squaredNorm() /
+                static_cast<double>(n));
   const std::vector<std::string> w = gyro_check_warnings(off, "g.csv");
   ASSERT_EQ(w.size(), 1u);
   EXPECT_NE(w[0].find("differs from the gyro by 0.8"), std::string::npos) << w[0];

@@ -37,15 +37,18 @@ SiFitted run_si(const Session& s, const SessionFitOptions& o) {
 
 void expect_same_si_fit(const FitResult& a, const FitResult& b) {
   for (int i = 0; i < kNumFitParameters; ++i) {
-    EXPECT_EQ(a.value[static_cast<std::size_t>(i)], b.value[static_cast<std::size_t>(i)]) << fit_parameter_names()[static_cast<std::size_t>(i)];
-    EXPECT_EQ(a.free[static_cast<std::size_t>(i)], b.free[static_cast<std::size_t>(i)]) << fit_parameter_names()[static_cast<std::size_t>(i)];
+    EXPECT_EQ(a.value[static_cast<std::size_t>(i)], b.value[static_cast<std::size_t>(i)])
+        << fit_parameter_names()[static_cast<std::size_t>(i)];
+    EXPECT_EQ(a.free[static_cast<std::size_t>(i)], b.free[static_cast<std::size_t>(i)])
+        << fit_parameter_names()[static_cast<std::size_t>(i)];
   }
   EXPECT_EQ(a.phi_nT2, b.phi_nT2);
 }
 
 TEST(PhysicalSession, SIInputsFixTheSameFitAndTheReportGivesSI) {
   const SessionFitOptions base = si_options("", std::nullopt);
-  const Session s = Session::from_files(kAistSessionDir + "/measurements.csv", kAistSessionDir + "/satellite.tle", base.config);
+  const Session s =
+      Session::from_files(kAistSessionDir + "/measurements.csv", kAistSessionDir + "/satellite.tle", base.config);
   const double i1 = 0.03;
   const InertiaInput full = parse_inertia_kg_m2("0.03,0.0337,0.0245", "--inertia-kg-m2");
   const InertiaInput scale = parse_inertia_kg_m2("0.03", "--inertia-kg-m2");
@@ -82,7 +85,9 @@ TEST(PhysicalSession, SIInputsFixTheSameFitAndTheReportGivesSI) {
   for (int i = 1; i <= 3; ++i) {
     const std::string m = fmt::format("m{}", i), p = fmt::format("p{}", i);
     EXPECT_NEAR(pe[m]["value"].get<double>(), 1e3 * i1 * params[p]["value"].get<double>(), 1e-15) << m;
-    EXPECT_NEAR(pe[m]["sigma"].get<double>(), 1e3 * i1 * params[p]["sigma"].get<double>(), 1e-12 * pe[m]["sigma"].get<double>()) << m;
+    EXPECT_NEAR(pe[m]["sigma"].get<double>(), 1e3 * i1 * params[p]["sigma"].get<double>(),
+                1e-12 * pe[m]["sigma"].get<double>())
+        << m;
     EXPECT_EQ(pe[m]["unit"], "A m^2");
   }
   const double l = params["lambda"]["value"].get<double>(), sl = params["lambda"]["sigma"].get<double>();

@@ -19,7 +19,9 @@ namespace fs = std::filesystem;
 const std::string kSessionDir = std::string(MAGREC_SOURCE_DATA_DIR) + "/../examples/aist-2013-05-16/session";
 
 std::string python_sha256(const std::string& path) {
-  const std::string command = "/usr/bin/python3 -c \"import hashlib,sys; print(hashlib.sha256(open(sys.argv[1],'rb').read()).hexdigest())\" " + path;
+  const std::string command =
+      "/usr/bin/python3 -c \"import hashlib,sys; print(hashlib.sha256(open(sys.argv[1],'rb').read()).hexdigest())\" " +
+      path;
   std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(command.c_str(), "r"), pclose);
   std::array<char, 128> line{};
   if (!pipe || fgets(line.data(), line.size(), pipe.get()) == nullptr) return "";
@@ -73,7 +75,8 @@ TEST(Session, ReportRecordsInputsAndOptionsAndReproducesItself) {
   options.config = window_config();
   options.config.options.fixed = FixedParameters::parse("beta=-0.19");
   options.initial_path = kSessionDir + "/truth.json";
-  const Session s = Session::from_files(kSessionDir + "/measurements.csv", kSessionDir + "/satellite.tle", options.config);
+  const Session s =
+      Session::from_files(kSessionDir + "/measurements.csv", kSessionDir + "/satellite.tle", options.config);
   const SessionFit fit = fit_session(s, options);
   const nlohmann::json report = session_report_json(s, fit, options);
   ASSERT_EQ(report["inputs"].size(), 3u);

@@ -97,12 +97,14 @@ std::vector<Row> synthetic_rows() {
 }
 
 void write_result(const fs::path& dir, const std::vector<Row>& rows) {
-  std::string csv = "time,q0,q1,q2,q3,omega1,omega2,omega3,psi,theta,phi,delta,h1_model,h2_model,h3_model,res1,res2,res3\n";
+  std::string csv =
+      "time,q0,q1,q2,q3,omega1,omega2,omega3,psi,theta,phi,delta,h1_model,h2_model,h3_model,res1,res2,res3\n";
   for (const Row& r : rows) {
-    csv += fmt::format("{},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},"
-                       "{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g}\n",
-                       r.time, r.q[0], r.q[1], r.q[2], r.q[3], r.omega[0], r.omega[1], r.omega[2], r.psi, r.theta,
-                       r.phi, r.delta, r.h_model[0], r.h_model[1], r.h_model[2], r.res[0], r.res[1], r.res[2]);
+    csv += fmt::format(
+        "{},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},"
+        "{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g}\n",
+        r.time, r.q[0], r.q[1], r.q[2], r.q[3], r.omega[0], r.omega[1], r.omega[2], r.psi, r.theta, r.phi, r.delta,
+        r.h_model[0], r.h_model[1], r.h_model[2], r.res[0], r.res[1], r.res[2]);
   }
   write_text(dir / "motion.csv", csv);
   nlohmann::json report = {
@@ -176,7 +178,8 @@ TEST_F(PlotTest, FiguresHaveTheExpectedSizeAndPlotTheReportNumbers) {
   EXPECT_DOUBLE_EQ(s["sigma_nT"].get<double>(), 212.5);
   EXPECT_NE(s["title"].get<std::string>().find("= 50,"), std::string::npos) << s["title"];
   EXPECT_NE(s["title"].get<std::string>().find("4.9 min"), std::string::npos) << s["title"];  // 49 · 6 s
-  EXPECT_NE(s["title"].get<std::string>().find("212 nT"), std::string::npos) << s["title"];   // σ, "%.0f" (round half even)
+  EXPECT_NE(s["title"].get<std::string>().find("212 nT"), std::string::npos)
+      << s["title"];  // σ, "%.0f" (round half even)
   ASSERT_EQ(s["t_min"].size(), static_cast<std::size_t>(kRows));
   double max_error = 0.0;
   const auto near = [&](double got, double expected, double tol, const std::string& what) {
@@ -308,7 +311,6 @@ TEST(PlotScript, LookupOrderHonoursMagrecPythonDir) {
   fs::remove_all(dir);
 }
 
-
 // ----------------------------------------------------------------------------- script runs
 
 // Runs the script with `args` (already quoted), its merged output in `dir`/script-log.txt.
@@ -409,7 +411,8 @@ TEST_F(PlotTest, SuspectReportDrawsTheRedBannerAndTheDiagnostics) {
   EXPECT_TRUE(t.has("γ: not excited by this rotation")) << t.fit;
   // The correlation figure says it too.
   bool said = false;
-  for (const auto& entry : t.dump["correlation"]) said = said || entry["text"].get<std::string>().rfind("SUSPECT: ", 0) == 0;
+  for (const auto& entry : t.dump["correlation"])
+    said = said || entry["text"].get<std::string>().rfind("SUSPECT: ", 0) == 0;
   EXPECT_TRUE(said);
 }
 
@@ -430,8 +433,9 @@ TEST_F(PlotTest, GoodVerdictIsSaidWithoutBanner) {
 // gyro-check.csv beside motion.csv: every 4th motion time plus 3 s, gyro = model + a known offset per axis.
 TEST_F(PlotTest, GyroPanelComparesTheRatesWithTheRmsInTheLegend) {
   constexpr double kOffset_deg_s[3] = {0.0125, -0.05, 0.25};
-  std::string csv = "time,omega_gyro1_deg_s,omega_gyro2_deg_s,omega_gyro3_deg_s,"
-                    "omega_model1_deg_s,omega_model2_deg_s,omega_model3_deg_s\n";
+  std::string csv =
+      "time,omega_gyro1_deg_s,omega_gyro2_deg_s,omega_gyro3_deg_s,"
+      "omega_model1_deg_s,omega_model2_deg_s,omega_model3_deg_s\n";
   std::vector<double> t_min, gyro1, model3;
   for (int k = 0; k < kRows; k += 4) {
     const double t = kStep_s * k + 3.0;
@@ -454,8 +458,9 @@ TEST_F(PlotTest, GyroPanelComparesTheRatesWithTheRmsInTheLegend) {
   add_to_report(dir_, {{"gyro_check", {{"file", "gyro-input.csv"}, {"N", t_min.size()}}}});
   const fs::path dump = dir_ / "series.json";
   std::string out;
-  ASSERT_EQ(run_script(dir_, fmt::format("'{}' --dump-series '{}' --dump-texts '{}'", dir_.string(), dump.string(),
-                                         (dir_ / "texts.json").string()),
+  ASSERT_EQ(run_script(dir_,
+                       fmt::format("'{}' --dump-series '{}' --dump-texts '{}'", dir_.string(), dump.string(),
+                                   (dir_ / "texts.json").string()),
                        &out),
             0)
       << out;
@@ -479,8 +484,11 @@ TEST_F(PlotTest, GyroPanelComparesTheRatesWithTheRmsInTheLegend) {
   EXPECT_NE(texts.find("Gyro − bias (dots) vs reconstructed ω (lines)"), std::string::npos) << texts;
 
   // With "rms_deg_s" the legend shows report.json's numbers.
-  add_to_report(dir_, {{"gyro_check", {{"file", "gyro-input.csv"}, {"N", t_min.size()}, {"rms_deg_s", {0.111, 0.222, 0.333}},
-                                       {"bias_deg_s", {0.0, 0.0, 0.0}}}}});
+  add_to_report(dir_, {{"gyro_check",
+                        {{"file", "gyro-input.csv"},
+                         {"N", t_min.size()},
+                         {"rms_deg_s", {0.111, 0.222, 0.333}},
+                         {"bias_deg_s", {0.0, 0.0, 0.0}}}}});
   const DrawnTexts t = draw_and_read_texts(dir_);
   EXPECT_TRUE(t.has("ω₁ RMS 0.111 deg/s")) << t.fit;
   EXPECT_TRUE(t.has("ω₃ RMS 0.333 deg/s")) << t.fit;
@@ -607,10 +615,11 @@ TEST(PlotDecimation, KeepsFirstLastMinAndMaxOfEveryPixelColumnExactly) {
     spec["jump"] = c.jump > 0 ? nlohmann::json(c.jump) : nlohmann::json();
     write_text(dir / "in.json", spec.dump());
     std::string out;
-    ASSERT_EQ(run_script(dir, fmt::format("--decimate-json '{}' '{}'", (dir / "in.json").string(),
-                                          (dir / "out.json").string()),
-                         &out),
-              0)
+    ASSERT_EQ(
+        run_script(dir,
+                   fmt::format("--decimate-json '{}' '{}'", (dir / "in.json").string(), (dir / "out.json").string()),
+                   &out),
+        0)
         << out;
     const auto kept = read_json(dir / "out.json")["indices"].get<std::vector<std::size_t>>();
     expect_envelope_kept(x, y, lo, hi, c.columns, c.jump, kept, c.name);
@@ -626,7 +635,8 @@ TEST(PlotDecimation, KeepsFirstLastMinAndMaxOfEveryPixelColumnExactly) {
 // the full curve's min and max (the same brute force as above, on the figure's own columns).
 TEST_F(PlotTest, DecimatedFigureIsExactAtTheSamplesShown) {
   constexpr int kLong = 5000;
-  std::string csv = "time,q0,q1,q2,q3,omega1,omega2,omega3,psi,theta,phi,delta,h1_model,h2_model,h3_model,res1,res2,res3\n";
+  std::string csv =
+      "time,q0,q1,q2,q3,omega1,omega2,omega3,psi,theta,phi,delta,h1_model,h2_model,h3_model,res1,res2,res3\n";
   std::vector<double> t_s(kLong), psi(kLong), res2(kLong), model1(kLong);
   std::mt19937_64 rng(7);
   std::normal_distribution<double> noise(0.0, 150.0);
@@ -640,12 +650,12 @@ TEST_F(PlotTest, DecimatedFigureIsExactAtTheSamplesShown) {
     psi[u] = std::remainder(3.0 * t, 360.0);
     res2[u] = noise(rng);
     model1[u] = 20000.0 * std::sin(0.003 * t) + kBias_nT[0];
-    csv += fmt::format("{},1,0,0,0,{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},"
-                       "{:.17g},{:.17g},{:.17g}\n",
-                       time, std::sin(0.01 * t), std::cos(0.01 * t), 0.1, psi[u], 60.0 + 10.0 * std::sin(0.02 * t),
-                       std::remainder(-2.0 * t, 360.0), 90.0 + 80.0 * std::cos(0.005 * t), model1[u],
-                       15000.0 * std::cos(0.002 * t) + kBias_nT[1], 9000.0 + kBias_nT[2], noise(rng), res2[u],
-                       noise(rng));
+    csv += fmt::format(
+        "{},1,0,0,0,{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},"
+        "{:.17g},{:.17g},{:.17g}\n",
+        time, std::sin(0.01 * t), std::cos(0.01 * t), 0.1, psi[u], 60.0 + 10.0 * std::sin(0.02 * t),
+        std::remainder(-2.0 * t, 360.0), 90.0 + 80.0 * std::cos(0.005 * t), model1[u],
+        15000.0 * std::cos(0.002 * t) + kBias_nT[1], 9000.0 + kBias_nT[2], noise(rng), res2[u], noise(rng));
   }
   write_text(dir_ / "motion.csv", csv);
   add_to_report(dir_, {{"N", kLong}});
@@ -703,19 +713,20 @@ TEST_F(PlotTest, BothCsvReadersGiveTheSameSeries) {
 // scripts/bench-figures.py, not asserted here).
 TEST_F(PlotTest, TwoHundredThousandRowsAreDrawn) {
   constexpr int kBig = 200000;
-  std::string csv = "time,q0,q1,q2,q3,omega1,omega2,omega3,psi,theta,phi,delta,h1_model,h2_model,h3_model,res1,res2,res3\n";
+  std::string csv =
+      "time,q0,q1,q2,q3,omega1,omega2,omega3,psi,theta,phi,delta,h1_model,h2_model,h3_model,res1,res2,res3\n";
   csv.reserve(static_cast<std::size_t>(kBig) * 120);
   for (int k = 0; k < kBig; ++k) {
     const double t = 0.1 * k;
     const long ms = 7000 + 100L * k;  // from 05:06:00.000
     const long seconds = ms / 1000, minutes = 6 + seconds / 60;
-    csv += fmt::format("2020-03-04T{:02d}:{:02d}:{:02d}.{:03d}Z,1,0,0,0,{:.6f},{:.6f},{:.6f},{:.4f},{:.4f},{:.4f},{:.4f},"
-                       "{:.2f},{:.2f},{:.2f},{:.2f},{:.2f},{:.2f}\n",
-                       5 + minutes / 60, minutes % 60, seconds % 60, ms % 1000,
-                       std::sin(1e-3 * t), std::cos(1e-3 * t), 0.5, std::remainder(30.0 * t, 360.0),
-                       60.0 + 10.0 * std::sin(0.01 * t), std::remainder(-20.0 * t, 360.0), 90.0 + 45.0 * std::cos(0.001 * t),
-                       20000.0 * std::sin(0.002 * t), 15000.0 * std::cos(0.002 * t), 9000.0,
-                       300.0 * std::sin(1.7 * k), 300.0 * std::sin(2.9 * k), 300.0 * std::sin(0.37 * k));
+    csv += fmt::format(
+        "2020-03-04T{:02d}:{:02d}:{:02d}.{:03d}Z,1,0,0,0,{:.6f},{:.6f},{:.6f},{:.4f},{:.4f},{:.4f},{:.4f},"
+        "{:.2f},{:.2f},{:.2f},{:.2f},{:.2f},{:.2f}\n",
+        5 + minutes / 60, minutes % 60, seconds % 60, ms % 1000, std::sin(1e-3 * t), std::cos(1e-3 * t), 0.5,
+        std::remainder(30.0 * t, 360.0), 60.0 + 10.0 * std::sin(0.01 * t), std::remainder(-20.0 * t, 360.0),
+        90.0 + 45.0 * std::cos(0.001 * t), 20000.0 * std::sin(0.002 * t), 15000.0 * std::cos(0.002 * t), 9000.0,
+        300.0 * std::sin(1.7 * k), 300.0 * std::sin(2.9 * k), 300.0 * std::sin(0.37 * k));
   }
   write_text(dir_ / "motion.csv", csv);
   add_to_report(dir_, {{"N", kBig}, {"t1", "2020-03-04T05:06:07.000Z"}, {"diagnostics", kSuspectDiagnostics}});

@@ -11,8 +11,8 @@
 namespace magrec::test {
 
 struct AxisAndAttitude {
-  Eigen::Vector3d unit_axis;    // of the body rate (body frame)
-  Quaternion4 q_body_to_teme;   // unit
+  Eigen::Vector3d unit_axis;   // of the body rate (body frame)
+  Quaternion4 q_body_to_teme;  // unit
 };
 
 // A uniform unit axis and a uniform attitude from a fresh standard normal distribution over `rng`.

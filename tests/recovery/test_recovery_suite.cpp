@@ -15,10 +15,10 @@
 #include <gtest/gtest.h>
 
 #include "common/angles.hpp"
-#include "magrec/io/case_toml.hpp"
 #include "magrec/environment/session_environment.hpp"
 #include "magrec/estimate/global_search.hpp"
 #include "magrec/estimate/reconstruct.hpp"
+#include "magrec/io/case_toml.hpp"
 #include "magrec/orbit/tle.hpp"
 #include "magrec/simulate/session_case.hpp"
 #include "magrec/simulate/simulate_session.hpp"
@@ -30,12 +30,15 @@ namespace {
 
 using magrec::test::kDeg;
 
-const char* const kIss = "1 90001U 24001A   24100.50000000  .00001000  00000-0  20000-4 0  9996\n"
-                         "2 90001  51.6400 200.0000 0005000  80.0000 280.0000 15.50000000    15\n";
-const char* const kAist = "1 39133U 13015D   13136.50000000  .00000500  00000-0  50000-4 0  9992\n"
-                          "2 39133  64.8700 123.4567 0009000 200.0000 160.0000 14.98000000  4109\n";
-const char* const kSso = "1 90002U 24002A   24100.50000000  .00000200  00000-0  10000-4 0  9998\n"
-                         "2 90002  97.5000  45.0000 0012000 120.0000 240.0000 14.60000000    17\n";
+const char* const kIss =
+    "1 90001U 24001A   24100.50000000  .00001000  00000-0  20000-4 0  9996\n"
+    "2 90001  51.6400 200.0000 0005000  80.0000 280.0000 15.50000000    15\n";
+const char* const kAist =
+    "1 39133U 13015D   13136.50000000  .00000500  00000-0  50000-4 0  9992\n"
+    "2 39133  64.8700 123.4567 0009000 200.0000 160.0000 14.98000000  4109\n";
+const char* const kSso =
+    "1 90002U 24002A   24100.50000000  .00000200  00000-0  10000-4 0  9998\n"
+    "2 90002  97.5000  45.0000 0012000 120.0000 240.0000 14.60000000    17\n";
 
 struct RecoveryCase {
   const char* name;
@@ -162,8 +165,7 @@ const RecoveryCase kCases[] = {
     {"aist_15dps_nutating", kAist, "2013-05-16T16:00:00Z", 15.0, 2.0, 60.0, 10.0, 0, 0.64, -0.38},
     {"sso_0p013dps_torqued", kSso, "2024-04-09T23:34:00Z", 0.0131, 1.646, 25.8, 23.5, 0, 1.194, -0.480, nullptr,
      kSlowTorqued},
-    {"iss_1p9dps_5h_creep", kIss, "2024-04-09T14:13:00Z", 1.89, 1.545, 309.1, 277.4, 1, 0.665, 0.470, nullptr,
-     kCreep},
+    {"iss_1p9dps_5h_creep", kIss, "2024-04-09T14:13:00Z", 1.89, 1.545, 309.1, 277.4, 1, 0.665, 0.470, nullptr, kCreep},
     {"iss_0p01dps_12h_other_axis", kIss, "2024-04-09T02:00:00Z", 0.01, 30.0, 720.0, 10.0, 0, 1.3, 0.5,
      "the search ranks a 0.126 deg/s start first and loses the track (docs/estimation.md, Known limits)",
      kSlowOtherAxis},
@@ -246,7 +248,7 @@ TEST_P(Recovery, GlobalSearchFindsTheMinimumAndTruthIsWithinFourSigma) {
   EXPECT_TRUE(blind.converged) << blind.termination;
   EXPECT_LE(blind.phi_nT2, from_truth.phi_nT2 * 1.001);
 
-  const double truth_values[8] = {c.truth.lambda, c.truth.mu, c.truth.gamma_rad, c.truth.alpha_rad,
+  const double truth_values[8] = {c.truth.lambda,   c.truth.mu,        c.truth.gamma_rad, c.truth.alpha_rad,
                                   c.truth.beta_rad, c.truth.p_seed[0], c.truth.p_seed[1], c.truth.p_seed[2]};
   const int indices[8] = {kLambda, kMu, kGamma, kAlpha, kBeta, kP1, kP2, kP3};
   double worst_z = 0.0;
@@ -267,6 +269,8 @@ TEST_P(Recovery, GlobalSearchFindsTheMinimumAndTruthIsWithinFourSigma) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Sessions, Recovery, ::testing::ValuesIn(kCases),
-                         [](const ::testing::TestParamInfo<RecoveryCase>& param_info) { return std::string(param_info.param.name); });
+                         [](const ::testing::TestParamInfo<RecoveryCase>& param_info) {
+                           return std::string(param_info.param.name);
+                         });
 
 }  // namespace

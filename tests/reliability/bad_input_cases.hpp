@@ -11,11 +11,11 @@
 namespace magrec::test {
 
 struct BadInputCase {
-  std::string file;                 // under tests/data/bad/
-  std::string command;              // with placeholders {file}, {good_tle}, {good_csv}, {truth}, {good_case}, {out}
+  std::string file;     // under tests/data/bad/
+  std::string command;  // with placeholders {file}, {good_tle}, {good_csv}, {truth}, {good_case}, {out}
   int expected_exit = 0;
-  std::vector<std::string> words;   // each must appear in stderr (case-insensitive); ';'-separated in the file
-  int line = 0;                     // in the manifest
+  std::vector<std::string> words;  // each must appear in stderr (case-insensitive); ';'-separated in the file
+  int line = 0;                    // in the manifest
 };
 
 inline std::vector<std::string> split(const std::string& text, char sep) {

@@ -27,7 +27,8 @@ std::string lower(std::string s) {
 }
 
 std::string replace_all(std::string s, const std::string& from, const std::string& to) {
-  for (std::size_t at = s.find(from); at != std::string::npos; at = s.find(from, at + to.size())) s.replace(at, from.size(), to);
+  for (std::size_t at = s.find(from); at != std::string::npos; at = s.find(from, at + to.size()))
+    s.replace(at, from.size(), to);
   return s;
 }
 
@@ -76,7 +77,8 @@ TEST_P(BadInput, ExitCodeAndMessage) {
   EXPECT_EQ(r.exit_code, c.expected_exit) << "cases.tsv:" << c.line << " " << c.file << "\nstderr:\n" << r.err;
   for (const std::string& word : c.words)
     EXPECT_NE(lower(r.err).find(lower(word)), std::string::npos)
-        << "cases.tsv:" << c.line << " " << c.file << ": '" << word << "' not in stderr:\n" << r.err;
+        << "cases.tsv:" << c.line << " " << c.file << ": '" << word << "' not in stderr:\n"
+        << r.err;
   EXPECT_EQ(lower(r.err).find("internal error"), std::string::npos) << r.err;
 }
 

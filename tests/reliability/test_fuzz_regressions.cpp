@@ -5,21 +5,21 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <set>
 #include <functional>
-#include <typeinfo>
 #include <map>
+#include <set>
 #include <string>
+#include <typeinfo>
 
 #include <gtest/gtest.h>
 
 #include "common/cli_runner.hpp"
-#include "magrec/io/case_toml.hpp"
 #include "magrec/core/error.hpp"
-#include "magrec/io/report_json.hpp"
 #include "magrec/io/aem.hpp"
+#include "magrec/io/case_toml.hpp"
 #include "magrec/io/fit_config.hpp"
 #include "magrec/io/measurements_csv.hpp"
+#include "magrec/io/report_json.hpp"
 #include "magrec/orbit/tle.hpp"
 #include "magrec/simulate/session_case.hpp"
 
@@ -30,7 +30,8 @@ const std::map<std::string, std::function<void(const std::string&)>>& parsers() 
   static const std::map<std::string, std::function<void(const std::string&)>> table = {
       {"tle", [](const std::string& t) { (void)parse_tle_text(t, "<regression>"); }},
       {"measurements_csv", [](const std::string& t) { (void)parse_measurements_csv(t, "<regression>"); }},
-      {"session_case", [](const std::string& t) { (void)parse_session_case(t, "<regression>", "/nonexistent-magrec-fuzz"); }},
+      {"session_case",
+       [](const std::string& t) { (void)parse_session_case(t, "<regression>", "/nonexistent-magrec-fuzz"); }},
       {"fit_config", [](const std::string& t) { (void)parse_fit_config(t, "<regression>"); }},
       {"initial_json", [](const std::string& t) { (void)parse_initial_json(t, "<regression>"); }},
       {"aem", [](const std::string& t) { (void)parse_aem(t, "<regression>"); }},

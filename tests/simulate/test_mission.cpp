@@ -14,17 +14,17 @@
 #include <map>
 #include <sstream>
 
+#include <gtest/gtest.h>
 #include <Eigen/Geometry>
 #include <Eigen/LU>
-#include <gtest/gtest.h>
 
 #include "common/cli_runner.hpp"
-#include "magrec/io/case_toml.hpp"
 #include "magrec/core/angle_units.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/estimate/joint_fit.hpp"
 #include "magrec/frames/rotations.hpp"
 #include "magrec/io/batch_manifest.hpp"
+#include "magrec/io/case_toml.hpp"
 #include "magrec/io/simulation_files.hpp"
 #include "magrec/orbit/sgp4.hpp"
 #include "magrec/simulate/mission.hpp"
@@ -212,8 +212,8 @@ TEST(JointMission, SharedParametersStayWithinThreeSigmaAndSigmaFallsAsOneOverRoo
     const SessionCase& c = s.plan.session_case;
     auto model = std::make_shared<MeasurementForwardModel>(*s.model);
     InitialGuess start{c.initial, c.truth};
-    start.state.q_body_to_teme =
-        quaternion_multiply(c.initial.q_body_to_teme, quaternion_from_rotation_vector(Eigen::Vector3d(0.01, -0.01, 0.02)));
+    start.state.q_body_to_teme = quaternion_multiply(
+        c.initial.q_body_to_teme, quaternion_from_rotation_vector(Eigen::Vector3d(0.01, -0.01, 0.02)));
     start.state.omega_body_rad_s *= 1.0003;
     start.parameters.lambda += 0.005;
     start.parameters.mu -= 0.005;
@@ -255,8 +255,8 @@ TEST(JointMission, SharedParametersStayWithinThreeSigmaAndSigmaFallsAsOneOverRoo
       const double z = (r.shared_value[ai] - truth_shared[a]) / r.shared_sigma[ai];
       EXPECT_LT(std::abs(z), 3.0) << r.shared_names[a] << ", K = " << k;
       EXPECT_NEAR(r.shared_sigma[ai] / std::sqrt(predicted(ai, ai)), 1.0, 0.03) << r.shared_names[a] << ", K = " << k;
-      std::cout << "  " << r.shared_names[a] << " " << r.shared_value[ai] << " +- " << r.shared_sigma[ai] << " (z "
-                << z << ", predicted sigma " << std::sqrt(predicted(ai, ai)) << ")\n";
+      std::cout << "  " << r.shared_names[a] << " " << r.shared_value[ai] << " +- " << r.shared_sigma[ai] << " (z " << z
+                << ", predicted sigma " << std::sqrt(predicted(ai, ai)) << ")\n";
     }
     joint.emplace(k, std::move(r));
   }
@@ -288,9 +288,10 @@ TEST_F(MissionCli, BundledExampleIsWhatSimulateWrites) {
     EXPECT_EQ(test::slurp(entry.path()), test::slurp(std::filesystem::path(example) / rel)) << rel;
   }
   const test::CliResult both = run("simulate --mission " + example + "/case.toml --config " + example +
-                             "/case.toml --out " + path("x").string());
+                                   "/case.toml --out " + path("x").string());
   EXPECT_EQ(both.exit_code, 2);
-  const test::CliResult ten = run("--quiet simulate --mission " + example + "/case.toml --sessions 7 --out " + path("k").string());
+  const test::CliResult ten =
+      run("--quiet simulate --mission " + example + "/case.toml --sessions 7 --out " + path("k").string());
   ASSERT_EQ(ten.exit_code, 0) << ten.err;
   EXPECT_EQ(read_batch_manifest(path("k/manifest.toml").string()).sessions.size(), 7u);
   // magrec batch takes the example's manifest as it is (its reader refuses unknown keys).

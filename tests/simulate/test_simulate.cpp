@@ -9,9 +9,9 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "magrec/io/case_toml.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/environment/session_environment.hpp"
+#include "magrec/io/case_toml.hpp"
 #include "magrec/io/measurements_csv.hpp"
 #include "magrec/orbit/tle.hpp"
 #include "magrec/simulate/simulate_session.hpp"
@@ -36,7 +36,8 @@ std::string reference_case_toml(const nlohmann::json& truth) {
     << "[session]\nt1 = \"" << s["t1"].get<std::string>() << "\"\nspan_min = 20.0\nsteps_s = [5.0]\n"
     << "[truth]\n";
   // JSON's shortest round-trip form of each number is valid TOML.
-  for (const char* k : {"lambda", "mu", "gamma", "alpha", "beta", "p1", "p2", "p3"}) t << k << " = " << p[k].dump() << "\n";
+  for (const char* k : {"lambda", "mu", "gamma", "alpha", "beta", "p1", "p2", "p3"})
+    t << k << " = " << p[k].dump() << "\n";
   t << "omega_rad_s = " << s["omega_rad_s"].dump() << "\nquaternion = " << s["quaternion"].dump() << "\n";
   return t.str();
 }
@@ -67,7 +68,7 @@ TEST(Simulate, ReproducesIndependentNoiseFreeSession) {
     ASSERT_EQ(s.time[n], ref.time[n]) << n;
     for (int k = 0; k < 3; ++k)
       max_dh = std::max(max_dh, std::abs(s.h_device_nT(k, static_cast<Eigen::Index>(n)) -
-                                          ref.h_device_nT(k, static_cast<Eigen::Index>(n))));
+                                         ref.h_device_nT(k, static_cast<Eigen::Index>(n))));
   }
   // The reference CSV is rounded to 0.001 nT; the issue asks for ≤ 0.02 nT.
   EXPECT_LE(max_dh, 0.02);
@@ -133,7 +134,8 @@ TEST(Simulate, SensorCalibrationAndBiasDrift) {
                                    -0.1 * m[0] + 0.02 * m[1] + 1.14 * m[2] - 50.0);
     for (int k = 0; k < 3; ++k) EXPECT_NEAR(s.h_device_nT(k, static_cast<Eigen::Index>(n)), expected[k], 1e-8) << n;
   }
-  std::string bad = reference_case_toml(truth) + "[sensor]\ncalibration = [[1.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]\n";
+  std::string bad =
+      reference_case_toml(truth) + "[sensor]\ncalibration = [[1.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]\n";
   EXPECT_THROW(parse_session_case(bad, "bad.toml"), InputError);
   bad = reference_case_toml(truth) + "[sensor]\ncalibration = [[10.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]\n";
   EXPECT_THROW(parse_session_case(bad, "bad.toml"), InputError);
@@ -181,7 +183,8 @@ TEST(Simulate, CaseValidationNamesTheKey) {
   const nlohmann::json truth = read_json(kData + "/truth.json");
   const std::string good = reference_case_toml(truth);
   EXPECT_NO_THROW(parse_session_case(good, "good.toml"));
-  const auto expect_key = [&](std::string text, const std::string& from, const std::string& to, const std::string& key) {
+  const auto expect_key = [&](std::string text, const std::string& from, const std::string& to,
+                              const std::string& key) {
     const auto at = text.find(from);
     ASSERT_NE(at, std::string::npos) << from;
     text.replace(at, from.size(), to);

@@ -1,6 +1,6 @@
 // Small ASCII text helpers shared by the parsers: trimming white space, splitting on it, quoting a field for an
-// error message, changing case, reading a finite number. ASCII only: <cctype> sees unsigned char values in the "C" locale
-// (magrec never calls setlocale), so a file reads the same on every machine.
+// error message, changing case, reading a finite number. ASCII only: <cctype> sees unsigned char values in the "C"
+// locale (magrec never calls setlocale), so a file reads the same on every machine.
 #pragma once
 
 #include <cctype>

@@ -25,9 +25,9 @@
 namespace magrec {
 
 struct ModelParameters {
-  double lambda = 1.0;  // I1 / I3
-  double mu = 0.0;      // (I2 - I3) / I1
-  Eigen::Vector3d p_seed = Eigen::Vector3d::Zero();  // dipole / I1, seed units
+  double lambda = 1.0;                                      // I1 / I3
+  double mu = 0.0;                                          // (I2 - I3) / I1
+  Eigen::Vector3d p_seed = Eigen::Vector3d::Zero();         // dipole / I1, seed units
   double gamma_rad = 0.0, alpha_rad = 0.0, beta_rad = 0.0;  // device matrix A = Ry(α) Rz(β) Rx(γ)
   // A constant body-frame torque M_k about principal axis `torque_axis` (1, 2 or 3), as the angular
   // acceleration it gives about that axis: epsilon = M_k / I_k [rad/s²] (M_k = epsilon I_k in N·m
@@ -45,12 +45,21 @@ struct RotationalState {
 
 // Columns of the Jacobian (and the order of the 15 degrees of freedom everywhere in magrec).
 enum ModelParameterIndex : int {
-  kTheta1 = 0, kTheta2, kTheta3,  // attitude at t1: body-frame rotation vector [rad]
-  kOmega1, kOmega2, kOmega3,      // ω(t1), body frame [rad/s]
-  kP1, kP2, kP3,                  // dipole / I1 [seed units]
-  kLambda, kMu,                   // inertia ratios [1]
-  kEpsilon,                       // constant torque / I_k about ModelParameters::torque_axis [rad/s²]
-  kGamma, kAlpha, kBeta,          // device-matrix angles [rad]
+  kTheta1 = 0,
+  kTheta2,
+  kTheta3,  // attitude at t1: body-frame rotation vector [rad]
+  kOmega1,
+  kOmega2,
+  kOmega3,  // ω(t1), body frame [rad/s]
+  kP1,
+  kP2,
+  kP3,  // dipole / I1 [seed units]
+  kLambda,
+  kMu,       // inertia ratios [1]
+  kEpsilon,  // constant torque / I_k about ModelParameters::torque_axis [rad/s²]
+  kGamma,
+  kAlpha,
+  kBeta,  // device-matrix angles [rad]
   kNumModelParameters
 };
 
@@ -63,8 +72,8 @@ enum ModelParameterIndex : int {
 // its last hours, which is what sets rtol (1e-11 would give 0.2 nT there, 1e-4 nT elsewhere).
 struct IntegratorOptions {
   double relative_tolerance = 2e-12;
-  double absolute_tolerance = 2e-14;  // in the integrator's scaled (seed) units
-  double max_step_s = 0.0;            // 0: no limit beyond the integrator's own control
+  double absolute_tolerance = 2e-14;    // in the integrator's scaled (seed) units
+  double max_step_s = 0.0;              // 0: no limit beyond the integrator's own control
   std::int64_t max_steps = 20'000'000;  // beyond this the integration is a NumericalError
 };
 

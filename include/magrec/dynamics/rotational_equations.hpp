@@ -35,7 +35,7 @@
 namespace magrec {
 
 using RotationalVector = Eigen::Matrix<double, 7, 1>;  // (ω [1e-3 rad/s], Q)
-inline constexpr int kNumDynamicParameters = 12;         // θ1..3, ω1..3, p1..3, λ, μ, ε
+inline constexpr int kNumDynamicParameters = 12;       // θ1..3, ω1..3, p1..3, λ, μ, ε
 // Rows 0..2: ∂ω/∂q_j [seed units per unit of q_j]; rows 3..5: η_j [rad per unit of q_j].
 // Row-major, so that each quantity's 12 derivatives are contiguous and the variational right-hand
 // side runs as vectorised row operations.
@@ -73,7 +73,7 @@ class RotationalEquations {
   static TangentSensitivity initial_sensitivities();
   // ∂Q/∂q_j = ½ Q ∘ (0, η_j), 4×12.
   static Eigen::Matrix<double, 4, kNumDynamicParameters> quaternion_sensitivities(const Quaternion4& q,
-                                                                                 const TangentSensitivity& s);
+                                                                                  const TangentSensitivity& s);
 
   double lambda() const { return lambda_; }
   double mu() const { return mu_; }

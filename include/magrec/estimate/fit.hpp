@@ -47,14 +47,14 @@ struct FitOptions {
   FixedParameters fixed;     // held constant (at the given value, or at the initial value)
   int max_iterations = 200;  // trust-region iterations; 0: evaluate at the initial values only
   RobustLoss robust_loss = RobustLoss::kNone;
-  double robust_scale_nT = 0.0;            // scale of the robust loss; 0: automatic (3 robust σ of the plain fit)
-  int max_reweightings = 30;               // robust loss: IRLS passes at most
-  double function_tolerance = 1e-10;       // Ceres: relative decrease of Φ
-  double parameter_tolerance = 1e-10;      // Ceres: relative step size
-  double gradient_tolerance = 1e-16;       // Ceres: max-norm of the projected gradient
-  double rank_tolerance = 1e-9;            // covariance: relative singular value taken as zero
-  double correlation_warning = 0.99;       // |correlation| above this gives a warning
-  bool compute_covariance = true;          // false: skip the statistics (global search internals)
+  double robust_scale_nT = 0.0;        // scale of the robust loss; 0: automatic (3 robust σ of the plain fit)
+  int max_reweightings = 30;           // robust loss: IRLS passes at most
+  double function_tolerance = 1e-10;   // Ceres: relative decrease of Φ
+  double parameter_tolerance = 1e-10;  // Ceres: relative step size
+  double gradient_tolerance = 1e-16;   // Ceres: max-norm of the projected gradient
+  double rank_tolerance = 1e-9;        // covariance: relative singular value taken as zero
+  double correlation_warning = 0.99;   // |correlation| above this gives a warning
+  bool compute_covariance = true;      // false: skip the statistics (global search internals)
   // With λ and μ both free, solve in k1 = μ, k3 = λ(1 − μ) − 1 (a box domain, a straight valley for
   // near-axisymmetric bodies; docs/estimation.md §2); false: in (λ, μ).
   bool inertia_in_k1_k3 = true;
@@ -89,11 +89,11 @@ struct CalibrationResult {
   // The bias regressors (name, unit of the series), in term order: their coefficients are the
   // terms <name>_1..3 [nT per unit], after the bias and the drift.
   std::vector<std::pair<std::string, std::string>> regressors;
-  std::vector<std::string> terms;         // linear_term_names(), held ones included
-  std::vector<bool> held;                 // per term
-  Eigen::VectorXd value, sigma;           // per term (S entries as S, bias nT, drift nT/s)
-  Eigen::MatrixXd covariance;             // terms x terms (NaN rows for held / undetermined)
-  Eigen::MatrixXd correlation;            // terms x terms
+  std::vector<std::string> terms;               // linear_term_names(), held ones included
+  std::vector<bool> held;                       // per term
+  Eigen::VectorXd value, sigma;                 // per term (S entries as S, bias nT, drift nT/s)
+  Eigen::MatrixXd covariance;                   // terms x terms (NaN rows for held / undetermined)
+  Eigen::MatrixXd correlation;                  // terms x terms
   Eigen::MatrixXd covariance_with_parameters;   // terms x num_free (columns: parameter_order)
   Eigen::MatrixXd correlation_with_parameters;  // terms x num_free
   // The default rule's figures (NaN unless fit_choosing_calibration decided).
@@ -135,8 +135,8 @@ struct FitResult {
   CalibrationResult calibration;  // S, drift and the linear terms' statistics
   Eigen::Matrix3Xd h_model_nT;    // ĥ = S A h° + Δ' t at every time (no constant bias Δ), D
   Eigen::Matrix3Xd residual_nT;   // h − ĥ − Δ
-  Eigen::VectorXd weights;       // robust-loss weights per time (all 1 without)
-  double robust_scale_nT = 0.0;  // the robust loss's scale in force (0 without a robust loss)
+  Eigen::VectorXd weights;        // robust-loss weights per time (all 1 without)
+  double robust_scale_nT = 0.0;   // the robust loss's scale in force (0 without a robust loss)
 };
 
 // Fits from `initial`. `h_measured_nT` is 3 x N for the model's N times. Throws InputError for
@@ -152,12 +152,12 @@ FitResult fit(const MeasurementModel& model, const Eigen::Matrix3Xd& h_measured_
 // = none; when 3N ≥ 10 (free parameters + linear terms of symmetric) it eliminates a symmetric S
 // at that minimum (no refit) and, when 3N ln(Φ_none/Φ_symmetric) > 6 ln(3N) (the Bayesian
 // information criterion; with a robust loss 3N is 3 Σ w_n), refits with symmetric from there and
-// keeps that fit if it converged and its S is plausible (implausible_calibration). `calibration.chosen_by` says which and why; the rule's figures
-// are in `calibration` (phi_symmetric_nT2: at the none minimum).
-// A magnetometer's calibration is a small correction: the eigenvalues of S's symmetric part within
-// [0.5, 1.5] (no reflection, no axis gain off by a factor of 2). Outside, a fit is not describing a
-// sensor but compensating a wrong motion (measured: a wrong minimum of trust case (a) reached the
-// noise with S11 = −0.97). Returns the plain-language reason when not plausible, else "".
+// keeps that fit if it converged and its S is plausible (implausible_calibration). `calibration.chosen_by` says which
+// and why; the rule's figures are in `calibration` (phi_symmetric_nT2: at the none minimum). A magnetometer's
+// calibration is a small correction: the eigenvalues of S's symmetric part within [0.5, 1.5] (no reflection, no axis
+// gain off by a factor of 2). Outside, a fit is not describing a sensor but compensating a wrong motion (measured: a
+// wrong minimum of trust case (a) reached the noise with S11 = −0.97). Returns the plain-language reason when not
+// plausible, else "".
 std::string implausible_calibration(const Eigen::Matrix3d& s);
 
 FitResult fit_choosing_calibration(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT,

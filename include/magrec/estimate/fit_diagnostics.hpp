@@ -32,17 +32,17 @@ struct FitResult;
 
 // The model-free noise estimate of a series (3 x N, nT) sampled at `times_s`.
 struct NoiseEstimate {
-  std::array<double, 3> per_axis_nT{};  // NaN where no run is long enough
-  double value_nT = 0.0;                // √(mean of the per-axis variances)
+  std::array<double, 3> per_axis_nT{};    // NaN where no run is long enough
+  double value_nT = 0.0;                  // √(mean of the per-axis variances)
   std::array<int, 3> difference_order{};  // the d chosen per axis
-  bool resolved = true;  // false: the lowest order won on some axis, the estimate may contain signal
-  std::string method;    // one line for the report
+  bool resolved = true;                   // false: the lowest order won on some axis, the estimate may contain signal
+  std::string method;                     // one line for the report
 };
 NoiseEstimate estimate_noise(const std::vector<double>& times_s, const Eigen::Matrix3Xd& h_nT);
 
 struct DiagnosticsPolicy {
-  double max_sigma_ratio = 1.5;        // σ_fit / σ_noise above this: suspect
-  double max_lag1 = 0.5;               // any axis' lag-1 autocorrelation above this: suspect
+  double max_sigma_ratio = 1.5;         // σ_fit / σ_noise above this: suspect
+  double max_lag1 = 0.5;                // any axis' lag-1 autocorrelation above this: suspect
   double max_rejected_fraction = 0.05;  // more samples rejected than this: suspect
 };
 

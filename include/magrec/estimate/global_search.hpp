@@ -54,8 +54,8 @@ struct GlobalSearchPolicy {
 
   // Pruning (one routine for both stages): candidates are ranked by score (Φ over the data's
   // variance on the window), failures and duplicates dropped, and
-  double keep_score_ratio = 2.0;      // beyond dynamic_keep, only those within this factor of the best
-  int keep_at_most_factor = 4;        // and at most this many times dynamic_keep;
+  double keep_score_ratio = 2.0;  // beyond dynamic_keep, only those within this factor of the best
+  int keep_at_most_factor = 4;    // and at most this many times dynamic_keep;
   // a continuation candidate whose Φ on its window exceeds the best finished Φ is dropped (Φ on a
   // prefix bounds Φ on the session from below). Two candidates are one solution when their
   // attitudes differ by less than same_attitude_rad, ω by less than same_rate_fraction of |ω|, λ
@@ -65,8 +65,8 @@ struct GlobalSearchPolicy {
   double same_inertia_ratio = 2e-3;
 
   // Kinematic stage.
-  int kinematic_samples = 240;        // closed-form attitudes from at most this many samples of a window
-  double polish_rate_change = 0.2;    // a polish moving |ω| by more (relative) keeps the closed form too
+  int kinematic_samples = 240;      // closed-form attitudes from at most this many samples of a window
+  double polish_rate_change = 0.2;  // a polish moving |ω| by more (relative) keeps the closed form too
 
   // Continuation windows: the next window is where the extrapolated fit's running mean (over
   // horizon_run samples) of |residual|²/3 exceeds (horizon_sigmas σ_w)², or once everything is

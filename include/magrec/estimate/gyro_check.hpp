@@ -18,10 +18,10 @@
 namespace magrec {
 
 struct GyroComparison {
-  std::vector<double> times_s;            // the gyro samples used (inside the fitted interval)
-  std::vector<std::size_t> used;          // their indices in the gyro input
-  Eigen::Matrix3Xd omega_gyro_device_rad_s;   // measured, gyro bias removed
-  Eigen::Matrix3Xd omega_model_device_rad_s;  // A ω_B of the reconstruction
+  std::vector<double> times_s;                           // the gyro samples used (inside the fitted interval)
+  std::vector<std::size_t> used;                         // their indices in the gyro input
+  Eigen::Matrix3Xd omega_gyro_device_rad_s;              // measured, gyro bias removed
+  Eigen::Matrix3Xd omega_model_device_rad_s;             // A ω_B of the reconstruction
   Eigen::Vector3d bias_rad_s = Eigen::Vector3d::Zero();  // mean(gyro − model), removed above
   Eigen::Vector3d rms_rad_s = Eigen::Vector3d::Zero();   // RMS of (gyro − bias − model) per axis
 };
@@ -30,6 +30,7 @@ struct GyroComparison {
 // outside [0, span_s] are skipped. Throws InputError when fewer than 2 samples remain.
 GyroComparison compare_with_gyro(std::shared_ptr<const Environment> environment, const IntegratorOptions& integrator,
                                  double span_s, const RotationalState& initial, const ModelParameters& parameters,
-                                 const std::vector<double>& gyro_times_s, const Eigen::Matrix3Xd& omega_gyro_device_rad_s);
+                                 const std::vector<double>& gyro_times_s,
+                                 const Eigen::Matrix3Xd& omega_gyro_device_rad_s);
 
 }  // namespace magrec

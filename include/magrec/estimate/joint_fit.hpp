@@ -37,11 +37,11 @@ namespace magrec {
 
 // One session of a joint fit.
 struct JointSession {
-  std::string id;                              // unique; empty: "s<k>" (1-based position)
-  std::shared_ptr<const ForwardModel> model;   // its measurement model (times, environment)
-  Eigen::Matrix3Xd h_measured_nT;              // 3 x N_k readings (D)
-  InitialGuess initial;                        // start of its own parameters (e.g. its own fit)
-  FixedParameters fixed;                       // its own parameters held (not a shared name)
+  std::string id;                             // unique; empty: "s<k>" (1-based position)
+  std::shared_ptr<const ForwardModel> model;  // its measurement model (times, environment)
+  Eigen::Matrix3Xd h_measured_nT;             // 3 x N_k readings (D)
+  InitialGuess initial;                       // start of its own parameters (e.g. its own fit)
+  FixedParameters fixed;                      // its own parameters held (not a shared name)
 };
 
 enum class JointLinearSolver {
@@ -70,9 +70,9 @@ struct JointFitResult {
   // The shared parameters in ModelParameterIndex order (whatever the order of `shared`).
   std::vector<int> shared_indices;
   std::vector<std::string> shared_names;
-  std::vector<bool> shared_free;      // false: held (options.fit.fixed)
-  Eigen::VectorXd shared_value;       // units of parameters.hpp
-  Eigen::VectorXd shared_sigma;       // NaN when held or not determined
+  std::vector<bool> shared_free;  // false: held (options.fit.fixed)
+  Eigen::VectorXd shared_value;   // units of parameters.hpp
+  Eigen::VectorXd shared_sigma;   // NaN when held or not determined
   // Per session, in input order: its values (shared ones included), σ's from the joint covariance,
   // its marginal covariance over its free parameters (shared, then own, in ModelParameterIndex
   // order as fit()'s free_indices), bias and linear terms with their covariance, residuals and
@@ -88,18 +88,18 @@ struct JointFitResult {
   std::vector<int> parameter_index;    // ModelParameterIndex
   Eigen::MatrixXd covariance;          // num_free x num_free, units of the parameters
   Eigen::MatrixXd correlation;
-  Eigen::VectorXd singular_values;     // of the column-scaled joint Jacobian
+  Eigen::VectorXd singular_values;  // of the column-scaled joint Jacobian
   double condition_number = 0.0;
-  int N_total = 0;                     // measurement times over all sessions
-  int num_free = 0;                    // free parameters (shared + own), without linear terms
-  double phi_nT2 = 0.0;                // Σ Φ_k
-  double degrees_of_freedom = 0.0;     // 3 N_total − num_free − Σ linear terms
-  double sigma_nT = 0.0;               // √(Φ / degrees_of_freedom)
+  int N_total = 0;                  // measurement times over all sessions
+  int num_free = 0;                 // free parameters (shared + own), without linear terms
+  double phi_nT2 = 0.0;             // Σ Φ_k
+  double degrees_of_freedom = 0.0;  // 3 N_total − num_free − Σ linear terms
+  double sigma_nT = 0.0;            // √(Φ / degrees_of_freedom)
   bool converged = false;
   int iterations = 0;
   std::string termination;
-  std::vector<std::string> warnings;   // convergence, shared parameters undetermined or correlated,
-                                       // condition number; per-session ones are in sessions[k]
+  std::vector<std::string> warnings;  // convergence, shared parameters undetermined or correlated,
+                                      // condition number; per-session ones are in sessions[k]
 };
 
 // Parses "lambda,mu,device" into ModelParameterIndex values (sorted, unique). Throws InputError

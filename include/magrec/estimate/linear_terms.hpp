@@ -3,10 +3,10 @@
 //
 // Model: h⁽ⁿ⁾ = S ĝ_n + Δ + Δ' t_n + Σ_j k_j r_j(t_n) + noise, ĝ_n = A h°(t_n) the model without
 // calibration [nT, D], t_n in s since t1, r_j given bias regressors (sun-sensor currents, an eclipse
-// indicator: anything the bias follows linearly) with per-axis coefficients k_j [nT per unit of r_j]. S = I + E is the magnetometer's scale / soft-iron matrix; the terms linear
-// in the residual are the free entries of E (by `Calibration`: none 0, scale 3 (diagonal),
-// symmetric 6 (S = Sᵀ), full 9), the bias Δ (3) and, with `bias_drift`, its rate Δ' (3). For given
-// nonlinear parameters (the 14 of parameters.hpp) they enter linearly, with a design matrix X
+// indicator: anything the bias follows linearly) with per-axis coefficients k_j [nT per unit of r_j]. S = I + E is the
+// magnetometer's scale / soft-iron matrix; the terms linear in the residual are the free entries of E (by
+// `Calibration`: none 0, scale 3 (diagonal), symmetric 6 (S = Sᵀ), full 9), the bias Δ (3) and, with `bias_drift`, its
+// rate Δ' (3). For given nonlinear parameters (the 14 of parameters.hpp) they enter linearly, with a design matrix X
 // built from ĝ, ones and t: the fit minimises the residuals projected onto the complement of the
 // span of X (weighted by w_n per time), which is least squares over both sets.
 //
@@ -69,11 +69,11 @@ class LinearTerms {
   LinearTerms(const LinearTermsSpec& spec, const std::vector<double>& times_s, const Eigen::VectorXd& weights,
               const Eigen::Matrix3Xd& g_nT);
 
-  int size() const { return static_cast<int>(names_.size()); }       // every term, held ones included
-  int num_free() const { return static_cast<int>(free_.size()); }    // the estimated ones
-  int rank() const { return rank_; }                                 // of the weighted design (free terms)
+  int size() const { return static_cast<int>(names_.size()); }     // every term, held ones included
+  int num_free() const { return static_cast<int>(free_.size()); }  // the estimated ones
+  int rank() const { return rank_; }                               // of the weighted design (free terms)
   const std::vector<std::string>& names() const { return names_; }
-  const std::vector<int>& free_terms() const { return free_; }       // indices of the estimated terms
+  const std::vector<int>& free_terms() const { return free_; }  // indices of the estimated terms
 
   // e = h − ĝ on input; on output the residual h − S ĝ − Δ − Δ' t of the least-squares terms.
   // Returns every term's value (held ones at their value).
@@ -116,8 +116,8 @@ class LinearTerms {
   int regressor_offset_ = 0;
   bool mean_only_ = false;  // none, no drift, nothing held: plain weighted mean removal
   int rank_ = 0;
-  Eigen::MatrixXd x_;             // 3N x num_free, unweighted design
-  Eigen::Matrix3Xd held_part_;    // Σ held terms' columns × value (3 x N)
+  Eigen::MatrixXd x_;           // 3N x num_free, unweighted design
+  Eigen::Matrix3Xd held_part_;  // Σ held terms' columns × value (3 x N)
   Eigen::VectorXd sqrt_w_;
   Eigen::VectorXd column_scale_;  // norms of the weighted columns
   Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr_;

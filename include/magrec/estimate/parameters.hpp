@@ -106,7 +106,8 @@ void check_fixed_with_initial(const FixedParameters& fixed, const ModelParameter
 void require_fixed_values(const FixedParameters& fixed, std::string_view source);
 // The (λ, μ) starting points of a search: `grid` when neither is fixed, the one point when both
 // are, else five points spread over the physical range of the free one given the fixed one.
-std::vector<std::pair<double, double>> lambda_mu_grid_given_fixed(std::optional<double> lambda, std::optional<double> mu,
+std::vector<std::pair<double, double>> lambda_mu_grid_given_fixed(std::optional<double> lambda,
+                                                                  std::optional<double> mu,
                                                                   const std::vector<std::pair<double, double>>& grid);
 // Principal moments (I1, I2, I3) with I3 = 1.
 Eigen::Vector3d principal_moments(double lambda, double mu);

@@ -26,8 +26,8 @@ namespace magrec {
 // What the user said of the inertia: I1 alone, or the three principal moments.
 struct InertiaInput {
   Eigen::Vector3d moments_kg_m2 = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
-  bool full = false;     // I2 and I3 given too (moments_kg_m2 entries 1, 2 are NaN otherwise)
-  std::string source;    // "--inertia-kg-m2", "FIT.toml [fit.inertia_kg_m2]", for messages
+  bool full = false;   // I2 and I3 given too (moments_kg_m2 entries 1, 2 are NaN otherwise)
+  std::string source;  // "--inertia-kg-m2", "FIT.toml [fit.inertia_kg_m2]", for messages
   double I1_kg_m2() const { return moments_kg_m2[0]; }
 };
 

@@ -28,7 +28,7 @@
 namespace magrec {
 
 struct ReconstructOptions {
-  FitOptions fit;              // of the final fit; its `fixed` set also constrains the search
+  FitOptions fit;  // of the final fit; its `fixed` set also constrains the search
   // The magnetometer calibration of the fits: a mode, or nullopt for the default rule
   // (fit_choosing_calibration). The global search runs with S = I and no drift but for its
   // last-level continuation fits (a symmetric S when asked for or indicated, docs/estimation.md §6).
@@ -37,10 +37,10 @@ struct ReconstructOptions {
   // the samples the fits use). The search's last-level continuation fits and the fits after it
   // use them.
   std::vector<BiasRegressor> bias_regressors;
-  GlobalSearchSettings search;  // round 0 of the search (later rounds widen its policy)
-  double search_budget_s = 0.0;  // wall time for the escalation; 0: automatic (budget_for())
-  int max_search_rounds = 8;     // rounds of the search at most (round 0 included)
-  bool screen_outliers = true;   // gross outliers before, residual outliers after the fit
+  GlobalSearchSettings search;          // round 0 of the search (later rounds widen its policy)
+  double search_budget_s = 0.0;         // wall time for the escalation; 0: automatic (budget_for())
+  int max_search_rounds = 8;            // rounds of the search at most (round 0 included)
+  bool screen_outliers = true;          // gross outliers before, residual outliers after the fit
   double residual_outlier_sigma = 6.0;  // |r_n| beyond this many robust σ (χ, 3 d.o.f.) is rejected
   DiagnosticsPolicy policy;
 };
@@ -66,17 +66,18 @@ struct SearchRound {
 struct Reconstruction {
   FitResult fit;
   FitDiagnostics diagnostics;
-  std::vector<std::size_t> used;          // input indices of the samples of the fit, increasing
-  std::vector<RejectedSample> rejected;   // input indices excluded, with the reason
-  std::vector<SearchRound> rounds;        // empty when started from a given guess
-  double search_budget_s = 0.0;           // the budget in force (0 without a search)
+  std::vector<std::size_t> used;            // input indices of the samples of the fit, increasing
+  std::vector<RejectedSample> rejected;     // input indices excluded, with the reason
+  std::vector<SearchRound> rounds;          // empty when started from a given guess
+  double search_budget_s = 0.0;             // the budget in force (0 without a search)
   std::unique_ptr<MeasurementModel> model;  // on the times of `used`
 };
 
 // The gross outliers of a session, before any fit: rows that are exactly (0, 0, 0), and samples
 // whose magnitude departs from the robust centre of |h| − |B_IGRF| by more than
 // max(10 robust σ, 20 % of the median |B_IGRF|). `field_magnitude_nT` is |B_IGRF| per sample.
-std::vector<RejectedSample> screen_gross_outliers(const Eigen::Matrix3Xd& h_nT, const Eigen::VectorXd& field_magnitude_nT);
+std::vector<RejectedSample> screen_gross_outliers(const Eigen::Matrix3Xd& h_nT,
+                                                  const Eigen::VectorXd& field_magnitude_nT);
 
 // The attitude-independent test of a magnetometer calibration: does an ellipsoid
 // (h − Δ)ᵀ M (h − Δ) = |B|² (M symmetric: a symmetric S with M = S⁻ᵀ S⁻¹, 10 linear unknowns)
@@ -90,7 +91,8 @@ struct MagnitudeCalibrationTest {
   double threshold = 0.0;
   bool indicated() const { return statistic > threshold; }
 };
-MagnitudeCalibrationTest magnitude_calibration_test(const Eigen::Matrix3Xd& h_nT, const Eigen::VectorXd& field_magnitude_nT);
+MagnitudeCalibrationTest magnitude_calibration_test(const Eigen::Matrix3Xd& h_nT,
+                                                    const Eigen::VectorXd& field_magnitude_nT);
 
 // Residual outliers: |r_n| above `k` robust σ (σ = median |r_n| / 1.5382, the median of a χ with 3
 // degrees of freedom). Empty when more than `max_fraction` of the samples would be rejected

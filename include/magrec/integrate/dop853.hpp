@@ -38,8 +38,8 @@
 namespace magrec {
 
 struct Dop853Options {
-  double max_step = 0.0;       // 0: no limit (time unit of the problem)
-  double initial_step = 0.0;   // 0: chosen automatically (Hairer's starting-step algorithm)
+  double max_step = 0.0;                // 0: no limit (time unit of the problem)
+  double initial_step = 0.0;            // 0: chosen automatically (Hairer's starting-step algorithm)
   std::int64_t max_steps = 10'000'000;  // accepted + rejected; exceeding it is a NumericalError
 };
 
@@ -145,8 +145,8 @@ Dop853Statistics integrate_dop853(Rhs&& rhs, const Scale& scale, double t0, cons
   std::int64_t steps = 0;
   while (true) {
     if (++steps > options.max_steps)
-      throw NumericalError("DOP853: more than " + std::to_string(options.max_steps) + " steps (t = " +
-                           std::to_string(t) + ")");
+      throw NumericalError("DOP853: more than " + std::to_string(options.max_steps) +
+                           " steps (t = " + std::to_string(t) + ")");
     bool last = false;
     if (t + 1.01 * h >= t_end) {  // land exactly on the last output time
       h = t_end - t;
@@ -190,8 +190,8 @@ Dop853Statistics integrate_dop853(Rhs&& rhs, const Scale& scale, double t0, cons
     scale(y, y_new, sk);
     double err5 = 0, err3 = 0;
     for (int i = 0; i < M; ++i) {
-      const double e5 = e5_1 * f1[i] + e5_6 * k6[i] + e5_7 * k7[i] + e5_8 * k8[i] + e5_9 * k9[i] +
-                        e5_10 * k10[i] + e5_11 * k11[i] + e5_12 * k12[i];
+      const double e5 = e5_1 * f1[i] + e5_6 * k6[i] + e5_7 * k7[i] + e5_8 * k8[i] + e5_9 * k9[i] + e5_10 * k10[i] +
+                        e5_11 * k11[i] + e5_12 * k12[i];
       const double e3 = (b1 - bhh1) * f1[i] + b6 * k6[i] + b7 * k7[i] + b8 * k8[i] + (b9 - bhh9) * k9[i] +
                         b10 * k10[i] + b11 * k11[i] + (b12 - bhh12) * k12[i];
       err5 += (e5 / sk[i]) * (e5 / sk[i]);
@@ -199,7 +199,8 @@ Dop853Statistics integrate_dop853(Rhs&& rhs, const Scale& scale, double t0, cons
     }
     double err = 0;
     if (err5 > 0 || err3 > 0) err = h * err5 / std::sqrt(M * (err5 + 0.01 * err3));
-    const bool finite = std::isfinite(err) && std::isfinite(y_new.sum());  // finite sum ⇒ all finite (overflow counts as divergence)
+    const bool finite =
+        std::isfinite(err) && std::isfinite(y_new.sum());  // finite sum ⇒ all finite (overflow counts as divergence)
     if (!finite) err = std::numeric_limits<double>::infinity();
 
     const double factor = err == 0 ? 6.0 : std::clamp(0.9 * std::pow(err, -1.0 / 8.0), 1.0 / 3.0, 6.0);
@@ -213,7 +214,8 @@ Dop853Statistics integrate_dop853(Rhs&& rhs, const Scale& scale, double t0, cons
     ++stats.accepted_steps;
     rhs(t_new, y_new, f_new);
     ++stats.rhs_evaluations;
-    if (!std::isfinite(f_new.sum())) throw NumericalError("DOP853: non-finite derivative at t = " + std::to_string(t_new));
+    if (!std::isfinite(f_new.sum()))
+      throw NumericalError("DOP853: non-finite derivative at t = " + std::to_string(t_new));
 
     // Outputs inside (t, t_new]: exactly y_new at the step end, the dense output inside. The
     // interpolant y + s(F0 + (1-s)(F1 + s(F2 + ...))) (see dop853_tableau.hpp) is linear in the

@@ -43,7 +43,7 @@ struct AemHeader {
   std::string classification;         // v2, optional
   std::string creation_date;          // as written
   std::string originator;
-  std::string message_id;             // v2, optional
+  std::string message_id;  // v2, optional
 };
 
 // A metadata block. Strings are as written (trimmed); empty when absent.
@@ -54,8 +54,8 @@ struct AemMetadata {
   std::string attitude_dir;  // v1: "A2B" or "B2A"; empty in v2 (always A2B)
   std::string time_system;
   std::string start_time, useable_start_time, useable_stop_time, stop_time;  // as written
-  UtcInstant start, stop;                                                     // parsed
-  std::string attitude_type;    // e.g. "QUATERNION/ANGVEL"
+  UtcInstant start, stop;                                                    // parsed
+  std::string attitude_type;                                                 // e.g. "QUATERNION/ANGVEL"
   std::string quaternion_type;  // v1: "FIRST" or "LAST"; empty in v2 (always last)
   std::string euler_rot_seq;
   std::string angvel_frame;  // v2 ANGVEL_FRAME, or v1 RATE_FRAME (REF_FRAME_A / REF_FRAME_B)
@@ -100,7 +100,7 @@ AemMessage read_aem(const std::string& path);
 
 // An attitude history in magrec's convention, decoded from a quaternion segment.
 struct AemBodyAttitude {
-  std::string reference_frame;          // the non-body frame, e.g. "TEMEOFDATE" or "EME2000"
+  std::string reference_frame;  // the non-body frame, e.g. "TEMEOFDATE" or "EME2000"
   std::vector<UtcInstant> time;
   std::vector<Quaternion4> q_body_to_ref;  // scalar first, unit, maps body to reference components
   // Body angular velocity relative to the reference frame, rad/s, body components; empty when
@@ -131,13 +131,13 @@ struct AemExport {
   std::string object_name = "UNKNOWN";  // e.g. the TLE title line
   std::string object_id = "UNKNOWN";    // international designator YYYY-NNNP{PP} (see below)
   std::string originator = "MAGREC";
-  std::string message_id;               // optional
-  std::vector<std::string> comments;    // written as header COMMENT lines
+  std::string message_id;             // optional
+  std::vector<std::string> comments;  // written as header COMMENT lines
   std::vector<std::string> metadata_comments;
   std::optional<UtcInstant> creation_date;  // default: now
   AemReferenceFrame reference_frame = AemReferenceFrame::kTeme;
-  std::vector<UtcInstant> time;             // strictly increasing, at least 1
-  std::vector<Quaternion4> q_body_to_ref;   // scalar first, maps B components to the reference frame (normalised here)
+  std::vector<UtcInstant> time;            // strictly increasing, at least 1
+  std::vector<Quaternion4> q_body_to_ref;  // scalar first, maps B components to the reference frame (normalised here)
   std::vector<Eigen::Vector3d> omega_body_rad_s;  // B relative to the reference frame, B components; same size
   // The AEM quaternion sign is free (q and -q are one rotation); true flips signs so that
   // consecutive quaternions have a non-negative dot product, which interpolators need.

@@ -24,7 +24,8 @@ namespace magrec {
 
 // Reads and validates a CASE.toml. Throws InputError (file, line where known, key).
 SessionCase read_session_case(const std::string& path);
-SessionCase parse_session_case(const std::string& toml_text, const std::string& source, const std::string& base_dir = ".");
+SessionCase parse_session_case(const std::string& toml_text, const std::string& source,
+                               const std::string& base_dir = ".");
 
 // Reads a CASE.toml with an optional [mission] table (its keys in docs/cli.md, "A simulated
 // mission"). Throws InputError (file, line, key).

@@ -53,8 +53,8 @@
 #include "magrec/estimate/physical_units.hpp"
 #include "magrec/io/gyro_csv.hpp"
 #include "magrec/io/measurements_csv.hpp"
-#include "magrec/orbit/tle.hpp"
 #include "magrec/orbit/sgp4.hpp"
+#include "magrec/orbit/tle.hpp"
 
 namespace magrec {
 
@@ -74,20 +74,20 @@ std::vector<double> parse_relaxation_times(std::string_view text, std::string_vi
 
 struct FitConfig {
   FitOptions options;
-  int threads = 2;          // [fit] threads: workers of the global search (a local fit uses one)
-  std::uint64_t seed = 1;   // [fit] seed: the global search's deterministic choices
+  int threads = 2;         // [fit] threads: workers of the global search (a local fit uses one)
+  std::uint64_t seed = 1;  // [fit] seed: the global search's deterministic choices
   std::optional<UtcInstant> from, to;
   std::optional<Calibration> calibration;  // nullopt: chosen from the data (fit_choosing_calibration)
   IntegratorOptions integrator;
   double dut1_s = 0.0;
   GravityModel gravity = GravityModel::kWgs72;
   OpsMode opsmode = OpsMode::kImproved;
-  std::string igrf_coefficients;  // empty: the bundled IGRF-14
-  MeasurementsReadOptions input;  // [input]
-  std::string gyro_file;          // [gyro] file: "" for no gyro check
-  GyroReadOptions gyro;           // [gyro]
-  TleSelector orbit;              // [orbit]
-  BiasRegressorConfig bias;       // [bias]
+  std::string igrf_coefficients;        // empty: the bundled IGRF-14
+  MeasurementsReadOptions input;        // [input]
+  std::string gyro_file;                // [gyro] file: "" for no gyro check
+  GyroReadOptions gyro;                 // [gyro]
+  TleSelector orbit;                    // [orbit]
+  BiasRegressorConfig bias;             // [bias]
   std::optional<InertiaInput> inertia;  // [fit] inertia_kg_m2 / --inertia-kg-m2 (physical_units.hpp)
 };
 

@@ -28,7 +28,7 @@ namespace magrec {
 struct GyroReadOptions {
   // Role (time, w1, w2, w3) -> header name; roles not given are found among the aliases.
   std::map<std::string, std::string> columns;
-  std::string unit;  // "deg/s" or "rad/s"; empty: the header's suffix (required then)
+  std::string unit;                       // "deg/s" or "rad/s"; empty: the header's suffix (required then)
   std::optional<TimeFormat> time_format;  // nullopt: as the measurements file's (FitConfig::input)
   bool skip_bad_rows = false;
   // Where the options came from, for messages ("--gyro-columns", "FIT.toml [gyro.columns]").
@@ -36,16 +36,17 @@ struct GyroReadOptions {
 };
 
 struct GyroSeries {
-  std::vector<UtcInstant> time;            // strictly increasing
-  Eigen::Matrix3Xd omega_device_rad_s;     // column k: ω at time[k], rad/s, device frame D
-  std::vector<int> line;                   // 1-based line of each row
-  std::string source;                      // file name, for messages
-  std::vector<std::string> warnings;       // dropped repeats and rows
+  std::vector<UtcInstant> time;         // strictly increasing
+  Eigen::Matrix3Xd omega_device_rad_s;  // column k: ω at time[k], rad/s, device frame D
+  std::vector<int> line;                // 1-based line of each row
+  std::string source;                   // file name, for messages
+  std::vector<std::string> warnings;    // dropped repeats and rows
   std::size_t size() const { return time.size(); }
 };
 
 // "time=utc,w1=acc_x,w2=acc_y,w3=acc_z": roles time, w1, w2, w3 only. Throws InputError naming `source`.
-std::map<std::string, std::string> parse_gyro_column_map(std::string_view text, std::string_view source = "--gyro-columns");
+std::map<std::string, std::string> parse_gyro_column_map(std::string_view text,
+                                                         std::string_view source = "--gyro-columns");
 // rad/s per unit of a rate unit name: "rad/s" 1, "deg/s" π/180; nullopt for anything else.
 std::optional<double> rate_unit_to_rad_s(std::string_view unit);
 

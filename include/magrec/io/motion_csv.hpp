@@ -31,8 +31,8 @@ struct MotionRecord {
   Quaternion4 q_body_to_gcrf;  // = matrix_to_quaternion(R_teme→gcrf C(q_body_to_teme)), q0 >= 0
   Quaternion4 q_body_to_lvlh;  // = matrix_to_quaternion(M_lvlh→temeᵀ C(q_body_to_teme)), q0 >= 0
   Eigen::Vector3d omega_body_rad_s;
-  Eigen::Vector3d euler313_rad;     // ψ, θ, φ of B relative to Z
-  double delta_rad = 0.0;           // NaN when p = 0
+  Eigen::Vector3d euler313_rad;       // ψ, θ, φ of B relative to Z
+  double delta_rad = 0.0;             // NaN when p = 0
   Eigen::Vector3d h_model_device_nT;  // A h° + Δ (NaN on a grid: no measurement there)
   Eigen::Vector3d residual_nT;        // measured − model (NaN on a grid)
 };

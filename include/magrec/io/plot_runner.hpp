@@ -23,10 +23,10 @@ std::string plot_script_path();
 inline constexpr const char* kPlotPython = "/usr/bin/python3";
 
 struct PlotRun {
-  bool ok = false;       // figures written
-  int exit_code = -1;    // of the script (0 ok, 2 bad input, 3 write failure, 4 no matplotlib); -1 not run
-  std::string message;   // what happened, with the script's diagnostics; how to get the figure on failure
-  std::string output;    // the script's standard output and error, merged
+  bool ok = false;      // figures written
+  int exit_code = -1;   // of the script (0 ok, 2 bad input, 3 write failure, 4 no matplotlib); -1 not run
+  std::string message;  // what happened, with the script's diagnostics; how to get the figure on failure
+  std::string output;   // the script's standard output and error, merged
 };
 
 // Runs the script on `result_dir`. `out_prefix` (may be empty: "<result_dir>/") is put before

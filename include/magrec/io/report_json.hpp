@@ -42,8 +42,8 @@ namespace magrec {
 
 // What the report needs beyond the fit itself.
 struct ReportContext {
-  const Tle* tle = nullptr;                 // the set used; written as "tle": {...} (null if absent)
-  std::vector<std::string> extra_warnings;  // e.g. the TLE age warning, appended to the fit's
+  const Tle* tle = nullptr;                         // the set used; written as "tle": {...} (null if absent)
+  std::vector<std::string> extra_warnings;          // e.g. the TLE age warning, appended to the fit's
   nlohmann::json extra = nlohmann::json::object();  // further top-level blocks ("diagnostics", "search", ...)
 };
 

@@ -49,8 +49,8 @@ enum Sgp4ErrorCode : int {
   kSgp4NegativeMeanMotion = 2,     // mean motion <= 0
   kSgp4PerturbedEccentricity = 3,  // eccentricity after lunar-solar periodics outside [0, 1]
   kSgp4NegativeSemiLatusRectum = 4,
-  kSgp4SubOrbitalEpoch = 5,        // not raised (see above)
-  kSgp4Decayed = 6,                // osculating radius below one Earth radius
+  kSgp4SubOrbitalEpoch = 5,  // not raised (see above)
+  kSgp4Decayed = 6,          // osculating radius below one Earth radius
 };
 
 // A propagation that cannot be carried out. code() is one of Sgp4ErrorCode.
@@ -79,8 +79,7 @@ class Sgp4 {
   // Initialises the propagator from the mean elements of `tle`. Throws Sgp4Error when the
   // elements cannot be propagated even at the epoch (the reference code's call at t = 0), and
   // InputError when an element is not a finite number (possible only for a hand-built Tle).
-  explicit Sgp4(const Tle& tle, GravityModel gravity = GravityModel::kWgs72,
-                OpsMode mode = OpsMode::kImproved);
+  explicit Sgp4(const Tle& tle, GravityModel gravity = GravityModel::kWgs72, OpsMode mode = OpsMode::kImproved);
 
   // TEME state `minutes_since_epoch` minutes after (negative: before) the TLE epoch.
   // Throws Sgp4Error (with the code and the time) when the model fails at that time, and

@@ -36,32 +36,32 @@ struct TleParseOptions {
 };
 
 struct Tle {
-  std::string name;                  // from the optional title line ("0 " prefix removed), else empty
-  std::string catalog_number;        // columns 3-7 as written (Alpha-5 allowed, e.g. "A0001")
-  long satnum = 0;                   // numeric catalogue number (Alpha-5 decoded: A0001 -> 100001)
+  std::string name;            // from the optional title line ("0 " prefix removed), else empty
+  std::string catalog_number;  // columns 3-7 as written (Alpha-5 allowed, e.g. "A0001")
+  long satnum = 0;             // numeric catalogue number (Alpha-5 decoded: A0001 -> 100001)
   char classification = 'U';
   std::string international_designator;  // columns 10-17, trimmed
-  int epoch_year = 0;                // four-digit year (57-99 -> 19xx, 00-56 -> 20xx)
-  double epoch_day = 0.0;            // day of year with fraction, as written (1.0 = 1 Jan 00:00)
-  UtcInstant epoch;                  // the same epoch, exact to the nanosecond
-  double ndot_rev_per_day2 = 0.0;    // first time derivative of mean motion / 2  [rev/day²]
-  double nddot_rev_per_day3 = 0.0;   // second time derivative of mean motion / 6 [rev/day³]
-  double bstar_per_earth_radius = 0.0;  // B* drag term [1/Earth radii]
+  int epoch_year = 0;                    // four-digit year (57-99 -> 19xx, 00-56 -> 20xx)
+  double epoch_day = 0.0;                // day of year with fraction, as written (1.0 = 1 Jan 00:00)
+  UtcInstant epoch;                      // the same epoch, exact to the nanosecond
+  double ndot_rev_per_day2 = 0.0;        // first time derivative of mean motion / 2  [rev/day²]
+  double nddot_rev_per_day3 = 0.0;       // second time derivative of mean motion / 6 [rev/day³]
+  double bstar_per_earth_radius = 0.0;   // B* drag term [1/Earth radii]
   int ephemeris_type = 0;
   int element_set_number = 0;
   double inclination_deg = 0.0;
-  double raan_deg = 0.0;             // right ascension of the ascending node
+  double raan_deg = 0.0;  // right ascension of the ascending node
   double eccentricity = 0.0;
   double arg_perigee_deg = 0.0;
   double mean_anomaly_deg = 0.0;
   double mean_motion_rev_per_day = 0.0;
   long revolution_number = 0;
-  std::string line1, line2;          // the two element lines as read (trailing whitespace removed;
-                                     // line2 keeps any verification start/stop/step columns)
+  std::string line1, line2;                // the two element lines as read (trailing whitespace removed;
+                                           // line2 keeps any verification start/stop/step columns)
   std::optional<TleTestRange> test_range;  // present when line 2 carries SGP4-VER.TLE's extra columns
-  bool checksums_ok = true;          // false only when parsed with verify_checksums = false
-  std::string source;                // file name or label, for messages
-  int line_number = 0;               // 1-based line of `line1` in `source`
+  bool checksums_ok = true;                // false only when parsed with verify_checksums = false
+  std::string source;                      // file name or label, for messages
+  int line_number = 0;                     // 1-based line of `line1` in `source`
 };
 
 // Parses one set from its two element lines. `first_line_number` is the line of `line1` in

@@ -29,8 +29,8 @@
 namespace magrec {
 
 struct BatchOptions {
-  std::string out_dir;      // created if missing
-  int threads = 2;          // sessions fitted at once (with `chain`: the global search's threads)
+  std::string out_dir;  // created if missing
+  int threads = 2;      // sessions fitted at once (with `chain`: the global search's threads)
   bool chain = false;
   double chain_max_gap_s = 86400.0;  // from one session's last sample to the next one's first
   bool figures = true;               // fit.png, fit.pdf, correlation.png per session
@@ -42,10 +42,10 @@ struct BatchOptions {
 struct BatchSessionResult {
   std::string id;
   int exit_code = 3;
-  std::string error;    // the message when exit_code is 2 or 3 (or the verdict's reason for 1 and 4)
-  std::string start;    // "global search", "initial file", "chained from <id>", ...
-  double wall_s = 0.0;  // of this run (of the earlier run when resumed)
-  bool resumed = false; // outputs of an earlier run kept
+  std::string error;      // the message when exit_code is 2 or 3 (or the verdict's reason for 1 and 4)
+  std::string start;      // "global search", "initial file", "chained from <id>", ...
+  double wall_s = 0.0;    // of this run (of the earlier run when resumed)
+  bool resumed = false;   // outputs of an earlier run kept
   nlohmann::json report;  // report.json (null when the session failed before a fit)
 };
 

@@ -40,12 +40,12 @@ SessionInputFile describe_input_file(const std::string& role, const std::string&
 
 // The gyro samples of a session: those inside its window [t1, tN].
 struct SessionGyro {
-  std::string source;                  // the gyro file, for messages and the report
-  std::vector<UtcInstant> time;        // strictly increasing, in [t1, tN]
-  std::vector<double> t_s;             // s since the session's t1
-  Eigen::Matrix3Xd omega_device_rad_s; // 3 x M, rad/s, device frame D
-  std::vector<int> line;               // file line of each sample (empty when built without lines)
-  std::size_t samples_read = 0;        // in the whole file
+  std::string source;                   // the gyro file, for messages and the report
+  std::vector<UtcInstant> time;         // strictly increasing, in [t1, tN]
+  std::vector<double> t_s;              // s since the session's t1
+  Eigen::Matrix3Xd omega_device_rad_s;  // 3 x M, rad/s, device frame D
+  std::vector<int> line;                // file line of each sample (empty when built without lines)
+  std::size_t samples_read = 0;         // in the whole file
 };
 
 class Session {

@@ -17,10 +17,10 @@
 
 #include "magrec/estimate/gyro_check.hpp"
 #include "magrec/estimate/reconstruct.hpp"
-#include "magrec/io/report_json.hpp"
 #include "magrec/io/aem.hpp"
 #include "magrec/io/fit_config.hpp"
 #include "magrec/io/motion_csv.hpp"
+#include "magrec/io/report_json.hpp"
 #include "magrec/pipeline/session.hpp"
 
 namespace magrec {
@@ -31,8 +31,8 @@ struct SessionFitOptions {
   // The initial file's text when the caller has it already (the Python module's dict or earlier
   // result); `initial_path` then only names it in messages.
   std::optional<std::string> initial_text;
-  std::string config_path;   // the FIT.toml `config` came from ("": none), recorded in the report
-  std::string fix_source = "--fix";  // names the fixed list in messages ("--fix", "FIT.toml [fit.fix]")
+  std::string config_path;                // the FIT.toml `config` came from ("": none), recorded in the report
+  std::string fix_source = "--fix";       // names the fixed list in messages ("--fix", "FIT.toml [fit.fix]")
   std::optional<double> search_budget_s;  // nullopt: automatic (search_budget_for())
   int max_search_rounds = 8;
   bool screen_outliers = true;
@@ -103,7 +103,7 @@ struct SessionOutputOptions {
 
 // Writes the outputs, each atomically (core/atomic_file.hpp); returns the report written. Without
 // a gyro check, a gyro-check.csv left by an earlier fit in the directory is removed.
-nlohmann::json write_session_outputs(const Session& session, const SessionFit& fit, const SessionFitOptions& fit_options,
-                                     const SessionOutputOptions& output);
+nlohmann::json write_session_outputs(const Session& session, const SessionFit& fit,
+                                     const SessionFitOptions& fit_options, const SessionOutputOptions& output);
 
 }  // namespace magrec

@@ -31,16 +31,16 @@
 namespace magrec {
 
 struct MissionSpec {
-  int sessions = 5;                 // K
-  double interval_days = 3.0;       // between the starts of consecutive sessions
-  double jitter_h = 0.0;            // each start moved by a uniform draw in ±jitter_h
-  double omega_scatter = 0.0;       // relative scatter of |ω| between sessions
+  int sessions = 5;                     // K
+  double interval_days = 3.0;           // between the starts of consecutive sessions
+  double jitter_h = 0.0;                // each start moved by a uniform draw in ±jitter_h
+  double omega_scatter = 0.0;           // relative scatter of |ω| between sessions
   bool random_omega_direction = false;  // false: the truth's body-frame direction in every session
-  bool random_attitude = true;      // false: the truth's attitude at every t1
-  double bias_scatter_nT = 0.0;     // scatter of each bias component between sessions
-  double dipole_scatter = 0.0;      // relative scatter of each dipole component (0: the same p)
-  double tle_age_h = 6.0;           // each session's TLE epoch this long before its t1
-  unsigned long long seed = 1;      // the draws between sessions
+  bool random_attitude = true;          // false: the truth's attitude at every t1
+  double bias_scatter_nT = 0.0;         // scatter of each bias component between sessions
+  double dipole_scatter = 0.0;          // relative scatter of each dipole component (0: the same p)
+  double tle_age_h = 6.0;               // each session's TLE epoch this long before its t1
+  unsigned long long seed = 1;          // the draws between sessions
 };
 
 struct MissionCase {
@@ -73,7 +73,6 @@ struct SimulatedMissionSession {
   SimulatedSession data;
 };
 
-std::vector<SimulatedMissionSession> simulate_mission(const MissionCase& mission,
-                                                      std::optional<int> num_sessions = {});
+std::vector<SimulatedMissionSession> simulate_mission(const MissionCase& mission, std::optional<int> num_sessions = {});
 
 }  // namespace magrec

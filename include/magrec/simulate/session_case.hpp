@@ -15,8 +15,8 @@
 namespace magrec {
 
 struct SessionCase {
-  std::string tle_text;       // the element set(s), as text
-  std::string tle_source;     // where they came from, for messages
+  std::string tle_text;    // the element set(s), as text
+  std::string tle_source;  // where they came from, for messages
   UtcInstant t1;
   double span_s = 0.0;
   // Sampling: the session is cut into 10-minute segments, each sampled at a step drawn from
@@ -30,11 +30,11 @@ struct SessionCase {
   // keeps the sample times and the truth, so Monte-Carlo runs differ only in their noise.
   std::optional<unsigned long long> noise_seed;
   ModelParameters truth;
-  RotationalState initial;    // at t1
+  RotationalState initial;  // at t1
   double sigma_nT = 0.0;
   Eigen::Vector3d bias_nT = Eigen::Vector3d::Zero();
-  Eigen::Vector3d bias_drift_nT_s = Eigen::Vector3d::Zero();     // Δ' [nT/s]
-  Eigen::Matrix3d calibration = Eigen::Matrix3d::Identity();     // S (dimensionless), device frame
+  Eigen::Vector3d bias_drift_nT_s = Eigen::Vector3d::Zero();  // Δ' [nT/s]
+  Eigen::Matrix3d calibration = Eigen::Matrix3d::Identity();  // S (dimensionless), device frame
   double outlier_fraction = 0.0;  // share of samples given a gross error (20 σ, or 20 000 nT if σ = 0)
 };
 

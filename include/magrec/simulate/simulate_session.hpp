@@ -15,11 +15,11 @@ namespace magrec {
 
 struct SimulatedSession {
   std::vector<UtcInstant> time;
-  std::vector<double> t_s;                 // seconds since t1
-  Eigen::Matrix3Xd h_device_nT;            // the simulated readings (D, nT)
-  Eigen::Matrix3Xd h_model_device_nT;      // noise-free A h° (no calibration, no bias)
-  std::vector<RotationalState> states;     // true state at each time
-  std::vector<bool> outlier;               // which samples received a gross error
+  std::vector<double> t_s;              // seconds since t1
+  Eigen::Matrix3Xd h_device_nT;         // the simulated readings (D, nT)
+  Eigen::Matrix3Xd h_model_device_nT;   // noise-free A h° (no calibration, no bias)
+  std::vector<RotationalState> states;  // true state at each time
+  std::vector<bool> outlier;            // which samples received a gross error
 };
 
 // The sampling times of a case, in seconds since t1 (sorted, first 0).

@@ -20,7 +20,8 @@ namespace magrec {
 inline std::optional<UtcInstant> instant_from_toml(const toml::node& node) {
   std::string text;
   const auto date_text = [](const toml::date& d) {
-    return fmt::format("{:04d}-{:02d}-{:02d}", static_cast<int>(d.year), static_cast<int>(d.month), static_cast<int>(d.day));
+    return fmt::format("{:04d}-{:02d}-{:02d}", static_cast<int>(d.year), static_cast<int>(d.month),
+                       static_cast<int>(d.day));
   };
   const auto time_text = [](const toml::time& t) {
     return fmt::format("{:02d}:{:02d}:{:02d}.{:09d}", static_cast<int>(t.hour), static_cast<int>(t.minute),

@@ -42,8 +42,8 @@ int main(int argc, char** argv) {
       try {
         const magrec::Sgp4 sgp4(sets[index], gravity, mode);
         const magrec::TemeState s = sgp4.propagate_minutes(minutes);
-        std::printf("%zu ok %.17g %.17g %.17g %.17g %.17g %.17g\n", index, s.r_km.x(), s.r_km.y(),
-                    s.r_km.z(), s.v_km_s.x(), s.v_km_s.y(), s.v_km_s.z());
+        std::printf("%zu ok %.17g %.17g %.17g %.17g %.17g %.17g\n", index, s.r_km.x(), s.r_km.y(), s.r_km.z(),
+                    s.v_km_s.x(), s.v_km_s.y(), s.v_km_s.z());
       } catch (const magrec::Sgp4Error& e) {
         std::printf("%zu error %d\n", index, e.code());
       }

@@ -55,9 +55,9 @@ int main(int argc, char** argv) {
   check("IGRF Z", b.z_nT, 29399.38466, 0.05, "nT");
 
   // SGP4: satellite 00005 of Vallado's SGP4-VER.TLE, 360 min after epoch (tcppver.out).
-  const magrec::Tle tle = magrec::parse_tle("1 00005U 58002B   00179.78495062  .00000023  00000-0  28098-4 0  4753",
-                                            "2 00005  34.2682 348.7242 1859667 331.7664  19.3264 10.82419157413667",
-                                            "SGP4-VER.TLE", 3);
+  const magrec::Tle tle =
+      magrec::parse_tle("1 00005U 58002B   00179.78495062  .00000023  00000-0  28098-4 0  4753",
+                        "2 00005  34.2682 348.7242 1859667 331.7664  19.3264 10.82419157413667", "SGP4-VER.TLE", 3);
   const magrec::TemeState s = magrec::Sgp4(tle).propagate_minutes(360.0);
   check("TEME x", s.r_km.x(), -7154.03120202, 1e-6, "km");
   check("TEME y", s.r_km.y(), -3783.17682504, 1e-6, "km");
