@@ -34,3 +34,13 @@ foreach(layer IN LISTS MAGREC_TEST_LAYERS)
     include(${CMAKE_CURRENT_SOURCE_DIR}/${layer}/tests.cmake)
   endif()
 endforeach()
+
+# The tree stays formatted by its .clang-format (clang-format 14, Debian's clang-format package):
+# every C++ file of the repository, checked without changing it.
+find_program(MAGREC_CLANG_FORMAT NAMES clang-format-14 clang-format)
+if(MAGREC_CLANG_FORMAT)
+  add_test(NAME style.clang_format
+           COMMAND sh -c "git ls-files -z '*.cpp' '*.hpp' '*.h' | xargs -0 '${MAGREC_CLANG_FORMAT}' --dry-run -Werror"
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(style.clang_format PROPERTIES LABELS style)
+endif()
