@@ -13,8 +13,13 @@ JOBS=${JOBS:-$(nproc)}
 # 20-40 min each sanitized) are left out: they run the same library code as the recovery sessions,
 # which do run here, and they run in Release in `make test`. So is the mpirun test (BatchMpi):
 # LeakSanitizer reports Open MPI's own allocations, and it runs the batch code of the Batch tests.
+# So are the four batch tests that repeat whole searches through the batch (chained sessions,
+# the command's summary, the example mission's joint fit, batch = magrec fit: 237 s of the 2 050 s
+# of sanitized test time, session 8) and the CLI's thread-determinism test (43 s): the batch
+# bookkeeping stays covered here by Batch.ThreadsDoNotChange... and Batch.ARerunKeeps..., the
+# joint fit by the JointFit tests, and all of them run in Release.
 # MAGREC_SANITIZE_EXCLUDE=<ctest regex> replaces that exclusion (empty: run everything).
-EXCLUDE=${MAGREC_SANITIZE_EXCLUDE-^(trust\.|BatchMpi\.)}
+EXCLUDE=${MAGREC_SANITIZE_EXCLUDE-^(trust\.|BatchMpi\.|Batch\.(ChainStartsFromThePreviousGoodSession|CommandWritesTheSummaryAndExitsByTheWorstSession|JointFitOfTheExampleMissionRecoversTheTruth|SessionsAreFittedAsMagrecFitFitsThem)|FitCli\.OutputsAreByteIdenticalWhateverTheNumberOfThreads)}
 
 start=$(date +%s)
 SANITIZE_BUILD="$BUILD" JOBS="$JOBS" bash scripts/sanitized-build.sh
