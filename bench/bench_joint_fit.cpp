@@ -41,7 +41,7 @@ const BenchMission& bench_mission(int k) {
     start.parameters.gamma_rad = start.parameters.alpha_rad = start.parameters.beta_rad = 0.0;
     start.parameters.p_seed *= 0.8;
     m.sessions.push_back(magrec::JointSession{
-        s.plan.id, std::make_shared<magrec::MeasurementForwardModel>(*s.model), s.data.h_device_nT, start, {}});
+        s.plan.id, std::make_shared<magrec::MeasurementForwardModel>(*s.model), s.data.h_device_nT, start, {}, {}});
   }
   return cache.emplace(k, std::move(m)).first->second;
 }

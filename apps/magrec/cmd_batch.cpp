@@ -103,8 +103,13 @@ void run_batch_command(const BatchArgs& a) {
       fmt::print("  joint fit of {} sessions: sigma {:.1f} nT, {} after {} iterations\n", joint.ids.size(), r.sigma_nT,
                  r.converged ? "converged" : "NOT converged", r.iterations);
       for (std::size_t k = 0; k < r.shared_names.size(); ++k)
-        fmt::print("    {:<8} {:>14.8g} +- {:.3g}\n", r.shared_names[k], r.shared_value[static_cast<Eigen::Index>(k)],
-                   r.shared_sigma[static_cast<Eigen::Index>(k)]);
+        fmt::print("    {:<8} {:>14.8g} +- {:.3g} {}\n", r.shared_names[k],
+                   r.shared_value[static_cast<Eigen::Index>(k)], r.shared_sigma[static_cast<Eigen::Index>(k)],
+                   fit_parameter_units()[static_cast<std::size_t>(r.shared_indices[k])]);
+      for (std::size_t e = 0; e < r.calibration_names.size(); ++e)
+        fmt::print("    {:<8} {:>14.8g} +- {:.3g} (shared {} calibration)\n", r.calibration_names[e],
+                   r.calibration_value[static_cast<Eigen::Index>(e)], r.calibration_sigma[static_cast<Eigen::Index>(e)],
+                   calibration_name(r.shared_calibration));
       for (const std::string& w : joint.warnings) fmt::print(stderr, "magrec: warning: {}\n", w);
       fmt::print("  wrote {}\n", path);
     }

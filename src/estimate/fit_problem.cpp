@@ -9,10 +9,12 @@
 namespace magrec::detail {
 
 void add_session_residual_block(ceres::Problem& problem, ceres::CostFunction* cost, double* q, const ScalarBlocks& x,
-                                const std::array<bool, kNumFitParameters>& fixed, bool inertia_k3) {
+                                const std::array<bool, kNumFitParameters>& fixed, bool inertia_k3,
+                                double* calibration_block) {
   std::vector<double*> blocks;
   blocks.push_back(q);
   blocks.insert(blocks.end(), x.begin(), x.end());
+  if (calibration_block != nullptr) blocks.push_back(calibration_block);
   problem.AddResidualBlock(cost, nullptr, blocks);
   problem.SetManifold(q, new BodyRotationManifold());
   if (fixed[kTheta1]) problem.SetParameterBlockConstant(q);

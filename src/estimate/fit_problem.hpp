@@ -33,9 +33,11 @@ inline void inertia_to_k3(double& lambda_slot, double& mu_slot) {
 // attitude manifold, holds the fixed blocks constant and bounds the free inertia blocks: the box
 // of the physical domain in (k3, μ), or λ ≥ 10⁻³ and μ ∈ [−1, 1] in (λ, μ). Blocks already in
 // the problem (shared ones) may be passed again: constancy and bounds are then set again, to the
-// same values.
+// same values. `calibration_block`: the S entries of a calibration shared by the sessions (the
+// cost's last block), or null.
 void add_session_residual_block(ceres::Problem& problem, ceres::CostFunction* cost, double* q, const ScalarBlocks& x,
-                                const std::array<bool, kNumFitParameters>& fixed, bool inertia_k3);
+                                const std::array<bool, kNumFitParameters>& fixed, bool inertia_k3,
+                                double* calibration_block = nullptr);
 
 // The trust-region settings of every local fit (fit.hpp), with the given linear solver.
 ceres::Solver::Options local_fit_solver_options(const FitOptions& options, ceres::LinearSolverType linear_solver);

@@ -18,7 +18,8 @@ namespace magrec::detail {
 void evaluate_fit_values(const ForwardModel& model, const Eigen::Matrix3Xd& h, const Eigen::VectorXd& weights,
                          const std::array<bool, kNumFitParameters>& fixed, const LinearTermsSpec& spec, int torque_axis,
                          const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumScalarBlocks, 1>& x,
-                         EvaluationCache& cache, FitResult& result, SolutionJacobian* jacobian) {
+                         EvaluationCache& cache, FitResult& result, SolutionJacobian* jacobian,
+                         Calibration shared_calibration, const double* calibration_entries) {
   RotationalState state;
   ModelParameters params;
   to_state(q, x, torque_axis, state, params);
@@ -35,6 +36,7 @@ void evaluate_fit_values(const ForwardModel& model, const Eigen::Matrix3Xd& h, c
     }
   }
   if (!cached) model.predict(state, params, h_model, want_jacobian ? &jac : nullptr);
+  apply_shared_calibration(shared_calibration, calibration_entries, h_model, want_jacobian ? &jac : nullptr);
   const auto& times = model.times_s();
   const Eigen::Index n = h.cols();
   result.t1 = model.t1();
@@ -83,9 +85,11 @@ void evaluate_fit_values(const ForwardModel& model, const Eigen::Matrix3Xd& h, c
 
   const double nan = std::numeric_limits<double>::quiet_NaN();
   CalibrationResult& cal = result.calibration;
-  cal.mode = spec.calibration;
+  cal.mode = shared_calibration != Calibration::kNone ? shared_calibration : spec.calibration;
   cal.bias_drift = spec.bias_drift;
-  cal.matrix = s_matrix;
+  cal.matrix = shared_calibration != Calibration::kNone
+                   ? calibration_matrix_from_entries(shared_calibration, calibration_entries)
+                   : s_matrix;
   cal.matrix_sigma = Eigen::Matrix3d::Constant(nan);
   cal.drift_nT_s = drift;
   cal.drift_sigma_nT_s = Eigen::Vector3d::Constant(nan);
@@ -117,12 +121,14 @@ void fill_fit_statistics(const CovarianceAnalysis& cov, double sigma2, const Sol
   // Cov c = σ² (X̃ᵀX̃)⁻¹ + B Cov_x Bᵀ, Cov(c, x) = −B Cov_x with B = X̃⁺ J̃ (docs/estimation.md).
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const int m = result.num_free;
+  const auto all = static_cast<int>(cov.covariance.rows());  // m, or m + the shared calibration's entries
   CalibrationResult& cal = result.calibration;
   const auto num_linear = static_cast<Eigen::Index>(jacobian.free_terms.size());
-  Eigen::MatrixXd b_f(num_linear, m);
+  Eigen::MatrixXd b_f(num_linear, all);
   for (int c = 0; c < m; ++c) b_f.col(c) = jacobian.b_all.col(result.free_indices[static_cast<std::size_t>(c)]);
-  result.covariance = cov.covariance;
-  result.correlation = cov.correlation;
+  for (int c = m; c < all; ++c) b_f.col(c) = jacobian.b_all.col(kNumFitParameters + c - m);
+  result.covariance = cov.covariance.topLeftCorner(m, m);
+  result.correlation = cov.correlation.topLeftCorner(m, m);
   result.singular_values = cov.singular_values;
   result.condition_number = cov.condition_number;
   for (int c = 0; c < m; ++c) {

@@ -28,14 +28,21 @@ struct SolutionJacobian {
 // Step 1 at (q, x) (x in (λ, μ), not k3; `torque_axis` the fit's): t1, tN, N, state, parameters, value, free_indices,
 // parameter_order, num_free, residuals, model, bias and linear terms' values, Φ, degrees of freedom
 // and σ_nT; σ's NaN. `cache` is used when it holds this point. With `jacobian` non-null the model
-// Jacobian is evaluated and projected into it.
+// Jacobian is evaluated and projected into it. `shared_calibration` / `calibration_entries`: a
+// calibration held in common with other sessions (joint fit), applied to the model before the
+// elimination (`spec` then has no S of its own); the Jacobian then has its entries' columns after
+// the 15 of the parameters, and result.calibration its mode and matrix (σ's left to the caller).
 void evaluate_fit_values(const ForwardModel& model, const Eigen::Matrix3Xd& h, const Eigen::VectorXd& weights,
                          const std::array<bool, kNumFitParameters>& fixed, const LinearTermsSpec& spec, int torque_axis,
                          const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumScalarBlocks, 1>& x,
-                         EvaluationCache& cache, FitResult& result, SolutionJacobian* jacobian);
+                         EvaluationCache& cache, FitResult& result, SolutionJacobian* jacobian,
+                         Calibration shared_calibration = Calibration::kNone,
+                         const double* calibration_entries = nullptr);
 
-// Step 2: `cov` is the analysis of the covariance of result.free_indices (in that order) and
-// `sigma2` the residual variance it was scaled with. Fills covariance, correlation, σ's, the
+// Step 2: `cov` is the analysis of the covariance of result.free_indices (in that order), followed
+// by the shared calibration's entries when the Jacobian has their columns (they then enter the
+// linear terms' covariance; the parameters' covariance and σ's are its first block), and `sigma2`
+// the residual variance it was scaled with. Fills covariance, correlation, σ's, the
 // linear terms' covariance and the warnings (undetermined and correlated parameters above
 // `correlation_warning`, correlation_diagnosis.hpp; condition number above 10⁸).
 void fill_fit_statistics(const CovarianceAnalysis& cov, double sigma2, const SolutionJacobian& jacobian,

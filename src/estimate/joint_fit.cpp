@@ -49,6 +49,7 @@ struct SessionState {
   Eigen::Vector4d q = Eigen::Vector4d::Zero();
   Scalars own = Scalars::Zero();  // own scalar blocks (solver coordinates); shared slots unused
   Eigen::VectorXd weights;
+  LinearTermsSpec spec;  // its linear terms (its own regressors; no S when the calibration is shared)
   std::unique_ptr<EvaluationCache> cache = std::make_unique<EvaluationCache>();
 };
 
@@ -56,8 +57,10 @@ struct Setup {
   Mask shared{};        // which of the 15 are shared (only p, λ, μ, γ, α, β can be)
   Mask shared_fixed{};  // shared and held
   bool shared_k3 = false;
-  Scalars shared_solver = Scalars::Zero();  // shared scalar blocks (solver coordinates)
-  LinearTermsSpec spec;
+  Scalars shared_solver = Scalars::Zero();              // shared scalar blocks (solver coordinates)
+  LinearTermsSpec spec;                                 // the linear terms' options (the sessions' specs follow it)
+  Calibration shared_calibration = Calibration::kNone;  // a calibration held in common
+  Eigen::VectorXd calibration_entries;                  // its S entries (calibration_entry_names)
   std::vector<SessionState> sessions;
   int threads = 1;  // sessions evaluated in parallel
   int n_total = 0;
@@ -96,11 +99,39 @@ Setup build_setup(const std::vector<JointSession>& sessions, const JointFitOptio
   if (fo.max_iterations < 0) throw InputError(InputLocation{"", 0, "max_iterations"}, "must be >= 0");
   Setup s;
   s.threads = std::max(1, options.threads);
-  s.spec = LinearTermsSpec{fo.calibration, fo.bias_drift, fo.held_linear_terms, fo.bias_regressors};
-  for (const std::string& item : options.shared)
-    for (int j : parse_shared_parameters(item, "shared")) s.shared[static_cast<std::size_t>(j)] = true;
+  s.spec = LinearTermsSpec{fo.calibration, fo.bias_drift, fo.held_linear_terms, {}};
+  if (!fo.bias_regressors.empty())
+    throw InputError(InputLocation{"", 0, "bias_regressors"},
+                     "the joint fit takes each session's bias regressors from JointSession::bias_regressors (their "
+                     "values are per time of the session)");
+  bool share_calibration = false;
+  for (const std::string& item : options.shared) {
+    const SharedParameters selection = parse_shared_parameters(item, "shared");
+    for (int j : selection.indices) s.shared[static_cast<std::size_t>(j)] = true;
+    share_calibration = share_calibration || selection.calibration;
+  }
+  if (share_calibration) {
+    if (fo.calibration == Calibration::kNone)
+      throw InputError(InputLocation{"", 0, "shared"},
+                       "sharing the calibration needs a calibration mode (fit.calibration: scale, symmetric or full)");
+    for (const auto& [name, value] : fo.held_linear_terms)
+      if (name.size() == 3 && name[0] == 'S')
+        throw InputError(InputLocation{"", 0, "held_linear_terms"},
+                         fmt::format("'{}' cannot be held when the calibration is shared", name));
+    s.shared_calibration = fo.calibration;
+    s.calibration_entries = identity_calibration_entries(fo.calibration);
+    s.spec.calibration = Calibration::kNone;
+  }
+  const std::vector<std::string> entry_names = calibration_entry_names(s.shared_calibration);
   for (const auto& [name, value] : options.shared_initial) {
     const int j = fit_parameter_index(name);
+    const auto entry = std::find(entry_names.begin(), entry_names.end(), name);
+    if (entry != entry_names.end()) {
+      if (!std::isfinite(value))
+        throw InputError(InputLocation{"", 0, "shared_initial"}, fmt::format("'{}' must be finite", name));
+      s.calibration_entries[entry - entry_names.begin()] = value;
+      continue;
+    }
     if (j < 0 || !s.shared[static_cast<std::size_t>(j)])
       throw InputError(InputLocation{"", 0, "shared_initial"}, fmt::format("'{}' is not a shared parameter", name));
     if (!std::isfinite(value))
@@ -125,7 +156,7 @@ Setup build_setup(const std::vector<JointSession>& sessions, const JointFitOptio
                        fmt::format("'{}' is not a linear term of calibration '{}'{}, or its value is not finite", name,
                                    calibration_name(s.spec.calibration), s.spec.bias_drift ? " with drift" : ""));
   }
-  const int num_linear = static_cast<int>(term_names.size() - s.spec.held.size());
+  int num_linear_total = 0;
   for (std::size_t k = 0; k < sessions.size(); ++k) {
     const JointSession& in = sessions[k];
     SessionState st;
@@ -166,6 +197,13 @@ Setup build_setup(const std::vector<JointSession>& sessions, const JointFitOptio
       throw InputError(InputLocation{"", 0, "quaternion"}, fmt::format("session '{}': not a valid quaternion", st.id));
     states[k].q_body_to_teme /= qn;
     st.weights = Eigen::VectorXd::Ones(n);
+    st.spec = s.spec;
+    st.spec.regressors = in.bias_regressors;
+    for (const BiasRegressor& r : in.bias_regressors)
+      if (static_cast<Eigen::Index>(r.values.size()) != n)
+        throw InputError(fmt::format("joint fit: session '{}': bias regressor '{}' has {} values for {} times", st.id,
+                                     r.name, r.values.size(), n));
+    num_linear_total += static_cast<int>(linear_term_names(st.spec).size() - st.spec.held.size());
     s.n_total += static_cast<int>(n);
     s.sessions.push_back(std::move(st));
   }
@@ -253,12 +291,13 @@ Setup build_setup(const std::vector<JointSession>& sessions, const JointFitOptio
   for (const SessionState& st : s.sessions)
     for (int j = 0; j < kNumFitParameters; ++j)
       if (!s.shared[static_cast<std::size_t>(j)] && !st.fixed[static_cast<std::size_t>(j)]) ++num_free_total;
-  const int unknowns = num_free_total + num_linear * static_cast<int>(num_sessions);
+  num_free_total += static_cast<int>(s.calibration_entries.size());
+  const int unknowns = num_free_total + num_linear_total;
   if (3 * s.n_total - unknowns <= 0)
     throw InputError(
         fmt::format("joint fit: {} measurements (3N = {}) are too few for {} free parameters and {} "
                     "linear terms",
-                    s.n_total, 3 * s.n_total, num_free_total, num_linear * static_cast<int>(num_sessions)));
+                    s.n_total, 3 * s.n_total, num_free_total, num_linear_total));
   return s;
 }
 
@@ -301,13 +340,15 @@ class ParallelSessionEvaluation final : public ceres::EvaluationCallback {
   int threads_;
 };
 
-// Joint columns: free shared parameters first (ModelParameterIndex order), then each session's
-// free own parameters. column[k][j] is the column of parameter j of session k, or -1.
+// Joint columns: free shared parameters first (ModelParameterIndex order), then the shared
+// calibration's entries, then each session's free own parameters. column[k][j] is the column of
+// parameter j of session k, or -1; calibration_column[e] that of entry e.
 struct ColumnLayout {
   std::vector<std::array<int, kNumFitParameters>> column;
+  std::vector<int> calibration_column;
   std::vector<std::string> names;
-  std::vector<int> session, index;
-  int num_shared_free = 0;
+  std::vector<int> session, index;  // index −1 for a calibration entry
+  int num_shared_free = 0;          // shared model parameters (without the calibration entries)
 };
 
 ColumnLayout make_layout(const Setup& s) {
@@ -324,6 +365,14 @@ ColumnLayout make_layout(const Setup& s) {
     }
   }
   out.num_shared_free = static_cast<int>(out.names.size());
+  if (s.shared_calibration != Calibration::kNone) {
+    for (const std::string& name : calibration_entry_names(s.shared_calibration)) {
+      out.calibration_column.push_back(static_cast<int>(out.names.size()));
+      out.names.push_back(name);
+      out.session.push_back(-1);
+      out.index.push_back(-1);
+    }
+  }
   for (std::size_t k = 0; k < s.sessions.size(); ++k) {
     std::array<int, kNumFitParameters> c = shared_column;
     for (int j = 0; j < kNumFitParameters; ++j) {
@@ -349,16 +398,18 @@ void evaluate_sessions(Setup& s, std::vector<FitResult>& results, std::vector<de
     const auto u = static_cast<std::size_t>(k);
     SessionState& st = s.sessions[u];
     const Scalars x = values_from_solver(session_solver_scalars(s, st), st.inertia_k3);
-    detail::evaluate_fit_values(*st.model, *st.h, st.weights, st.fixed, s.spec, st.torque_axis, st.q, x, *st.cache,
-                                results[u], jacobians != nullptr ? &(*jacobians)[u] : nullptr);
+    detail::evaluate_fit_values(*st.model, *st.h, st.weights, st.fixed, st.spec, st.torque_axis, st.q, x, *st.cache,
+                                results[u], jacobians != nullptr ? &(*jacobians)[u] : nullptr, s.shared_calibration,
+                                s.calibration_entries.data());
   });
 }
 
 }  // namespace joint_fit_internal
 
-std::vector<int> parse_shared_parameters(std::string_view text, std::string_view source) {
+SharedParameters parse_shared_parameters(std::string_view text, std::string_view source) {
   using joint_fit_internal::shareable_names;
   std::set<int> out;
+  bool calibration = false;
   const InputLocation where{"", 0, std::string(source)};
   for (std::size_t begin = 0; begin <= text.size();) {
     std::size_t end = text.find(',', begin);
@@ -379,19 +430,17 @@ std::vector<int> parse_shared_parameters(std::string_view text, std::string_view
                        "'epsilon' cannot be shared: a constant torque is each session's own (its axis from "
                        "the fit options or the session's start)");
     } else if (name == "calibration") {
-      throw InputError(where,
-                       "sharing the calibration is not supported yet: each session's linear terms (bias, "
-                       "calibration, drift) are its own");
+      calibration = true;
     } else if (name.rfind("theta", 0) == 0 || name.rfind("omega", 0) == 0 || name == "attitude" ||
                name == "quaternion") {
       throw InputError(where, fmt::format("'{}' cannot be shared: each session's initial state is its own", name));
     } else {
       throw InputError(where, fmt::format("unknown parameter '{}' (shareable: lambda, mu, gamma, alpha, beta, p1, "
-                                          "p2, p3, inertia, device, p)",
+                                          "p2, p3, inertia, device, p, calibration)",
                                           name));
     }
   }
-  return {out.begin(), out.end()};
+  return SharedParameters{{out.begin(), out.end()}, calibration};
 }
 
 JointFitResult joint_fit(const std::vector<JointSession>& sessions, const JointFitOptions& options) {
@@ -412,10 +461,12 @@ JointFitResult joint_fit(const std::vector<JointSession>& sessions, const JointF
     for (int j = 3; j < kNumFitParameters; ++j)
       blocks[slot(j)] =
           s.shared[static_cast<std::size_t>(j)] ? s.shared_solver.data() + slot(j) : st.own.data() + slot(j);
-    detail::add_session_residual_block(problem,
-                                       new detail::ProjectedResidualCost(*st.model, *st.h, st.weights, *st.cache, true,
-                                                                         s.spec, st.inertia_k3, st.torque_axis),
-                                       st.q.data(), blocks, st.fixed, st.inertia_k3);
+    detail::add_session_residual_block(
+        problem,
+        new detail::ProjectedResidualCost(*st.model, *st.h, st.weights, *st.cache, true, st.spec, st.inertia_k3,
+                                          st.torque_axis, s.shared_calibration),
+        st.q.data(), blocks, st.fixed, st.inertia_k3,
+        s.shared_calibration != Calibration::kNone ? s.calibration_entries.data() : nullptr);
   }
 
   JointFitResult result;
@@ -470,6 +521,10 @@ JointFitResult joint_fit(const std::vector<JointSession>& sessions, const JointF
   result.shared_sigma = Eigen::VectorXd::Constant(num_shared, nan);
   for (Eigen::Index a = 0; a < num_shared; ++a)
     result.shared_value[a] = result.sessions.front().value[static_cast<std::size_t>(result.shared_indices[a])];
+  result.shared_calibration = s.shared_calibration;
+  result.calibration_names = calibration_entry_names(s.shared_calibration);
+  result.calibration_value = s.calibration_entries;
+  result.calibration_sigma = Eigen::VectorXd::Constant(s.calibration_entries.size(), nan);
   for (std::size_t k = 0; k < num_sessions; ++k) result.session_ids.push_back(s.sessions[k].id);
   result.parameter_order = layout.names;
   result.parameter_session = layout.session;
@@ -481,7 +536,8 @@ JointFitResult joint_fit(const std::vector<JointSession>& sessions, const JointF
     const double three_n = 3.0 * r.weights.sum();
     const double rank_k = three_n - r.num_free - r.degrees_of_freedom;
     const double own = r.num_free - layout.num_shared_free;
-    r.degrees_of_freedom = three_n - own - rank_k - layout.num_shared_free * three_n / (3.0 * s.n_total);
+    const double shared_free = layout.num_shared_free + static_cast<double>(layout.calibration_column.size());
+    r.degrees_of_freedom = three_n - own - rank_k - shared_free * three_n / (3.0 * s.n_total);
     r.sigma_nT = r.degrees_of_freedom > 0.0 ? std::sqrt(r.phi_nT2 / r.degrees_of_freedom) : nan;
     r.converged = result.converged;
     r.iterations = result.iterations;
@@ -492,13 +548,19 @@ JointFitResult joint_fit(const std::vector<JointSession>& sessions, const JointF
     // JᵀJ = Σ R_kᵀ R_k: each session's rows reduced by QR to a triangle over its columns (shared
     // free, then its own free), stacked; covariance.hpp's analysis of the stacked triangles is
     // that of the whole Jacobian (the same column norms and normal matrix) at a fraction of its size.
+    // columns[k]: the session's columns of its projected Jacobian (a parameter's index, or
+    // 15 + e for calibration entry e); joint[k]: their joint columns.
     std::vector<Eigen::MatrixXd> triangles(num_sessions);
-    std::vector<std::vector<int>> columns(num_sessions);
+    std::vector<std::vector<int>> columns(num_sessions), joint(num_sessions);
     for (std::size_t k = 0; k < num_sessions; ++k) {
-      for (int c = 0; c < layout.num_shared_free; ++c) columns[k].push_back(layout.index[static_cast<std::size_t>(c)]);
-      for (int c = layout.num_shared_free; c < m; ++c)
-        if (layout.session[static_cast<std::size_t>(c)] == static_cast<int>(k))
-          columns[k].push_back(layout.index[static_cast<std::size_t>(c)]);
+      for (int c = 0; c < m; ++c) {
+        const auto u = static_cast<std::size_t>(c);
+        if (layout.session[u] != -1 && layout.session[u] != static_cast<int>(k)) continue;
+        // The calibration entries' columns follow the shared parameters'.
+        const int index = layout.index[u];
+        columns[k].push_back(index >= 0 ? index : kNumFitParameters + c - layout.num_shared_free);
+        joint[k].push_back(c);
+      }
     }
     detail::parallel_for(static_cast<int>(num_sessions), s.threads, [&](int kk) {
       const auto k = static_cast<std::size_t>(kk);
@@ -515,10 +577,8 @@ JointFitResult joint_fit(const std::vector<JointSession>& sessions, const JointF
     Eigen::MatrixXd stacked = Eigen::MatrixXd::Zero(total_rows, m);
     Eigen::Index row = 0;
     for (std::size_t k = 0; k < num_sessions; ++k) {
-      for (std::size_t c = 0; c < columns[k].size(); ++c) {
-        const int joint_column = layout.column[k][static_cast<std::size_t>(columns[k][c])];
-        stacked.block(row, joint_column, triangles[k].rows(), 1) = triangles[k].col(static_cast<Eigen::Index>(c));
-      }
+      for (std::size_t c = 0; c < columns[k].size(); ++c)
+        stacked.block(row, joint[k][c], triangles[k].rows(), 1) = triangles[k].col(static_cast<Eigen::Index>(c));
       row += triangles[k].rows();
     }
     const CovarianceAnalysis cov = analyse_covariance(stacked, sigma2, fo.rank_tolerance);
@@ -537,19 +597,25 @@ JointFitResult joint_fit(const std::vector<JointSession>& sessions, const JointF
       for (int c : cov.undetermined) u[static_cast<std::size_t>(c)] = true;
       return u;
     }();
+    // (Its free parameters, then the shared calibration's entries: they enter its linear terms'
+    // covariance.)
     for (std::size_t k = 0; k < num_sessions; ++k) {
       FitResult& r = result.sessions[k];
-      const auto mk = static_cast<Eigen::Index>(r.free_indices.size());
+      std::vector<int> cols;
+      for (int j : r.free_indices) cols.push_back(layout.column[k][static_cast<std::size_t>(j)]);
+      cols.insert(cols.end(), layout.calibration_column.begin(), layout.calibration_column.end());
+      const auto mk = static_cast<Eigen::Index>(cols.size());
       CovarianceAnalysis sub;
       sub.covariance.resize(mk, mk);
       sub.correlation.resize(mk, mk);
       sub.sigma.resize(mk);
       for (Eigen::Index a = 0; a < mk; ++a) {
-        const int ca = layout.column[k][static_cast<std::size_t>(r.free_indices[static_cast<std::size_t>(a)])];
+        const int ca = cols[static_cast<std::size_t>(a)];
         sub.sigma[a] = cov.sigma[ca];
-        if (undetermined[static_cast<std::size_t>(ca)]) sub.undetermined.push_back(static_cast<int>(a));
+        if (undetermined[static_cast<std::size_t>(ca)] && a < static_cast<Eigen::Index>(r.free_indices.size()))
+          sub.undetermined.push_back(static_cast<int>(a));
         for (Eigen::Index b = 0; b < mk; ++b) {
-          const int cb = layout.column[k][static_cast<std::size_t>(r.free_indices[static_cast<std::size_t>(b)])];
+          const int cb = cols[static_cast<std::size_t>(b)];
           sub.covariance(a, b) = cov.covariance(ca, cb);
           sub.correlation(a, b) = cov.correlation(ca, cb);
         }
@@ -557,8 +623,17 @@ JointFitResult joint_fit(const std::vector<JointSession>& sessions, const JointF
       // The spectrum and conditioning belong to the joint problem (in JointFitResult).
       sub.condition_number = nan;
       sub.rank = cov.rank;
-      detail::fill_fit_statistics(sub, sigma2, jacobians[k], s.spec, fo.correlation_warning, r);
+      detail::fill_fit_statistics(sub, sigma2, jacobians[k], s.sessions[k].spec, fo.correlation_warning, r);
+      for (std::size_t e = 0; e < layout.calibration_column.size(); ++e) {
+        const std::string& name = result.calibration_names[e];
+        const int i = name[1] - '1', j = name[2] - '1';
+        r.calibration.matrix_sigma(i, j) = cov.sigma[layout.calibration_column[e]];
+        if (s.shared_calibration == Calibration::kSymmetric)
+          r.calibration.matrix_sigma(j, i) = r.calibration.matrix_sigma(i, j);
+      }
     }
+    for (std::size_t e = 0; e < layout.calibration_column.size(); ++e)
+      result.calibration_sigma[static_cast<Eigen::Index>(e)] = cov.sigma[layout.calibration_column[e]];
 
     // Joint-level warnings: the shared parameters, and pairs across sessions.
     for (int c : cov.undetermined) {
@@ -613,6 +688,9 @@ JointEvaluation evaluate_joint_problem(const std::vector<JointSession>& sessions
       // The residual is measured − model: its Jacobian is minus the model's projected one.
       if (c >= 0) out.jacobian.block(row, c, n3, 1) -= jacobians[k].projected.col(j);
     }
+    for (std::size_t e = 0; e < layout.calibration_column.size(); ++e)
+      out.jacobian.block(row, layout.calibration_column[e], n3, 1) -=
+          jacobians[k].projected.col(kNumFitParameters + static_cast<Eigen::Index>(e));
     row += n3;
   }
   return out;

@@ -66,14 +66,53 @@ std::vector<std::pair<int, int>> s_entries(Calibration c) {
 }  // namespace
 
 std::vector<std::string> linear_term_names(const LinearTermsSpec& spec) {
-  std::vector<std::string> names;
-  for (const auto& [i, j] : s_entries(spec.calibration)) names.push_back(fmt::format("S{}{}", i + 1, j + 1));
+  std::vector<std::string> names = calibration_entry_names(spec.calibration);
   for (int i = 0; i < 3; ++i) names.push_back(fmt::format("bias{}", i + 1));
   if (spec.bias_drift)
     for (int i = 0; i < 3; ++i) names.push_back(fmt::format("drift{}", i + 1));
   for (const BiasRegressor& r : spec.regressors)
     for (int i = 0; i < 3; ++i) names.push_back(fmt::format("{}_{}", r.name, i + 1));
   return names;
+}
+
+std::vector<std::string> calibration_entry_names(Calibration c) {
+  std::vector<std::string> names;
+  for (const auto& [i, j] : s_entries(c)) names.push_back(fmt::format("S{}{}", i + 1, j + 1));
+  return names;
+}
+
+Eigen::VectorXd identity_calibration_entries(Calibration c) {
+  const auto entries = s_entries(c);
+  Eigen::VectorXd out(static_cast<Eigen::Index>(entries.size()));
+  for (std::size_t k = 0; k < entries.size(); ++k)
+    out[static_cast<Eigen::Index>(k)] = entries[k].first == entries[k].second ? 1.0 : 0.0;
+  return out;
+}
+
+Eigen::Matrix3d calibration_matrix_from_entries(Calibration c, const double* entries) {
+  Eigen::Matrix3d s = Eigen::Matrix3d::Identity();
+  const auto list = s_entries(c);
+  for (std::size_t k = 0; k < list.size(); ++k) {
+    const auto [i, j] = list[k];
+    s(i, j) = entries[k];
+    if (c == Calibration::kSymmetric) s(j, i) = entries[k];
+  }
+  return s;
+}
+
+Eigen::MatrixXd calibration_entry_jacobian(Calibration c, const Eigen::Matrix3Xd& g_nT) {
+  const auto list = s_entries(c);
+  const Eigen::Index n = g_nT.cols();
+  Eigen::MatrixXd out = Eigen::MatrixXd::Zero(3 * n, static_cast<Eigen::Index>(list.size()));
+  for (std::size_t k = 0; k < list.size(); ++k) {
+    const auto [i, j] = list[k];
+    const auto col = static_cast<Eigen::Index>(k);
+    for (Eigen::Index t = 0; t < n; ++t) {
+      out(3 * t + i, col) = g_nT(j, t);
+      if (c == Calibration::kSymmetric && i != j) out(3 * t + j, col) = g_nT(i, t);
+    }
+  }
+  return out;
 }
 
 Eigen::Matrix3Xd varying_bias_nT(const LinearTermsSpec& spec, const std::vector<double>& times_s,

@@ -7,6 +7,20 @@
 
 namespace magrec::detail {
 
+void apply_shared_calibration(Calibration c, const double* entries, Eigen::Matrix3Xd& g_nT, Eigen::MatrixXd* jacobian) {
+  if (c == Calibration::kNone) return;
+  const Eigen::Matrix3d s = calibration_matrix_from_entries(c, entries);
+  if (jacobian != nullptr) {
+    const Eigen::MatrixXd ds = calibration_entry_jacobian(c, g_nT);
+    const Eigen::Index model_columns = jacobian->cols();
+    jacobian->conservativeResize(Eigen::NoChange, model_columns + ds.cols());
+    for (Eigen::Index t = 0; t < g_nT.cols(); ++t)
+      jacobian->block(3 * t, 0, 3, model_columns) = s * jacobian->block(3 * t, 0, 3, model_columns);
+    jacobian->rightCols(ds.cols()) = ds;
+  }
+  g_nT = s * g_nT;
+}
+
 bool ProjectedResidualCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
   const Eigen::Vector4d q(parameters[0][0], parameters[0][1], parameters[0][2], parameters[0][3]);
   Eigen::Matrix<double, kNumScalarBlocks, 1> x;
@@ -47,6 +61,9 @@ bool ProjectedResidualCost::Evaluate(double const* const* parameters, double* re
       cache_.jacobian = jac;
     }
   }
+  if (shared_calibration_ != Calibration::kNone)
+    apply_shared_calibration(shared_calibration_, parameters[1 + kNumScalarBlocks], h_model,
+                             jacobians != nullptr ? &jac : nullptr);
   Eigen::Matrix3Xd e = h_ - h_model;
   Eigen::VectorXd values;
   try {
@@ -73,6 +90,11 @@ bool ProjectedResidualCost::Evaluate(double const* const* parameters, double* re
   for (int b = 0; b < kNumScalarBlocks; ++b) {
     if (jacobians[1 + b] == nullptr) continue;
     Eigen::Map<Eigen::VectorXd>(jacobians[1 + b], 3 * n) = -jac.col(3 + b);
+  }
+  if (shared_calibration_ != Calibration::kNone && jacobians[1 + kNumScalarBlocks] != nullptr) {
+    const int num_s = num_calibration_terms(shared_calibration_);
+    Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+        jacobians[1 + kNumScalarBlocks], 3 * n, num_s) = -jac.rightCols(num_s);
   }
   return true;
 }

@@ -82,14 +82,22 @@ inline Eigen::MatrixXd project_model_jacobian(const LinearTerms& terms, Eigen::M
   return b;
 }
 
+// A calibration shared by the sessions of a joint fit, applied to the model before the
+// elimination: ĝ ← S ĝ and, with `jacobian` (3N x 15 on input, ∂ĝ/∂x), [S ∂ĝ/∂x | ∂(S ĝ)/∂s]
+// (3N x (15 + num_calibration_terms(c))); `entries` as calibration_entry_names(c). Nothing for kNone.
+void apply_shared_calibration(Calibration c, const double* entries, Eigen::Matrix3Xd& g_nT, Eigen::MatrixXd* jacobian);
+
 // Residual r_{3n+i} = √w_n (h − ĥ − Δ_w)_i and its Jacobian, one Ceres residual block of 3N.
 class ProjectedResidualCost final : public ceres::CostFunction {
  public:
   // `inertia_k3`: the λ block holds k3 (see k3_from_lambda) and the Jacobian is taken in (k3, μ).
   // `torque_axis`: of the model's constant torque (0: none; the ε block is then held by the caller).
+  // `shared_calibration` (joint fit): a last parameter block of its S entries, applied to the model
+  // by apply_shared_calibration (`linear` then eliminates no S of its own).
   ProjectedResidualCost(const ForwardModel& model, const Eigen::Matrix3Xd& h, const Eigen::VectorXd& weights,
                         EvaluationCache& cache, bool always_jacobian = true, LinearTermsSpec linear = {},
-                        bool inertia_k3 = false, int torque_axis = 0)
+                        bool inertia_k3 = false, int torque_axis = 0,
+                        Calibration shared_calibration = Calibration::kNone)
       : model_(model),
         h_(h),
         weights_(weights),
@@ -98,10 +106,13 @@ class ProjectedResidualCost final : public ceres::CostFunction {
         cache_(cache),
         always_jacobian_(always_jacobian),
         inertia_k3_(inertia_k3),
-        torque_axis_(torque_axis) {
+        torque_axis_(torque_axis),
+        shared_calibration_(shared_calibration) {
     set_num_residuals(static_cast<int>(3 * h.cols()));
     mutable_parameter_block_sizes()->push_back(4);
     for (int b = 0; b < kNumScalarBlocks; ++b) mutable_parameter_block_sizes()->push_back(1);
+    if (shared_calibration != Calibration::kNone)
+      mutable_parameter_block_sizes()->push_back(num_calibration_terms(shared_calibration));
   }
 
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
@@ -116,6 +127,7 @@ class ProjectedResidualCost final : public ceres::CostFunction {
   bool always_jacobian_;  // compute (and cache) the Jacobian even when Ceres asks for residuals only
   bool inertia_k3_;
   int torque_axis_;
+  Calibration shared_calibration_;
 };
 
 }  // namespace magrec::detail

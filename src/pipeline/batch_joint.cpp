@@ -9,6 +9,7 @@
 
 #include "magrec/core/error.hpp"
 #include "magrec/io/report_json.hpp"
+#include "magrec/pipeline/bias_regressors.hpp"
 #include "magrec/pipeline/session.hpp"
 
 namespace magrec {
@@ -22,9 +23,11 @@ BatchJointFit run_batch_joint_fit(const BatchManifest& manifest, const std::vect
                                   const BatchOptions& options, const std::string& shared) {
   BatchJointFit out;
   JointFitOptions joint_options;
-  const std::vector<int> shared_indices = parse_shared_parameters(shared, "--joint");
+  const SharedParameters selection = parse_shared_parameters(shared, "--joint");
   joint_options.shared.clear();
-  for (const int i : shared_indices) joint_options.shared.push_back(fit_parameter_names()[static_cast<std::size_t>(i)]);
+  for (const int i : selection.indices)
+    joint_options.shared.push_back(fit_parameter_names()[static_cast<std::size_t>(i)]);
+  if (selection.calibration) joint_options.shared.push_back("calibration");
   joint_options.threads = std::max(1, options.threads);
 
   std::vector<JointSession> sessions;
@@ -58,9 +61,22 @@ BatchJointFit run_batch_joint_fit(const BatchManifest& manifest, const std::vect
     const InitialValues start = read_initial_json(report_path.string());
     auto model = std::make_shared<MeasurementForwardModel>(
         std::make_unique<MeasurementModel>(s.environment(), t_s, config.integrator));
-    sessions.push_back(JointSession{r.id, model, h, start.guess, config.options.fixed});
-    out.ids.push_back(r.id);
     const nlohmann::json calibration = r.report.value("calibration", nlohmann::json::object());
+    // The bias regressors its fit used (a constant one was left out there, and is here), on the
+    // samples kept.
+    std::set<std::string> used;
+    for (const nlohmann::json& x : calibration.value("bias_regressors", nlohmann::json::array()))
+      used.insert(x.value("name", ""));
+    std::vector<BiasRegressor> regressors;
+    for (BiasRegressor& g : session_bias_regressors(s, config.bias, config.dut1_s)) {
+      if (!used.count(g.name)) continue;
+      std::vector<double> kept;
+      for (const Eigen::Index c : columns) kept.push_back(g.values[static_cast<std::size_t>(c)]);
+      g.values = std::move(kept);
+      regressors.push_back(std::move(g));
+    }
+    sessions.push_back(JointSession{r.id, model, h, start.guess, config.options.fixed, std::move(regressors)});
+    out.ids.push_back(r.id);
     modes.insert(calibration.value("mode", std::string("none")));
     drift = drift || calibration.value("bias_drift", false);
   }
@@ -69,13 +85,23 @@ BatchJointFit run_batch_joint_fit(const BatchManifest& manifest, const std::vect
   // Shared names are not each session's own fixed ones.
   for (JointSession& js : sessions)
     for (const std::string& name : joint_options.shared) js.fixed.by_name.erase(name);
-  if (modes.size() == 1) {
-    const std::string mode = *modes.begin();
-    for (Calibration c : {Calibration::kNone, Calibration::kScale, Calibration::kSymmetric, Calibration::kFull})
-      if (mode == calibration_name(c)) joint_options.fit.calibration = c;
+  // The calibration mode: the sessions' when they agree. Else, each session's own S is dropped
+  // (none); a shared S takes the most general of their modes.
+  Calibration widest = Calibration::kNone;
+  for (Calibration c : {Calibration::kNone, Calibration::kScale, Calibration::kSymmetric, Calibration::kFull})
+    if (modes.count(std::string(calibration_name(c)))) widest = c;
+  if (modes.size() == 1 || selection.calibration) {
+    joint_options.fit.calibration = widest;
+    if (modes.size() > 1)
+      out.warnings.push_back(fmt::format("the sessions' fits chose different calibrations; the shared one is {}",
+                                         calibration_name(widest)));
   } else {
     out.warnings.push_back("the sessions' fits chose different calibrations; the joint fit uses none");
   }
+  if (selection.calibration && widest == Calibration::kNone)
+    throw InputError(InputLocation{manifest.source, 0, "--joint"},
+                     "calibration cannot be shared: the sessions were fitted without one (give them a calibration "
+                     "mode: calibration = \"symmetric\" under [fit] in the FIT.toml the manifest names as config)");
   joint_options.fit.bias_drift = drift;
   out.result = joint_fit(sessions, joint_options);
   for (const std::string& w : out.result.warnings) out.warnings.push_back(w);
@@ -91,6 +117,14 @@ nlohmann::json batch_joint_to_json(const BatchJointFit& joint) {
                                  {"sigma", joint_number(r.shared_sigma[static_cast<Eigen::Index>(k)])},
                                  {"unit", units[static_cast<std::size_t>(r.shared_indices[k])]},
                                  {"held", !r.shared_free[k]}};
+  nlohmann::json calibration = nullptr;
+  if (r.shared_calibration != Calibration::kNone) {
+    calibration = {{"mode", calibration_name(r.shared_calibration)}};
+    for (std::size_t e = 0; e < r.calibration_names.size(); ++e)
+      calibration[r.calibration_names[e]] = {{"value", joint_number(r.calibration_value[static_cast<Eigen::Index>(e)])},
+                                             {"sigma", joint_number(r.calibration_sigma[static_cast<Eigen::Index>(e)])},
+                                             {"unit", "1"}};
+  }
   nlohmann::json sessions = nlohmann::json::array();
   for (std::size_t s = 0; s < r.sessions.size(); ++s) {
     const FitResult& f = r.sessions[s];
@@ -124,6 +158,7 @@ nlohmann::json batch_joint_to_json(const BatchJointFit& joint) {
     return rows;
   };
   return {{"shared", shared},
+          {"shared_calibration", calibration},
           {"sessions", sessions},
           {"N_total", r.N_total},
           {"phi_nT2", joint_number(r.phi_nT2)},

@@ -48,7 +48,7 @@ InitialGuess joint_start_off_truth(const InitialGuess& truth) {
 }
 
 JointSession joint_session(const test::ExampleSession& s, const InitialGuess& start, const std::string& id = "") {
-  return JointSession{id, std::make_shared<MeasurementForwardModel>(*s.model), s.h_nT, start, {}};
+  return JointSession{id, std::make_shared<MeasurementForwardModel>(*s.model), s.h_nT, start, {}, {}};
 }
 
 // |a − b| relative to max(|a|, |b|, floor).
@@ -148,10 +148,104 @@ TEST(JointFit, OneSessionWithCalibrationIsTheSingleSessionFit) {
   EXPECT_EQ(joint.degrees_of_freedom, single.degrees_of_freedom);
 }
 
+// A soft-iron / scale matrix (symmetric) that the simulated readings are multiplied by.
+Eigen::Matrix3d joint_test_calibration() {
+  Eigen::Matrix3d s;
+  s << 1.02, 0.01, -0.005, 0.01, 0.985, 0.008, -0.005, 0.008, 1.01;
+  return s;
+}
+
+// A shared calibration is solved for as parameters (S ĝ in the model), not eliminated. With one
+// session the problem is still fit()'s with that calibration eliminated by projection: the two
+// formulations must reach the same minimum, the same σ's, the same S and bias with the same σ's
+// (Kaufman's covariance of the eliminated terms there, the Gauss–Newton covariance of S here).
+TEST(JointFit, OneSessionWithASharedCalibrationIsTheSingleSessionFit) {
+  const test::ExampleSession s = joint_test_session(1);
+  const Eigen::Matrix3Xd h = joint_test_calibration() * s.h_nT;
+  const InitialGuess start = joint_start_off_truth(s.truth);
+  FitOptions tight;
+  tight.calibration = Calibration::kSymmetric;
+  tight.function_tolerance = 1e-15;
+  tight.parameter_tolerance = 1e-15;
+  tight.max_iterations = 500;
+  const FitResult single = fit(*s.model, h, start, tight);
+  ASSERT_TRUE(single.converged) << single.termination;
+  JointFitOptions options;
+  options.fit = tight;
+  options.shared = {"inertia", "calibration"};
+  const JointFitResult joint =
+      joint_fit({JointSession{"", std::make_shared<MeasurementForwardModel>(*s.model), h, start, {}, {}}}, options);
+  ASSERT_TRUE(joint.converged) << joint.termination;
+  const FitResult& r = joint.sessions.front();
+  expect_same_joint_fit(single, r, 1e-7);
+  ASSERT_EQ(joint.calibration_names, (std::vector<std::string>{"S11", "S12", "S13", "S22", "S23", "S33"}));
+  EXPECT_EQ(joint.parameter_order[2], "S11");
+  EXPECT_EQ(joint.shared_calibration, Calibration::kSymmetric);
+  const Eigen::Matrix3d s_true = joint_test_calibration();
+  for (Eigen::Index e = 0; e < 6; ++e) {
+    const std::string& name = joint.calibration_names[static_cast<std::size_t>(e)];
+    ASSERT_EQ(single.calibration.terms[static_cast<std::size_t>(e)], name);
+    EXPECT_LT(joint_relative_difference(single.calibration.value[e], joint.calibration_value[e], 1e-3), 1e-7) << name;
+    EXPECT_LT(joint_relative_difference(single.calibration.sigma[e], joint.calibration_sigma[e]), 1e-5) << name;
+    // Recovered: within 3σ of the matrix the readings were multiplied by.
+    const int i = name[1] - '1', j = name[2] - '1';
+    EXPECT_LT(std::abs(joint.calibration_value[e] - s_true(i, j)), 3.0 * joint.calibration_sigma[e]) << name;
+    EXPECT_EQ(r.calibration.matrix(i, j), joint.calibration_value[e]) << name;
+    EXPECT_EQ(r.calibration.matrix(j, i), joint.calibration_value[e]) << name;
+    EXPECT_EQ(r.calibration.matrix_sigma(i, j), joint.calibration_sigma[e]) << name;
+  }
+  for (int i = 0; i < 3; ++i)
+    EXPECT_LT(joint_relative_difference(single.bias_sigma_nT[i], r.bias_sigma_nT[i]), 1e-5) << "bias " << i;
+  EXPECT_EQ(joint.degrees_of_freedom, single.degrees_of_freedom);
+  std::cout << "shared S, one session: S11 " << joint.calibration_value[0] << " +- " << joint.calibration_sigma[0]
+            << " (fit(): " << single.calibration.value[0] << " +- " << single.calibration.sigma[0] << ")\n";
+}
+
+// Four sessions of one satellite whose magnetometer multiplies the field by the same S: the joint
+// fit with λ, μ, γ, α, β and S shared recovers all of them within 3σ, and S is better determined
+// than by any one session alone (its own fit with the calibration eliminated).
+TEST(JointFit, SharedCalibrationOfFourSessionsRecoversTheTruth) {
+  const Eigen::Matrix3d s_true = joint_test_calibration();
+  std::vector<test::ExampleSession> examples;
+  std::vector<JointSession> sessions;
+  FitOptions calibrated;
+  calibrated.calibration = Calibration::kSymmetric;
+  double best_single_sigma_s12 = 1e300;
+  for (int v = 0; v < 4; ++v) {
+    examples.push_back(joint_test_session(v));
+    const test::ExampleSession& e = examples.back();
+    const Eigen::Matrix3Xd h = s_true * e.h_nT;
+    const InitialGuess start = joint_start_off_truth(e.truth);
+    const FitResult alone = fit(*e.model, h, start, calibrated);
+    best_single_sigma_s12 = std::min(best_single_sigma_s12, alone.calibration.sigma[1]);
+    sessions.push_back(JointSession{"", std::make_shared<MeasurementForwardModel>(*e.model), h, start, {}, {}});
+  }
+  JointFitOptions options;
+  options.fit = calibrated;
+  options.shared = {"lambda", "mu", "gamma", "alpha", "beta", "calibration"};
+  const JointFitResult joint = joint_fit(sessions, options);
+  ASSERT_TRUE(joint.converged) << joint.termination;
+  const InitialGuess& truth = examples.front().truth;
+  const double truth_values[] = {truth.parameters.lambda, truth.parameters.mu, truth.parameters.gamma_rad,
+                                 truth.parameters.alpha_rad, truth.parameters.beta_rad};
+  for (Eigen::Index a = 0; a < 5; ++a)
+    EXPECT_LT(std::abs(joint.shared_value[a] - truth_values[a]), 3.0 * joint.shared_sigma[a])
+        << joint.shared_names[static_cast<std::size_t>(a)];
+  for (Eigen::Index e = 0; e < 6; ++e) {
+    const std::string& name = joint.calibration_names[static_cast<std::size_t>(e)];
+    const int i = name[1] - '1', j = name[2] - '1';
+    EXPECT_LT(std::abs(joint.calibration_value[e] - s_true(i, j)), 3.0 * joint.calibration_sigma[e]) << name;
+  }
+  EXPECT_LT(joint.calibration_sigma[1], best_single_sigma_s12);
+  std::cout << "shared S, four sessions: S12 " << joint.calibration_value[1] << " +- " << joint.calibration_sigma[1]
+            << " (truth " << s_true(0, 1) << "; best single session +- " << best_single_sigma_s12 << ")\n";
+}
+
 // Central differences of the stacked residuals against the assembled Jacobian, at a point off the
 // minimum of two sessions with λ, μ, γ, α, β shared and p each session's own (every column kind:
-// θ, ω, p own, the five shared). Tight integration tolerances make the differences accurate.
-TEST(JointFit, JacobianMatchesFiniteDifferences) {
+// θ, ω, p own, the five shared), and with a shared symmetric S away from I (its six columns, and
+// S in every other column). Tight integration tolerances make the differences accurate.
+void check_joint_jacobian(bool share_calibration) {
   IntegratorOptions tight;
   tight.relative_tolerance = 1e-14;
   tight.absolute_tolerance = 1e-16;
@@ -162,15 +256,26 @@ TEST(JointFit, JacobianMatchesFiniteDifferences) {
     const test::ExampleSession& e = examples.back();
     auto model =
         std::make_shared<MeasurementForwardModel>(std::make_unique<MeasurementModel>(e.environment, e.times_s, tight));
-    sessions.push_back(JointSession{"", model, e.h_nT, joint_start_off_truth(e.truth), {}});
+    sessions.push_back(JointSession{"", model, e.h_nT, joint_start_off_truth(e.truth), {}, {}});
   }
   JointFitOptions options;
   options.shared_initial = {{"lambda", 1.25}, {"mu", 0.3}, {"gamma", 0.02}, {"alpha", 0.15}, {"beta", -0.18}};
+  const std::size_t num_s = share_calibration ? 6 : 0;
+  if (share_calibration) {
+    options.fit.calibration = Calibration::kSymmetric;
+    options.shared.push_back("calibration");
+    const Eigen::Matrix3d s = joint_test_calibration();
+    options.shared_initial.insert(
+        {{"S11", s(0, 0)}, {"S12", s(0, 1)}, {"S13", s(0, 2)}, {"S22", s(1, 1)}, {"S23", s(1, 2)}, {"S33", s(2, 2)}});
+  }
   const JointEvaluation at = evaluate_joint_problem(sessions, options);
-  ASSERT_EQ(at.parameter_order.size(), 5u + 2u * 9u);
+  ASSERT_EQ(at.parameter_order.size(), 5u + num_s + 2u * 9u);
   EXPECT_EQ(at.parameter_order[0], "lambda");
-  EXPECT_EQ(at.parameter_order[5], "s1.theta1");
-  EXPECT_EQ(at.parameter_order[14], "s2.theta1");
+  if (share_calibration) {
+    EXPECT_EQ(at.parameter_order[5], "S11");
+  }
+  EXPECT_EQ(at.parameter_order[5 + num_s], "s1.theta1");
+  EXPECT_EQ(at.parameter_order[14 + num_s], "s2.theta1");
   const Eigen::Index rows_1 = 3 * sessions[0].h_measured_nT.cols();
 
   // Steps as tests/dynamics/test_sensitivities.cpp (truncation against integration noise).
@@ -185,9 +290,10 @@ TEST(JointFit, JacobianMatchesFiniteDifferences) {
     const std::string& name = at.parameter_order[c];
     const auto dot = name.find('.');
     const int k = dot == std::string::npos ? -1 : name[1] - '1';
-    const int j = fit_parameter_index(dot == std::string::npos ? name : name.substr(dot + 1));
-    ASSERT_GE(j, 0) << name;
-    const double h = step_of(j);
+    const bool entry = name.size() == 3 && name[0] == 'S';
+    const int j = entry ? -1 : fit_parameter_index(dot == std::string::npos ? name : name.substr(dot + 1));
+    ASSERT_TRUE(entry || j >= 0) << name;
+    const double h = entry ? 1e-6 : step_of(j);
     Eigen::VectorXd r[2];
     for (int side = 0; side < 2; ++side) {
       const double delta = side == 0 ? h : -h;
@@ -230,6 +336,9 @@ TEST(JointFit, JacobianMatchesFiniteDifferences) {
     }
   }
 }
+
+TEST(JointFit, JacobianMatchesFiniteDifferences) { check_joint_jacobian(false); }
+TEST(JointFit, JacobianWithASharedCalibrationMatchesFiniteDifferences) { check_joint_jacobian(true); }
 
 // Three sessions, λ, μ, γ, α, β shared: the solution is a stationary point of the joint Φ (the
 // gradient Jᵀr of the assembled Jacobian vanishes there, which the solver never sees in this
@@ -319,7 +428,18 @@ TEST(JointFit, RefusesBadInput) {
   options.shared = {"lambda", "omega1"};
   EXPECT_THROW(joint_fit({a}, options), InputError);
   options.shared = {"calibration"};
-  EXPECT_THROW(joint_fit({a}, options), InputError);
+  EXPECT_THROW(joint_fit({a}, options), InputError);  // no calibration mode to share
+  options.fit.calibration = Calibration::kScale;
+  options.fit.held_linear_terms = {{"S11", 1.0}};
+  EXPECT_THROW(joint_fit({a}, options), InputError);  // an entry of the shared S held
+  options.fit.held_linear_terms.clear();
+  options.fit.bias_regressors = {BiasRegressor{"r", "1", std::vector<double>(240, 0.0)}};
+  EXPECT_THROW(joint_fit({a}, options), InputError);  // regressors are each session's
+  options.fit.bias_regressors.clear();
+  JointSession regressed = a;
+  regressed.bias_regressors = {BiasRegressor{"r", "1", std::vector<double>(3, 0.0)}};
+  EXPECT_THROW(joint_fit({regressed}, options), InputError);  // not one value per time
+  options.fit.calibration = Calibration::kNone;
   options.shared = {"inertia"};
   options.fit.robust_loss = RobustLoss::kHuber;
   EXPECT_THROW(joint_fit({a}, options), InputError);
@@ -332,7 +452,10 @@ TEST(JointFit, RefusesBadInput) {
   JointSession short_h = a;
   short_h.h_measured_nT = s.h_nT.leftCols(10);
   EXPECT_THROW(joint_fit({short_h}, JointFitOptions{}), InputError);
-  EXPECT_EQ(parse_shared_parameters("device, inertia"), (std::vector<int>{kLambda, kMu, kGamma, kAlpha, kBeta}));
+  EXPECT_EQ(parse_shared_parameters("device, inertia").indices,
+            (std::vector<int>{kLambda, kMu, kGamma, kAlpha, kBeta}));
+  EXPECT_FALSE(parse_shared_parameters("device, inertia").calibration);
+  EXPECT_TRUE(parse_shared_parameters("lambda,calibration").calibration);
   EXPECT_THROW(parse_shared_parameters("lambda,nu"), InputError);
 }
 

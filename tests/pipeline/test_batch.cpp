@@ -305,5 +305,53 @@ TEST_F(Batch, JointFitOfTheExampleMissionRecoversTheTruth) {
   EXPECT_FALSE(fs::exists(path("bad")));
 }
 
+// A mission whose magnetometer multiplies the field by one symmetric S (simulated with
+// [sensor] calibration): `--joint ...,calibration` shares S over the sessions, and joint.json's S
+// is within 3σ of the simulation's, with σ below each session's own fit's. Each session starts
+// from its truth (the global search is tested elsewhere); sessions fitted without a calibration
+// cannot share one (bad input).
+TEST_F(Batch, JointFitSharesTheMagnetometerCalibration) {
+  const std::string mission = std::string(MAGREC_SOURCE_DATA_DIR) + "/../examples/mission";
+  std::string case_toml = test::slurp(mission + "/case.toml");
+  case_toml.replace(case_toml.find("satellite-synthetic.tle"), 23, mission + "/satellite-synthetic.tle");
+  case_toml += "\n[sensor]\ncalibration = [[1.015, 0.006, -0.004], [0.006, 0.99, 0.005], [-0.004, 0.005, 1.008]]\n";
+  write("case.toml", case_toml);
+  const auto simulated =
+      run("simulate --mission " + path("case.toml").string() + " --sessions 3 --out " + path("m").string());
+  ASSERT_EQ(simulated.exit_code, 0) << simulated.err;
+  std::string manifest = test::slurp(path("m/manifest.toml"));
+  for (const char* id : {"s01", "s02", "s03"}) {
+    const std::string key = std::string("id = \"") + id + "\"";
+    manifest.replace(manifest.find(key), key.size(), key + "\ninitial = \"" + id + "/truth.json\"");
+  }
+  write("m/fit.toml", "[fit]\ncalibration = \"symmetric\"\n");
+  write("m/calibrated.toml", "config = \"fit.toml\"\n" + manifest);
+  const auto r = run("batch " + path("m/calibrated.toml").string() + " --no-plot --out " + path("out").string() +
+                     " --joint lambda,mu,gamma,alpha,beta,calibration");
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  const nlohmann::json joint = nlohmann::json::parse(test::slurp(path("out/joint.json")));
+  EXPECT_TRUE(joint["converged"].get<bool>());
+  const nlohmann::json& s = joint["shared_calibration"];
+  ASSERT_EQ(s["mode"], "symmetric");
+  const double truth[3][3] = {{1.015, 0.006, -0.004}, {0.006, 0.99, 0.005}, {-0.004, 0.005, 1.008}};
+  for (int i = 0; i < 3; ++i) {
+    for (int j = i; j < 3; ++j) {
+      const std::string name = "S" + std::to_string(i + 1) + std::to_string(j + 1);
+      const double value = s[name]["value"].get<double>(), sigma = s[name]["sigma"].get<double>();
+      EXPECT_LT(std::abs(value - truth[i][j]), 3.0 * sigma) << name << " " << value << " +- " << sigma;
+      for (const char* id : {"s01", "s02", "s03"}) {
+        const nlohmann::json own = nlohmann::json::parse(test::slurp(path(std::string("out/") + id + "/report.json")));
+        EXPECT_LT(sigma, own["calibration"]["matrix_sigma"][i][j].get<double>()) << name << " " << id;
+      }
+    }
+  }
+  write("m/none.toml", "[fit]\ncalibration = \"none\"\n");
+  write("m/uncalibrated.toml", "config = \"none.toml\"\n" + manifest);
+  const auto uncalibrated = run("batch " + path("m/uncalibrated.toml").string() + " --no-plot --out " +
+                                path("plain").string() + " --joint lambda,calibration");
+  EXPECT_EQ(uncalibrated.exit_code, 2) << uncalibrated.err;
+  EXPECT_NE(uncalibrated.err.find("calibration cannot be shared"), std::string::npos) << uncalibrated.err;
+}
+
 }  // namespace
 }  // namespace magrec

@@ -219,7 +219,7 @@ TEST(JointMission, SharedParametersStayWithinThreeSigmaAndSigmaFallsAsOneOverRoo
     start.parameters.mu -= 0.005;
     start.parameters.gamma_rad = start.parameters.alpha_rad = start.parameters.beta_rad = 0.0;
     start.parameters.p_seed *= 0.8;
-    sessions.push_back(JointSession{s.plan.id, model, s.data.h_device_nT, start, {}});
+    sessions.push_back(JointSession{s.plan.id, model, s.data.h_device_nT, start, {}, {}});
     const FitResult single = fit(*model, s.data.h_device_nT, start);
     ASSERT_TRUE(single.converged) << s.plan.id << ": " << single.termination;
     information.push_back(shared_information(single, shared));

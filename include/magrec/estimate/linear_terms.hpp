@@ -56,6 +56,17 @@ int num_calibration_terms(Calibration c);
 // Every linear term of the spec, held ones included, in the order above.
 std::vector<std::string> linear_term_names(const LinearTermsSpec& spec);
 
+// A calibration held in common by several sessions (the joint fit, joint_fit.hpp) is not
+// eliminated per session but solved for as parameters: its S entries (values of S, in the term
+// order and with the names of linear_term_names, e.g. S11 S12 S13 S22 S23 S33 for symmetric) enter
+// the model as S ĝ. These give the entries' names, the entries of S = I, S from entries, and
+// ∂(S ĝ)/∂entries (3N x num_calibration_terms(c), row 3n+i, in nT; a symmetric off-diagonal entry
+// moves both S_ij and S_ji).
+std::vector<std::string> calibration_entry_names(Calibration c);
+Eigen::VectorXd identity_calibration_entries(Calibration c);
+Eigen::Matrix3d calibration_matrix_from_entries(Calibration c, const double* entries);
+Eigen::MatrixXd calibration_entry_jacobian(Calibration c, const Eigen::Matrix3Xd& g_nT);
+
 // The part of the bias that varies in time, Δ' t_n + Σ_j k_j r_j(t_n) (3 x N, nT), for the terms'
 // values (in linear_term_names order; S entries are ignored).
 Eigen::Matrix3Xd varying_bias_nT(const LinearTermsSpec& spec, const std::vector<double>& times_s,
