@@ -263,42 +263,64 @@ Setup build_setup(const std::vector<JointSession>& sessions, const JointFitOptio
 }
 
 // Before each evaluation Ceres has written the trial point into the blocks: integrate every
-// session's model with sensitivities there, in parallel, into its cost's cache. Each session
-// writes only its own cache, and the costs then find the point cached (or, if the model failed,
-// recompute and reject it), so nothing depends on the number of threads.
+// session's model with sensitivities there, in parallel (or through options.predictor, e.g. on
+// MPI ranks), into its cost's cache. Each session writes only its own cache, and the costs then
+// find the point cached (or, if the model failed, recompute and reject it), so nothing depends
+// on the number of threads or ranks.
 class ParallelSessionEvaluation final : public ceres::EvaluationCallback {
  public:
-  ParallelSessionEvaluation(Setup& setup, int threads) : setup_(setup), threads_(threads) {}
+  ParallelSessionEvaluation(Setup& setup, int threads, std::shared_ptr<JointSessionPredictor> predictor)
+      : setup_(setup), threads_(threads), predictor_(std::move(predictor)) {}
   void PrepareForEvaluation(bool /*evaluate_jacobians*/, bool new_evaluation_point) override {
     if (!new_evaluation_point) return;
-    detail::parallel_for(static_cast<int>(setup_.sessions.size()), threads_, [this](int k) {
-      SessionState& st = setup_.sessions[static_cast<std::size_t>(k)];
-      // The same arithmetic as ProjectedResidualCost::Evaluate, so that its cache key matches.
-      const Scalars x = values_from_solver(session_solver_scalars(setup_, st), st.inertia_k3);
-      RotationalState state;
-      ModelParameters params;
-      detail::to_state(st.q, x, st.torque_axis, state, params);
-      if (!inertia_ratios_physical(params.lambda, params.mu) || !x.allFinite() || !st.q.allFinite()) return;
-      Eigen::Matrix3Xd h_model;
-      Eigen::MatrixXd jac;
-      try {
-        st.model->predict(state, params, h_model, &jac);
-      } catch (const NumericalError&) {
-        return;
-      }
-      if (!h_model.allFinite() || !jac.allFinite()) return;
-      std::lock_guard<std::mutex> lock(st.cache->mutex);
-      st.cache->valid = true;
-      st.cache->q = st.q;
-      st.cache->x = x;
-      st.cache->h = std::move(h_model);
-      st.cache->jacobian = std::move(jac);
+    const std::size_t num_sessions = setup_.sessions.size();
+    wanted_.assign(num_sessions, 0);
+    keys_.resize(num_sessions);
+    points_.resize(num_sessions);
+    predictions_.resize(num_sessions);
+    // The same arithmetic as ProjectedResidualCost::Evaluate, so that its cache key matches.
+    for (std::size_t k = 0; k < num_sessions; ++k) {
+      const SessionState& st = setup_.sessions[k];
+      keys_[k] = values_from_solver(session_solver_scalars(setup_, st), st.inertia_k3);
+      detail::to_state(st.q, keys_[k], st.torque_axis, points_[k].state, points_[k].params);
+      wanted_[k] = inertia_ratios_physical(points_[k].params.lambda, points_[k].params.mu) && keys_[k].allFinite() &&
+                   st.q.allFinite();
+    }
+    if (predictor_) {
+      predictor_->predict(wanted_, points_, predictions_);
+      for (std::size_t k = 0; k < num_sessions; ++k) store(k);
+      return;
+    }
+    detail::parallel_for(static_cast<int>(num_sessions), threads_, [this](int kk) {
+      const auto k = static_cast<std::size_t>(kk);
+      if (!wanted_[k]) return;
+      predict_joint_session(*setup_.sessions[k].model, points_[k], predictions_[k]);
+      store(k);
     });
   }
 
  private:
+  // Session k's prediction into its cache, when it is one.
+  void store(std::size_t k) {
+    JointSessionPrediction& p = predictions_[k];
+    if (!wanted_[k] || !p.ok) return;
+    SessionState& st = setup_.sessions[k];
+    std::lock_guard<std::mutex> lock(st.cache->mutex);
+    st.cache->valid = true;
+    st.cache->q = st.q;
+    st.cache->x = keys_[k];
+    st.cache->h = std::move(p.h_model_nT);
+    st.cache->jacobian = std::move(p.jacobian);
+    p.ok = false;
+  }
+
   Setup& setup_;
   int threads_;
+  std::shared_ptr<JointSessionPredictor> predictor_;
+  std::vector<char> wanted_;
+  std::vector<Scalars> keys_;
+  std::vector<JointSessionPoint> points_;
+  std::vector<JointSessionPrediction> predictions_;
 };
 
 // Joint columns: free shared parameters first (ModelParameterIndex order), then each session's
@@ -401,7 +423,7 @@ JointFitResult joint_fit(const std::vector<JointSession>& sessions, const JointF
   const auto num_sessions = s.sessions.size();
 
   // The problem: one residual block per session on [its q, 11 scalars: own or shared].
-  ParallelSessionEvaluation callback(s, s.threads);
+  ParallelSessionEvaluation callback(s, s.threads, options.predictor);
   ceres::Problem::Options problem_options;
   problem_options.manifold_ownership = ceres::TAKE_OWNERSHIP;
   problem_options.cost_function_ownership = ceres::TAKE_OWNERSHIP;

@@ -10,7 +10,9 @@
 // and the shared ones) and the normal equations are solved by sparse Cholesky; the sessions' integrations with
 // sensitivities, the cost of an iteration, run in parallel before each evaluation
 // (FitOptions::threads), each session writing only its own slot: the result is bit-identical for
-// any number of threads. Cost per iteration grows linearly in K (docs/performance.md).
+// any number of threads. Cost per iteration grows linearly in K (docs/performance.md). A
+// JointSessionPredictor (joint_predictor.hpp) may do those integrations elsewhere instead, e.g.
+// on MPI ranks (`mpirun magrec batch --joint`), with the same bit-identical result.
 //
 // Formal errors as fit() (docs/estimation.md §3): σ² = Φ/(3N_total − k), k = all free parameters
 // (shared + every session's own) + every session's linear terms; covariance σ²(JᵀJ)⁻¹ of the
@@ -32,6 +34,7 @@
 
 #include "magrec/estimate/fit.hpp"
 #include "magrec/estimate/forward_model.hpp"
+#include "magrec/estimate/joint_predictor.hpp"
 
 namespace magrec {
 
@@ -63,6 +66,9 @@ struct JointFitOptions {
   // both shared or both own). A robust loss is not supported (InputError).
   FitOptions fit;
   int threads = 2;  // sessions evaluated in parallel (the result does not depend on it)
+  // Null: the sessions' integrations before each evaluation run here, on `threads` threads. Set:
+  // it does them (e.g. over MPI ranks); the statistics at the solution still run here.
+  std::shared_ptr<JointSessionPredictor> predictor;
   JointLinearSolver linear_solver = JointLinearSolver::kSparseNormalCholesky;
 };
 
