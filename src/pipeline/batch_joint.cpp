@@ -1,9 +1,12 @@
-// The joint fit of a batch's good sessions and joint.json (pipeline/batch_joint.hpp).
+// The joint fit of a batch's good sessions and joint.json (pipeline/batch_joint.hpp): the
+// sessions built from the batch's results, then fitted (on threads, or over MPI ranks through a
+// predictor the caller makes).
 #include "magrec/pipeline/batch_joint.hpp"
 
 #include <cmath>
 #include <filesystem>
 #include <set>
+#include <utility>
 
 #include <fmt/format.h>
 
@@ -18,16 +21,16 @@ nlohmann::json joint_number(double v) { return std::isfinite(v) ? nlohmann::json
 
 }  // namespace
 
-BatchJointFit run_batch_joint_fit(const BatchManifest& manifest, const std::vector<BatchSessionResult>& results,
-                                  const BatchOptions& options, const std::string& shared) {
-  BatchJointFit out;
-  JointFitOptions joint_options;
+BatchJointSessions batch_joint_sessions(const BatchManifest& manifest, const std::vector<BatchSessionResult>& results,
+                                        const BatchOptions& options, const std::string& shared) {
+  BatchJointSessions out;
+  JointFitOptions& joint_options = out.options;
   const std::vector<int> shared_indices = parse_shared_parameters(shared, "--joint");
   joint_options.shared.clear();
   for (const int i : shared_indices) joint_options.shared.push_back(fit_parameter_names()[static_cast<std::size_t>(i)]);
   joint_options.threads = std::max(1, options.threads);
 
-  std::vector<JointSession> sessions;
+  std::vector<JointSession>& sessions = out.sessions;
   std::set<std::string> modes;
   bool drift = false;
   for (std::size_t k = 0; k < results.size() && k < manifest.sessions.size(); ++k) {
@@ -77,7 +80,18 @@ BatchJointFit run_batch_joint_fit(const BatchManifest& manifest, const std::vect
     out.warnings.push_back("the sessions' fits chose different calibrations; the joint fit uses none");
   }
   joint_options.fit.bias_drift = drift;
-  out.result = joint_fit(sessions, joint_options);
+  return out;
+}
+
+BatchJointFit run_batch_joint_fit(const BatchManifest& manifest, const std::vector<BatchSessionResult>& results,
+                                  const BatchOptions& options, const std::string& shared,
+                                  const JointPredictorFactory& predictor) {
+  BatchJointSessions joint = batch_joint_sessions(manifest, results, options, shared);
+  if (predictor) joint.options.predictor = predictor(joint.sessions);
+  BatchJointFit out;
+  out.ids = std::move(joint.ids);
+  out.warnings = std::move(joint.warnings);
+  out.result = joint_fit(joint.sessions, joint.options);
   for (const std::string& w : out.result.warnings) out.warnings.push_back(w);
   return out;
 }

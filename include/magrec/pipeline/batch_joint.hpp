@@ -6,8 +6,13 @@
 // own fit used (the ones its report lists as rejected are left out), with the calibration mode
 // of its fit when all sessions agree (else none, with a warning). Sessions that are not good
 // (suspect, not converged, failed) are left out and named in the warnings.
+//
+// Under mpirun the sessions' integrations are spread over the ranks (a JointSessionPredictor from
+// apps/magrec-mpi/, whose ranks build the same sessions with batch_joint_sessions()).
 #pragma once
 
+#include <functional>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -23,9 +28,27 @@ struct BatchJointFit {
   std::vector<std::string> warnings;
 };
 
-// Throws InputError when fewer than one good session remain or the names are not shareable.
+// The joint problem of a batch, before it is fitted: the good sessions in manifest order, the
+// fit's options, and the warnings so far. The same inputs give the same sessions (in every MPI
+// rank). Throws InputError when fewer than one good session remain or the names are not shareable.
+struct BatchJointSessions {
+  std::vector<JointSession> sessions;
+  JointFitOptions options;
+  std::vector<std::string> ids;
+  std::vector<std::string> warnings;
+};
+BatchJointSessions batch_joint_sessions(const BatchManifest& manifest, const std::vector<BatchSessionResult>& results,
+                                        const BatchOptions& options, const std::string& shared);
+
+// Makes the predictor of the sessions' integrations (JointFitOptions::predictor), or null for
+// threads.
+using JointPredictorFactory =
+    std::function<std::shared_ptr<JointSessionPredictor>(const std::vector<JointSession>& sessions)>;
+
+// batch_joint_sessions(), then joint_fit() (with the predictor `predictor` makes, when given).
 BatchJointFit run_batch_joint_fit(const BatchManifest& manifest, const std::vector<BatchSessionResult>& results,
-                                  const BatchOptions& options, const std::string& shared);
+                                  const BatchOptions& options, const std::string& shared,
+                                  const JointPredictorFactory& predictor = {});
 
 // joint.json (docs/cli.md "magrec batch"): the shared parameters with σ, then each session's
 // own, the fit's Φ, degrees of freedom, σ, convergence, the full covariance and the warnings.
