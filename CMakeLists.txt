@@ -109,12 +109,13 @@ set_target_properties(magrec_cli PROPERTIES OUTPUT_NAME magrec RUNTIME_OUTPUT_DI
 target_compile_options(magrec_cli PRIVATE ${MAGREC_WARNINGS})
 target_link_libraries(magrec_cli PRIVATE magrec CLI11::CLI11 tomlplusplus::tomlplusplus ${CMAKE_DL_LIBS})
 
-# `magrec batch` over MPI ranks: a plugin the CLI loads with dlopen only when started by mpirun,
-# so that magrec itself never needs MPI at run time. Built when Open MPI's development files
+# `magrec batch` over MPI ranks (the sessions, and the joint fit's integrations): a plugin the CLI
+# loads with dlopen only when started by mpirun, so that magrec itself never needs MPI at run time. Built when Open MPI's development files
 # (libopenmpi-dev) are found; without them `mpirun magrec batch` says how to get it.
 find_package(MPI COMPONENTS CXX QUIET)
 if(MPI_CXX_FOUND)
-  add_library(magrec_mpi MODULE ${PROJECT_SOURCE_DIR}/apps/magrec-mpi/mpi_batch.cpp)
+  add_library(magrec_mpi MODULE ${PROJECT_SOURCE_DIR}/apps/magrec-mpi/mpi_batch.cpp
+                                ${PROJECT_SOURCE_DIR}/apps/magrec-mpi/mpi_joint.cpp)
   set_target_properties(magrec_mpi PROPERTIES OUTPUT_NAME magrec_mpi LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin
                                               CXX_VISIBILITY_PRESET hidden)
   target_compile_options(magrec_mpi PRIVATE ${MAGREC_WARNINGS})

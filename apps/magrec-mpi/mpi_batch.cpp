@@ -7,21 +7,26 @@
 // own options. Rank 0 waits with MPI_Iprobe and short sleeps rather than a blocking receive, so
 // that it does not spin a core that a worker needs. With --chain the sessions depend on each
 // other: rank 0 runs them all, in order, and the other ranks only wait.
+//
+// After the batch, MPI stays up: rank 0 returns to magrec (sessions.csv, the joint fit with the
+// predictor of mpi_joint.cpp) and ends the run with magrec_mpi_finish; ranks 1..R-1 serve the
+// joint fit until then (mpi_common.hpp serve_until_done) and finalise before returning.
 #include <mpi.h>
 
 #include <chrono>
+#include <cstdio>
 #include <thread>
 
 #include <nlohmann/json.hpp>
 
 #include "../magrec/mpi_plugin.hpp"
+#include "mpi_common.hpp"
 
-namespace {
+namespace magrec_mpi_batch {
 
 using magrec::BatchSessionResult;
-
-constexpr int kTagReady = 1;  // worker -> root: give me a session (payload: "" or a result)
-constexpr int kTagWork = 2;   // root -> worker: the session index, or -1 for "no more"
+using magrec::mpi::kTagReady;
+using magrec::mpi::kTagWork;
 
 void mpi_root(const magrec::BatchManifest& manifest, const magrec::BatchOptions& options,
               const std::function<void(const BatchSessionResult&)>& on_done, int size, magrec::cli::MpiBatchRun& run) {
@@ -68,11 +73,11 @@ void mpi_worker(const magrec::BatchManifest& manifest, const magrec::BatchOption
   }
 }
 
-}  // namespace
+}  // namespace magrec_mpi_batch
 
 extern "C" __attribute__((visibility("default"))) void magrec_mpi_run_batch(
     const magrec::BatchManifest* manifest, const magrec::BatchOptions* options,
-    const std::function<void(const BatchSessionResult&)>* on_done, magrec::cli::MpiBatchRun* run) {
+    const std::function<void(const magrec::BatchSessionResult&)>* on_done, magrec::cli::MpiBatchRun* run) {
   int provided = 0;
   if (MPI_Init_thread(nullptr, nullptr, MPI_THREAD_FUNNELED, &provided) != MPI_SUCCESS) {
     run->error = "MPI_Init_thread failed";
@@ -84,14 +89,17 @@ extern "C" __attribute__((visibility("default"))) void magrec_mpi_run_batch(
     if (run->size == 1 || options->chain) {
       if (run->rank == 0) run->results = magrec::run_batch(*manifest, *options, *on_done);
     } else if (run->rank == 0) {
-      mpi_root(*manifest, *options, *on_done, run->size, *run);
+      magrec_mpi_batch::mpi_root(*manifest, *options, *on_done, run->size, *run);
     } else {
-      mpi_worker(*manifest, *options);
+      magrec_mpi_batch::mpi_worker(*manifest, *options);
     }
+    if (run->rank == 0) return;  // MPI stays up for the joint fit; magrec_mpi_finish ends it
+    magrec::mpi::serve_until_done(*manifest, *options);
   } catch (const std::exception& e) {
     run->error = e.what();
+    std::fprintf(stderr, "magrec: MPI rank %d: %s\n", run->rank, e.what());
+    std::fflush(stderr);
     MPI_Abort(MPI_COMM_WORLD, 3);
   }
-  MPI_Barrier(MPI_COMM_WORLD);
   MPI_Finalize();
 }

@@ -1,6 +1,7 @@
 // `magrec batch MANIFEST`: every session of a manifest fitted (pipeline/batch.hpp) on threads, or
 // over MPI ranks when started by mpirun (mpi_plugin.hpp), a summary table sessions.csv and
-// trends.png. Exit codes: 0 every session good, 2 bad manifest or
+// trends.png, and with --joint the joint fit (its sessions' integrations over the ranks too under
+// mpirun; rank 0 finalises MPI only after it). Exit codes: 0 every session good, 2 bad manifest or
 // options, 4 at least one session not good (sessions.csv says which and why), 130 stopped by
 // Ctrl-C (the sessions finished so far are complete; a rerun resumes).
 #include <atomic>
@@ -73,6 +74,7 @@ void run_batch_command(const BatchArgs& a) {
     std::fflush(stdout);
   };
   std::vector<BatchSessionResult> results;
+  MpiFinishGuard mpi_finish;  // rank 0 releases the other ranks however this ends
   if (ranks > 1) {
     if (!global_options().quiet && mpi_rank_from_environment() == 0)
       fmt::print("magrec batch: {} sessions from {} over {} MPI ranks (rank 0 hands them out){}\n",
@@ -95,7 +97,11 @@ void run_batch_command(const BatchArgs& a) {
   }
   if (!quiet) fmt::print("  wrote {} ({} of {} sessions good)\n", csv, good, results.size());
   if (!a.joint.empty() && batch_interrupts == 0) {
-    const BatchJointFit joint = run_batch_joint_fit(manifest, results, options, a.joint);
+    const BatchJointFit joint =
+        run_batch_joint_fit(manifest, results, options, a.joint,
+                            ranks > 1 ? joint_predictor_over_mpi(results, a.joint) : JointPredictorFactory());
+    if (const std::string over_mpi = mpi_joint_summary(); !over_mpi.empty() && !quiet)
+      fmt::print("  joint fit: {}\n", over_mpi);
     const std::string path = (std::filesystem::path(a.out) / "joint.json").string();
     write_file_atomically(path, batch_joint_to_json(joint).dump(1) + "\n");
     if (!quiet) {
