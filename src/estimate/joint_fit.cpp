@@ -1,7 +1,8 @@
 // The joint fit of several sessions with shared parameters: one Ceres problem with a residual
 // block per session (fit()'s projected-residual cost) on its own blocks and the shared ones,
 // sparse Cholesky of the arrow-shaped normal matrix, the sessions' models evaluated in parallel
-// before each evaluation, and the joint covariance from the sessions' QR-compressed Jacobians.
+// before each evaluation (or by JointFitOptions::predictor, e.g. on MPI ranks), and the joint
+// covariance from the sessions' QR-compressed Jacobians.
 // See joint_fit.hpp. Units: nT (device frame D), s since each session's t1, parameters.hpp.
 #include "magrec/estimate/joint_fit.hpp"
 
