@@ -106,8 +106,9 @@ void run_batch_command(const BatchArgs& a) {
     write_file_atomically(path, batch_joint_to_json(joint).dump(1) + "\n");
     if (!quiet) {
       const JointFitResult& r = joint.result;
-      fmt::print("  joint fit of {} sessions: sigma {:.1f} nT, {} after {} iterations\n", joint.ids.size(), r.sigma_nT,
-                 r.converged ? "converged" : "NOT converged", r.iterations);
+      fmt::print("  joint fit of {} sessions: sigma {:.1f} nT, {} after {} iterations; sessions {} (p = {:.3g})\n",
+                 joint.ids.size(), r.sigma_nT, r.converged ? "converged" : "NOT converged", r.iterations,
+                 joint.consistency.suspect ? "DISAGREE" : "agree", joint.consistency.p_value);
       for (std::size_t k = 0; k < r.shared_names.size(); ++k)
         fmt::print("    {:<8} {:>14.8g} +- {:.3g} {}\n", r.shared_names[k],
                    r.shared_value[static_cast<Eigen::Index>(k)], r.shared_sigma[static_cast<Eigen::Index>(k)],
@@ -121,6 +122,8 @@ void run_batch_command(const BatchArgs& a) {
     }
     if (!joint.result.converged)
       throw FitNotConverged("the joint fit did not converge; joint.json written with \"converged\": false");
+    if (joint.consistency.suspect)
+      throw FitSuspect("the joint fit is suspect (joint.json \"verdict\": \"suspect\"): " + joint.consistency.reason);
   }
   if (batch_interrupts > 0)
     throw Interrupted(fmt::format("interrupted: {} of {} sessions done; run the same command again to do the rest",

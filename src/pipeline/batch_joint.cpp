@@ -3,6 +3,7 @@
 // predictor the caller makes).
 #include "magrec/pipeline/batch_joint.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <set>
@@ -118,6 +119,14 @@ BatchJointFit run_batch_joint_fit(const BatchManifest& manifest, const std::vect
   out.ids = std::move(joint.ids);
   out.warnings = std::move(joint.warnings);
   out.result = joint_fit(joint.sessions, joint.options);
+  for (const std::string& id : out.ids) {
+    const auto r = std::find_if(results.begin(), results.end(), [&](const BatchSessionResult& x) { return x.id == id; });
+    const nlohmann::json& report = r->report;
+    out.separate.push_back(SeparateFit{report.value("phi_nT2", 0.0), report.value("degrees_of_freedom", 0.0),
+                                       report.value("sigma_nT", 0.0)});
+  }
+  out.consistency = joint_consistency(out.result, out.separate);
+  if (out.consistency.suspect) out.warnings.insert(out.warnings.begin(), out.consistency.reason);
   for (const std::string& w : out.result.warnings) out.warnings.push_back(w);
   return out;
 }
@@ -139,6 +148,13 @@ nlohmann::json batch_joint_to_json(const BatchJointFit& joint) {
                                              {"sigma", joint_number(r.calibration_sigma[static_cast<Eigen::Index>(e)])},
                                              {"unit", "1"}};
   }
+  const JointConsistency& c = joint.consistency;
+  const nlohmann::json consistency = {{"test", "Phi_joint - sum of the separate Phi against chi-square"},
+                                      {"delta_phi_nT2", joint_number(c.delta_phi_nT2)},
+                                      {"pooled_sigma_nT", joint_number(c.pooled_sigma_nT)},
+                                      {"statistic", joint_number(c.statistic)},
+                                      {"degrees_of_freedom", joint_number(c.degrees_of_freedom)},
+                                      {"p_value", joint_number(c.p_value)}};
   nlohmann::json sessions = nlohmann::json::array();
   for (std::size_t s = 0; s < r.sessions.size(); ++s) {
     const FitResult& f = r.sessions[s];
@@ -153,6 +169,8 @@ nlohmann::json batch_joint_to_json(const BatchJointFit& joint) {
                         {"t1", f.t1.iso8601(3)},
                         {"N", f.N},
                         {"sigma_nT", joint_number(f.sigma_nT)},
+                        {"separate_sigma_nT",
+                         joint_number(s < joint.separate.size() ? joint.separate[s].sigma_nT : std::nan(""))},
                         {"omega_rad_s",
                          {f.initial_state.omega_body_rad_s[0], f.initial_state.omega_body_rad_s[1],
                           f.initial_state.omega_body_rad_s[2]}},
@@ -179,6 +197,9 @@ nlohmann::json batch_joint_to_json(const BatchJointFit& joint) {
           {"degrees_of_freedom", joint_number(r.degrees_of_freedom)},
           {"sigma_nT", joint_number(r.sigma_nT)},
           {"converged", r.converged},
+          {"verdict", !r.converged || c.suspect ? "suspect" : "good"},
+          {"reason", c.suspect ? c.reason : (!r.converged ? "the joint fit did not converge" : "")},
+          {"consistency", consistency},
           {"iterations", r.iterations},
           {"termination", r.termination},
           {"parameter_order", r.parameter_order},

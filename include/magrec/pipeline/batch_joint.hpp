@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "magrec/estimate/joint_consistency.hpp"
 #include "magrec/estimate/joint_fit.hpp"
 #include "magrec/pipeline/batch.hpp"
 
@@ -26,6 +27,10 @@ struct BatchJointFit {
   JointFitResult result;
   std::vector<std::string> ids;  // the sessions fitted jointly, in manifest order
   std::vector<std::string> warnings;
+  // The joint Φ against the sessions' separate fits (their reports): suspect when the sessions
+  // disagree on the shared parameters (its reason is then also the first warning).
+  JointConsistency consistency;
+  std::vector<SeparateFit> separate;  // per session, from its report.json
 };
 
 // The joint problem of a batch, before it is fitted: the good sessions in manifest order, the
@@ -45,13 +50,15 @@ BatchJointSessions batch_joint_sessions(const BatchManifest& manifest, const std
 using JointPredictorFactory =
     std::function<std::shared_ptr<JointSessionPredictor>(const std::vector<JointSession>& sessions)>;
 
-// batch_joint_sessions(), then joint_fit() (with the predictor `predictor` makes, when given).
+// batch_joint_sessions(), then joint_fit() (with the predictor `predictor` makes, when given), then
+// joint_consistency() against the sessions' own fits.
 BatchJointFit run_batch_joint_fit(const BatchManifest& manifest, const std::vector<BatchSessionResult>& results,
                                   const BatchOptions& options, const std::string& shared,
                                   const JointPredictorFactory& predictor = {});
 
 // joint.json (docs/cli.md "magrec batch"): the shared parameters with σ, then each session's
-// own, the fit's Φ, degrees of freedom, σ, convergence, the full covariance and the warnings.
+// own, the fit's Φ, degrees of freedom, σ, convergence, the consistency test and its verdict, the
+// full covariance and the warnings.
 nlohmann::json batch_joint_to_json(const BatchJointFit& joint);
 
 }  // namespace magrec
