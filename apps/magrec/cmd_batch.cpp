@@ -155,7 +155,8 @@ void setup_batch(CLI::App& app) {
                   "Hold parameters fixed in every session (as magrec fit --fix; a session's own fix wins)");
   cmd->add_option(
       "--joint", a->joint,
-      "Also fit the good sessions jointly with these parameters shared (e.g. lambda,mu,gamma,alpha,beta): joint.json");
+      "Also fit the good sessions jointly with these shared (of lambda,mu,gamma,alpha,beta,p1,p2,p3 and calibration, "
+      "e.g. lambda,mu,gamma,alpha,beta): joint.json, exit 4 if the sessions disagree");
   cmd->add_flag("--no-plot", a->no_plot, "Do not draw the sessions' figures nor trends.png");
   cmd->footer(
       "Examples:\n"

@@ -1,8 +1,8 @@
 // The agreement test of a joint fit's sessions (joint_consistency.hpp): ΔΦ against χ²_ν.
 #include "magrec/estimate/joint_consistency.hpp"
 
-#include <boost/math/special_functions/gamma.hpp>
 #include <fmt/format.h>
+#include <boost/math/special_functions/gamma.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -15,16 +15,16 @@ namespace magrec {
 JointConsistency joint_consistency(const JointFitResult& joint, const std::vector<SeparateFit>& separate,
                                    double p_threshold) {
   if (separate.size() != joint.sessions.size())
-    throw InputError(fmt::format("joint consistency: {} separate fits for {} sessions", separate.size(),
-                                 joint.sessions.size()));
+    throw InputError(
+        fmt::format("joint consistency: {} separate fits for {} sessions", separate.size(), joint.sessions.size()));
   JointConsistency out;
   double phi = 0.0, dof = 0.0;
   for (const SeparateFit& s : separate) {
     phi += s.phi_nT2;
     dof += s.degrees_of_freedom;
   }
-  const auto shared_free = static_cast<double>(
-      std::count(joint.parameter_session.begin(), joint.parameter_session.end(), -1));
+  const auto shared_free =
+      static_cast<double>(std::count(joint.parameter_session.begin(), joint.parameter_session.end(), -1));
   out.degrees_of_freedom = shared_free * static_cast<double>(joint.sessions.size() - 1);
   out.delta_phi_nT2 = std::max(0.0, joint.phi_nT2 - phi);
   const double sigma2 = dof > 0.0 ? phi / dof : std::nan("");

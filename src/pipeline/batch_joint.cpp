@@ -120,12 +120,46 @@ BatchJointFit run_batch_joint_fit(const BatchManifest& manifest, const std::vect
   out.warnings = std::move(joint.warnings);
   out.result = joint_fit(joint.sessions, joint.options);
   for (const std::string& id : out.ids) {
-    const auto r = std::find_if(results.begin(), results.end(), [&](const BatchSessionResult& x) { return x.id == id; });
+    const auto r =
+        std::find_if(results.begin(), results.end(), [&](const BatchSessionResult& x) { return x.id == id; });
     const nlohmann::json& report = r->report;
     out.separate.push_back(SeparateFit{report.value("phi_nT2", 0.0), report.value("degrees_of_freedom", 0.0),
                                        report.value("sigma_nT", 0.0)});
   }
   out.consistency = joint_consistency(out.result, out.separate);
+  // The median start can lead to a compromise minimum when the sessions' own fits are far apart
+  // (an inertia the data barely determine: SUCHAI-3's windows give λ from 0.04 to 7.8). Then the
+  // joint fit is started again from each session's own values of the shared parameters (at most
+  // kMaxRestarts, in manifest order) and the lowest Φ kept; the test is made on that one.
+  constexpr std::size_t kMaxRestarts = 8;
+  if (out.consistency.suspect && joint.sessions.size() > 1) {
+    std::size_t tried = 0, from = joint.sessions.size();
+    for (std::size_t k = 0; k < joint.sessions.size() && tried < kMaxRestarts; ++k, ++tried) {
+      JointFitOptions restart = joint.options;
+      const InitialGuess& g = joint.sessions[k].initial;
+      const auto packed = pack_parameters(g.state, g.parameters);
+      for (const std::string& name : restart.shared)
+        if (const int j = fit_parameter_index(name); j >= 0) restart.shared_initial[name] = packed[j];
+      try {
+        JointFitResult r = joint_fit(joint.sessions, restart);
+        if (r.converged && r.phi_nT2 < out.result.phi_nT2) {
+          out.result = std::move(r);
+          from = k;
+        }
+      } catch (const NumericalError&) {
+      } catch (const InputError&) {  // e.g. no physical start for a session's own ratio with it
+      }
+    }
+    out.consistency = joint_consistency(out.result, out.separate);
+    out.warnings.push_back(
+        from < joint.sessions.size()
+            ? fmt::format("the joint fit from the median start was suspect; of {} restarts from the sessions' own "
+                          "values, the one from {}'s has the lowest Phi and is kept",
+                          tried, out.ids[from])
+            : fmt::format("the joint fit from the median start was suspect; none of {} restarts from the sessions' "
+                          "own values reached a lower Phi",
+                          tried));
+  }
   if (out.consistency.suspect) out.warnings.insert(out.warnings.begin(), out.consistency.reason);
   for (const std::string& w : out.result.warnings) out.warnings.push_back(w);
   return out;
@@ -165,20 +199,20 @@ nlohmann::json batch_joint_to_json(const BatchJointFit& joint) {
       own[fit_parameter_names()[u]] = {
           {"value", joint_number(f.value[u])}, {"sigma", joint_number(f.sigma[u])}, {"unit", units[u]}};
     }
-    sessions.push_back({{"id", joint.ids[s]},
-                        {"t1", f.t1.iso8601(3)},
-                        {"N", f.N},
-                        {"sigma_nT", joint_number(f.sigma_nT)},
-                        {"separate_sigma_nT",
-                         joint_number(s < joint.separate.size() ? joint.separate[s].sigma_nT : std::nan(""))},
-                        {"omega_rad_s",
-                         {f.initial_state.omega_body_rad_s[0], f.initial_state.omega_body_rad_s[1],
-                          f.initial_state.omega_body_rad_s[2]}},
-                        {"quaternion",
-                         {f.initial_state.q_body_to_teme[0], f.initial_state.q_body_to_teme[1],
-                          f.initial_state.q_body_to_teme[2], f.initial_state.q_body_to_teme[3]}},
-                        {"bias_nT", {f.bias_nT[0], f.bias_nT[1], f.bias_nT[2]}},
-                        {"parameters", own}});
+    sessions.push_back(
+        {{"id", joint.ids[s]},
+         {"t1", f.t1.iso8601(3)},
+         {"N", f.N},
+         {"sigma_nT", joint_number(f.sigma_nT)},
+         {"separate_sigma_nT", joint_number(s < joint.separate.size() ? joint.separate[s].sigma_nT : std::nan(""))},
+         {"omega_rad_s",
+          {f.initial_state.omega_body_rad_s[0], f.initial_state.omega_body_rad_s[1],
+           f.initial_state.omega_body_rad_s[2]}},
+         {"quaternion",
+          {f.initial_state.q_body_to_teme[0], f.initial_state.q_body_to_teme[1], f.initial_state.q_body_to_teme[2],
+           f.initial_state.q_body_to_teme[3]}},
+         {"bias_nT", {f.bias_nT[0], f.bias_nT[1], f.bias_nT[2]}},
+         {"parameters", own}});
   }
   const auto matrix = [](const Eigen::MatrixXd& m) {
     nlohmann::json rows = nlohmann::json::array();

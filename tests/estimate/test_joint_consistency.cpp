@@ -30,7 +30,8 @@ test::ExampleSession consistency_session(int variant, std::uint64_t seed, double
 }
 
 // Each session fitted alone from near its truth, then jointly from those fits; the test.
-JointConsistency consistency_of(const std::vector<test::ExampleSession>& examples, JointFitResult* joint_out = nullptr) {
+JointConsistency consistency_of(const std::vector<test::ExampleSession>& examples,
+                                JointFitResult* joint_out = nullptr) {
   std::vector<JointSession> sessions;
   std::vector<SeparateFit> separate;
   for (std::size_t k = 0; k < examples.size(); ++k) {
@@ -41,8 +42,12 @@ JointConsistency consistency_of(const std::vector<test::ExampleSession>& example
     const FitResult alone = fit(*e.model, e.h_nT, start);
     EXPECT_TRUE(alone.converged) << alone.termination;
     separate.push_back(SeparateFit{alone.phi_nT2, alone.degrees_of_freedom, alone.sigma_nT});
-    sessions.push_back(JointSession{"s" + std::to_string(k + 1), std::make_shared<MeasurementForwardModel>(*e.model),
-                                    e.h_nT, InitialGuess{alone.initial_state, alone.parameters}, {}, {}});
+    sessions.push_back(JointSession{"s" + std::to_string(k + 1),
+                                    std::make_shared<MeasurementForwardModel>(*e.model),
+                                    e.h_nT,
+                                    InitialGuess{alone.initial_state, alone.parameters},
+                                    {},
+                                    {}});
   }
   const JointFitResult joint = joint_fit(sessions);
   EXPECT_TRUE(joint.converged) << joint.termination;

@@ -353,5 +353,39 @@ TEST_F(Batch, JointFitSharesTheMagnetometerCalibration) {
   EXPECT_NE(uncalibrated.err.find("calibration cannot be shared"), std::string::npos) << uncalibrated.err;
 }
 
+// Sessions of two bodies (λ 1.226 and 1.30, the example mission's case otherwise) fitted jointly
+// as if they were one satellite: the joint fit converges, but the consistency test against the
+// sessions' own fits makes it suspect: exit 4, joint.json "verdict": "suspect" with its reason,
+// and the restarts from the sessions' own values are reported. Each session starts from its truth.
+TEST_F(Batch, JointFitOfSessionsThatDisagreeIsSuspect) {
+  const std::string mission = std::string(MAGREC_SOURCE_DATA_DIR) + "/../examples/mission";
+  std::string manifest;
+  for (const char* body : {"a", "b"}) {
+    std::string case_toml = test::slurp(mission + "/case.toml");
+    case_toml.replace(case_toml.find("satellite-synthetic.tle"), 23, mission + "/satellite-synthetic.tle");
+    if (std::string(body) == "b") case_toml.replace(case_toml.find("lambda = 1.226"), 14, "lambda = 1.300");
+    write(std::string(body) + ".toml", case_toml);
+    const auto simulated = run("simulate --mission " + path(std::string(body) + ".toml").string() +
+                               " --sessions 2 --out " + path(body).string());
+    ASSERT_EQ(simulated.exit_code, 0) << simulated.err;
+    for (const char* id : {"s01", "s02"}) {
+      const std::string dir = path(body).string() + "/" + id;
+      manifest += "[[session]]\nid = \"" + std::string(body) + id + "\"\nmeasurements = \"" + dir +
+                  "/measurements.csv\"\ntle = \"" + dir + "/satellite.tle\"\ninitial = \"" + dir + "/truth.json\"\n";
+    }
+  }
+  write("two.toml", manifest);
+  const auto r = run("batch " + path("two.toml").string() + " --no-plot --out " + path("out").string() +
+                     " --joint lambda,mu,gamma,alpha,beta");
+  EXPECT_EQ(r.exit_code, 4) << r.out << r.err;
+  const nlohmann::json joint = nlohmann::json::parse(test::slurp(path("out/joint.json")));
+  EXPECT_TRUE(joint["converged"].get<bool>());
+  EXPECT_EQ(joint["verdict"], "suspect");
+  EXPECT_NE(joint["reason"].get<std::string>().find("disagree"), std::string::npos) << joint["reason"];
+  EXPECT_LT(joint["consistency"]["p_value"].get<double>(), 1e-3);
+  EXPECT_EQ(joint["consistency"]["degrees_of_freedom"].get<double>(), 15.0);  // 5 shared x (4 - 1)
+  EXPECT_NE(r.err.find("restarts from the sessions' own values"), std::string::npos) << r.err;
+}
+
 }  // namespace
 }  // namespace magrec
