@@ -305,13 +305,27 @@ FitResult fit_choosing_calibration(const ForwardModel& model, const Eigen::Matri
                     "minimum)",
                     statistic, threshold));
   }
+  // The symmetric refit from the none minimum, and if that fails from the caller's start: a start
+  // fitted with a calibration (a report given back with --initial) can send the fit without one
+  // far away (on SUCHAI-3's 10-min window 201 iterations, not converged), and the symmetric fit
+  // from there did not converge either, while from the start it does.
   FitResult r1;
-  try {
-    r1 = fit(model, h_measured_nT, InitialGuess{r0.initial_state, r0.parameters}, symmetric);
-  } catch (const NumericalError& error) {
-    return keep_none(fmt::format("the symmetric refit failed ({})", error.what()));
+  std::string failure;
+  bool converged = false;
+  for (const InitialGuess& start : {InitialGuess{r0.initial_state, r0.parameters}, initial}) {
+    try {
+      r1 = fit(model, h_measured_nT, start, symmetric);
+    } catch (const NumericalError& error) {
+      failure = fmt::format("the symmetric refit failed ({})", error.what());
+      continue;
+    }
+    if (r1.converged) {
+      converged = true;
+      break;
+    }
+    failure = "the symmetric refit did not converge, from the none minimum nor from the start";
   }
-  if (!r1.converged) return keep_none("the symmetric refit from the none minimum did not converge");
+  if (!converged) return keep_none(failure);
   if (const std::string why = implausible_calibration(r1.calibration.matrix); !why.empty())
     return keep_none("the symmetric refit was refused: " + why);
   r1.calibration.phi_none_nT2 = r0.phi_nT2;

@@ -192,6 +192,7 @@ nlohmann::json diagnostics_to_json(const FitDiagnostics& d, const std::vector<Re
           {"sigma_ratio", number_or_null(d.sigma_ratio)},
           {"samples_rejected", d.samples_rejected},
           {"samples_downweighted", d.samples_downweighted},
+          {"omega_body_cone_deg", number_or_null(d.omega_body_cone_deg)},
           {"rejected", list},
           {"verdict", d.suspect ? "suspect" : "good"},
           {"reason", d.reason}};

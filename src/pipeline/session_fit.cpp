@@ -1,5 +1,6 @@
 // fit_session() and the outputs of a fit (pipeline/session_fit.hpp).
 #include "magrec/pipeline/session_fit.hpp"
+#include "magrec/estimate/inertia_excitation.hpp"
 #include "magrec/pipeline/bias_regressors.hpp"
 
 #include <algorithm>
@@ -122,6 +123,14 @@ SessionFit fit_session(const Session& session, const SessionFitOptions& options)
                                    options.config.integrator, start, reconstruct_options);
   std::vector<std::string>& warnings = out.reconstruction.fit.warnings;
   warnings.insert(warnings.begin(), regressor_warnings.begin(), regressor_warnings.end());
+  {
+    const FitResult& result = out.reconstruction.fit;
+    const InertiaExcitation excitation =
+        inertia_excitation(out.reconstruction.model->propagate(result.initial_state, result.parameters),
+                           result.free[kLambda] || result.free[kMu]);
+    out.reconstruction.diagnostics.omega_body_cone_deg = excitation.cone_half_angle_deg;
+    if (excitation.weak) warnings.push_back(excitation.warning);
+  }
   for (const RejectedSample& r : out.reconstruction.rejected)
     out.rejected.push_back({session.measurements().time[r.index], session.line_of(r.index), r.reason});
   if (const std::optional<SessionGyro>& g = session.gyro()) {

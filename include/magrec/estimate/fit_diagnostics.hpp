@@ -23,6 +23,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -56,6 +57,9 @@ struct FitDiagnostics {
   double sigma_ratio = 0.0;  // σ_fit / noise.value_nT (NaN when the noise is not estimated)
   int samples_rejected = 0;
   int samples_downweighted = 0;  // robust weight < 0.5
+  // Half-angle [deg] of the cone the reconstructed ω_B sweeps (inertia_excitation.hpp), set by the
+  // session pipeline; NaN when not computed.
+  double omega_body_cone_deg = std::numeric_limits<double>::quiet_NaN();
   bool suspect = false;
   std::string reason;  // plain language, also when good
 };
