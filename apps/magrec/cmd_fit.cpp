@@ -25,6 +25,7 @@ struct FitArgs {
   std::string columns, units, time_format, name;  // measurements dialect; TLE object name
   std::string bias_regressors, bias_eclipse_relax;
   std::string inertia_kg_m2;                                     // I1 or I1,I2,I3
+  std::vector<std::string> priors;                               // --prior, each NAME=VALUE:SIGMA[,...]
   std::string gyro, gyro_columns, gyro_units, gyro_time_format;  // the gyro check's file and dialect
   std::optional<long> norad;
   bool skip_bad_rows = false;
@@ -133,6 +134,22 @@ void print_calibration(const FitResult& r) {
   }
 }
 
+// The priors' lines of the summary: each parameter with the prior's, the posterior's and the
+// data's own σ, and the agreement test.
+void print_priors(const FitResult& r) {
+  if (r.prior.empty() || global_options().quiet) return;
+  const PriorSummary& p = r.prior;
+  fmt::print("  priors (weighed with sigma {:.1f} nT; agreement chi2 = {:.3g} for {} dof, p = {:.3g}):\n", p.noise_nT,
+             p.agreement_chi2, p.agreement_dof, p.agreement_p_value);
+  for (const PriorTerm& t : p.terms) {
+    const std::string unit = t.unit == "1" ? "" : " " + t.unit;
+    fmt::print("    {} = {:.6g} +- {:.3g}{}   prior {:.6g} +- {:.3g}   data alone +- {}   prior's share {:.0f} %\n",
+               t.name, t.value, t.sigma, unit, t.prior_value, t.prior_sigma,
+               std::isfinite(t.sigma_data_only) ? fmt::format("{:.3g}", t.sigma_data_only) : "undetermined",
+               100.0 * t.prior_share);
+  }
+}
+
 // The gyro check's line of the summary; its warnings go to standard error (and report.json).
 void print_gyro_check(const SessionFit& fit) {
   if (!fit.gyro || global_options().quiet) return;
@@ -169,6 +186,13 @@ void run_fit(const FitArgs& a) {
   if (!a.bias_eclipse_relax.empty())
     config.bias.eclipse_relax_s = parse_relaxation_times(a.bias_eclipse_relax, "--bias-eclipse-relax");
   if (a.torque_axis) options.torque_axis = *a.torque_axis;
+  if (!a.priors.empty()) {  // the command line replaces the file's priors
+    options.priors.clear();
+    for (const std::string& text : a.priors) {
+      std::vector<ParameterPrior> more = parse_priors(text, "--prior", options.priors);
+      options.priors.insert(options.priors.end(), more.begin(), more.end());
+    }
+  }
   if (!a.inertia_kg_m2.empty()) config.inertia = parse_inertia_kg_m2(a.inertia_kg_m2, "--inertia-kg-m2");
   if (!a.from.empty()) config.from = parse_utc_option(a.from, "--from");
   if (!a.to.empty()) config.to = parse_utc_option(a.to, "--to");
@@ -244,6 +268,7 @@ void run_fit(const FitArgs& a) {
   print_physical(result, config.inertia);
   print_diagnostics(rec, fit.rejected);
   print_calibration(result);
+  print_priors(result);
   print_gyro_check(fit);
   if (a.no_plot) remove_stale_figures(a.out);
   if (!a.no_plot) {
@@ -303,6 +328,9 @@ void setup_fit(CLI::App& app) {
   cmd->add_option("--inertia-kg-m2", a->inertia_kg_m2,
                   "Moment of inertia I1 [kg m^2] (or I1,I2,I3, which also fixes lambda, mu): report inertia, dipole "
                   "and torque in SI");
+  cmd->add_option("--prior", a->priors,
+                  "Gaussian prior NAME=VALUE:SIGMA in the parameter's unit ('lambda=5.6:0.3,mu=0.82:0.05'), or "
+                  "inertia=I1,I2,I3:SIGMA [kg m^2] (principal moments, axis order of the fit); repeatable");
   cmd->add_option("--from", a->from, "Use measurements from this UTC time on");
   cmd->add_option("--to", a->to, "Use measurements up to this UTC time");
   cmd->add_option("--max-iterations", a->max_iterations, "Trust-region iterations (0: evaluate at the initial values)");

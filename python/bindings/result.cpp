@@ -207,6 +207,10 @@ report_json(): the report.json text `magrec fit` writes; write(dir) / plot(dir):
           "calibration",
           [](const FitOutcome& o) { return json_to_python(nlohmann::json::parse(o.report_json)["calibration"]); },
           "The report's calibration block: S, bias and drift with their sigmas.")
+      .def_property_readonly(
+          "priors", [](const FitOutcome& o) { return json_to_python(nlohmann::json::parse(o.report_json)["priors"]); },
+          "The report's priors block: per parameter the prior, the posterior and the data's own sigma, and the "
+          "agreement test (None without priors).")
       .def_property_readonly("parameter_order",
                              [](const FitOutcome& o) { return o.fit.reconstruction.fit.parameter_order; })
       .def_property_readonly("covariance",

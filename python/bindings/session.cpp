@@ -130,6 +130,30 @@ PythonSession made(Session session, FitConfig config, const py::object& config_p
 // Thrown through the search when Python has a pending signal (Ctrl-C).
 struct SearchInterrupted {};
 
+// `prior`: "lambda=5.6:0.3" as on the command line, a list of such strings, or a dict name ->
+// (value, sigma), "inertia" -> ([I1, I2, I3], sigma or [s1, s2, s3]).
+std::vector<std::string> prior_texts(const py::object& prior) {
+  if (py::isinstance<py::str>(prior)) return {prior.cast<std::string>()};
+  std::vector<std::string> out;
+  const auto numbers = [](const py::handle& v) {
+    if (py::isinstance<py::float_>(v) || py::isinstance<py::int_>(v)) return fmt::format("{:.17g}", v.cast<double>());
+    std::string text;
+    for (const double x : v.cast<std::vector<double>>()) text += fmt::format("{}{:.17g}", text.empty() ? "" : ",", x);
+    return text;
+  };
+  if (py::isinstance<py::dict>(prior)) {
+    for (const auto& [name, value] : prior.cast<py::dict>()) {
+      const auto pair = value.cast<py::tuple>();
+      if (pair.size() != 2)
+        throw InputError(InputLocation{"", 0, "prior"}, "a dict prior maps a name to (value, sigma)");
+      out.push_back(py::str(name).cast<std::string>() + "=" + numbers(pair[0]) + ":" + numbers(pair[1]));
+    }
+    return out;
+  }
+  for (const py::handle item : prior) out.push_back(py::str(item).cast<std::string>());
+  return out;
+}
+
 // `fix`: "lambda=1.2,mu" as on the command line, a list of names, or a dict name -> value or None.
 std::string fix_text(const py::object& fix) {
   if (fix.is_none()) return "";
@@ -276,7 +300,7 @@ seconds are rounded to the microsecond), h_device_nT (N x 3, nT, device frame) a
          const std::optional<std::uint64_t>& seed, const std::optional<int>& search_rounds,
          const std::optional<double>& search_budget_s, const py::object& initial, const std::optional<int>& threads,
          const std::optional<int>& max_iterations, bool keep_outliers, bool bias_drift,
-         const std::optional<int>& torque_axis, const py::object& inertia_kg_m2) {
+         const std::optional<int>& torque_axis, const py::object& inertia_kg_m2, const py::object& prior) {
         // As `magrec fit` merges its command line into FIT.toml's options.
         SessionFitOptions o;
         o.config = session.config;
@@ -308,6 +332,13 @@ seconds are rounded to the microsecond), h_device_nT (N x 3, nT, device frame) a
           else if (py::isinstance<py::float_>(inertia_kg_m2) || py::isinstance<py::int_>(inertia_kg_m2))
             o.config.inertia = inertia_from_values({inertia_kg_m2.cast<double>()}, "--inertia-kg-m2");
           else o.config.inertia = inertia_from_values(inertia_kg_m2.cast<std::vector<double>>(), "--inertia-kg-m2");
+        }
+        if (!prior.is_none()) {  // replaces the file's priors, as --prior does
+          options.priors.clear();
+          for (const std::string& text : prior_texts(prior)) {
+            std::vector<ParameterPrior> more = parse_priors(text, "--prior", options.priors);
+            options.priors.insert(options.priors.end(), more.begin(), more.end());
+          }
         }
         o.search_budget_s = search_budget_s;
         if (search_rounds) o.max_search_rounds = *search_rounds;
@@ -346,6 +377,7 @@ seconds are rounded to the microsecond), h_device_nT (N x 3, nT, device frame) a
       py::arg("search_rounds") = py::none(), py::arg("search_budget_s") = py::none(), py::arg("initial") = py::none(),
       py::arg("threads") = py::none(), py::arg("max_iterations") = py::none(), py::arg("keep_outliers") = false,
       py::arg("bias_drift") = false, py::arg("torque_axis") = py::none(), py::arg("inertia_kg_m2") = py::none(),
+      py::arg("prior") = py::none(),
       R"(Reconstructs the motion of a session and estimates its parameters, as `magrec fit` does.
 
 Without `initial` the global search starts from the data alone. Options as on the command line:
@@ -356,7 +388,9 @@ report.json / truth.json path, a dict of the same form, or a Reconstruction), ma
 keep_outliers, bias_drift, torque_axis (1, 2 or 3: also estimate a constant body torque about
 that axis, "epsilon" = torque / I_k in rad/s^2), inertia_kg_m2 (I1, or [I1, I2, I3] or "I1,I2,I3", which also fixes
 lambda and mu: .physical then gives inertia, dipole and torque in SI, and fix may name m1..m3 in
-A m^2). Returns a magrec.Reconstruction; the GIL is released during the fit, and
+A m^2), prior (Gaussian priors: "lambda=5.6:0.3,mu=0.82:0.05", a list of such strings, or a dict
+name -> (value, sigma), with "inertia" -> ([I1, I2, I3], sigma or [s1, s2, s3]) in kg m^2; .priors
+then gives the posterior beside the data's own sigma). Returns a magrec.Reconstruction; the GIL is released during the fit, and
 Ctrl-C stops a global search at its next stage (KeyboardInterrupt).
 Raises magrec.InputError with the CLI's messages, magrec.NumericalError when the model cannot be
 evaluated. A fit that did not converge or is suspect is returned (see .converged, .diagnostics).)");

@@ -44,8 +44,8 @@ struct SolveOutcome {
 // One weighted least-squares solve with Ceres; updates q and x in place.
 SolveOutcome solve_weighted(const ForwardModel& model, const Eigen::Matrix3Xd& h, const Eigen::VectorXd& weights,
                             const std::array<bool, kNumFitParameters>& fixed, const FitOptions& options,
-                            int torque_axis, Eigen::Vector4d& q, Eigen::Matrix<double, kNumScalarBlocks, 1>& x,
-                            EvaluationCache& cache) {
+                            int torque_axis, const double* prior_noise_nT, Eigen::Vector4d& q,
+                            Eigen::Matrix<double, kNumScalarBlocks, 1>& x, EvaluationCache& cache) {
   ceres::Problem::Options problem_options;
   problem_options.manifold_ownership = ceres::TAKE_OWNERSHIP;
   problem_options.cost_function_ownership = ceres::TAKE_OWNERSHIP;
@@ -60,6 +60,7 @@ SolveOutcome solve_weighted(const ForwardModel& model, const Eigen::Matrix3Xd& h
   detail::add_session_residual_block(
       problem, new ProjectedResidualCost(model, h, weights, cache, true, linear_spec(options), inertia_k3, torque_axis),
       q.data(), blocks, fixed, inertia_k3);
+  detail::add_prior_block(problem, options.priors, blocks, inertia_k3, prior_noise_nT);
   const ceres::Solver::Options solver_options = detail::local_fit_solver_options(options, ceres::DENSE_QR);
   ceres::Solver::Summary summary;
   ceres::Solve(solver_options, &problem, &summary);
@@ -155,8 +156,49 @@ void evaluate_solution(const ForwardModel& model, const Eigen::Matrix3Xd& h, con
   for (int c = 0; c < m; ++c) jf.col(c) = jacobian.projected.col(result.free_indices[static_cast<std::size_t>(c)]);
   const double sigma2 = result.degrees_of_freedom > 0.0 ? result.phi_nT2 / result.degrees_of_freedom
                                                         : std::numeric_limits<double>::quiet_NaN();
-  const CovarianceAnalysis cov = analyse_covariance(jf, sigma2, options.rank_tolerance);
+  if (options.priors.empty()) {
+    const CovarianceAnalysis cov = analyse_covariance(jf, sigma2, options.rank_tolerance);
+    detail::fill_fit_statistics(cov, sigma2, jacobian, spec, options.correlation_warning, result);
+    return;
+  }
+  // The posterior covariance σ² (J̃ᵀJ̃ + σ² Jpᵀ Jp)⁻¹: the priors' rows σ Jp below the data's.
+  const Eigen::Matrix<double, kNumFitParameters, 1> x15 =
+      Eigen::Map<const Eigen::Matrix<double, kNumFitParameters, 1>>(result.value.data());
+  const PriorRows rows = prior_rows(options.priors, x15);
+  Eigen::MatrixXd augmented(jf.rows() + rows.jacobian.rows(), m);
+  augmented.topRows(jf.rows()) = jf;
+  for (int c = 0; c < m; ++c)
+    augmented.col(c).tail(rows.jacobian.rows()) =
+        std::sqrt(sigma2) * rows.jacobian.col(result.free_indices[static_cast<std::size_t>(c)]);
+  const CovarianceAnalysis cov = analyse_covariance(augmented, sigma2, options.rank_tolerance);
   detail::fill_fit_statistics(cov, sigma2, jacobian, spec, options.correlation_warning, result);
+  const CovarianceAnalysis cov_data = analyse_covariance(jf, sigma2, options.rank_tolerance);
+  result.prior = summarise_priors(options.priors, x15, result.free_indices, cov.covariance, cov_data.covariance,
+                                  std::sqrt(sigma2), result.warnings);
+}
+
+// The residual σ [nT] of the data at (q, x), as evaluate_fit_values gives it.
+double data_sigma_nT(const ForwardModel& model, const Eigen::Matrix3Xd& h, const Eigen::VectorXd& weights,
+                     const std::array<bool, kNumFitParameters>& fixed, const FitOptions& options, int torque_axis,
+                     const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumScalarBlocks, 1>& x,
+                     EvaluationCache& cache) {
+  FitResult values;
+  detail::evaluate_fit_values(model, h, weights, fixed, linear_spec(options), torque_axis, q, x, cache, values,
+                              nullptr);
+  return values.sigma_nT;
+}
+
+// A prior on a parameter the fit holds is refused: it would say nothing, and look as if it did.
+void check_priors(const FitOptions& options, const std::array<bool, kNumFitParameters>& fixed, bool hold_device) {
+  for (const ParameterPrior& p : options.priors)
+    for (int index : p.indices)
+      if (fixed[static_cast<std::size_t>(index)])
+        throw InputError(InputLocation{"", 0, "prior"},
+                         fmt::format("'{}' has a prior ({}) but is held fixed{}: drop the prior or free the parameter",
+                                     fit_parameter_names()[static_cast<std::size_t>(index)], p.text,
+                                     hold_device && index >= kGamma ? " (a full calibration holds the device angles)"
+                                     : index == kEpsilon            ? " (epsilon needs a torque axis)"
+                                                                    : ""));
 }
 
 }  // namespace
@@ -173,6 +215,7 @@ FitResult fit(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT, 
   if (hold_device) fixed[kGamma] = fixed[kAlpha] = fixed[kBeta] = true;
   const int num_free = static_cast<int>(std::count(fixed.begin(), fixed.end(), false));
   check_inputs(model, h_measured_nT, options, num_free);
+  check_priors(options, fixed, hold_device);
 
   RotationalState state = initial.state;
   ModelParameters params = initial.parameters;
@@ -205,8 +248,33 @@ FitResult fit(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT, 
   SolveOutcome outcome;
   outcome.converged = true;
   outcome.message = "evaluated at the initial values (max_iterations = 0)";
+  // With priors, σ̂ (their weight against the data) is iterated to the σ of the solution it gives.
+  double prior_noise_nT = 0.0;
+  const auto solve = [&]() {
+    if (options.priors.empty())
+      return solve_weighted(model, h_measured_nT, weights, fixed, options, torque_axis, &prior_noise_nT, q, x, cache);
+    prior_noise_nT = data_sigma_nT(model, h_measured_nT, weights, fixed, options, torque_axis, q, x, cache);
+    SolveOutcome total;
+    for (int pass = 0;; ++pass) {
+      const SolveOutcome o =
+          solve_weighted(model, h_measured_nT, weights, fixed, options, torque_axis, &prior_noise_nT, q, x, cache);
+      total.iterations += o.iterations;
+      total.converged = o.converged;
+      total.message = o.message;
+      const double sigma = data_sigma_nT(model, h_measured_nT, weights, fixed, options, torque_axis, q, x, cache);
+      const bool settled = std::abs(sigma - prior_noise_nT) <= 1e-3 * prior_noise_nT;
+      prior_noise_nT = sigma;
+      if (settled) break;
+      if (pass == 9) {
+        total.converged = false;
+        total.message += "; the residual sigma weighing the priors did not settle in 10 solves";
+        break;
+      }
+    }
+    return total;
+  };
   if (options.max_iterations > 0 && num_free > 0) {
-    outcome = solve_weighted(model, h_measured_nT, weights, fixed, options, torque_axis, q, x, cache);
+    outcome = solve();
     if (options.robust_loss != RobustLoss::kNone) {
       double scale_nT = options.robust_scale_nT;
       if (scale_nT == 0.0) scale_nT = automatic_robust_scale(model, h_measured_nT, torque_axis, q, x);
@@ -231,7 +299,7 @@ FitResult fit(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT, 
           settled = true;
           break;
         }
-        outcome = solve_weighted(model, h_measured_nT, weights, fixed, options, torque_axis, q, x, cache);
+        outcome = solve();
         total += outcome.iterations;
       }
       outcome.iterations = total;

@@ -2,6 +2,7 @@
 // the local fit's solver settings, shared by fit() and joint_fit(); see fit_problem.hpp.
 #include "fit_problem.hpp"
 
+#include <algorithm>
 #include <vector>
 
 #include "attitude_manifold.hpp"
@@ -36,6 +37,59 @@ void add_session_residual_block(ceres::Problem& problem, ceres::CostFunction* co
       problem.SetParameterUpperBound(mu, 0, 1.0);
     }
   }
+}
+
+PriorCost::PriorCost(std::vector<ParameterPrior> priors, bool inertia_k3, const double* noise_nT)
+    : priors_(std::move(priors)), inertia_k3_(inertia_k3), noise_nT_(noise_nT) {
+  int rows = 0;
+  for (const ParameterPrior& p : priors_) {
+    rows += static_cast<int>(p.indices.size());
+    for (int index : p.indices) {
+      slots_.push_back(index);
+      if (inertia_k3_ && (index == kLambda || index == kMu)) slots_.push_back(index == kLambda ? kMu : kLambda);
+    }
+  }
+  std::sort(slots_.begin(), slots_.end());
+  slots_.erase(std::unique(slots_.begin(), slots_.end()), slots_.end());
+  set_num_residuals(rows);
+  for (std::size_t i = 0; i < slots_.size(); ++i) mutable_parameter_block_sizes()->push_back(1);
+}
+
+bool PriorCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
+  Eigen::Matrix<double, kNumFitParameters, 1> x15 = Eigen::Matrix<double, kNumFitParameters, 1>::Zero();
+  for (std::size_t i = 0; i < slots_.size(); ++i) x15[slots_[i]] = parameters[i][0];
+  // With k3 in the λ slot: λ = (1 + k3)/(1 − μ), ∂λ/∂k3 = 1/(1 − μ), ∂λ/∂μ = λ/(1 − μ).
+  double dlambda_dk3 = 1.0, dlambda_dmu = 0.0;
+  const bool k3 = inertia_k3_ && std::find(slots_.begin(), slots_.end(), kLambda) != slots_.end();
+  if (k3) {
+    const double one_minus_mu = 1.0 - x15[kMu];
+    x15[kLambda] = lambda_from_k3(x15[kLambda], x15[kMu]);
+    dlambda_dk3 = 1.0 / one_minus_mu;
+    dlambda_dmu = x15[kLambda] / one_minus_mu;
+  }
+  const PriorRows rows = prior_rows(priors_, x15);
+  const double noise = *noise_nT_;
+  const auto n = rows.residual.size();
+  Eigen::Map<Eigen::VectorXd>(residuals, n) = noise * rows.residual;
+  if (jacobians == nullptr) return true;
+  for (std::size_t i = 0; i < slots_.size(); ++i) {
+    if (jacobians[i] == nullptr) continue;
+    Eigen::Map<Eigen::VectorXd> column(jacobians[i], n);
+    const int slot = slots_[i];
+    if (k3 && slot == kLambda) column = noise * dlambda_dk3 * rows.jacobian.col(kLambda);
+    else if (k3 && slot == kMu) column = noise * (rows.jacobian.col(kMu) + dlambda_dmu * rows.jacobian.col(kLambda));
+    else column = noise * rows.jacobian.col(slot);
+  }
+  return true;
+}
+
+void add_prior_block(ceres::Problem& problem, const std::vector<ParameterPrior>& priors, const ScalarBlocks& x,
+                     bool inertia_k3, const double* noise_nT) {
+  if (priors.empty()) return;
+  auto* cost = new PriorCost(priors, inertia_k3, noise_nT);
+  std::vector<double*> blocks;
+  for (int slot : cost->slots()) blocks.push_back(x[static_cast<std::size_t>(slot - 3)]);
+  problem.AddResidualBlock(cost, nullptr, blocks);
 }
 
 ceres::Solver::Options local_fit_solver_options(const FitOptions& options, ceres::LinearSolverType linear_solver) {

@@ -10,6 +10,7 @@
 #include <array>
 
 #include "magrec/estimate/fit.hpp"
+#include "magrec/estimate/parameter_prior.hpp"
 #include "projected_residual_cost.hpp"
 
 namespace magrec::detail {
@@ -38,6 +39,27 @@ inline void inertia_to_k3(double& lambda_slot, double& mu_slot) {
 void add_session_residual_block(ceres::Problem& problem, ceres::CostFunction* cost, double* q, const ScalarBlocks& x,
                                 const std::array<bool, kNumFitParameters>& fixed, bool inertia_k3,
                                 double* calibration_block = nullptr);
+
+// The priors' residuals σ̂ L⁻¹ (x_I − m) (parameter_prior.hpp) [nT] on the scalar blocks, in the
+// solver's coordinates: with `inertia_k3` the λ block holds k3, and a prior on λ or μ reads both
+// blocks. `noise_nT` (σ̂) is read at each evaluation, so the fit can re-weigh the priors between
+// solves. The blocks are those of `slots()` (ModelParameterIndex, ≥ 3) in that order.
+class PriorCost final : public ceres::CostFunction {
+ public:
+  PriorCost(std::vector<ParameterPrior> priors, bool inertia_k3, const double* noise_nT);
+  const std::vector<int>& slots() const { return slots_; }
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
+
+ private:
+  std::vector<ParameterPrior> priors_;
+  bool inertia_k3_;
+  const double* noise_nT_;
+  std::vector<int> slots_;
+};
+
+// Adds the priors of `priors` (none: nothing) on the scalar blocks `x` with σ̂ read from `noise_nT`.
+void add_prior_block(ceres::Problem& problem, const std::vector<ParameterPrior>& priors, const ScalarBlocks& x,
+                     bool inertia_k3, const double* noise_nT);
 
 // The trust-region settings of every local fit (fit.hpp), with the given linear solver.
 ceres::Solver::Options local_fit_solver_options(const FitOptions& options, ceres::LinearSolverType linear_solver);

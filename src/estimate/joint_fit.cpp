@@ -97,6 +97,9 @@ Setup build_setup(const std::vector<JointSession>& sessions, const JointFitOptio
   if (sessions.empty()) throw InputError("joint fit: no session");
   if (fo.robust_loss != RobustLoss::kNone)
     throw InputError(InputLocation{"", 0, "robust_loss"}, "a robust loss is not supported by the joint fit");
+  if (!fo.priors.empty())
+    throw InputError(InputLocation{"", 0, "prior"},
+                     "priors are not supported by the joint fit (each session's own fit takes them)");
   if (fo.max_iterations < 0) throw InputError(InputLocation{"", 0, "max_iterations"}, "must be >= 0");
   Setup s;
   s.threads = std::max(1, options.threads);

@@ -35,7 +35,14 @@ struct Attempt {
 
 bool better(const Attempt& a, const Attempt& b) {
   if (a.diagnostics.suspect != b.diagnostics.suspect) return !a.diagnostics.suspect;
-  return a.fit.sigma_nT < b.fit.sigma_nT;
+  if (a.fit.prior.empty()) return a.fit.sigma_nT < b.fit.sigma_nT;
+  // With priors: the lower −log posterior, Φ/σ² + penalty, both with the smaller σ (per sample, as
+  // the attempts may have rejected different samples).
+  const double s2 = std::pow(std::min(a.fit.sigma_nT, b.fit.sigma_nT), 2);
+  const auto objective = [s2](const Attempt& x) {
+    return x.fit.phi_nT2 / (s2 * std::max(x.fit.degrees_of_freedom, 1.0)) + x.fit.prior.penalty / x.fit.N;
+  };
+  return objective(a) < objective(b);
 }
 
 struct Subset {
@@ -81,15 +88,15 @@ Attempt fit_and_screen(const std::shared_ptr<const Environment>& environment, co
     a.model = std::make_unique<MeasurementModel>(environment, s.t, integrator);
     FitOptions fit_options = options.fit;
     fit_options.bias_regressors = regressors_at(options.bias_regressors, used);
-    const auto fit_from = [&](const InitialGuess& start) {
-      if (!options.calibration)
-        return fit_choosing_calibration(MeasurementForwardModel(*a.model), s.h, start, fit_options);
-      FitOptions calibrated = fit_options;
+    const auto fit_with = [&](const InitialGuess& start, const FitOptions& fo) {
+      if (!options.calibration) return fit_choosing_calibration(MeasurementForwardModel(*a.model), s.h, start, fo);
+      FitOptions calibrated = fo;
       calibrated.calibration = *options.calibration;
       FitResult r = fit(*a.model, s.h, start, calibrated);
       r.calibration.chosen_by = "requested (--calibration or fit.calibration)";
       return r;
     };
+    const auto fit_from = [&](const InitialGuess& start) { return fit_with(start, fit_options); };
     a.fit = fit_from(guess);
     // A minimum reached in a relabelled body frame (the device matrix far from I, e.g. α near π)
     // is the same motion as its canonical image (body_frame_convention.hpp), which has the same Φ:
@@ -321,9 +328,27 @@ Reconstruction reconstruct(std::shared_ptr<const Environment> environment, const
       std::optional<Attempt> round_best;
       // The search's best, then (while the verdict is suspect) restarts from its other finalists.
       std::vector<InitialGuess> starts{found.guess};
+      // With priors, the first round also searches with the parameters they name held at their means
+      // (then freed under the priors by the fit): the data's best minimum far from a CAD inertia
+      // need not be the posterior's, and a local fit from it does not reach the prior's basin
+      // (SUCHAI-3's 10-min window: from λ 0.089 with λ, μ held at CAD the fit stops at 12 µT,
+      // while the search holding them reaches the noise).
+      if (round == 0 && !options.fit.priors.empty()) {
+        GlobalSearchOptions held = search;
+        held.progress = nullptr;
+        for (const ParameterPrior& p : options.fit.priors)
+          for (std::size_t i = 0; i < p.indices.size(); ++i)
+            held.fixed.by_name[fit_parameter_names()[static_cast<std::size_t>(p.indices[i])]] =
+                p.mean[static_cast<Eigen::Index>(i)];
+        try {
+          starts.insert(starts.begin() + 1, global_search(*environment, s.t, s.h, factory, held).guess);
+        } catch (const InputError&) {
+          // the means are not a physical inertia together (separate priors on lambda and mu)
+        }
+      }
       for (std::size_t f = 1; f < found.finalists.size() && f < 4; ++f) starts.push_back(found.finalists[f].guess);
       for (std::size_t k = 0; k < starts.size(); ++k) {
-        if (k > 0 && round_best && !round_best->diagnostics.suspect) break;
+        if (k > 0 && round_best && !round_best->diagnostics.suspect && (options.fit.priors.empty() || k > 1)) break;
         Attempt a =
             fit_and_screen(environment, times_s, h_measured_nT, integrator, starts[k], used, gross_count, options);
         if (!round_best || better(a, *round_best)) round_best = std::move(a);

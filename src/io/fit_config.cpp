@@ -137,6 +137,21 @@ FitConfig parse_fit_config(const std::string& toml_text, const std::string& sour
         } catch (const InputError& e) {
           tv::fail(source, node, key, e.description());
         }
+      } else if (key == "fit.prior") {
+        // "lambda=5.6:0.3" or a list of such strings (one prior each).
+        const toml::array* list = node.as_array();
+        std::vector<std::string> texts;
+        if (list == nullptr) texts.push_back(tv::string(source, node, key));
+        if (list != nullptr)
+          for (const toml::node& item : *list) texts.push_back(tv::string(source, item, key));
+        try {
+          for (const std::string& text : texts) {
+            std::vector<ParameterPrior> more = parse_priors(text, source + " [fit.prior]", c.options.priors);
+            c.options.priors.insert(c.options.priors.end(), more.begin(), more.end());
+          }
+        } catch (const InputError& e) {
+          tv::fail(source, node, key, e.description());
+        }
       } else if (key == "input.columns") {
         c.input.columns_source = source + " [input.columns]";
         if (const toml::table* map = node.as_table()) {

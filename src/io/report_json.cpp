@@ -45,6 +45,29 @@ int line_of_key(std::string_view text, std::string_view key) {
   return pos == std::string_view::npos ? 0 : line_of_offset(text, pos);
 }
 
+// The priors (parameter_prior.hpp): null without any; else the texts given, per parameter the
+// prior, the posterior and the data's own σ, and the agreement test.
+nlohmann::json priors_json(const PriorSummary& p) {
+  if (p.empty()) return nullptr;
+  nlohmann::json terms = nlohmann::json::object();
+  for (const PriorTerm& t : p.terms)
+    terms[t.name] = {{"prior_value", t.prior_value},
+                     {"prior_sigma", t.prior_sigma},
+                     {"value", t.value},
+                     {"sigma", number_or_null(t.sigma)},
+                     {"sigma_data_only", number_or_null(t.sigma_data_only)},
+                     {"prior_share", number_or_null(t.prior_share)},
+                     {"unit", t.unit}};
+  return {{"given", p.given},
+          {"parameters", terms},
+          {"weighed_with_sigma_nT", p.noise_nT},
+          {"agreement",
+           {{"chi2", p.agreement_chi2},
+            {"degrees_of_freedom", p.agreement_dof},
+            {"p_value", p.agreement_p_value},
+            {"conflict", p.conflict}}}};
+}
+
 // "calibration": the linear terms of the measurement model (S, bias, drift) with their statistics.
 nlohmann::json calibration_json(const FitResult& r) {
   const CalibrationResult& c = r.calibration;
@@ -148,6 +171,7 @@ nlohmann::json report_to_json(const FitResult& r, const ReportContext& context) 
   j["covariance"] = matrix_json(r.covariance);
   j["correlation"] = matrix_json(r.correlation);
   j["calibration"] = calibration_json(r);
+  j["priors"] = priors_json(r.prior);
   if (context.tle != nullptr) {
     const Tle& t = *context.tle;
     const UtcInstant middle = r.t1.plus_seconds(0.5 * r.tN.seconds_since(r.t1));

@@ -246,6 +246,8 @@ nlohmann::json session_options_json(const SessionFitOptions& options) {
                     {"time_format", gyro_time == TimeFormat::kUnix ? "unix" : "iso"},
                     {"skip_bad_rows", c.gyro.skip_bad_rows}};
   }
+  std::vector<std::string> prior_texts;
+  for (const ParameterPrior& p : f.priors) prior_texts.push_back(p.text);
   return {
       {"fix", fixed},
       {"from", c.from ? nlohmann::json(c.from->iso8601(3)) : nlohmann::json(nullptr)},
@@ -267,6 +269,7 @@ nlohmann::json session_options_json(const SessionFitOptions& options) {
         {"eclipse_relax_s", c.bias.eclipse_relax_s}}},
       // As given (null: none; the axis of the fit may then come from --initial, parameters.epsilon.axis).
       {"torque_axis", f.torque_axis != 0 ? nlohmann::json(f.torque_axis) : nlohmann::json(nullptr)},
+      {"prior", prior_texts},
       {"search_budget_s",
        options.search_budget_s ? nlohmann::json(*options.search_budget_s) : nlohmann::json("automatic")},
       {"search_rounds", options.max_search_rounds},

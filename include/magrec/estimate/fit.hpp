@@ -37,6 +37,7 @@
 
 #include "magrec/estimate/forward_model.hpp"
 #include "magrec/estimate/linear_terms.hpp"
+#include "magrec/estimate/parameter_prior.hpp"
 #include "magrec/estimate/parameters.hpp"
 
 namespace magrec {
@@ -72,6 +73,9 @@ struct FitOptions {
   // estimated (free unless `fixed` names it). 0: the initial guess's axis (parameters.torque_axis;
   // none by default, and then ε is held at 0 and absent from the covariance). fit_torque_axis().
   int torque_axis = 0;
+  // Gaussian priors on free parameters (parameter_prior.hpp), weighed against the data with the
+  // fit's own residual σ; a prior on a held parameter is refused.
+  std::vector<ParameterPrior> priors;
 };
 
 // The linear terms of a fit: the calibration matrix S, bias and drift with their covariance, and
@@ -137,6 +141,10 @@ struct FitResult {
   Eigen::Matrix3Xd residual_nT;   // h − ĥ − Δ
   Eigen::VectorXd weights;        // robust-loss weights per time (all 1 without)
   double robust_scale_nT = 0.0;   // the robust loss's scale in force (0 without a robust loss)
+  // With priors: the covariance, σ's and singular values above are the posterior's (data and
+  // priors); this holds the priors, the data's own σ's and the agreement test. Φ and σ_nT are the
+  // data's alone.
+  PriorSummary prior;
 };
 
 // Fits from `initial`. `h_measured_nT` is 3 x N for the model's N times. Throws InputError for
