@@ -34,7 +34,7 @@ struct FitArgs {
   std::optional<std::uint64_t> seed;
   std::optional<double> robust_scale_nT, search_budget_s;
   std::optional<int> search_rounds;
-  bool no_plot = false, keep_outliers = false, bias_drift = false, bias_eclipse = false;
+  bool no_plot = false, keep_outliers = false, bias_drift = false, bias_eclipse = false, time_offset = false;
 };
 
 void info(const std::string& text) {
@@ -186,6 +186,7 @@ void run_fit(const FitArgs& a) {
   if (!a.bias_eclipse_relax.empty())
     config.bias.eclipse_relax_s = parse_relaxation_times(a.bias_eclipse_relax, "--bias-eclipse-relax");
   if (a.torque_axis) options.torque_axis = *a.torque_axis;
+  if (a.time_offset) config.estimate_time_offset = true;
   if (!a.priors.empty()) {  // the command line replaces the file's priors
     options.priors.clear();
     for (const std::string& text : a.priors) {
@@ -269,6 +270,10 @@ void run_fit(const FitArgs& a) {
   print_diagnostics(rec, fit.rejected);
   print_calibration(result);
   print_priors(result);
+  if (fit.time_offset && !global_options().quiet)
+    fmt::print(
+        "  time-tag offset = {:.4g} +- {:.2g} s (true time = tag + offset; sigma {:.1f} nT without it, {} fits)\n",
+        fit.time_offset->value_s, fit.time_offset->sigma_s, fit.time_offset->sigma_at_zero_nT, fit.time_offset->fits);
   print_gyro_check(fit);
   if (a.no_plot) remove_stale_figures(a.out);
   if (!a.no_plot) {
@@ -331,6 +336,8 @@ void setup_fit(CLI::App& app) {
   cmd->add_option("--prior", a->priors,
                   "Gaussian prior NAME=VALUE:SIGMA in the parameter's unit ('lambda=5.6:0.3,mu=0.82:0.05'), or "
                   "inertia=I1,I2,I3:SIGMA [kg m^2] (principal moments, axis order of the fit); repeatable");
+  cmd->add_flag("--estimate-time-offset", a->time_offset,
+                "Also estimate the magnetometer's time-tag offset dt [s] against the orbit (true time = tag + dt)");
   cmd->add_option("--from", a->from, "Use measurements from this UTC time on");
   cmd->add_option("--to", a->to, "Use measurements up to this UTC time");
   cmd->add_option("--max-iterations", a->max_iterations, "Trust-region iterations (0: evaluate at the initial values)");

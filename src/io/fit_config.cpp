@@ -137,6 +137,10 @@ FitConfig parse_fit_config(const std::string& toml_text, const std::string& sour
         } catch (const InputError& e) {
           tv::fail(source, node, key, e.description());
         }
+      } else if (key == "fit.estimate_time_offset") {
+        const std::optional<bool> v = node.value_exact<bool>();
+        if (!v) tv::fail(source, node, key, "must be true or false");
+        c.estimate_time_offset = *v;
       } else if (key == "fit.prior") {
         // "lambda=5.6:0.3" or a list of such strings (one prior each).
         const toml::array* list = node.as_array();

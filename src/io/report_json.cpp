@@ -45,9 +45,9 @@ int line_of_key(std::string_view text, std::string_view key) {
   return pos == std::string_view::npos ? 0 : line_of_offset(text, pos);
 }
 
-// The priors (parameter_prior.hpp): null without any; else the texts given, per parameter the
-// prior, the posterior and the data's own σ, and the agreement test.
-nlohmann::json priors_json(const PriorSummary& p) {
+}  // namespace
+
+nlohmann::json priors_to_json(const PriorSummary& p) {
   if (p.empty()) return nullptr;
   nlohmann::json terms = nlohmann::json::object();
   for (const PriorTerm& t : p.terms)
@@ -67,6 +67,8 @@ nlohmann::json priors_json(const PriorSummary& p) {
             {"p_value", p.agreement_p_value},
             {"conflict", p.conflict}}}};
 }
+
+namespace {
 
 // "calibration": the linear terms of the measurement model (S, bias, drift) with their statistics.
 nlohmann::json calibration_json(const FitResult& r) {
@@ -171,7 +173,6 @@ nlohmann::json report_to_json(const FitResult& r, const ReportContext& context) 
   j["covariance"] = matrix_json(r.covariance);
   j["correlation"] = matrix_json(r.correlation);
   j["calibration"] = calibration_json(r);
-  j["priors"] = priors_json(r.prior);
   if (context.tle != nullptr) {
     const Tle& t = *context.tle;
     const UtcInstant middle = r.t1.plus_seconds(0.5 * r.tN.seconds_since(r.t1));

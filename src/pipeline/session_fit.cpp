@@ -121,6 +121,11 @@ SessionFit fit_session(const Session& session, const SessionFitOptions& options)
   reconstruct_options.screen_outliers = options.screen_outliers;
   out.reconstruction = reconstruct(session.environment(), session.t_s(), session.measurements().h_device_nT,
                                    options.config.integrator, start, reconstruct_options);
+  out.environment = session.environment();
+  if (options.config.estimate_time_offset) {
+    out.time_offset = estimate_time_offset(session, options, reconstruct_options, out.reconstruction, out.environment);
+    if (!out.time_offset->warning.empty()) out.reconstruction.fit.warnings.push_back(out.time_offset->warning);
+  }
   std::vector<std::string>& warnings = out.reconstruction.fit.warnings;
   warnings.insert(warnings.begin(), regressor_warnings.begin(), regressor_warnings.end());
   {
@@ -135,8 +140,8 @@ SessionFit fit_session(const Session& session, const SessionFitOptions& options)
     out.rejected.push_back({session.measurements().time[r.index], session.line_of(r.index), r.reason});
   if (const std::optional<SessionGyro>& g = session.gyro()) {
     const FitResult& result = out.reconstruction.fit;
-    out.gyro = compare_with_gyro(session.environment(), options.config.integrator, session.t_s().back(),
-                                 result.initial_state, result.parameters, g->t_s, g->omega_device_rad_s);
+    out.gyro = compare_with_gyro(out.environment, options.config.integrator, session.t_s().back(), result.initial_state,
+                                 result.parameters, g->t_s, g->omega_device_rad_s);
     out.warnings = gyro_check_warnings(*out.gyro, g->source);
   }
   return out;
@@ -270,6 +275,7 @@ nlohmann::json session_options_json(const SessionFitOptions& options) {
       // As given (null: none; the axis of the fit may then come from --initial, parameters.epsilon.axis).
       {"torque_axis", f.torque_axis != 0 ? nlohmann::json(f.torque_axis) : nlohmann::json(nullptr)},
       {"prior", prior_texts},
+      {"estimate_time_offset", options.config.estimate_time_offset},
       {"search_budget_s",
        options.search_budget_s ? nlohmann::json(*options.search_budget_s) : nlohmann::json("automatic")},
       {"search_rounds", options.max_search_rounds},
@@ -340,18 +346,30 @@ nlohmann::json session_report_json(const Session& session, const SessionFit& fit
   context.extra["options"] = session_options_json(options);
   context.extra["physical"] =
       options.config.inertia ? physical_json(rec.fit, *options.config.inertia) : nlohmann::json(nullptr);
+  context.extra["priors"] = priors_to_json(rec.fit.prior);
+  context.extra["time_offset"] =
+      fit.time_offset ? nlohmann::json{{"value_s", fit.time_offset->value_s},
+                                       {"sigma_s", std::isfinite(fit.time_offset->sigma_s)
+                                                       ? nlohmann::json(fit.time_offset->sigma_s)
+                                                       : nlohmann::json(nullptr)},
+                                       {"convention", "true time = time tag + value_s"},
+                                       {"sigma_nT_without", fit.time_offset->sigma_at_zero_nT},
+                                       {"fits", fit.time_offset->fits},
+                                       {"profile_s_phi_nT2", fit.time_offset->profile},
+                                       {"method", "profile of Phi over the offset, every other parameter refitted"}}
+                      : nlohmann::json(nullptr);
   context.extra["gyro_check"] = fit.gyro ? gyro_check_json(*fit.gyro, session.gyro()->source) : nlohmann::json(nullptr);
   return report_to_json(rec.fit, context);
 }
 
-std::vector<MotionRecord> session_motion(const Session& session, const SessionFit& fit) {
-  return reconstruct_motion(*session.environment(), *fit.reconstruction.model, fit.reconstruction.fit);
+std::vector<MotionRecord> session_motion(const Session& /*session: the fit carries its environment*/,
+                                         const SessionFit& fit) {
+  return reconstruct_motion(*fit.environment, *fit.reconstruction.model, fit.reconstruction.fit);
 }
 
 std::vector<MotionRecord> session_motion_on_grid(const Session& session, const SessionFit& fit, double step_s,
                                                  const IntegratorOptions& integrator) {
-  return reconstruct_motion_on_grid(session.environment(), fit.reconstruction.fit, step_s, session.t_s().back(),
-                                    integrator);
+  return reconstruct_motion_on_grid(fit.environment, fit.reconstruction.fit, step_s, session.t_s().back(), integrator);
 }
 
 nlohmann::json write_session_outputs(const Session& session, const SessionFit& fit,

@@ -78,6 +78,7 @@ struct FitConfig {
   std::uint64_t seed = 1;  // [fit] seed: the global search's deterministic choices
   std::optional<UtcInstant> from, to;
   std::optional<Calibration> calibration;  // nullopt: chosen from the data (fit_choosing_calibration)
+  bool estimate_time_offset = false;       // also estimate the magnetometer's time-tag offset (time_offset.hpp)
   IntegratorOptions integrator;
   double dut1_s = 0.0;
   GravityModel gravity = GravityModel::kWgs72;

@@ -59,6 +59,10 @@ struct RejectedRecord {
 nlohmann::json diagnostics_to_json(const FitDiagnostics& d, const std::vector<RejectedRecord>& rejected);
 
 nlohmann::json report_to_json(const FitResult& result, const ReportContext& context = {});
+
+// report.json's "priors" (docs/cli.md): null without priors; else the texts given, per parameter
+// the prior, the posterior and the data's own σ, and the agreement test.
+nlohmann::json priors_to_json(const PriorSummary& priors);
 // Writes report_to_json() with 1-space indentation; throws InputError if the file cannot be written.
 void write_report_json(const std::string& path, const FitResult& result, const ReportContext& context = {});
 

@@ -22,6 +22,7 @@
 #include "magrec/io/motion_csv.hpp"
 #include "magrec/io/report_json.hpp"
 #include "magrec/pipeline/session.hpp"
+#include "magrec/pipeline/time_offset.hpp"
 
 namespace magrec {
 
@@ -55,6 +56,10 @@ struct SessionFit {
   // The fitted motion against the session's gyro (when it has one), and what it warns of.
   std::optional<GyroComparison> gyro;
   std::vector<std::string> warnings;
+  // The environment of the fit: the session's, or with --estimate-time-offset the one at the
+  // estimated offset (its t1 is then the first tag + δt); the outputs' times follow it.
+  std::shared_ptr<const SessionEnvironment> environment;
+  std::optional<TimeOffsetEstimate> time_offset;
 };
 
 // The RMS per axis [deg/s] above which the reconstructed ω is said to disagree with the gyro: the
