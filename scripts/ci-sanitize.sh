@@ -17,9 +17,12 @@ JOBS=${JOBS:-$(nproc)}
 # the command's summary, the example mission's joint fit, batch = magrec fit: 237 s of the 2 050 s
 # of sanitized test time, session 8) and the CLI's thread-determinism test (43 s): the batch
 # bookkeeping stays covered here by Batch.ThreadsDoNotChange... and Batch.ARerunKeeps..., the
-# joint fit by the JointFit tests, and all of them run in Release.
+# joint fit by the JointFit tests, and all of them run in Release. Also the batch's suspect
+# joint fit (3.5 s in Release, restarts of a 4-session joint fit; the consistency test itself is
+# covered by the JointConsistency tests), left out in session 10 to make room for the prior and
+# time-offset tests within the 40-min CI budget.
 # MAGREC_SANITIZE_EXCLUDE=<ctest regex> replaces that exclusion (empty: run everything).
-EXCLUDE=${MAGREC_SANITIZE_EXCLUDE-^(trust\.|BatchMpi\.|Batch\.(ChainStartsFromThePreviousGoodSession|CommandWritesTheSummaryAndExitsByTheWorstSession|JointFitOfTheExampleMissionRecoversTheTruth|SessionsAreFittedAsMagrecFitFitsThem)|FitCli\.OutputsAreByteIdenticalWhateverTheNumberOfThreads)}
+EXCLUDE=${MAGREC_SANITIZE_EXCLUDE-^(trust\.|BatchMpi\.|Batch\.(ChainStartsFromThePreviousGoodSession|CommandWritesTheSummaryAndExitsByTheWorstSession|JointFitOfTheExampleMissionRecoversTheTruth|JointFitOfSessionsThatDisagreeIsSuspect|SessionsAreFittedAsMagrecFitFitsThem)|FitCli\.OutputsAreByteIdenticalWhateverTheNumberOfThreads)}
 
 start=$(date +%s)
 SANITIZE_BUILD="$BUILD" JOBS="$JOBS" bash scripts/sanitized-build.sh
