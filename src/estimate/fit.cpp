@@ -337,7 +337,7 @@ FitResult fit_choosing_calibration(const ForwardModel& model, const Eigen::Matri
                                    const InitialGuess& initial, const FitOptions& options) {
   FitOptions none = options;
   none.calibration = Calibration::kNone;
-  std::erase_if(none.held_linear_terms, [](const auto& item) { return item.first.rfind('S', 0) == 0; });
+  std::erase_if(none.held_linear_terms, [](const auto& item) { return is_calibration_entry_name(item.first); });
   FitResult r0 = fit(model, h_measured_nT, initial, none);
   FitOptions symmetric = options;
   symmetric.calibration = Calibration::kSymmetric;

@@ -153,12 +153,7 @@ void fill_fit_statistics(const CovarianceAnalysis& cov, double sigma2, const Sol
   }
   const auto bias_index = static_cast<Eigen::Index>(num_calibration_terms(spec.calibration));
   for (int i = 0; i < 3; ++i) result.bias_sigma_nT[i] = cal.sigma[bias_index + i];
-  for (int k = 0; k < static_cast<int>(bias_index); ++k) {
-    const std::string& name = cal.terms[static_cast<std::size_t>(k)];
-    const int i = name[1] - '1', j = name[2] - '1';
-    cal.matrix_sigma(i, j) = cal.sigma[k];
-    if (spec.calibration == Calibration::kSymmetric) cal.matrix_sigma(j, i) = cal.sigma[k];
-  }
+  if (bias_index > 0) cal.matrix_sigma = calibration_sigma_matrix(spec.calibration, cal.sigma.head(bias_index));
   if (spec.bias_drift)
     for (int i = 0; i < 3; ++i) cal.drift_sigma_nT_s[i] = cal.sigma[bias_index + 3 + i];
   if (jacobian.rank < static_cast<int>(num_linear)) {

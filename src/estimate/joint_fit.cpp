@@ -119,7 +119,7 @@ Setup build_setup(const std::vector<JointSession>& sessions, const JointFitOptio
       throw InputError(InputLocation{"", 0, "shared"},
                        "sharing the calibration needs a calibration mode (fit.calibration: scale, symmetric or full)");
     for (const auto& [name, value] : fo.held_linear_terms)
-      if (name.size() == 3 && name[0] == 'S')
+      if (is_calibration_entry_name(name))
         throw InputError(InputLocation{"", 0, "held_linear_terms"},
                          fmt::format("'{}' cannot be held when the calibration is shared", name));
     s.shared_calibration = fo.calibration;
@@ -623,6 +623,9 @@ JointFitResult joint_fit(const std::vector<JointSession>& sessions, const JointF
       for (int c : cov.undetermined) u[static_cast<std::size_t>(c)] = true;
       return u;
     }();
+    Eigen::VectorXd shared_sigma(static_cast<Eigen::Index>(layout.calibration_column.size()));
+    for (std::size_t e = 0; e < layout.calibration_column.size(); ++e)
+      shared_sigma[static_cast<Eigen::Index>(e)] = cov.sigma[layout.calibration_column[e]];
     // (Its free parameters, then the shared calibration's entries: they enter its linear terms'
     // covariance.)
     for (std::size_t k = 0; k < num_sessions; ++k) {
@@ -650,16 +653,10 @@ JointFitResult joint_fit(const std::vector<JointSession>& sessions, const JointF
       sub.condition_number = nan;
       sub.rank = cov.rank;
       detail::fill_fit_statistics(sub, sigma2, jacobians[k], s.sessions[k].spec, fo.correlation_warning, r);
-      for (std::size_t e = 0; e < layout.calibration_column.size(); ++e) {
-        const std::string& name = result.calibration_names[e];
-        const int i = name[1] - '1', j = name[2] - '1';
-        r.calibration.matrix_sigma(i, j) = cov.sigma[layout.calibration_column[e]];
-        if (s.shared_calibration == Calibration::kSymmetric)
-          r.calibration.matrix_sigma(j, i) = r.calibration.matrix_sigma(i, j);
-      }
+      if (s.shared_calibration != Calibration::kNone)
+        r.calibration.matrix_sigma = calibration_sigma_matrix(s.shared_calibration, shared_sigma);
     }
-    for (std::size_t e = 0; e < layout.calibration_column.size(); ++e)
-      result.calibration_sigma[static_cast<Eigen::Index>(e)] = cov.sigma[layout.calibration_column[e]];
+    result.calibration_sigma = shared_sigma;
 
     // Joint-level warnings: the shared parameters, and pairs across sessions.
     for (int c : cov.undetermined) {

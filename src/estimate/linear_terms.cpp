@@ -5,6 +5,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -79,6 +80,22 @@ std::vector<std::string> calibration_entry_names(Calibration c) {
   std::vector<std::string> names;
   for (const auto& [i, j] : s_entries(c)) names.push_back(fmt::format("S{}{}", i + 1, j + 1));
   return names;
+}
+
+bool is_calibration_entry_name(std::string_view name) {
+  const std::vector<std::string> all = calibration_entry_names(Calibration::kFull);
+  return std::find(all.begin(), all.end(), name) != all.end();
+}
+
+Eigen::Matrix3d calibration_sigma_matrix(Calibration c, const Eigen::VectorXd& entry_sigma) {
+  Eigen::Matrix3d out = Eigen::Matrix3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  const auto entries = s_entries(c);
+  for (std::size_t k = 0; k < entries.size(); ++k) {
+    const auto [i, j] = entries[k];
+    out(i, j) = entry_sigma[static_cast<Eigen::Index>(k)];
+    if (c == Calibration::kSymmetric) out(j, i) = out(i, j);
+  }
+  return out;
 }
 
 Eigen::VectorXd identity_calibration_entries(Calibration c) {

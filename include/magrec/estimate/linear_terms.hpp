@@ -66,6 +66,11 @@ std::vector<std::string> calibration_entry_names(Calibration c);
 Eigen::VectorXd identity_calibration_entries(Calibration c);
 Eigen::Matrix3d calibration_matrix_from_entries(Calibration c, const double* entries);
 Eigen::MatrixXd calibration_entry_jacobian(Calibration c, const Eigen::Matrix3Xd& g_nT);
+// Whether `name` names an S entry (S11 ... S33, any mode).
+bool is_calibration_entry_name(std::string_view name);
+// The σ's of the entries (calibration_entry_names(c) order) as a 3 x 3 matrix: each at (i, j),
+// and at (j, i) too for symmetric; NaN where S has no entry of its own.
+Eigen::Matrix3d calibration_sigma_matrix(Calibration c, const Eigen::VectorXd& entry_sigma);
 
 // The part of the bias that varies in time, Δ' t_n + Σ_j k_j r_j(t_n) (3 x N, nT), for the terms'
 // values (in linear_term_names order; S entries are ignored).
