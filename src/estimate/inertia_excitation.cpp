@@ -8,6 +8,8 @@
 #include <cmath>
 #include <numbers>
 
+#include <Eigen/Geometry>
+
 namespace magrec {
 
 InertiaExcitation inertia_excitation(const std::vector<RotationalState>& states, bool inertia_free) {
