@@ -438,8 +438,10 @@ def run_magrec_benchmark(bench, start_path, repetitions):
     return out
 
 
-def median_ms(runs, key):
-    return float(np.median([b[key] for b in runs]))
+def min_ms(runs, key):
+    """The least time over the repetitions: the machine is shared, and waiting for a core only
+    ever adds (docs/performance.md reports CPU time beside it)."""
+    return float(min(b[key] for b in runs))
 
 
 # ---------------------------------------------------------------- the Python fit
@@ -521,7 +523,10 @@ def main():
     print_comparison("start parameters (magrec: its report at --max-iterations 0)", x0,
                      magrec_vector(mg_start, q_start), sigma)
 
-    # 4. The Python fit, timed.
+    # 4. magrec timed first (again after the Python fits: the least of both is kept), then the
+    #    Python fit.
+    print("\nuptime before magrec's benchmark:", subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip())
+    bench = run_magrec_benchmark(args.bench, start_path, args.bench_repetitions)
     fits = []
     for k in range(args.python_fits):
         res, wall, cpu, integrations, rhs_calls = python_fit(problem, x0, args.verbose)
@@ -546,7 +551,8 @@ def main():
           "nT, magrec", mg_fit["bias_nT"], "nT")
 
     # 5. magrec timed by its Google Benchmark, same start file.
-    bench = run_magrec_benchmark(args.bench, start_path, args.bench_repetitions)
+    for key, runs in run_magrec_benchmark(args.bench, start_path, args.bench_repetitions).items():
+        bench.setdefault(key, []).extend(runs)
     print("\nuptime after:", subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip())
     py_wall, py_cpu = min(f[0] for f in fits), min(f[1] for f in fits)
     py_trials, py_accepted = res.nfev - 1, res.njev - 1  # trial steps (as Ceres' iterations), accepted
@@ -556,9 +562,9 @@ def main():
         runs = bench.get(("BM_LocalFitBundledExampleAnchorStart", arg), [])
         if runs:
             iters = int(runs[0]["solver_iterations"])
-            rows.append((label, median_ms(runs, "real_time"), median_ms(runs, "cpu_time"), iters,
-                         f"{iters} integrations with sensitivities" + (" + 1 for the statistics" if arg == "1" else "")))
-    print(f"\nper fit ({len(fits)} Python fit(s), min; magrec: median of {args.bench_repetitions} repetitions)")
+            rows.append((label, min_ms(runs, "real_time"), min_ms(runs, "cpu_time"), iters,
+                         f"{iters} solver iterations, one integration with sensitivities each"))
+    print(f"\nper fit ({len(fits)} Python fit(s), min; magrec: least of 2 × {args.bench_repetitions} repetitions)")
     print(f"{'':34} {'wall/fit':>12} {'CPU/fit':>12} {'iterations':>10} {'wall/iter':>12} {'CPU/iter':>12}")
     for label, wall_ms, cpu_ms, iters, evals in rows:
         print(f"{label:34} {wall_ms:10.1f}ms {cpu_ms:10.1f}ms {iters:10d} {wall_ms / iters:10.2f}ms "
@@ -567,16 +573,16 @@ def main():
         print(f"ratio Python / {label}: per fit {rows[0][1] / wall_ms:.0f} (wall), {rows[0][2] / cpu_ms:.0f} (CPU); "
               f"per iteration {(rows[0][1] / rows[0][3]) / (wall_ms / iters):.0f} (wall), "
               f"{(rows[0][2] / rows[0][3]) / (cpu_ms / iters):.0f} (CPU)")
-    py_one_wall_ms = 1e3 * float(np.median([r[0] for r in py_model_runs]))
-    py_one_cpu_ms = 1e3 * float(np.median([r[1] for r in py_model_runs]))
-    print(f"\none model evaluation at the start (Python: median of 3; magrec: median of {args.bench_repetitions})")
+    py_one_wall_ms = 1e3 * min(r[0] for r in py_model_runs)
+    py_one_cpu_ms = 1e3 * min(r[1] for r in py_model_runs)
+    print(f"\none model evaluation at the start (Python: least of 3; magrec: least of 2 × {args.bench_repetitions})")
     print(f"  Python, state only (solve_ivp DOP853, {problem.rhs_calls // problem.integrations} right-hand sides): "
           f"{py_one_wall_ms:.0f} ms wall, {py_one_cpu_ms:.0f} ms CPU; "
           f"{1e3 * py_one_cpu_ms / (problem.rhs_calls / problem.integrations):.1f} µs CPU per right-hand side")
     for arg, label in (("0", "state only"), ("1", "with the 3N × 15 Jacobian")):
         runs = bench.get(("BM_ModelBundledExampleAnchorStart", arg), [])
         if runs:
-            w, c = median_ms(runs, "real_time"), median_ms(runs, "cpu_time")
+            w, c = min_ms(runs, "real_time"), min_ms(runs, "cpu_time")
             print(f"  magrec, {label}: {w:.2f} ms wall, {c:.2f} ms CPU; Python state only / this: "
                   f"{py_one_wall_ms / w:.0f} (wall), {py_one_cpu_ms / c:.0f} (CPU)")
     print(f"  Python's Jacobian: 14 state-only integrations, {14 * py_one_cpu_ms:.0f} ms CPU")
