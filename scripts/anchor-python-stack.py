@@ -10,7 +10,7 @@
 #
 # Run from the top of the repository, with Debian's python3 (python3-sgp4, -numpy, -scipy):
 #     /usr/bin/python3 scripts/anchor-python-stack.py [--out DIR] [--python-fits 1] [--bench-repetitions 5]
-# It needs build/bin/magrec and build/bench/magrec_bench (targets magrec, magrec_bench).
+# It needs build/bin/magrec and build/bench/magrec_bench (CMake targets magrec_cli, magrec_bench).
 #
 # The model, as docs/model.md and src/dynamics/rotational_equations.cpp define it:
 #   state ω (body, seed units 1e-3 rad/s), Q (body -> TEME, scalar first), time in seed units
