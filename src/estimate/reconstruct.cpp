@@ -36,11 +36,11 @@ struct Attempt {
 bool better(const Attempt& a, const Attempt& b) {
   if (a.diagnostics.suspect != b.diagnostics.suspect) return !a.diagnostics.suspect;
   if (a.fit.prior.empty()) return a.fit.sigma_nT < b.fit.sigma_nT;
-  // With priors: the lower −log posterior, Φ/σ² + penalty, both with the smaller σ (per sample, as
-  // the attempts may have rejected different samples).
+  // With priors: the lower −log posterior, Φ/σ² + penalty, both with the smaller σ (per degree of
+  // freedom, as the attempts may have rejected different samples).
   const double s2 = std::pow(std::min(a.fit.sigma_nT, b.fit.sigma_nT), 2);
   const auto objective = [s2](const Attempt& x) {
-    return x.fit.phi_nT2 / (s2 * std::max(x.fit.degrees_of_freedom, 1.0)) + x.fit.prior.penalty / x.fit.N;
+    return (x.fit.phi_nT2 / s2 + x.fit.prior.penalty) / std::max(x.fit.degrees_of_freedom, 1.0);
   };
   return objective(a) < objective(b);
 }
