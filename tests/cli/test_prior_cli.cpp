@@ -6,35 +6,14 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "common/aist_case_toml.hpp"
 #include "common/cli_runner.hpp"
 
 using magrec::test::CliTest;
 
 namespace {
 
-const std::string kPriorCase = R"(
-[satellite]
-tle_file = ")" + std::string(MAGREC_SOURCE_DATA_DIR) +
-                               R"(/../examples/aist-2013-05-16/satellite-synthetic.tle"
-[session]
-t1 = "2013-05-16T20:25:29Z"
-span_min = 10.0
-steps_s = [5.0]
-seed = 3
-[truth]
-lambda = 1.226
-mu = 0.306
-gamma = 0.024
-alpha = 0.160
-beta = -0.191
-p1 = 4.0e-5
-p2 = -2.5e-5
-p3 = 6.0e-5
-omega_rad_s = [0.020, -0.035, 0.050]
-quaternion = [0.502519, 0.301511, -0.703526, 0.402015]
-[noise]
-sigma_nT = 30.0
-)";
+const std::string kPriorCase = magrec::test::aist_case_toml(3);
 
 class PriorCli : public CliTest {
  protected:
