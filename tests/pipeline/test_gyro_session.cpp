@@ -17,6 +17,7 @@
 
 #include <fmt/format.h>
 
+#include "common/aist_case_toml.hpp"
 #include "common/cli_runner.hpp"
 #include "magrec/core/angle_units.hpp"
 #include "magrec/core/error.hpp"
@@ -35,30 +36,13 @@ namespace fs = std::filesystem;
 // 20 min at 2 s of an Aist-like case (the example's orbit and truth), 20 nT of magnetometer noise.
 SessionCase gyro_case() {
   const std::string example = std::string(MAGREC_SOURCE_DATA_DIR) + "/../examples/aist-2013-05-16";
-  return parse_session_case(R"(
-[satellite]
-tle_file = "satellite-synthetic.tle"
-[session]
-t1 = "2013-05-16T20:25:29Z"
-span_min = 20.0
-steps_s = [2.0]
-seed = 7
-[truth]
-lambda = 1.226
-mu = 0.306
-gamma = 0.024
-alpha = 0.160
-beta = -0.191
-p1 = 4.0e-5
-p2 = -2.5e-5
-p3 = 6.0e-5
-omega_rad_s = [0.020, -0.035, 0.050]
-quaternion = [0.502519, 0.301511, -0.703526, 0.402015]
-[noise]
-sigma_nT = 20.0
-bias_nT = [1200.0, -800.0, 450.0]
-)",
-                            "gyro-case.toml", example);
+  test::AistCase c;
+  c.seed = 7;
+  c.sigma_nT = 20.0;
+  c.span_min = 20.0;
+  c.step_s = 2.0;
+  c.bias_nT = "[1200.0, -800.0, 450.0]";
+  return parse_session_case(test::aist_case_toml(c), "gyro-case.toml", example);
 }
 
 class GyroSession : public ::testing::Test {

@@ -9,6 +9,7 @@
 
 #include <fmt/format.h>
 
+#include "common/aist_case_toml.hpp"
 #include "magrec/io/case_toml.hpp"
 #include "magrec/io/simulation_files.hpp"
 #include "magrec/pipeline/session.hpp"
@@ -22,31 +23,14 @@ namespace fs = std::filesystem;
 
 SessionCase excitation_case(const std::string& omega_rad_s, double lambda, double mu) {
   const std::string example = std::string(MAGREC_SOURCE_DATA_DIR) + "/../examples/aist-2013-05-16";
-  return parse_session_case(fmt::format(R"(
-[satellite]
-tle_file = "satellite-synthetic.tle"
-[session]
-t1 = "2013-05-16T20:25:29Z"
-span_min = 10.0
-steps_s = [1.0]
-seed = 3
-[truth]
-lambda = {}
-mu = {}
-gamma = 0.024
-alpha = 0.160
-beta = -0.191
-p1 = 4.0e-5
-p2 = -2.5e-5
-p3 = 6.0e-5
-omega_rad_s = {}
-quaternion = [0.502519, 0.301511, -0.703526, 0.402015]
-[noise]
-sigma_nT = 100.0
-bias_nT = [1200.0, -800.0, 450.0]
-)",
-                                        lambda, mu, omega_rad_s),
-                            "excitation-case.toml", example);
+  test::AistCase c;
+  c.sigma_nT = 100.0;
+  c.step_s = 1.0;
+  c.lambda = lambda;
+  c.mu = mu;
+  c.omega_rad_s = omega_rad_s;
+  c.bias_nT = "[1200.0, -800.0, 450.0]";
+  return parse_session_case(test::aist_case_toml(c), "excitation-case.toml", example);
 }
 
 class SessionInertiaExcitation : public ::testing::Test {
