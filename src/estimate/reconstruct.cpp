@@ -61,17 +61,6 @@ Subset subset(const std::vector<double>& t, const Eigen::Matrix3Xd& h, const std
   return s;
 }
 
-// The regressors' values at the samples `used` (indices into the input samples).
-std::vector<BiasRegressor> regressors_at(const std::vector<BiasRegressor>& all, const std::vector<std::size_t>& used) {
-  std::vector<BiasRegressor> out;
-  for (const BiasRegressor& r : all) {
-    BiasRegressor& at = out.emplace_back(BiasRegressor{r.name, r.unit, {}});
-    at.values.reserve(used.size());
-    for (std::size_t k : used) at.values.push_back(r.values[k]);
-  }
-  return out;
-}
-
 Attempt fit_and_screen(const std::shared_ptr<const Environment>& environment, const std::vector<double>& t,
                        const Eigen::Matrix3Xd& h, const IntegratorOptions& integrator, InitialGuess guess,
                        std::vector<std::size_t> used, std::size_t gross_rejected, const ReconstructOptions& options) {
@@ -166,6 +155,16 @@ GlobalSearchSettings schedule_of(const GlobalSearchSettings& base, int round, st
 }
 
 }  // namespace
+
+std::vector<BiasRegressor> regressors_at(const std::vector<BiasRegressor>& all, const std::vector<std::size_t>& used) {
+  std::vector<BiasRegressor> out;
+  for (const BiasRegressor& r : all) {
+    BiasRegressor& at = out.emplace_back(BiasRegressor{r.name, r.unit, {}});
+    at.values.reserve(used.size());
+    for (std::size_t k : used) at.values.push_back(r.values[k]);
+  }
+  return out;
+}
 
 double search_budget_for(double first_round_s) { return std::clamp(10.0 * first_round_s, 60.0, 900.0); }
 

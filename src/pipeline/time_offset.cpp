@@ -49,11 +49,7 @@ TimeOffsetEstimate estimate_time_offset(const Session& session, const SessionFit
   }
   FitOptions fit_options = reconstruct_options.fit;
   fit_options.calibration = rec.fit.calibration.mode;
-  fit_options.bias_regressors.clear();
-  for (const BiasRegressor& r : reconstruct_options.bias_regressors) {
-    BiasRegressor& at = fit_options.bias_regressors.emplace_back(BiasRegressor{r.name, r.unit, {}});
-    for (std::size_t k : used) at.values.push_back(r.values[k]);
-  }
+  fit_options.bias_regressors = regressors_at(reconstruct_options.bias_regressors, used);
   TimeOffsetEstimate out;
   out.sigma_at_zero_nT = rec.fit.sigma_nT;
   const auto fit_at = [&](double offset_s, const OffsetFit& from) {

@@ -99,6 +99,9 @@ MagnitudeCalibrationTest magnitude_calibration_test(const Eigen::Matrix3Xd& h_nT
 // (then the fit, not the data, is wrong).
 std::vector<std::size_t> residual_outliers(const Eigen::Matrix3Xd& residual_nT, double k, double max_fraction);
 
+// The regressors' values at the samples `used` (indices into the regressors' samples).
+std::vector<BiasRegressor> regressors_at(const std::vector<BiasRegressor>& all, const std::vector<std::size_t>& used);
+
 // Throws InputError if `initial` is given but unusable; NumericalError if nothing can be evaluated.
 Reconstruction reconstruct(std::shared_ptr<const Environment> environment, const std::vector<double>& times_s,
                            const Eigen::Matrix3Xd& h_measured_nT, const IntegratorOptions& integrator,
