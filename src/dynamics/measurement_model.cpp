@@ -99,8 +99,31 @@ struct MeasurementModel::Impl {
                                p.epsilon_rad_s2 / seed_units::kAcceleration_rad_s2);
   }
 
-  // predict() with the Jacobian: the state and its 12 tangent sensitivity columns (the ε column
-  // stays zero without a torque axis).
+  // Integrates the state with its 12 tangent sensitivity columns (the ε column stays zero without
+  // a torque axis) and calls on_sample(n, state, sensitivities) at every output time n.
+  template <class OnSample>
+  void integrate_with_sensitivities(const RotationalEquations& eq, const RotationalVector& y0,
+                                    OnSample&& on_sample) const {
+    FullVector full0;
+    full0.head<kStateSize>() = y0;
+    Eigen::Map<TangentSensitivity>(full0.data() + kStateSize) = RotationalEquations::initial_sensitivities();
+    auto rhs = [&](double tau, const FullVector& y, FullVector& dy) {
+      Eigen::Vector3d x, h;
+      environment_at(tau, x, h);
+      RotationalVector dy_state;
+      eq.rhs_with_sensitivities(y.head<kStateSize>(), Eigen::Map<const TangentSensitivity>(y.data() + kStateSize), x, h,
+                                dy_state, Eigen::Map<TangentSensitivity>(dy.data() + kStateSize));
+      dy.head<kStateSize>() = dy_state;
+    };
+    auto observer = [&](std::size_t n, double, const FullVector& y) {
+      const RotationalVector ys = y.head<kStateSize>();
+      on_sample(n, ys, Eigen::Map<const TangentSensitivity>(y.data() + kStateSize));
+    };
+    integrate_dop853<kStateSize>(rhs, scale(), 0.0, full0, std::span<const double>(times_seed), observer,
+                                 dop_options());
+  }
+
+  // predict() with the Jacobian.
   void predict_with_jacobian(const RotationalEquations& eq, const RotationalVector& y0, const ModelParameters& params,
                              Eigen::Matrix3Xd& h_device_nT, Eigen::MatrixXd& jacobian,
                              std::vector<RotationalState>* states) const;
@@ -114,38 +137,24 @@ void MeasurementModel::Impl::predict_with_jacobian(const RotationalEquations& eq
   const Eigen::Matrix3d a = device_matrix(params.gamma_rad, params.alpha_rad, params.beta_rad);
   jacobian.resize(3 * static_cast<Eigen::Index>(n_times), kNumModelParameters);
   const DeviceMatrixPartials da = device_matrix_partials(params.gamma_rad, params.alpha_rad, params.beta_rad);
-  FullVector full0;
-  full0.head<kStateSize>() = y0;
-  Eigen::Map<TangentSensitivity>(full0.data() + kStateSize) = RotationalEquations::initial_sensitivities();
-
-  auto rhs = [&](double tau, const FullVector& y, FullVector& dy) {
-    Eigen::Vector3d x, h;
-    environment_at(tau, x, h);
-    RotationalVector dy_state;
-    eq.rhs_with_sensitivities(y.head<kStateSize>(), Eigen::Map<const TangentSensitivity>(y.data() + kStateSize), x, h,
-                              dy_state, Eigen::Map<TangentSensitivity>(dy.data() + kStateSize));
-    dy.head<kStateSize>() = dy_state;
-  };
-  auto observer = [&](std::size_t n, double, const FullVector& y) {
-    const RotationalVector ys = y.head<kStateSize>();
-    const Eigen::Map<const TangentSensitivity> sens(y.data() + kStateSize);
-    const auto col = static_cast<Eigen::Index>(n);
-    const Eigen::Vector3d h_body = body_from_teme(ys.tail<4>(), h_teme_nT.col(col));
-    h_device_nT.col(col) = a * h_body;
-    if (states) (*states)[n] = to_state(ys);
-    auto rows = jacobian.middleRows<3>(3 * col);
-    // ĥ = A h°, ∂h°/∂η = [h°×]
-    Eigen::Matrix3d h_cross;
-    h_cross << 0, -h_body[2], h_body[1], h_body[2], 0, -h_body[0], -h_body[1], h_body[0], 0;
-    const Eigen::Matrix3d dh_deta = a * h_cross;
-    rows.leftCols<kNumDynamicParameters>().noalias() = dh_deta * sens.bottomRows<3>();
-    rows.middleCols<3>(kOmega1) /= seed_units::kRate_rad_s;  // ∂/∂ω in rad/s = 1e3 ∂/∂ω in seed units
-    rows.col(kEpsilon) /= seed_units::kAcceleration_rad_s2;  // ∂/∂ε in rad/s² = 1e6 ∂/∂ε in seed units
-    rows.col(kGamma) = da.d_gamma * h_body;
-    rows.col(kAlpha) = da.d_alpha * h_body;
-    rows.col(kBeta) = da.d_beta * h_body;
-  };
-  integrate_dop853<kStateSize>(rhs, scale(), 0.0, full0, std::span<const double>(times_seed), observer, dop_options());
+  integrate_with_sensitivities(
+      eq, y0, [&](std::size_t n, const RotationalVector& ys, const Eigen::Map<const TangentSensitivity>& sens) {
+        const auto col = static_cast<Eigen::Index>(n);
+        const Eigen::Vector3d h_body = body_from_teme(ys.tail<4>(), h_teme_nT.col(col));
+        h_device_nT.col(col) = a * h_body;
+        if (states) (*states)[n] = to_state(ys);
+        auto rows = jacobian.middleRows<3>(3 * col);
+        // ĥ = A h°, ∂h°/∂η = [h°×]
+        Eigen::Matrix3d h_cross;
+        h_cross << 0, -h_body[2], h_body[1], h_body[2], 0, -h_body[0], -h_body[1], h_body[0], 0;
+        const Eigen::Matrix3d dh_deta = a * h_cross;
+        rows.leftCols<kNumDynamicParameters>().noalias() = dh_deta * sens.bottomRows<3>();
+        rows.middleCols<3>(kOmega1) /= seed_units::kRate_rad_s;  // ∂/∂ω in rad/s = 1e3 ∂/∂ω in seed units
+        rows.col(kEpsilon) /= seed_units::kAcceleration_rad_s2;  // ∂/∂ε in rad/s² = 1e6 ∂/∂ε in seed units
+        rows.col(kGamma) = da.d_gamma * h_body;
+        rows.col(kAlpha) = da.d_alpha * h_body;
+        rows.col(kBeta) = da.d_beta * h_body;
+      });
 }
 
 MeasurementModel::MeasurementModel(std::shared_ptr<const Environment> environment, std::vector<double> times_s,
@@ -225,6 +234,38 @@ void MeasurementModel::predict(const RotationalState& initial, const ModelParame
   }
 
   im.predict_with_jacobian(eq, y0, params, h_device_nT, *jacobian, states);
+}
+
+void MeasurementModel::predict_rates(const RotationalState& initial, const ModelParameters& params,
+                                     Eigen::Matrix3Xd& omega_device_rad_s, Eigen::MatrixXd* jacobian) const {
+  const Impl& im = *impl_;
+  const RotationalEquations eq = Impl::equations(params);
+  const auto n_times = static_cast<Eigen::Index>(im.times_s.size());
+  const Eigen::Matrix3d a = device_matrix(params.gamma_rad, params.alpha_rad, params.beta_rad);
+  omega_device_rad_s.resize(3, n_times);
+  const RotationalVector y0 = Impl::initial_vector(initial);
+  if (!jacobian) {
+    const std::vector<RotationalState> states = propagate(initial, params);
+    for (Eigen::Index n = 0; n < n_times; ++n)
+      omega_device_rad_s.col(n) = a * states[static_cast<std::size_t>(n)].omega_body_rad_s;
+    return;
+  }
+  jacobian->resize(3 * n_times, kNumModelParameters);
+  const DeviceMatrixPartials da = device_matrix_partials(params.gamma_rad, params.alpha_rad, params.beta_rad);
+  im.integrate_with_sensitivities(
+      eq, y0, [&](std::size_t n, const RotationalVector& ys, const Eigen::Map<const TangentSensitivity>& sens) {
+        const auto col = static_cast<Eigen::Index>(n);
+        const Eigen::Vector3d omega_body = ys.head<3>() * seed_units::kRate_rad_s;
+        omega_device_rad_s.col(col) = a * omega_body;
+        auto rows = jacobian->middleRows<3>(3 * col);
+        // ω_D = A ω_B: the ω rows of the sensitivities, from seed units to rad/s.
+        rows.leftCols<kNumDynamicParameters>().noalias() = (seed_units::kRate_rad_s * a) * sens.topRows<3>();
+        rows.middleCols<3>(kOmega1) /= seed_units::kRate_rad_s;
+        rows.col(kEpsilon) /= seed_units::kAcceleration_rad_s2;
+        rows.col(kGamma) = da.d_gamma * omega_body;
+        rows.col(kAlpha) = da.d_alpha * omega_body;
+        rows.col(kBeta) = da.d_beta * omega_body;
+      });
 }
 
 }  // namespace magrec

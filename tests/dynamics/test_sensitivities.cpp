@@ -114,6 +114,58 @@ TEST(Sensitivities, AllFifteenColumnsMatchCentralDifferences) {
   }
 }
 
+// predict_rates(): ω_D = A ω_B is propagate()'s ω rotated by the device matrix, and its 15
+// Jacobian columns match central differences of predict_rates() (same steps, same bound as the
+// field's columns above).
+TEST(RateSensitivities, AllFifteenColumnsMatchCentralDifferences) {
+  auto env = std::make_shared<test::AnalyticEnvironment>();
+  const std::vector<double> times = test::uniform_times(1800.0, 10.0);
+  IntegratorOptions tight;
+  tight.relative_tolerance = 1e-14;
+  tight.absolute_tolerance = 1e-16;
+  const MeasurementModel fd_model(env, times, tight);
+  const RotationalState s0 = initial_state();
+  ModelParameters p0 = torqued_parameters();
+  p0.gamma_rad = 0.02, p0.alpha_rad = -0.03, p0.beta_rad = 0.05;
+
+  Eigen::Matrix3Xd omega, omega_plain;
+  Eigen::MatrixXd jac;
+  fd_model.predict_rates(s0, p0, omega, &jac);
+  fd_model.predict_rates(s0, p0, omega_plain);
+  const std::vector<RotationalState> states = fd_model.propagate(s0, p0);
+  const Eigen::Matrix3d a = device_matrix(p0.gamma_rad, p0.alpha_rad, p0.beta_rad);
+  for (std::size_t n = 0; n < times.size(); ++n) {
+    const Eigen::Vector3d expected = a * states[n].omega_body_rad_s;
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_NEAR(omega(i, static_cast<Eigen::Index>(n)), expected[i], 1e-15) << n << " " << i;
+      EXPECT_EQ(omega_plain(i, static_cast<Eigen::Index>(n)), omega(i, static_cast<Eigen::Index>(n))) << n << " " << i;
+    }
+  }
+  ASSERT_EQ(jac.rows(), 3 * static_cast<Eigen::Index>(times.size()));
+  ASSERT_EQ(jac.cols(), kNumModelParameters);
+  const double step[kNumModelParameters] = {1e-5, 1e-5, 1e-5, 3e-8,  3e-8, 3e-8, 1e-8, 1e-8,
+                                            1e-8, 1e-6, 1e-6, 1e-11, 1e-5, 1e-5, 1e-5};
+  for (int k = 0; k < kNumModelParameters; ++k) {
+    RotationalState sp = s0, sm = s0;
+    ModelParameters pp = p0, pm = p0;
+    perturb(k, step[k], sp, pp);
+    perturb(k, -step[k], sm, pm);
+    Eigen::Matrix3Xd wp, wm;
+    fd_model.predict_rates(sp, pp, wp);
+    fd_model.predict_rates(sm, pm, wm);
+    const Eigen::VectorXd fd = (wp - wm).reshaped() / (2 * step[k]);
+    const double col_max = fd.cwiseAbs().maxCoeff();
+    // (The attitude columns are not zero: it enters the rates through the gravity-gradient and
+    // dipole torques.)
+    ASSERT_GT(col_max, 0.0) << "column " << k;
+    for (Eigen::Index r = 0; r < fd.size(); ++r) {
+      const double denom = std::max(std::abs(fd[r]), 1e-2 * col_max);
+      EXPECT_LE(std::abs(jac(r, k) - fd[r]) / denom, 1e-6)
+          << "column " << k << " row " << r << " exact " << jac(r, k) << " fd " << fd[r];
+    }
+  }
+}
+
 // Without a torque axis the ε column is zero, and every other column (and ĥ) is bit for bit what
 // the axis with ε = 0 gives (ε = 0 adds exactly nothing to ω_k', and the columns do not mix).
 TEST(Sensitivities, WithoutTorqueAxisTheOtherColumnsAreUnchanged) {

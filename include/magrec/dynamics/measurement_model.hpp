@@ -104,6 +104,13 @@ class MeasurementModel {
   void predict(const RotationalState& initial, const ModelParameters& params, Eigen::Matrix3Xd& h_device_nT,
                Eigen::MatrixXd* jacobian = nullptr, std::vector<RotationalState>* states = nullptr) const;
 
+  // The angular velocity a gyro aligned with the magnetometer sees, ω_D = A ω_B [rad/s], column n
+  // for time n; if `jacobian` is non-null it is resized to 3N x 15 with row 3n+i holding
+  // ∂ω_D,i(t_n)/∂(parameter) for the columns of ModelParameterIndex (same units as predict()'s).
+  // The states are those of propagate() (the same steps).
+  void predict_rates(const RotationalState& initial, const ModelParameters& params,
+                     Eigen::Matrix3Xd& omega_device_rad_s, Eigen::MatrixXd* jacobian = nullptr) const;
+
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
