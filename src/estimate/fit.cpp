@@ -15,6 +15,7 @@
 
 #include "fit_problem.hpp"
 #include "fit_statistics.hpp"
+#include "gyro_residual_cost.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/core/robust_stats.hpp"
 #include "magrec/estimate/bias_projection.hpp"
@@ -44,8 +45,8 @@ struct SolveOutcome {
 // One weighted least-squares solve with Ceres; updates q and x in place.
 SolveOutcome solve_weighted(const ForwardModel& model, const Eigen::Matrix3Xd& h, const Eigen::VectorXd& weights,
                             const std::array<bool, kNumFitParameters>& fixed, const FitOptions& options,
-                            int torque_axis, const double* prior_noise_nT, Eigen::Vector4d& q,
-                            Eigen::Matrix<double, kNumScalarBlocks, 1>& x, EvaluationCache& cache) {
+                            int torque_axis, const double* prior_noise_nT, const double* gyro_weight,
+                            Eigen::Vector4d& q, Eigen::Matrix<double, kNumScalarBlocks, 1>& x, EvaluationCache& cache) {
   ceres::Problem::Options problem_options;
   problem_options.manifold_ownership = ceres::TAKE_OWNERSHIP;
   problem_options.cost_function_ownership = ceres::TAKE_OWNERSHIP;
@@ -61,6 +62,12 @@ SolveOutcome solve_weighted(const ForwardModel& model, const Eigen::Matrix3Xd& h
       problem, new ProjectedResidualCost(model, h, weights, cache, true, linear_spec(options), inertia_k3, torque_axis),
       q.data(), blocks, fixed, inertia_k3);
   detail::add_prior_block(problem, options.priors, blocks, inertia_k3, prior_noise_nT);
+  if (options.gyro) {
+    std::vector<double*> gyro_blocks{q.data()};
+    gyro_blocks.insert(gyro_blocks.end(), blocks.begin(), blocks.end());
+    problem.AddResidualBlock(new detail::GyroResidualCost(*options.gyro, gyro_weight, inertia_k3, torque_axis), nullptr,
+                             gyro_blocks);
+  }
   const ceres::Solver::Options solver_options = detail::local_fit_solver_options(options, ceres::DENSE_QR);
   ceres::Solver::Summary summary;
   ceres::Solve(solver_options, &problem, &summary);
@@ -136,9 +143,43 @@ void check_inputs(const ForwardModel& model, const Eigen::Matrix3Xd& h, const Fi
                           n, 3 * n, num_free, num_linear));
   }
   if (options.max_iterations < 0) throw InputError(InputLocation{"", 0, "max_iterations"}, "must be >= 0");
+  if (options.gyro) {
+    const GyroData& g = *options.gyro;
+    if (!g.model || g.omega_device_rad_s.cols() != static_cast<Eigen::Index>(g.model->times_s().size()) ||
+        g.omega_device_rad_s.cols() < 2)
+      throw InputError(InputLocation{"", 0, "gyro"}, "the gyro data need a model on their times and 2 samples or more");
+    if (std::abs(g.model->environment().t1().seconds_since(model.t1())) > 1e-6)
+      throw InputError(InputLocation{"", 0, "gyro"},
+                       fmt::format("the gyro's times start at {}, the magnetometer's at {}: they must share t1",
+                                   g.model->environment().t1().iso8601(3), model.t1().iso8601(3)));
+  }
   if (options.robust_loss != RobustLoss::kNone && !(options.robust_scale_nT >= 0.0)) {
     throw InputError(InputLocation{"", 0, "robust_scale_nT"}, "must be >= 0 nT (0: automatic)");
   }
+}
+
+// The gyro's figures at the solution (result.gyro) and, with `rows` non-null, its rows of the
+// information, w P ∂ω̂/∂x on the free parameters (w = σ_m/σ_g).
+void evaluate_gyro_solution(const GyroData& gyro, int torque_axis, const Eigen::Vector4d& q,
+                            const Eigen::Matrix<double, kNumScalarBlocks, 1>& x, double sigma_m_nT, FitResult& result,
+                            Eigen::MatrixXd* rows) {
+  RotationalState state;
+  ModelParameters params;
+  to_state(q, x, torque_axis, state, params);
+  const detail::GyroEvaluation e = detail::evaluate_gyro(gyro, state, params, rows != nullptr);
+  GyroFusionResult& g = result.gyro;
+  g.used = true;
+  g.samples = static_cast<int>(gyro.omega_device_rad_s.cols());
+  g.residual_sigma_rad_s = detail::gyro_residual_sigma(e);
+  g.sigma_estimated = gyro.sigma_rad_s == 0.0;
+  g.sigma_rad_s = g.sigma_estimated ? g.residual_sigma_rad_s : gyro.sigma_rad_s;
+  g.weight_nT_per_rad_s = sigma_m_nT / g.sigma_rad_s;
+  g.bias_rad_s = e.bias_rad_s;
+  g.rms_rad_s = (e.residual_rad_s.array().square().rowwise().mean()).sqrt();
+  if (rows == nullptr) return;
+  rows->resize(e.projected_jacobian.rows(), result.num_free);
+  for (int c = 0; c < result.num_free; ++c)
+    rows->col(c) = g.weight_nT_per_rad_s * e.projected_jacobian.col(result.free_indices[static_cast<std::size_t>(c)]);
 }
 
 // Statistics at the solution; fills everything in `result` but the solver fields.
@@ -150,29 +191,63 @@ void evaluate_solution(const ForwardModel& model, const Eigen::Matrix3Xd& h, con
   detail::SolutionJacobian jacobian;
   detail::evaluate_fit_values(model, h, weights, fixed, spec, torque_axis, q, x, cache, result,
                               options.compute_covariance ? &jacobian : nullptr);
+  Eigen::MatrixXd gyro_rows;
+  if (options.gyro)
+    evaluate_gyro_solution(*options.gyro, torque_axis, q, x, result.sigma_nT, result,
+                           options.compute_covariance ? &gyro_rows : nullptr);
   if (!options.compute_covariance) return;
   const int m = result.num_free;
   Eigen::MatrixXd jf(jacobian.projected.rows(), m);
   for (int c = 0; c < m; ++c) jf.col(c) = jacobian.projected.col(result.free_indices[static_cast<std::size_t>(c)]);
   const double sigma2 = result.degrees_of_freedom > 0.0 ? result.phi_nT2 / result.degrees_of_freedom
                                                         : std::numeric_limits<double>::quiet_NaN();
-  if (options.priors.empty()) {
-    const CovarianceAnalysis cov = analyse_covariance(jf, sigma2, options.rank_tolerance);
-    detail::fill_fit_statistics(cov, sigma2, jacobian, spec, options.correlation_warning, result);
-    return;
+  // The data's rows: the magnetometer's, then the gyro's (their weight makes σ² common to both).
+  Eigen::MatrixXd data(jf.rows() + gyro_rows.rows(), m);
+  data.topRows(jf.rows()) = jf;
+  data.bottomRows(gyro_rows.rows()) = gyro_rows;
+  const auto sigmas_of = [&](const CovarianceAnalysis& c) {
+    std::vector<double> out(static_cast<std::size_t>(m));
+    for (int i = 0; i < m; ++i) out[static_cast<std::size_t>(i)] = std::sqrt(c.covariance(i, i));
+    return out;
+  };
+  if (options.gyro) {
+    const CovarianceAnalysis magnetometer = analyse_covariance(jf, sigma2, options.rank_tolerance);
+    result.gyro.sigma_magnetometer_only = sigmas_of(magnetometer);
   }
-  // The posterior covariance σ² (J̃ᵀJ̃ + σ² Jpᵀ Jp)⁻¹: the priors' rows σ Jp below the data's.
+  // With priors, the posterior covariance σ² (J̃ᵀJ̃ + σ² Jpᵀ Jp)⁻¹: the priors' rows σ Jp below.
+  Eigen::MatrixXd augmented = data;
   const Eigen::Matrix<double, kNumFitParameters, 1> x15 =
       Eigen::Map<const Eigen::Matrix<double, kNumFitParameters, 1>>(result.value.data());
-  const PriorRows rows = prior_rows(options.priors, x15);
-  Eigen::MatrixXd augmented(jf.rows() + rows.jacobian.rows(), m);
-  augmented.topRows(jf.rows()) = jf;
-  for (int c = 0; c < m; ++c)
-    augmented.col(c).tail(rows.jacobian.rows()) =
-        std::sqrt(sigma2) * rows.jacobian.col(result.free_indices[static_cast<std::size_t>(c)]);
+  if (!options.priors.empty()) {
+    const PriorRows rows = prior_rows(options.priors, x15);
+    augmented.conservativeResize(data.rows() + rows.jacobian.rows(), Eigen::NoChange);
+    for (int c = 0; c < m; ++c)
+      augmented.col(c).tail(rows.jacobian.rows()) =
+          std::sqrt(sigma2) * rows.jacobian.col(result.free_indices[static_cast<std::size_t>(c)]);
+  }
   const CovarianceAnalysis cov = analyse_covariance(augmented, sigma2, options.rank_tolerance);
   detail::fill_fit_statistics(cov, sigma2, jacobian, spec, options.correlation_warning, result);
-  const CovarianceAnalysis cov_data = analyse_covariance(jf, sigma2, options.rank_tolerance);
+  if (options.gyro) {
+    // Cov b_g = σ_g²/M I + Ḡ Cov Ḡᵀ, Ḡ the mean rows of ∂ω̂/∂x (b_g = mean(ω_g − ω̂)).
+    RotationalState state;
+    ModelParameters params;
+    to_state(q, x, torque_axis, state, params);
+    Eigen::Matrix3Xd omega;
+    Eigen::MatrixXd jg;
+    options.gyro->model->predict_rates(state, params, omega, &jg);
+    const Eigen::Index samples = omega.cols();
+    Eigen::MatrixXd mean_rows = Eigen::MatrixXd::Zero(3, m);
+    for (Eigen::Index k = 0; k < samples; ++k)
+      for (int c = 0; c < m; ++c)
+        mean_rows.col(c) += jg.block(3 * k, result.free_indices[static_cast<std::size_t>(c)], 3, 1);
+    mean_rows /= static_cast<double>(samples);
+    const double sg2 = result.gyro.sigma_rad_s * result.gyro.sigma_rad_s;
+    const Eigen::Matrix3d cov_b = sg2 / static_cast<double>(samples) * Eigen::Matrix3d::Identity() +
+                                  mean_rows * cov.covariance * mean_rows.transpose();
+    result.gyro.bias_sigma_rad_s = cov_b.diagonal().cwiseSqrt();
+  }
+  if (options.priors.empty()) return;
+  const CovarianceAnalysis cov_data = analyse_covariance(data, sigma2, options.rank_tolerance);
   result.prior = summarise_priors(options.priors, x15, result.free_indices, cov.covariance, cov_data.covariance,
                                   std::sqrt(sigma2), result.warnings);
 }
@@ -248,26 +323,45 @@ FitResult fit(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT, 
   SolveOutcome outcome;
   outcome.converged = true;
   outcome.message = "evaluated at the initial values (max_iterations = 0)";
-  // With priors, σ̂ (their weight against the data) is iterated to the σ of the solution it gives.
-  double prior_noise_nT = 0.0;
-  const auto solve = [&]() {
-    if (options.priors.empty())
-      return solve_weighted(model, h_measured_nT, weights, fixed, options, torque_axis, &prior_noise_nT, q, x, cache);
+  // With priors, σ̂ (their weight against the data) is iterated to the σ of the solution it gives;
+  // with a gyro, its weight σ_m/σ_g likewise (σ_g too when it is estimated).
+  double prior_noise_nT = 0.0, gyro_weight = 0.0;
+  const auto reweigh = [&]() {
     prior_noise_nT = data_sigma_nT(model, h_measured_nT, weights, fixed, options, torque_axis, q, x, cache);
+    if (!options.gyro) return;
+    double sigma_g = options.gyro->sigma_rad_s;
+    if (sigma_g == 0.0) {
+      RotationalState st;
+      ModelParameters pr;
+      to_state(q, x, torque_axis, st, pr);
+      sigma_g = detail::gyro_residual_sigma(detail::evaluate_gyro(*options.gyro, st, pr, false));
+    }
+    gyro_weight = prior_noise_nT / std::max(sigma_g, 1e-12);
+  };
+  int weight_passes = 0;
+  const auto solve = [&]() {
+    const auto once = [&]() {
+      return solve_weighted(model, h_measured_nT, weights, fixed, options, torque_axis, &prior_noise_nT, &gyro_weight,
+                            q, x, cache);
+    };
+    if (options.priors.empty() && !options.gyro) return once();
+    reweigh();
     SolveOutcome total;
     for (int pass = 0;; ++pass) {
-      const SolveOutcome o =
-          solve_weighted(model, h_measured_nT, weights, fixed, options, torque_axis, &prior_noise_nT, q, x, cache);
+      const SolveOutcome o = once();
       total.iterations += o.iterations;
       total.converged = o.converged;
       total.message = o.message;
-      const double sigma = data_sigma_nT(model, h_measured_nT, weights, fixed, options, torque_axis, q, x, cache);
-      const bool settled = std::abs(sigma - prior_noise_nT) <= 1e-3 * prior_noise_nT;
-      prior_noise_nT = sigma;
+      const double sigma_before = prior_noise_nT, weight_before = gyro_weight;
+      reweigh();
+      weight_passes = pass + 1;
+      const bool settled = std::abs(prior_noise_nT - sigma_before) <= 1e-3 * sigma_before &&
+                           std::abs(gyro_weight - weight_before) <= 1e-3 * weight_before;
       if (settled) break;
       if (pass == 9) {
         total.converged = false;
-        total.message += "; the residual sigma weighing the priors did not settle in 10 solves";
+        total.message += options.gyro ? "; the weights of the gyro against the magnetometer did not settle in 10 solves"
+                                      : "; the residual sigma weighing the priors did not settle in 10 solves";
         break;
       }
     }
@@ -312,6 +406,7 @@ FitResult fit(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT, 
     outcome.message = "every parameter is fixed: evaluated at the given values";
   }
   evaluate_solution(model, h_measured_nT, weights, fixed, options, torque_axis, q, x, cache, result);
+  result.gyro.weight_passes = weight_passes;
   result.calibration.constraint = constraint;
   result.converged = outcome.converged;
   result.iterations = outcome.iterations;

@@ -100,6 +100,9 @@ Setup build_setup(const std::vector<JointSession>& sessions, const JointFitOptio
   if (!fo.priors.empty())
     throw InputError(InputLocation{"", 0, "prior"},
                      "priors are not supported by the joint fit (each session's own fit takes them)");
+  if (fo.gyro)
+    throw InputError(InputLocation{"", 0, "gyro"},
+                     "the joint fit does not take a gyro as data (a session's own fit does)");
   if (fo.max_iterations < 0) throw InputError(InputLocation{"", 0, "max_iterations"}, "must be >= 0");
   Setup s;
   s.threads = std::max(1, options.threads);

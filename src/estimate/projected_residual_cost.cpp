@@ -21,6 +21,22 @@ void apply_shared_calibration(Calibration c, const double* entries, Eigen::Matri
   g_nT = s * g_nT;
 }
 
+void write_model_block_jacobians(Eigen::MatrixXd& model_jacobian, const Eigen::Vector4d& q,
+                                 const ModelParameters& params, bool inertia_k3, double** jacobians) {
+  if (inertia_k3) {
+    // λ = (1 + k3)/(1 − μ): ∂λ/∂k3 = 1/(1 − μ), ∂λ/∂μ at fixed k3 = λ/(1 − μ).
+    const double one_minus_mu = 1.0 - params.mu;
+    model_jacobian.col(kMu) += model_jacobian.col(kLambda) * (params.lambda / one_minus_mu);
+    model_jacobian.col(kLambda) /= one_minus_mu;
+  }
+  const Eigen::Index rows = model_jacobian.rows();
+  if (jacobians[0] != nullptr) ambient_from_tangent(-model_jacobian.leftCols<3>(), q, jacobians[0]);
+  for (int b = 0; b < kNumScalarBlocks; ++b) {
+    if (jacobians[1 + b] == nullptr) continue;
+    Eigen::Map<Eigen::VectorXd>(jacobians[1 + b], rows) = -model_jacobian.col(3 + b);
+  }
+}
+
 bool ProjectedResidualCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
   const Eigen::Vector4d q(parameters[0][0], parameters[0][1], parameters[0][2], parameters[0][3]);
   Eigen::Matrix<double, kNumScalarBlocks, 1> x;
@@ -80,17 +96,7 @@ bool ProjectedResidualCost::Evaluate(double const* const* parameters, double* re
     return false;
   }
   const Eigen::Index n = e.cols();
-  if (inertia_k3_) {
-    // λ = (1 + k3)/(1 − μ): ∂λ/∂k3 = 1/(1 − μ), ∂λ/∂μ at fixed k3 = λ/(1 − μ).
-    const double one_minus_mu = 1.0 - params.mu;
-    jac.col(kMu) += jac.col(kLambda) * (params.lambda / one_minus_mu);
-    jac.col(kLambda) /= one_minus_mu;
-  }
-  if (jacobians[0] != nullptr) detail::ambient_from_tangent(-jac.leftCols<3>(), q, jacobians[0]);
-  for (int b = 0; b < kNumScalarBlocks; ++b) {
-    if (jacobians[1 + b] == nullptr) continue;
-    Eigen::Map<Eigen::VectorXd>(jacobians[1 + b], 3 * n) = -jac.col(3 + b);
-  }
+  write_model_block_jacobians(jac, q, params, inertia_k3_, jacobians);
   if (shared_calibration_ != Calibration::kNone && jacobians[1 + kNumScalarBlocks] != nullptr) {
     const int num_s = num_calibration_terms(shared_calibration_);
     Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(

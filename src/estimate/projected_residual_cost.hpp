@@ -87,6 +87,13 @@ inline Eigen::MatrixXd project_model_jacobian(const LinearTerms& terms, Eigen::M
 // (3N x (15 + num_calibration_terms(c))); `entries` as calibration_entry_names(c). Nothing for kNone.
 void apply_shared_calibration(Calibration c, const double* entries, Eigen::Matrix3Xd& g_nT, Eigen::MatrixXd* jacobian);
 
+// The Ceres Jacobians of the blocks [attitude, ω1..β] of a residual r = (data) − (model) from the
+// model's (projected) Jacobian in tangent coordinates, rows × 15 (∂model/∂x, modified in place:
+// with `inertia_k3` its λ, μ columns are turned into the solver's (k3, μ)). Null entries of
+// `jacobians` are skipped.
+void write_model_block_jacobians(Eigen::MatrixXd& model_jacobian, const Eigen::Vector4d& q,
+                                 const ModelParameters& params, bool inertia_k3, double** jacobians);
+
 // Residual r_{3n+i} = √w_n (h − ĥ − Δ_w)_i and its Jacobian, one Ceres residual block of 3N.
 class ProjectedResidualCost final : public ceres::CostFunction {
  public:

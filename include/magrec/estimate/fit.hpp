@@ -36,6 +36,7 @@
 #include <vector>
 
 #include "magrec/estimate/forward_model.hpp"
+#include "magrec/estimate/gyro_fusion.hpp"
 #include "magrec/estimate/linear_terms.hpp"
 #include "magrec/estimate/parameter_prior.hpp"
 #include "magrec/estimate/parameters.hpp"
@@ -76,6 +77,9 @@ struct FitOptions {
   // Gaussian priors on free parameters (parameter_prior.hpp), weighed against the data with the
   // fit's own residual σ; a prior on a held parameter is refused.
   std::vector<ParameterPrior> priors;
+  // An onboard gyro's rates as data beside the magnetometer (gyro_fusion.hpp), on the same t1 as
+  // the model; null: the magnetometer alone. Its weight σ_m/σ_g is iterated with the residuals.
+  std::shared_ptr<const GyroData> gyro;
 };
 
 // The linear terms of a fit: the calibration matrix S, bias and drift with their covariance, and
@@ -145,6 +149,9 @@ struct FitResult {
   // priors); this holds the priors, the data's own σ's and the agreement test. Φ and σ_nT are the
   // data's alone.
   PriorSummary prior;
+  // With FitOptions::gyro: the gyro's σ, weight, bias and residuals; the covariance above is then
+  // that of both sensors.
+  GyroFusionResult gyro;
 };
 
 // Fits from `initial`. `h_measured_nT` is 3 x N for the model's N times. Throws InputError for
