@@ -572,7 +572,8 @@ def gyro_series(report, gyro):
         rms = [float(np.sqrt(np.mean((measured[i] - model[i]) ** 2))) for i in range(3)]
         source = "gyro-check.csv"
     return {"t_min": gyro["t_min"], "gyro_deg_s": measured, "model_deg_s": model, "rms_deg_s": rms,
-            "rms_source": source, "bias_deg_s": _number_list(check.get("bias_deg_s"), 3)}
+            "rms_source": source, "bias_deg_s": _number_list(check.get("bias_deg_s"), 3),
+            "independent": check.get("independent", True) is not False}
 
 
 def _parameter_status(report, name, entry):
@@ -786,7 +787,8 @@ def draw_fit(Figure, series):
                       color=COMPONENT_COLOURS[i], linewidth=0.9,
                       label="ω%s RMS %.3g deg/s" % (SUBSCRIPT[i + 1], gyro["rms_deg_s"][i]))
         ax.set_ylabel("angular velocity in D (deg/s)")
-        _title_and_legend(ax, "Gyro − bias (dots) vs reconstructed ω (lines)", legend=False)
+        _title_and_legend(ax, "Gyro − bias (dots) vs reconstructed ω (lines)" +
+                          ("" if gyro["independent"] else ", gyro fitted"), legend=False)
         ax.legend(loc="upper right", frameon=True, framealpha=0.8, handlelength=1.2, borderaxespad=0.3,
                   fontsize=7.5)
         column = 3

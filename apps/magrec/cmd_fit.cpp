@@ -34,7 +34,9 @@ struct FitArgs {
   std::optional<std::uint64_t> seed;
   std::optional<double> robust_scale_nT, search_budget_s;
   std::optional<int> search_rounds;
-  bool no_plot = false, keep_outliers = false, bias_drift = false, bias_eclipse = false, time_offset = false;
+  bool no_plot = false, keep_outliers = false, bias_drift = false, bias_eclipse = false, time_offset = false,
+       use_gyro = false;
+  double gyro_sigma_deg_s = 0.0;  // --gyro-sigma; 0: not given
 };
 
 void info(const std::string& text) {
@@ -153,10 +155,21 @@ void print_priors(const FitResult& r) {
 // The gyro check's line of the summary; its warnings go to standard error (and report.json).
 void print_gyro_check(const SessionFit& fit) {
   if (!fit.gyro || global_options().quiet) return;
+  const GyroFusionResult& used = fit.reconstruction.fit.gyro;
+  if (used.used) {
+    const Eigen::Vector3d b = used.bias_rad_s * kDegPerRad, sb = used.bias_sigma_rad_s * kDegPerRad;
+    fmt::print(
+        "  gyro as data: sigma {:.4g} deg/s ({}), weight {:.4g} nT per deg/s, bias ({:.4f}, {:.4f}, {:.4f}) +- "
+        "({:.2g}, {:.2g}, {:.2g}) deg/s\n",
+        used.sigma_rad_s * kDegPerRad, used.sigma_estimated ? "estimated" : "given",
+        used.weight_nT_per_rad_s / kDegPerRad, b[0], b[1], b[2], sb[0], sb[1], sb[2]);
+  }
   const Eigen::Vector3d rms = fit.gyro->rms_rad_s * kDegPerRad, bias = fit.gyro->bias_rad_s * kDegPerRad;
   fmt::print(
-      "  gyro check: RMS ({:.3g}, {:.3g}, {:.3g}) deg/s after a gyro bias ({:.3f}, {:.3f}, {:.3f}) deg/s, {} samples\n",
-      rms[0], rms[1], rms[2], bias[0], bias[1], bias[2], fit.gyro->times_s.size());
+      "  gyro check{}: RMS ({:.3g}, {:.3g}, {:.3g}) deg/s after a gyro bias ({:.3f}, {:.3f}, {:.3f}) deg/s, {} "
+      "samples\n",
+      used.used ? " (not independent: fitted)" : "", rms[0], rms[1], rms[2], bias[0], bias[1], bias[2],
+      fit.gyro->times_s.size());
   for (const std::string& w : fit.warnings) fmt::print(stderr, "magrec: warning: {}\n", w);
 }
 
@@ -224,6 +237,12 @@ void run_fit(const FitArgs& a) {
   if (!a.gyro_time_format.empty())
     gyro_options.time_format = parse_time_format(a.gyro_time_format, "--gyro-time-format");
   if (a.skip_bad_rows) gyro_options.skip_bad_rows = true;
+  if (a.use_gyro) config.use_gyro = true;
+  if (a.gyro_sigma_deg_s != 0.0) {
+    if (!(a.gyro_sigma_deg_s > 0.0) || !std::isfinite(a.gyro_sigma_deg_s))
+      throw InputError(InputLocation{"", 0, "--gyro-sigma"}, "must be > 0 deg/s (omit it to estimate the noise)");
+    config.gyro_sigma_rad_s = a.gyro_sigma_deg_s * kRadPerDeg;
+  }
   if (a.norad) config.orbit.norad = a.norad;
   if (!a.name.empty()) config.orbit.name = a.name;
   fit_options.search_budget_s = a.search_budget_s;
@@ -322,6 +341,11 @@ void setup_fit(CLI::App& app) {
                   "Unit of w1..w3 in the gyro file: deg/s or rad/s (required unless the header says)");
   cmd->add_option("--gyro-time-format", a->gyro_time_format,
                   "Times of the gyro file: iso or unix (default: as --time-format)");
+  cmd->add_flag("--use-gyro", a->use_gyro,
+                "Fit the gyro's rates too, with their own bias and noise (needs --gyro; the check is then not "
+                "independent)");
+  cmd->add_option("--gyro-sigma", a->gyro_sigma_deg_s,
+                  "The gyro's white noise per axis [deg/s] with --use-gyro (default: estimated from the residuals)");
   cmd->add_option("--config", a->config, "FIT.toml with the options below and more (docs/cli.md)")
       ->check(CLI::ExistingFile);
   cmd->add_option("--initial", a->initial, "Start from a report.json or truth.json instead of the global search")

@@ -19,6 +19,7 @@
 #include <fmt/format.h>
 
 #include "convert.hpp"
+#include "magrec/core/angle_units.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/io/fit_config.hpp"
 #include "magrec/io/measurements_csv.hpp"
@@ -301,7 +302,7 @@ seconds are rounded to the microsecond), h_device_nT (N x 3, nT, device frame) a
          const std::optional<double>& search_budget_s, const py::object& initial, const std::optional<int>& threads,
          const std::optional<int>& max_iterations, bool keep_outliers, bool bias_drift,
          const std::optional<int>& torque_axis, const py::object& inertia_kg_m2, const py::object& prior,
-         bool estimate_time_offset) {
+         bool estimate_time_offset, bool use_gyro, const std::optional<double>& gyro_sigma_deg_s) {
         // As `magrec fit` merges its command line into FIT.toml's options.
         SessionFitOptions o;
         o.config = session.config;
@@ -342,6 +343,12 @@ seconds are rounded to the microsecond), h_device_nT (N x 3, nT, device frame) a
           }
         }
         if (estimate_time_offset) o.config.estimate_time_offset = true;
+        if (use_gyro) o.config.use_gyro = true;
+        if (gyro_sigma_deg_s) {  // as --gyro-sigma
+          if (!(*gyro_sigma_deg_s > 0.0) || !std::isfinite(*gyro_sigma_deg_s))
+            throw InputError(InputLocation{"", 0, "--gyro-sigma"}, "must be > 0 deg/s (omit it to estimate the noise)");
+          o.config.gyro_sigma_rad_s = *gyro_sigma_deg_s * kRadPerDeg;
+        }
         o.search_budget_s = search_budget_s;
         if (search_rounds) o.max_search_rounds = *search_rounds;
         o.screen_outliers = !keep_outliers;
@@ -379,7 +386,8 @@ seconds are rounded to the microsecond), h_device_nT (N x 3, nT, device frame) a
       py::arg("search_rounds") = py::none(), py::arg("search_budget_s") = py::none(), py::arg("initial") = py::none(),
       py::arg("threads") = py::none(), py::arg("max_iterations") = py::none(), py::arg("keep_outliers") = false,
       py::arg("bias_drift") = false, py::arg("torque_axis") = py::none(), py::arg("inertia_kg_m2") = py::none(),
-      py::arg("prior") = py::none(), py::arg("estimate_time_offset") = false,
+      py::arg("prior") = py::none(), py::arg("estimate_time_offset") = false, py::arg("use_gyro") = false,
+      py::arg("gyro_sigma_deg_s") = py::none(),
       R"(Reconstructs the motion of a session and estimates its parameters, as `magrec fit` does.
 
 Without `initial` the global search starts from the data alone. Options as on the command line:
@@ -393,7 +401,9 @@ lambda and mu: .physical then gives inertia, dipole and torque in SI, and fix ma
 A m^2), prior (Gaussian priors: "lambda=5.6:0.3,mu=0.82:0.05", a list of such strings, or a dict
 name -> (value, sigma), with "inertia" -> ([I1, I2, I3], sigma or [s1, s2, s3]) in kg m^2; .priors
 then gives the posterior beside the data's own sigma), estimate_time_offset (also estimate the
-magnetometer's time-tag offset; report_json()'s "time_offset"). Returns a magrec.Reconstruction; the GIL is released during the fit, and
+magnetometer's time-tag offset; report_json()'s "time_offset"), use_gyro (fit the session's gyro
+rates too, with their own bias and noise, as --use-gyro; gyro_sigma_deg_s gives that noise instead of
+estimating it; report_json()'s "gyro_fusion"). Returns a magrec.Reconstruction; the GIL is released during the fit, and
 Ctrl-C stops a global search at its next stage (KeyboardInterrupt).
 Raises magrec.InputError with the CLI's messages, magrec.NumericalError when the model cannot be
 evaluated. A fit that did not converge or is suspect is returned (see .converged, .diagnostics).)");

@@ -14,6 +14,7 @@
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
+#include "magrec/core/angle_units.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/core/read_file.hpp"
 #include "magrec/core/text.hpp"
@@ -215,6 +216,14 @@ FitConfig parse_fit_config(const std::string& toml_text, const std::string& sour
         } catch (const InputError& e) {
           tv::fail(source, node, key, e.description());
         }
+      } else if (key == "gyro.use") {
+        const std::optional<bool> v = node.value_exact<bool>();
+        if (!v) tv::fail(source, node, key, "must be true or false");
+        c.use_gyro = *v;
+      } else if (key == "gyro.sigma_deg_s") {
+        const double sigma_deg_s = tv::finite_number(source, node, key);
+        if (!(sigma_deg_s > 0.0)) tv::fail(source, node, key, "must be > 0 deg/s (omit it to estimate the noise)");
+        c.gyro_sigma_rad_s = sigma_deg_s * kRadPerDeg;
       } else if (key == "gyro.skip_bad_rows") {
         const std::optional<bool> v = node.value_exact<bool>();
         if (!v) tv::fail(source, node, key, "must be true or false");

@@ -68,6 +68,35 @@ nlohmann::json priors_to_json(const PriorSummary& p) {
             {"conflict", p.conflict}}}};
 }
 
+nlohmann::json gyro_fusion_to_json(const FitResult& r) {
+  const GyroFusionResult& g = r.gyro;
+  if (!g.used) return nullptr;
+  const auto deg3 = [](const Eigen::Vector3d& v) {
+    return nlohmann::json::array(
+        {number_or_null(v[0] * kDegPerRad), number_or_null(v[1] * kDegPerRad), number_or_null(v[2] * kDegPerRad)});
+  };
+  nlohmann::json sigmas = nlohmann::json::object();
+  const auto& units = fit_parameter_units();
+  for (std::size_t c = 0; c < r.free_indices.size() && c < g.sigma_magnetometer_only.size(); ++c) {
+    const auto k = static_cast<std::size_t>(r.free_indices[c]);
+    sigmas[r.parameter_order[c]] = {{"sigma", number_or_null(r.sigma[k])},
+                                    {"sigma_magnetometer_only", number_or_null(g.sigma_magnetometer_only[c])},
+                                    {"unit", units[k]}};
+  }
+  return {{"samples", g.samples},
+          {"frame", "device"},
+          {"model", "omega_gyro = A omega_B + constant bias + white noise"},
+          {"sigma_deg_s", g.sigma_rad_s * kDegPerRad},
+          {"sigma_source", g.sigma_estimated ? "estimated (residual RMS, iterated with the magnetometer's)" : "given"},
+          {"residual_sigma_deg_s", g.residual_sigma_rad_s * kDegPerRad},
+          {"weight_nT_per_deg_s", g.weight_nT_per_rad_s / kDegPerRad},
+          {"weight_passes", g.weight_passes},
+          {"bias_deg_s", deg3(g.bias_rad_s)},
+          {"bias_sigma_deg_s", deg3(g.bias_sigma_rad_s)},
+          {"rms_deg_s", deg3(g.rms_rad_s)},
+          {"parameters", sigmas}};
+}
+
 namespace {
 
 // "calibration": the linear terms of the measurement model (S, bias, drift) with their statistics.

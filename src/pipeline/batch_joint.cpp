@@ -46,6 +46,12 @@ BatchJointSessions batch_joint_sessions(const BatchManifest& manifest, const std
     }
     const BatchManifestEntry& e = manifest.sessions[k];
     const FitConfig config = batch_session_config(e, options, 1);
+    if (config.use_gyro)
+      throw InputError(InputLocation{manifest.source, 0, "--joint"},
+                       fmt::format("session {} fitted with the gyro as data (use = true under [gyro]): the joint "
+                                   "fit uses the magnetometers alone, and its consistency test would compare "
+                                   "unlike fits; drop the gyro's use for a joint fit",
+                                   r.id));
     const Session s = Session::from_files(e.measurements_path, e.tle_path, config);
     std::set<std::string> rejected;
     if (const auto d = r.report.find("diagnostics"); d != r.report.end() && d->is_object())

@@ -97,6 +97,13 @@ void check_session_fit_options(const SessionFitOptions& options) {
   if (options.search_budget_s && !(*options.search_budget_s > 0.0))
     throw InputError(InputLocation{"", 0, "--search-budget"}, "must be > 0 s");
   if (options.max_search_rounds < 1) throw InputError(InputLocation{"", 0, "--search-rounds"}, "must be at least 1");
+  if (options.config.gyro_sigma_rad_s != 0.0 && !options.config.use_gyro)
+    throw InputError(InputLocation{"", 0, "--gyro-sigma"},
+                     "has no effect without --use-gyro (the gyro check does not weigh the gyro)");
+  if (options.config.use_gyro && options.config.estimate_time_offset)
+    throw InputError(InputLocation{"", 0, "--use-gyro"},
+                     "cannot be combined with --estimate-time-offset yet (the offset's profile is of the "
+                     "magnetometer's Phi alone): estimate the offset without --use-gyro");
 }
 
 SessionFit fit_session(const Session& session, const SessionFitOptions& options) {
@@ -116,6 +123,14 @@ SessionFit fit_session(const Session& session, const SessionFitOptions& options)
   std::vector<std::string> regressor_warnings;
   reconstruct_options.bias_regressors =
       session_bias_regressors(session, options.config.bias, options.config.dut1_s, &regressor_warnings);
+  if (options.config.use_gyro) {
+    const std::optional<SessionGyro>& g = session.gyro();
+    if (!g)
+      throw InputError(InputLocation{"", 0, "--use-gyro"},
+                       "needs the gyro's rates: give --gyro FILE (or file under [gyro] in FIT.toml)");
+    reconstruct_options.fit.gyro = make_gyro_data(session.environment(), g->t_s, g->omega_device_rad_s,
+                                                  options.config.integrator, options.config.gyro_sigma_rad_s);
+  }
   if (options.search_budget_s) reconstruct_options.search_budget_s = *options.search_budget_s;
   reconstruct_options.max_search_rounds = options.max_search_rounds;
   reconstruct_options.screen_outliers = options.screen_outliers;
@@ -186,7 +201,7 @@ std::vector<std::string> gyro_check_warnings(const GyroComparison& check, const 
   return out;
 }
 
-nlohmann::json gyro_check_json(const GyroComparison& check, const std::string& gyro_source) {
+nlohmann::json gyro_check_json(const GyroComparison& check, const std::string& gyro_source, bool fitted_to_gyro) {
   const Eigen::Matrix3Xd difference = check.omega_gyro_device_rad_s - check.omega_model_device_rad_s;
   const auto per_axis = [](const Eigen::Vector3d& v_rad_s) {
     return nlohmann::json::array({v_rad_s[0] * kDegPerRad, v_rad_s[1] * kDegPerRad, v_rad_s[2] * kDegPerRad});
@@ -200,6 +215,7 @@ nlohmann::json gyro_check_json(const GyroComparison& check, const std::string& g
           {"max_abs_deg_s", per_axis(max_abs)},
           {"bound_rms_deg_s", kGyroCheckBound_deg_s},
           {"frame", "device"},
+          {"independent", !fitted_to_gyro},
           {"table", "gyro-check.csv"}};
 }
 
@@ -249,7 +265,10 @@ nlohmann::json session_options_json(const SessionFitOptions& options) {
                     {"columns", gyro_columns},
                     {"units", c.gyro.unit.empty() ? nlohmann::json(nullptr) : nlohmann::json(c.gyro.unit)},
                     {"time_format", gyro_time == TimeFormat::kUnix ? "unix" : "iso"},
-                    {"skip_bad_rows", c.gyro.skip_bad_rows}};
+                    {"skip_bad_rows", c.gyro.skip_bad_rows},
+                    {"use", c.use_gyro},
+                    {"sigma_deg_s", c.gyro_sigma_rad_s > 0.0 ? nlohmann::json(c.gyro_sigma_rad_s * kDegPerRad)
+                                                             : nlohmann::json("estimated")}};
   }
   std::vector<std::string> prior_texts;
   for (const ParameterPrior& p : f.priors) prior_texts.push_back(p.text);
@@ -347,6 +366,7 @@ nlohmann::json session_report_json(const Session& session, const SessionFit& fit
   context.extra["physical"] =
       options.config.inertia ? physical_json(rec.fit, *options.config.inertia) : nlohmann::json(nullptr);
   context.extra["priors"] = priors_to_json(rec.fit.prior);
+  context.extra["gyro_fusion"] = gyro_fusion_to_json(rec.fit);
   context.extra["time_offset"] =
       fit.time_offset ? nlohmann::json{{"value_s", fit.time_offset->value_s},
                                        {"sigma_s", std::isfinite(fit.time_offset->sigma_s)
@@ -358,7 +378,8 @@ nlohmann::json session_report_json(const Session& session, const SessionFit& fit
                                        {"profile_s_phi_nT2", fit.time_offset->profile},
                                        {"method", "profile of Phi over the offset, every other parameter refitted"}}
                       : nlohmann::json(nullptr);
-  context.extra["gyro_check"] = fit.gyro ? gyro_check_json(*fit.gyro, session.gyro()->source) : nlohmann::json(nullptr);
+  context.extra["gyro_check"] =
+      fit.gyro ? gyro_check_json(*fit.gyro, session.gyro()->source, rec.fit.gyro.used) : nlohmann::json(nullptr);
   return report_to_json(rec.fit, context);
 }
 

@@ -34,6 +34,8 @@
 //   [gyro]                          # an onboard gyro to check the reconstruction against (--gyro ...)
 //   file = "gyro.csv"               # relative to this file's directory
 //   columns = "time=utc,w1=acc_x,w2=acc_y,w3=acc_z"   # or a table [gyro.columns]
+//   use = true                      # also fit to it, not only check against it (--use-gyro)
+//   sigma_deg_s = 0.05              # its noise per axis (--gyro-sigma); omitted: estimated
 //   units = "deg/s"                 # deg/s | rad/s (required unless the header says [deg/s])
 //   time_format = "iso"             # iso | unix (default: as [input])
 //   skip_bad_rows = false
@@ -87,6 +89,8 @@ struct FitConfig {
   MeasurementsReadOptions input;        // [input]
   std::string gyro_file;                // [gyro] file: "" for no gyro check
   GyroReadOptions gyro;                 // [gyro]
+  bool use_gyro = false;                // [gyro] use / --use-gyro: the gyro as data too (gyro_fusion.hpp)
+  double gyro_sigma_rad_s = 0.0;        // [gyro] sigma_deg_s / --gyro-sigma: its noise; 0: estimated
   TleSelector orbit;                    // [orbit]
   BiasRegressorConfig bias;             // [bias]
   std::optional<InertiaInput> inertia;  // [fit] inertia_kg_m2 / --inertia-kg-m2 (physical_units.hpp)

@@ -63,6 +63,10 @@ nlohmann::json report_to_json(const FitResult& result, const ReportContext& cont
 // report.json's "priors" (docs/cli.md): null without priors; else the texts given, per parameter
 // the prior, the posterior and the data's own σ, and the agreement test.
 nlohmann::json priors_to_json(const PriorSummary& priors);
+// report.json's "gyro_fusion" (docs/cli.md): null unless the fit used a gyro as data; else its
+// samples, σ (given or estimated), weight, bias with σ, residual RMS per axis [deg/s], and each
+// free parameter's σ with both sensors and with the magnetometer alone.
+nlohmann::json gyro_fusion_to_json(const FitResult& fit);
 // Writes report_to_json() with 1-space indentation; throws InputError if the file cannot be written.
 void write_report_json(const std::string& path, const FitResult& result, const ReportContext& context = {});
 

@@ -80,14 +80,18 @@ SessionFit fit_session(const Session& session, const SessionFitOptions& options)
 // "inputs" (role, path, bytes, SHA-256 of every file read), "options" (every option that
 // shapes the result, so that the report says how to reproduce it) and "gyro_check" (null
 // without a gyro): file, samples_used, bias_deg_s, rms_deg_s, rms_total_deg_s, max_abs_deg_s,
-// bound_rms_deg_s, frame "device", table "gyro-check.csv"; the gyro's warnings are in "warnings".
+// bound_rms_deg_s, frame "device", independent (false when the fit used the gyro as data), table
+// "gyro-check.csv"; the gyro's warnings are in "warnings". With --use-gyro also "gyro_fusion"
+// (gyro_fusion_to_json).
 nlohmann::json session_options_json(const SessionFitOptions& options);
 nlohmann::json session_report_json(const Session& session, const SessionFit& fit, const SessionFitOptions& options);
 
 // report.json's "physical" (with --inertia-kg-m2; null without): I1, I2, I3 [kg m^2], m1..m3
 // [A m^2] and, with a torque axis, torque [N m] (and its axis), each {value, sigma, unit, given}.
 nlohmann::json physical_json(const FitResult& fit, const InertiaInput& inertia);
-nlohmann::json gyro_check_json(const GyroComparison& check, const std::string& gyro_source);
+// `fitted_to_gyro`: the fit used the gyro as data (--use-gyro), so the check is not independent
+// ("independent": false).
+nlohmann::json gyro_check_json(const GyroComparison& check, const std::string& gyro_source, bool fitted_to_gyro);
 // gyro-check.csv: `time,t_s,omega_gyro1_deg_s,omega_gyro2_deg_s,omega_gyro3_deg_s,
 // omega_model1_deg_s,omega_model2_deg_s,omega_model3_deg_s`, UTC ISO-8601 times, s since t1, the
 // gyro (its fitted bias removed) and the model A ω_B per device axis, deg/s.
