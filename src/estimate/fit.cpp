@@ -159,10 +159,10 @@ void check_inputs(const ForwardModel& model, const Eigen::Matrix3Xd& h, const Fi
 }
 
 // The gyro's figures at the solution (result.gyro) and, with `rows` non-null, its rows of the
-// information, w P ∂ω̂/∂x on the free parameters (w = σ_m/σ_g).
+// information, w P ∂ω̂/∂x on the free parameters (w = σ_m/σ_g), and the mean rows Ḡ of ∂ω̂/∂x.
 void evaluate_gyro_solution(const GyroData& gyro, int torque_axis, const Eigen::Vector4d& q,
                             const Eigen::Matrix<double, kNumScalarBlocks, 1>& x, double sigma_m_nT, FitResult& result,
-                            Eigen::MatrixXd* rows) {
+                            Eigen::MatrixXd* rows, Eigen::MatrixXd* mean_rows) {
   RotationalState state;
   ModelParameters params;
   to_state(q, x, torque_axis, state, params);
@@ -178,8 +178,12 @@ void evaluate_gyro_solution(const GyroData& gyro, int torque_axis, const Eigen::
   g.rms_rad_s = (e.residual_rad_s.array().square().rowwise().mean()).sqrt();
   if (rows == nullptr) return;
   rows->resize(e.projected_jacobian.rows(), result.num_free);
-  for (int c = 0; c < result.num_free; ++c)
-    rows->col(c) = g.weight_nT_per_rad_s * e.projected_jacobian.col(result.free_indices[static_cast<std::size_t>(c)]);
+  mean_rows->resize(3, result.num_free);
+  for (int c = 0; c < result.num_free; ++c) {
+    const int j = result.free_indices[static_cast<std::size_t>(c)];
+    rows->col(c) = g.weight_nT_per_rad_s * e.projected_jacobian.col(j);
+    mean_rows->col(c) = e.mean_jacobian.col(j);
+  }
 }
 
 // Statistics at the solution; fills everything in `result` but the solver fields.
@@ -191,10 +195,10 @@ void evaluate_solution(const ForwardModel& model, const Eigen::Matrix3Xd& h, con
   detail::SolutionJacobian jacobian;
   detail::evaluate_fit_values(model, h, weights, fixed, spec, torque_axis, q, x, cache, result,
                               options.compute_covariance ? &jacobian : nullptr);
-  Eigen::MatrixXd gyro_rows;
+  Eigen::MatrixXd gyro_rows, gyro_mean_rows;
   if (options.gyro)
     evaluate_gyro_solution(*options.gyro, torque_axis, q, x, result.sigma_nT, result,
-                           options.compute_covariance ? &gyro_rows : nullptr);
+                           options.compute_covariance ? &gyro_rows : nullptr, &gyro_mean_rows);
   if (!options.compute_covariance) return;
   const int m = result.num_free;
   Eigen::MatrixXd jf(jacobian.projected.rows(), m);
@@ -229,21 +233,9 @@ void evaluate_solution(const ForwardModel& model, const Eigen::Matrix3Xd& h, con
   detail::fill_fit_statistics(cov, sigma2, jacobian, spec, options.correlation_warning, result);
   if (options.gyro) {
     // Cov b_g = σ_g²/M I + Ḡ Cov Ḡᵀ, Ḡ the mean rows of ∂ω̂/∂x (b_g = mean(ω_g − ω̂)).
-    RotationalState state;
-    ModelParameters params;
-    to_state(q, x, torque_axis, state, params);
-    Eigen::Matrix3Xd omega;
-    Eigen::MatrixXd jg;
-    options.gyro->model->predict_rates(state, params, omega, &jg);
-    const Eigen::Index samples = omega.cols();
-    Eigen::MatrixXd mean_rows = Eigen::MatrixXd::Zero(3, m);
-    for (Eigen::Index k = 0; k < samples; ++k)
-      for (int c = 0; c < m; ++c)
-        mean_rows.col(c) += jg.block(3 * k, result.free_indices[static_cast<std::size_t>(c)], 3, 1);
-    mean_rows /= static_cast<double>(samples);
     const double sg2 = result.gyro.sigma_rad_s * result.gyro.sigma_rad_s;
-    const Eigen::Matrix3d cov_b = sg2 / static_cast<double>(samples) * Eigen::Matrix3d::Identity() +
-                                  mean_rows * cov.covariance * mean_rows.transpose();
+    const Eigen::Matrix3d cov_b = sg2 / static_cast<double>(result.gyro.samples) * Eigen::Matrix3d::Identity() +
+                                  gyro_mean_rows * cov.covariance * gyro_mean_rows.transpose();
     result.gyro.bias_sigma_rad_s = cov_b.diagonal().cwiseSqrt();
   }
   if (options.priors.empty()) return;

@@ -50,12 +50,10 @@ GyroEvaluation evaluate_gyro(const GyroData& gyro, const RotationalState& state,
   out.residual_rad_s.colwise() -= out.bias_rad_s;
   if (with_jacobian) {
     const Eigen::Index m = omega_model.cols();
-    for (int i = 0; i < 3; ++i) {
-      Eigen::RowVectorXd mean = Eigen::RowVectorXd::Zero(out.projected_jacobian.cols());
-      for (Eigen::Index k = 0; k < m; ++k) mean += out.projected_jacobian.row(3 * k + i);
-      mean /= static_cast<double>(m);
-      for (Eigen::Index k = 0; k < m; ++k) out.projected_jacobian.row(3 * k + i) -= mean;
-    }
+    out.mean_jacobian = Eigen::MatrixXd::Zero(3, out.projected_jacobian.cols());
+    for (Eigen::Index k = 0; k < m; ++k) out.mean_jacobian += out.projected_jacobian.middleRows<3>(3 * k);
+    out.mean_jacobian /= static_cast<double>(m);
+    for (Eigen::Index k = 0; k < m; ++k) out.projected_jacobian.middleRows<3>(3 * k) -= out.mean_jacobian;
   }
   return out;
 }

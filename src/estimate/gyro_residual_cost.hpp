@@ -19,6 +19,7 @@ struct GyroEvaluation {
   Eigen::Matrix3Xd residual_rad_s;     // P(ω_g − ω̂), device frame
   Eigen::Vector3d bias_rad_s;          // mean(ω_g − ω̂): the least-squares gyro bias
   Eigen::MatrixXd projected_jacobian;  // P ∂ω̂/∂x, 3M x 15 (empty unless asked for)
+  Eigen::MatrixXd mean_jacobian;       // the per-axis mean rows of ∂ω̂/∂x, 3 x 15 (likewise)
 };
 GyroEvaluation evaluate_gyro(const GyroData& gyro, const RotationalState& state, const ModelParameters& params,
                              bool with_jacobian);
