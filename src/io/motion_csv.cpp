@@ -48,9 +48,10 @@ MotionRecord attitude_record(const SessionEnvironment& environment, double t_s, 
 }  // namespace
 
 std::vector<MotionRecord> reconstruct_motion(const SessionEnvironment& environment, const MeasurementModel& model,
-                                             const FitResult& result) {
-  const std::vector<RotationalState> states = model.propagate(result.initial_state, result.parameters);
+                                             const std::vector<RotationalState>& states, const FitResult& result) {
   const std::vector<double>& t = model.times_s();
+  if (states.size() != t.size())
+    throw InputError(fmt::format("reconstruct_motion: {} states for {} measurement times", states.size(), t.size()));
   std::vector<MotionRecord> out;
   out.reserve(t.size());
   for (std::size_t n = 0; n < t.size(); ++n) {

@@ -145,9 +145,8 @@ SessionFit fit_session(const Session& session, const SessionFitOptions& options)
   warnings.insert(warnings.begin(), regressor_warnings.begin(), regressor_warnings.end());
   {
     const FitResult& result = out.reconstruction.fit;
-    const InertiaExcitation excitation =
-        inertia_excitation(out.reconstruction.model->propagate(result.initial_state, result.parameters),
-                           result.free[kLambda] || result.free[kMu]);
+    out.states = out.reconstruction.model->propagate(result.initial_state, result.parameters);
+    const InertiaExcitation excitation = inertia_excitation(out.states, result.free[kLambda] || result.free[kMu]);
     out.reconstruction.diagnostics.omega_body_cone_deg = excitation.cone_half_angle_deg;
     if (excitation.weak) warnings.push_back(excitation.warning);
   }
@@ -385,7 +384,7 @@ nlohmann::json session_report_json(const Session& session, const SessionFit& fit
 
 std::vector<MotionRecord> session_motion(const Session& /*session: the fit carries its environment*/,
                                          const SessionFit& fit) {
-  return reconstruct_motion(*fit.environment, *fit.reconstruction.model, fit.reconstruction.fit);
+  return reconstruct_motion(*fit.environment, *fit.reconstruction.model, fit.states, fit.reconstruction.fit);
 }
 
 std::vector<MotionRecord> session_motion_on_grid(const Session& session, const SessionFit& fit, double step_s,

@@ -59,7 +59,8 @@ void expect_same_rotation(const Quaternion4& a, const Quaternion4& b, double tol
 
 TEST(MotionFrames, GcrfAndLvlhQuaternionsAreTheCompositions) {
   const Session s = make_session();
-  const std::vector<MotionRecord> motion = reconstruct_motion(*s.environment, *s.model, s.result);
+  const std::vector<MotionRecord> motion = reconstruct_motion(
+      *s.environment, *s.model, s.model->propagate(s.result.initial_state, s.result.parameters), s.result);
   ASSERT_EQ(motion.size(), s.times_s.size());
   for (std::size_t n = 0; n < motion.size(); n += 37) {
     const MotionRecord& m = motion[n];
@@ -91,7 +92,8 @@ TEST(MotionFrames, GcrfAndLvlhQuaternionsAreTheCompositions) {
 
 TEST(MotionFrames, GridEqualsSamplesAtCoincidingTimesAndDirectIntegrationBetween) {
   const Session s = make_session();
-  const std::vector<MotionRecord> motion = reconstruct_motion(*s.environment, *s.model, s.result);
+  const std::vector<MotionRecord> motion = reconstruct_motion(
+      *s.environment, *s.model, s.model->propagate(s.result.initial_state, s.result.parameters), s.result);
   const double step_s = 2.5;
   const std::vector<MotionRecord> grid =
       reconstruct_motion_on_grid(s.environment, s.result, step_s, s.times_s.back(), IntegratorOptions{});
@@ -139,7 +141,8 @@ TEST(MotionFrames, GridEqualsSamplesAtCoincidingTimesAndDirectIntegrationBetween
 // increasing are refused with the caller's field name.
 TEST(MotionFrames, MotionAtIrregularTimesEqualsSamplesAndDirectIntegration) {
   const Session s = make_session();
-  const std::vector<MotionRecord> motion = reconstruct_motion(*s.environment, *s.model, s.result);
+  const std::vector<MotionRecord> motion = reconstruct_motion(
+      *s.environment, *s.model, s.model->propagate(s.result.initial_state, s.result.parameters), s.result);
   const std::vector<double> times_s = {0.0, 3.0, 17.25, 212.0, 401.7, 600.0};
   const std::vector<MotionRecord> at =
       reconstruct_motion_at(s.environment, s.result, times_s, IntegratorOptions{}, InputLocation{"", 0, "times"});
@@ -172,7 +175,8 @@ TEST(MotionFrames, MotionAtIrregularTimesEqualsSamplesAndDirectIntegration) {
 
 TEST(MotionFrames, AemExportInGcrfCarriesTheGcrfQuaternion) {
   const Session s = make_session();
-  const std::vector<MotionRecord> motion = reconstruct_motion(*s.environment, *s.model, s.result);
+  const std::vector<MotionRecord> motion = reconstruct_motion(
+      *s.environment, *s.model, s.model->propagate(s.result.initial_state, s.result.parameters), s.result);
   const std::vector<MotionRecord> few(motion.begin(), motion.begin() + 5);
   for (const AemReferenceFrame frame : {AemReferenceFrame::kTeme, AemReferenceFrame::kGcrf}) {
     const AemMessage message = parse_aem(format_aem(aem_export(few, frame, s.tle)));

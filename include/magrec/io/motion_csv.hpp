@@ -37,9 +37,10 @@ struct MotionRecord {
   Eigen::Vector3d residual_nT;        // measured − model (NaN on a grid)
 };
 
-// Integrates the fitted motion and evaluates the orbit frame at every measurement time.
+// The fitted motion with the orbit frame at every measurement time of `model`; `states` are the
+// fitted states there (model.propagate() of the solution, integrated once by the caller).
 std::vector<MotionRecord> reconstruct_motion(const SessionEnvironment& environment, const MeasurementModel& model,
-                                             const FitResult& result);
+                                             const std::vector<RotationalState>& states, const FitResult& result);
 
 // The fitted motion at t1 + k step_s, k = 0, 1, ... while ≤ `end_s` (seconds since t1, normally
 // the last measurement), from the integrator's dense output (a MeasurementModel on the grid

@@ -55,6 +55,9 @@ struct SessionFit {
   std::vector<std::string> notes;        // what was done beyond the plain fit (an --initial state carried forward)
   // The fitted motion against the session's gyro (when it has one), and what it warns of.
   std::optional<GyroComparison> gyro;
+  // The fitted states at the samples of the fit (reconstruction.model's times), integrated once
+  // for the inertia excitation and motion.csv.
+  std::vector<RotationalState> states;
   std::vector<std::string> warnings;
   // The environment of the fit: the session's, or with --estimate-time-offset the one at the
   // estimated offset (its t1 is then the first tag + δt); the outputs' times follow it.
