@@ -28,14 +28,7 @@ std::shared_ptr<const GyroData> make_gyro_data(std::shared_ptr<const Environment
   data->model = std::make_shared<MeasurementModel>(std::move(environment), std::move(times_s), integrator);
   data->omega_device_rad_s = std::move(omega_device_rad_s);
   data->sigma_rad_s = sigma_rad_s;
-  data->integrator = integrator;
   return data;
-}
-
-std::shared_ptr<const GyroData> rebuild_gyro_data(const GyroData& gyro,
-                                                  std::shared_ptr<const Environment> environment) {
-  return make_gyro_data(std::move(environment), gyro.model->times_s(), gyro.omega_device_rad_s, gyro.integrator,
-                        gyro.sigma_rad_s);
 }
 
 namespace detail {

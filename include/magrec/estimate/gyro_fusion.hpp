@@ -26,7 +26,6 @@ struct GyroData {
   std::shared_ptr<const MeasurementModel> model;  // on the gyro's sample times [s since t1]
   Eigen::Matrix3Xd omega_device_rad_s;            // measured, one column per sample
   double sigma_rad_s = 0.0;                       // the gyro's noise per axis; 0: estimated by the fit
-  IntegratorOptions integrator;                   // of `model` (to rebuild it on another environment)
 };
 
 // The gyro data on `environment` (times s since its t1, increasing, ≥ 0). Throws InputError for
@@ -34,8 +33,6 @@ struct GyroData {
 std::shared_ptr<const GyroData> make_gyro_data(std::shared_ptr<const Environment> environment,
                                                std::vector<double> times_s, Eigen::Matrix3Xd omega_device_rad_s,
                                                const IntegratorOptions& integrator, double sigma_rad_s = 0.0);
-// The same samples on another environment (e.g. with a shifted epoch, pipeline/time_offset.hpp).
-std::shared_ptr<const GyroData> rebuild_gyro_data(const GyroData& gyro, std::shared_ptr<const Environment> environment);
 
 // What the fit made of the gyro (FitResult::gyro; `used` false without one).
 struct GyroFusionResult {
