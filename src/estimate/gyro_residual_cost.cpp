@@ -65,15 +65,11 @@ GyroResidualCost::GyroResidualCost(const GyroData& gyro, const double* weight_nT
 }
 
 bool GyroResidualCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
-  const Eigen::Vector4d q(parameters[0][0], parameters[0][1], parameters[0][2], parameters[0][3]);
+  Eigen::Vector4d q;
   Eigen::Matrix<double, kNumScalarBlocks, 1> x;
-  for (int b = 0; b < kNumScalarBlocks; ++b) x[b] = parameters[1 + b][0];
-  constexpr int kLambdaSlot = kLambda - 3, kMuSlot = kMu - 3;
-  if (inertia_k3_) x[kLambdaSlot] = lambda_from_k3(x[kLambdaSlot], x[kMuSlot]);
   RotationalState state;
   ModelParameters params;
-  to_state(q, x, torque_axis_, state, params);
-  if (!inertia_ratios_physical(params.lambda, params.mu) || !x.allFinite() || !q.allFinite()) return false;
+  if (!read_model_blocks(parameters, inertia_k3_, torque_axis_, q, x, state, params)) return false;
   GyroEvaluation e;
   try {
     e = evaluate_gyro(gyro_, state, params, jacobians != nullptr);

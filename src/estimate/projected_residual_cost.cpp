@@ -21,6 +21,16 @@ void apply_shared_calibration(Calibration c, const double* entries, Eigen::Matri
   g_nT = s * g_nT;
 }
 
+bool read_model_blocks(double const* const* parameters, bool inertia_k3, int torque_axis, Eigen::Vector4d& q,
+                       Eigen::Matrix<double, kNumScalarBlocks, 1>& x, RotationalState& state, ModelParameters& params) {
+  q = Eigen::Vector4d(parameters[0][0], parameters[0][1], parameters[0][2], parameters[0][3]);
+  for (int b = 0; b < kNumScalarBlocks; ++b) x[b] = parameters[1 + b][0];
+  constexpr int kLambdaSlot = kLambda - 3, kMuSlot = kMu - 3;
+  if (inertia_k3) x[kLambdaSlot] = lambda_from_k3(x[kLambdaSlot], x[kMuSlot]);
+  to_state(q, x, torque_axis, state, params);
+  return inertia_ratios_physical(params.lambda, params.mu) && x.allFinite() && q.allFinite();
+}
+
 void write_model_block_jacobians(Eigen::MatrixXd& model_jacobian, const Eigen::Vector4d& q,
                                  const ModelParameters& params, bool inertia_k3, double** jacobians) {
   if (inertia_k3) {
@@ -38,15 +48,11 @@ void write_model_block_jacobians(Eigen::MatrixXd& model_jacobian, const Eigen::V
 }
 
 bool ProjectedResidualCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
-  const Eigen::Vector4d q(parameters[0][0], parameters[0][1], parameters[0][2], parameters[0][3]);
+  Eigen::Vector4d q;
   Eigen::Matrix<double, kNumScalarBlocks, 1> x;
-  for (int b = 0; b < kNumScalarBlocks; ++b) x[b] = parameters[1 + b][0];
-  constexpr int kLambdaSlot = kLambda - 3, kMuSlot = kMu - 3;
-  if (inertia_k3_) x[kLambdaSlot] = lambda_from_k3(x[kLambdaSlot], x[kMuSlot]);
   RotationalState state;
   ModelParameters params;
-  to_state(q, x, torque_axis_, state, params);
-  if (!inertia_ratios_physical(params.lambda, params.mu) || !x.allFinite() || !q.allFinite()) return false;
+  if (!read_model_blocks(parameters, inertia_k3_, torque_axis_, q, x, state, params)) return false;
 
   // Ceres evaluates a trial point without the Jacobian and, when it accepts the step, asks again
   // with it: computing the Jacobian always (and caching it) saves the second integration.

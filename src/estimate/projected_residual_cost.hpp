@@ -87,6 +87,12 @@ inline Eigen::MatrixXd project_model_jacobian(const LinearTerms& terms, Eigen::M
 // (3N x (15 + num_calibration_terms(c))); `entries` as calibration_entry_names(c). Nothing for kNone.
 void apply_shared_calibration(Calibration c, const double* entries, Eigen::Matrix3Xd& g_nT, Eigen::MatrixXd* jacobian);
 
+// The solver's values of the blocks [attitude, ω1..β] (q, and x in (λ, μ): with `inertia_k3` the
+// λ block holds k3) and the state and parameters they stand for. False outside the physical
+// inertia domain or for non-finite values (a trial step to reject).
+bool read_model_blocks(double const* const* parameters, bool inertia_k3, int torque_axis, Eigen::Vector4d& q,
+                       Eigen::Matrix<double, kNumScalarBlocks, 1>& x, RotationalState& state, ModelParameters& params);
+
 // The Ceres Jacobians of the blocks [attitude, ω1..β] of a residual r = (data) − (model) from the
 // model's (projected) Jacobian in tangent coordinates, rows × 15 (∂model/∂x, modified in place:
 // with `inertia_k3` its λ, μ columns are turned into the solver's (k3, μ)). Null entries of
