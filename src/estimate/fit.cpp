@@ -208,7 +208,8 @@ void evaluate_solution(const ForwardModel& model, const Eigen::Matrix3Xd& h, con
   // The data's rows: the magnetometer's, then the gyro's (their weight makes σ² common to both).
   Eigen::MatrixXd data(jf.rows() + gyro_rows.rows(), m);
   data.topRows(jf.rows()) = jf;
-  data.bottomRows(gyro_rows.rows()) = gyro_rows;
+  // (Without a gyro it is 0 x 0, and assigning that to a 0 x m block is an Eigen assertion.)
+  if (gyro_rows.rows() > 0) data.bottomRows(gyro_rows.rows()) = gyro_rows;
   const auto sigmas_of = [&](const CovarianceAnalysis& c) {
     std::vector<double> out(static_cast<std::size_t>(m));
     for (int i = 0; i < m; ++i) out[static_cast<std::size_t>(i)] = std::sqrt(c.covariance(i, i));
