@@ -63,6 +63,26 @@ ModelParameters torqued_parameters() {
   return p;
 }
 
+// Steps balancing truncation (∝ δ²) against the integration noise of the tight runs (∝ 1/δ);
+// scanned: the differences are flat to ~1e-8 of the column maximum around these values. ε's
+// turns the body by ~ δ t²/2 = 1.6e-5 rad at the end, as the θ steps do.
+constexpr double kStep[kNumModelParameters] = {1e-5, 1e-5, 1e-5, 3e-8,  3e-8, 3e-8, 1e-8, 1e-8,
+                                               1e-8, 1e-6, 1e-6, 1e-11, 1e-5, 1e-5, 1e-5};
+
+// The central difference of `evaluate(state, params, out)` (a 3 x N output) for parameter k.
+template <class Evaluate>
+Eigen::VectorXd central_difference(const Evaluate& evaluate, int k, const RotationalState& s0,
+                                   const ModelParameters& p0) {
+  RotationalState sp = s0, sm = s0;
+  ModelParameters pp = p0, pm = p0;
+  perturb(k, kStep[k], sp, pp);
+  perturb(k, -kStep[k], sm, pm);
+  Eigen::Matrix3Xd plus, minus;
+  evaluate(sp, pp, plus);
+  evaluate(sm, pm, minus);
+  return (plus - minus).reshaped() / (2 * kStep[k]);
+}
+
 TEST(Sensitivities, AllFifteenColumnsMatchCentralDifferences) {
   auto env = std::make_shared<test::AnalyticEnvironment>();
   const std::vector<double> times = test::uniform_times(1800.0, 10.0);
@@ -82,20 +102,11 @@ TEST(Sensitivities, AllFifteenColumnsMatchCentralDifferences) {
   ASSERT_EQ(jac.cols(), kNumModelParameters);
   ASSERT_EQ(jac_default.rows(), jac.rows());
 
-  // Steps balancing truncation (∝ δ²) against the integration noise of the tight runs (∝ 1/δ);
-  // scanned: the differences are flat to ~1e-8 of the column maximum around these values. ε's
-  // turns the body by ~ δ t²/2 = 1.6e-5 rad at the end, as the θ steps do.
-  const double step[kNumModelParameters] = {1e-5, 1e-5, 1e-5, 3e-8,  3e-8, 3e-8, 1e-8, 1e-8,
-                                            1e-8, 1e-6, 1e-6, 1e-11, 1e-5, 1e-5, 1e-5};
+  const auto field = [&](const RotationalState& s, const ModelParameters& p, Eigen::Matrix3Xd& out) {
+    fd_model.predict(s, p, out);
+  };
   for (int k = 0; k < kNumModelParameters; ++k) {
-    RotationalState sp = s0, sm = s0;
-    ModelParameters pp = p0, pm = p0;
-    perturb(k, step[k], sp, pp);
-    perturb(k, -step[k], sm, pm);
-    Eigen::Matrix3Xd hp, hm;
-    fd_model.predict(sp, pp, hp);
-    fd_model.predict(sm, pm, hm);
-    const Eigen::VectorXd fd = (hp - hm).reshaped() / (2 * step[k]);
+    const Eigen::VectorXd fd = central_difference(field, k, s0, p0);
     const double col_max = fd.cwiseAbs().maxCoeff();
     ASSERT_GT(col_max, 0.0) << "column " << k;
     double worst_rel = 0;
@@ -143,17 +154,11 @@ TEST(RateSensitivities, AllFifteenColumnsMatchCentralDifferences) {
   }
   ASSERT_EQ(jac.rows(), 3 * static_cast<Eigen::Index>(times.size()));
   ASSERT_EQ(jac.cols(), kNumModelParameters);
-  const double step[kNumModelParameters] = {1e-5, 1e-5, 1e-5, 3e-8,  3e-8, 3e-8, 1e-8, 1e-8,
-                                            1e-8, 1e-6, 1e-6, 1e-11, 1e-5, 1e-5, 1e-5};
+  const auto rates = [&](const RotationalState& s, const ModelParameters& p, Eigen::Matrix3Xd& out) {
+    fd_model.predict_rates(s, p, out);
+  };
   for (int k = 0; k < kNumModelParameters; ++k) {
-    RotationalState sp = s0, sm = s0;
-    ModelParameters pp = p0, pm = p0;
-    perturb(k, step[k], sp, pp);
-    perturb(k, -step[k], sm, pm);
-    Eigen::Matrix3Xd wp, wm;
-    fd_model.predict_rates(sp, pp, wp);
-    fd_model.predict_rates(sm, pm, wm);
-    const Eigen::VectorXd fd = (wp - wm).reshaped() / (2 * step[k]);
+    const Eigen::VectorXd fd = central_difference(rates, k, s0, p0);
     const double col_max = fd.cwiseAbs().maxCoeff();
     // (The attitude columns are not zero: it enters the rates through the gravity-gradient and
     // dipole torques.)
