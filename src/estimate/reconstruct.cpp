@@ -4,6 +4,7 @@
 
 #include <fmt/format.h>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/QR>
 
 #include <algorithm>
@@ -195,10 +196,22 @@ MagnitudeCalibrationTest magnitude_calibration_test(const Eigen::Matrix3Xd& h_nT
   Eigen::VectorXd b_sphere(n);
   for (Eigen::Index k = 0; k < n; ++k) b_sphere[k] = ((h_nT.col(k) - centre) / scale).squaredNorm() - b[k];
   const Eigen::VectorXd r_sphere = a_sphere * a_sphere.colPivHouseholderQr().solve(b_sphere) - b_sphere;
-  const Eigen::VectorXd r_ellipsoid = a_ellipsoid * a_ellipsoid.colPivHouseholderQr().solve(b) - b;
+  const Eigen::VectorXd theta = a_ellipsoid.colPivHouseholderQr().solve(b);
+  const Eigen::VectorXd r_ellipsoid = a_ellipsoid * theta - b;
   const double rss_sphere = r_sphere.squaredNorm(), rss_ellipsoid = r_ellipsoid.squaredNorm();
   out.threshold = 6.0 * std::log(static_cast<double>(n));
   out.statistic = rss_ellipsoid > 0.0 ? static_cast<double>(n) * std::log(rss_sphere / rss_ellipsoid) : 0.0;
+  // M is scale-free (x and |B| are both divided by s): its eigenvalues are 1/g² of the gains.
+  Eigen::Matrix3d m;
+  m << theta[0], theta[3], theta[4],  //
+      theta[3], theta[1], theta[5],   //
+      theta[4], theta[5], theta[2];
+  const Eigen::Vector3d eigenvalues = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(m).eigenvalues();
+  out.gain_departure = 0.0;
+  for (int i = 0; i < 3; ++i)
+    out.gain_departure = eigenvalues[i] > 0.0
+                             ? std::max(out.gain_departure, std::abs(1.0 / std::sqrt(eigenvalues[i]) - 1.0))
+                             : std::numeric_limits<double>::infinity();
   return out;
 }
 

@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <random>
 
 #include "estimate/attitude_manifold.hpp"
@@ -503,7 +504,41 @@ TEST(MagnitudeTest, QuietWithoutACalibrationLoudWithOne) {
   const MagnitudeCalibrationTest loud = magnitude_calibration_test(calibrated, field);
   EXPECT_TRUE(loud.indicated());
   EXPECT_GT(loud.statistic, 10.0 * loud.threshold);
+  // The gains g of S = true_calibration(): M = S⁻ᵀS⁻¹ and the test's 1/√eig(M) are S's eigenvalues
+  // (S symmetric), the largest |g − 1| independent of the fit.
+  const Eigen::Vector3d gains = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(true_calibration()).eigenvalues();
+  const double departure = (gains.array() - 1.0).abs().maxCoeff();
+  EXPECT_NEAR(loud.gain_departure, departure, 0.05 * departure);
+  EXPECT_LT(quiet.gain_departure, MagnitudeCalibrationTest::kMinGainDeparture);  // 0.4 % at this N
   EXPECT_TRUE(std::isnan(magnitude_calibration_test(calibrated.leftCols(20), field.head(20)).statistic));
+}
+
+// At 200 000 samples without a calibration the ellipsoid's statistic alone passes the threshold
+// (noise in the regressors: ~400 against 73, measured with 300 nT), but its gains stay within
+// 0.1 % of 1, so no calibration is indicated; a 3 % scale error on one axis still is.
+TEST(MagnitudeTest, ManySamplesWithoutACalibrationAreNotIndicated) {
+  test::ExampleSpec spec;
+  spec.span_min = 333.3;
+  spec.step_min_s = spec.step_max_s = 0.1;
+  spec.sigma_nT = 300.0;
+  const test::ExampleSession session = test::make_example_session(spec);
+  const Eigen::Index n = session.h_nT.cols();
+  ASSERT_GT(n, 199000);
+  Eigen::VectorXd field(n);
+  for (Eigen::Index k = 0; k < n; ++k) {
+    Eigen::Vector3d r, b;
+    session.environment->evaluate(session.times_s[static_cast<std::size_t>(k)], r, b);
+    field[k] = b.norm();
+  }
+  const MagnitudeCalibrationTest quiet = magnitude_calibration_test(session.h_nT, field);
+  EXPECT_GT(quiet.statistic, quiet.threshold) << "the statistic alone no longer misleads: revisit the rule";
+  EXPECT_LT(quiet.gain_departure, 0.003);
+  EXPECT_FALSE(quiet.indicated()) << quiet.statistic << " vs " << quiet.threshold << ", " << quiet.gain_departure;
+  Eigen::Matrix3Xd scaled = session.h_nT;
+  scaled.row(0) = 1.03 * (session.h_nT.row(0).array() - session.bias_nT[0]) + session.bias_nT[0];
+  const MagnitudeCalibrationTest loud = magnitude_calibration_test(scaled, field);
+  EXPECT_TRUE(loud.indicated()) << loud.statistic << ", " << loud.gain_departure;
+  EXPECT_NEAR(loud.gain_departure, 0.03, 0.003);
 }
 
 }  // namespace

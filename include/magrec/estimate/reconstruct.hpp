@@ -86,10 +86,19 @@ std::vector<RejectedSample> screen_gross_outliers(const Eigen::Matrix3Xd& h_nT,
 // against `threshold` = 6 ln N (Bayesian information criterion for the 6 extra unknowns), RSS in
 // nT⁴. Used before the first search round: when it holds, the search's long-window fits carry a
 // symmetric calibration from the start. NaN statistic for fewer than 30 samples.
+// The statistic alone grows with N on data without a calibration: the noise is in the regressors
+// (h) too, and the ellipsoid's least squares leans ~0.1 % off the sphere (measured: 400 at
+// N = 200 000 against the threshold 73, at 300 nT). So a calibration is also asked to matter:
+// `gain_departure`, the largest |g − 1| of the ellipsoid's gains g (M's eigenvalues are 1/g²;
+// infinite when M is not positive definite), above kMinGainDeparture.
 struct MagnitudeCalibrationTest {
+  // Gains within 1 % of 1 do not pull the search's long-window fits out of their basin; the 10–20 %
+  // of a real CubeSat magnetometer do (SUCHAI-3, docs/estimation.md §6).
+  static constexpr double kMinGainDeparture = 0.01;
   double statistic = 0.0;
   double threshold = 0.0;
-  bool indicated() const { return statistic > threshold; }
+  double gain_departure = 0.0;
+  bool indicated() const { return statistic > threshold && gain_departure > kMinGainDeparture; }
 };
 MagnitudeCalibrationTest magnitude_calibration_test(const Eigen::Matrix3Xd& h_nT,
                                                     const Eigen::VectorXd& field_magnitude_nT);
