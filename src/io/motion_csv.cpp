@@ -3,6 +3,7 @@
 #include "magrec/io/motion_csv.hpp"
 
 #include <cmath>
+#include <iterator>
 #include <limits>
 #include <utility>
 
@@ -10,6 +11,7 @@
 #include <Eigen/Geometry>
 
 #include "magrec/core/angle_units.hpp"
+#include "magrec/core/atomic_file.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/frames/orbit_frame.hpp"
 #include "magrec/frames/teme_gcrf.hpp"
@@ -105,25 +107,53 @@ std::vector<MotionRecord> reconstruct_motion_at(std::shared_ptr<const SessionEnv
   return out;
 }
 
-std::string format_motion_csv(const std::vector<MotionRecord>& records, bool measurement_columns) {
+namespace {
+
+std::string motion_csv_header(bool measurement_columns) {
   std::string out = "time,q0,q1,q2,q3,omega1,omega2,omega3,psi,theta,phi,delta,";
   if (measurement_columns) out += "h1_model,h2_model,h3_model,res1,res2,res3,";
   out += "q_gcrf0,q_gcrf1,q_gcrf2,q_gcrf3,q_lvlh0,q_lvlh1,q_lvlh2,q_lvlh3\n";
-  for (const MotionRecord& m : records) {
-    const Eigen::Vector3d w = m.omega_body_rad_s * kDegPerRad, e = m.euler313_rad * kDegPerRad;
-    out += fmt::format("{},{:.12f},{:.12f},{:.12f},{:.12f},{:.9f},{:.9f},{:.9f},{:.6f},{:.6f},{:.6f},",
-                       m.time.iso8601(3), m.q_body_to_teme[0], m.q_body_to_teme[1], m.q_body_to_teme[2],
-                       m.q_body_to_teme[3], w[0], w[1], w[2], e[0], e[1], e[2]);
-    if (std::isfinite(m.delta_rad)) out += fmt::format("{:.6f}", m.delta_rad * kDegPerRad);
-    out += ',';
-    if (measurement_columns)
-      out += fmt::format("{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},", m.h_model_device_nT[0], m.h_model_device_nT[1],
-                         m.h_model_device_nT[2], m.residual_nT[0], m.residual_nT[1], m.residual_nT[2]);
-    const Quaternion4 &g = m.q_body_to_gcrf, &l = m.q_body_to_lvlh;
-    out += fmt::format("{:.12f},{:.12f},{:.12f},{:.12f},{:.12f},{:.12f},{:.12f},{:.12f}\n", g[0], g[1], g[2], g[3],
-                       l[0], l[1], l[2], l[3]);
-  }
   return out;
+}
+
+void append_motion_csv_row(std::string& out, const MotionRecord& m, bool measurement_columns) {
+  const Eigen::Vector3d w = m.omega_body_rad_s * kDegPerRad, e = m.euler313_rad * kDegPerRad;
+  fmt::format_to(std::back_inserter(out),
+                 "{},{:.12f},{:.12f},{:.12f},{:.12f},{:.9f},{:.9f},{:.9f},{:.6f},{:.6f},{:.6f},", m.time.iso8601(3),
+                 m.q_body_to_teme[0], m.q_body_to_teme[1], m.q_body_to_teme[2], m.q_body_to_teme[3], w[0], w[1], w[2],
+                 e[0], e[1], e[2]);
+  if (std::isfinite(m.delta_rad)) fmt::format_to(std::back_inserter(out), "{:.6f}", m.delta_rad * kDegPerRad);
+  out += ',';
+  if (measurement_columns)
+    fmt::format_to(std::back_inserter(out), "{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},", m.h_model_device_nT[0],
+                   m.h_model_device_nT[1], m.h_model_device_nT[2], m.residual_nT[0], m.residual_nT[1],
+                   m.residual_nT[2]);
+  const Quaternion4 &g = m.q_body_to_gcrf, &l = m.q_body_to_lvlh;
+  fmt::format_to(std::back_inserter(out), "{:.12f},{:.12f},{:.12f},{:.12f},{:.12f},{:.12f},{:.12f},{:.12f}\n", g[0],
+                 g[1], g[2], g[3], l[0], l[1], l[2], l[3]);
+}
+
+}  // namespace
+
+std::string format_motion_csv(const std::vector<MotionRecord>& records, bool measurement_columns) {
+  std::string out = motion_csv_header(measurement_columns);
+  for (const MotionRecord& m : records) append_motion_csv_row(out, m, measurement_columns);
+  return out;
+}
+
+void write_motion_csv(const std::string& path, const std::vector<MotionRecord>& records, bool measurement_columns) {
+  constexpr std::size_t kChunkBytes = 1 << 20;
+  AtomicFileWriter file(path);
+  std::string chunk = motion_csv_header(measurement_columns);
+  for (const MotionRecord& m : records) {
+    append_motion_csv_row(chunk, m, measurement_columns);
+    if (chunk.size() >= kChunkBytes) {
+      file.write(chunk);
+      chunk.clear();
+    }
+  }
+  file.write(chunk);
+  file.commit();
 }
 
 AemExport aem_export(const std::vector<MotionRecord>& records, AemReferenceFrame frame, const Tle& tle) {

@@ -398,7 +398,7 @@ nlohmann::json write_session_outputs(const Session& session, const SessionFit& f
   nlohmann::json report = session_report_json(session, fit, fit_options);
   write_file_atomically(path("report.json"), report.dump(1) + "\n");
   const std::vector<MotionRecord> motion = session_motion(session, fit);
-  write_file_atomically(path("motion.csv"), format_motion_csv(motion));
+  write_motion_csv(path("motion.csv"), motion);
   if (fit.gyro) {
     write_file_atomically(path("gyro-check.csv"), format_gyro_check_csv(session, *fit.gyro));
   } else {
@@ -408,7 +408,7 @@ nlohmann::json write_session_outputs(const Session& session, const SessionFit& f
   std::vector<MotionRecord> grid;
   if (output.step_s) {
     grid = session_motion_on_grid(session, fit, *output.step_s, fit_options.config.integrator);
-    write_file_atomically(path("motion-grid.csv"), format_motion_csv(grid, false));
+    write_motion_csv(path("motion-grid.csv"), grid, false);
   }
   if (!output.aem_path.empty())
     write_aem(output.aem_path, aem_export(output.step_s ? grid : motion, output.aem_frame, session.tle()));

@@ -62,6 +62,10 @@ std::vector<MotionRecord> reconstruct_motion_at(std::shared_ptr<const SessionEnv
 
 // The CSV text; `measurement_columns` false drops h*_model and res* (motion-grid.csv).
 std::string format_motion_csv(const std::vector<MotionRecord>& records, bool measurement_columns = true);
+// The same text written to `path` atomically (core/atomic_file.hpp), 1 MB at a time: a table of
+// 200 000 rows (~180 MB) is never held whole. Throws InputError naming `path` on a write error.
+void write_motion_csv(const std::string& path, const std::vector<MotionRecord>& records,
+                      bool measurement_columns = true);
 
 // The AEM export of the records: the attitude relative to `frame` (TEME or GCRF), the body
 // angular velocity (the same for both frames to ~1e-11 rad/s: TEME turns relative to GCRF only by
