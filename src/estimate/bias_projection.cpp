@@ -20,7 +20,7 @@ Eigen::Vector3d project_out_bias(Eigen::Matrix3Xd& residual_nT, const Eigen::Vec
   return mean;
 }
 
-Eigen::MatrixXd project_out_bias_jacobian(Eigen::MatrixXd& jacobian, const Eigen::VectorXd* weights) {
+Eigen::MatrixXd project_out_bias_jacobian(Eigen::Ref<Eigen::MatrixXd> jacobian, const Eigen::VectorXd* weights) {
   const Eigen::Index n = jacobian.rows() / 3;
   const Eigen::Index m = jacobian.cols();
   Eigen::MatrixXd mean = Eigen::MatrixXd::Zero(3, m);

@@ -58,9 +58,10 @@ SolveOutcome solve_weighted(const ForwardModel& model, const Eigen::Matrix3Xd& h
   if (inertia_k3) detail::inertia_to_k3(xs[kLambda - 3], xs[kMu - 3]);
   detail::ScalarBlocks blocks;
   for (int b = 0; b < kNumScalarBlocks; ++b) blocks[static_cast<std::size_t>(b)] = xs.data() + b;
-  detail::add_session_residual_block(
-      problem, new ProjectedResidualCost(model, h, weights, cache, true, linear_spec(options), inertia_k3, torque_axis),
-      q.data(), blocks, fixed, inertia_k3);
+  detail::add_session_residual_block(problem,
+                                     new ProjectedResidualCost(model, h, weights, cache, true, linear_spec(options),
+                                                               inertia_k3, torque_axis, Calibration::kNone, true),
+                                     q.data(), blocks, fixed, inertia_k3);
   detail::add_prior_block(problem, options.priors, blocks, inertia_k3, prior_noise_nT);
   if (options.gyro) {
     std::vector<double*> gyro_blocks{q.data()};
@@ -200,6 +201,8 @@ void evaluate_solution(const ForwardModel& model, const Eigen::Matrix3Xd& h, con
     evaluate_gyro_solution(*options.gyro, torque_axis, q, x, result.sigma_nT, result,
                            options.compute_covariance ? &gyro_rows : nullptr, &gyro_mean_rows);
   if (!options.compute_covariance) return;
+  // The covariance needs only the normal matrix: 16 rows of the triangular factor, not the 3N.
+  if (jacobian.projected.rows() > kNumFitParameters + 1) jacobian.projected = detail::reduce_rows(jacobian.projected);
   const int m = result.num_free;
   Eigen::MatrixXd jf(jacobian.projected.rows(), m);
   for (int c = 0; c < m; ++c) jf.col(c) = jacobian.projected.col(result.free_indices[static_cast<std::size_t>(c)]);

@@ -26,16 +26,24 @@ void evaluate_fit_values(const ForwardModel& model, const Eigen::Matrix3Xd& h, c
   Eigen::Matrix3Xd h_model;
   Eigen::MatrixXd jac;
   const bool want_jacobian = jacobian != nullptr;
-  bool cached = false;
+  bool have_h = false, have_reduced = false;
   {
     std::lock_guard<std::mutex> lock(cache.mutex);
     if (cache.valid && cache.q == q && cache.x == x) {
       h_model = cache.h;
-      jac = cache.jacobian;
-      cached = true;
+      have_h = true;
+      if (!cache.reduced) {
+        jac = cache.jacobian;
+      } else if (want_jacobian && cache.weights == weights) {
+        // The reduced rows of a single-session fit at these weights: R and B as its cost had them.
+        jacobian->projected = cache.reduced_jacobian;
+        jacobian->b_all = cache.b_all;
+        have_reduced = true;
+      }
     }
   }
-  if (!cached) model.predict(state, params, h_model, want_jacobian ? &jac : nullptr);
+  const bool need_jacobian = want_jacobian && !have_reduced && jac.size() == 0;
+  if (!have_h || need_jacobian) model.predict(state, params, h_model, need_jacobian ? &jac : nullptr);
   apply_shared_calibration(shared_calibration, calibration_entries, h_model, want_jacobian ? &jac : nullptr);
   const auto& times = model.times_s();
   const Eigen::Index n = h.cols();
@@ -107,8 +115,10 @@ void evaluate_fit_values(const ForwardModel& model, const Eigen::Matrix3Xd& h, c
   cal.correlation_with_parameters = Eigen::MatrixXd::Constant(num_terms, m, nan);
   if (!want_jacobian) return;
 
-  jacobian->projected = std::move(jac);
-  jacobian->b_all = project_model_jacobian(terms, jacobian->projected, s_matrix, torque_axis);
+  if (!have_reduced) {
+    jacobian->projected = std::move(jac);
+    jacobian->b_all = project_model_jacobian(terms, jacobian->projected, s_matrix, torque_axis);
+  }
   jacobian->inverse_normal = terms.inverse_normal_matrix();
   jacobian->free_terms = terms.free_terms();
   jacobian->rank = terms.rank();

@@ -18,7 +18,9 @@ namespace magrec::detail {
 
 // What the first step leaves for the second (all 15 columns, free or not).
 struct SolutionJacobian {
-  Eigen::MatrixXd projected;       // 3N x 15: P⊥ W^½ S ∂ĝ/∂x (the sign of ∂ĥ/∂x)
+  // 3N x 15: P⊥ W^½ S ∂ĝ/∂x (the sign of ∂ĥ/∂x), or its reduce_rows() factor [R; 0] (16 x 15,
+  // the same normal matrix) when the cache holds a single-session fit's reduced rows.
+  Eigen::MatrixXd projected;
   Eigen::MatrixXd b_all;           // free linear terms x 15: their change per unit x is −B
   Eigen::MatrixXd inverse_normal;  // (X̃ᵀX̃)⁻¹ over the free linear terms
   std::vector<int> free_terms;     // indices of the estimated linear terms

@@ -232,15 +232,17 @@ LinearTerms::LinearTerms(const LinearTermsSpec& spec, const std::vector<double>&
     held_part_ += e_value * Eigen::Map<const Eigen::Matrix3Xd>(column.data(), 3, n);
   }
   sqrt_w_ = weights.cwiseSqrt();
-  Eigen::MatrixXd xw = x_;
-  for (Eigen::Index k = 0; k < n; ++k) xw.middleRows(3 * k, 3) *= sqrt_w_[k];
-  column_scale_ = xw.colwise().norm().transpose();
+  // The weighted, column-scaled design W^½ X D⁻¹ is evaluated straight into the QR's storage (no
+  // copy of the 3N-row design beside x_: 43 MB at N = 200 000 with a symmetric S).
+  Eigen::VectorXd sqrt_w_rows(3 * n);
+  for (Eigen::Index k = 0; k < n; ++k) sqrt_w_rows.segment<3>(3 * k).setConstant(sqrt_w_[k]);
+  column_scale_.resize(f);
   for (Eigen::Index a = 0; a < f; ++a) {
+    column_scale_[a] = sqrt_w_rows.cwiseProduct(x_.col(a)).norm();
     if (!(column_scale_[a] > 0.0) || !std::isfinite(column_scale_[a])) column_scale_[a] = 1.0;
-    xw.col(a) /= column_scale_[a];
   }
   qr_.setThreshold(1e-10);
-  qr_.compute(xw);
+  qr_.compute(sqrt_w_rows.asDiagonal() * x_ * column_scale_.cwiseInverse().asDiagonal());
   rank_ = static_cast<int>(qr_.rank());
 }
 
@@ -308,7 +310,7 @@ Eigen::Vector3d LinearTerms::drift(const Eigen::VectorXd& values) const {
   return drift_offset_ < 0 ? Eigen::Vector3d::Zero() : Eigen::Vector3d(values.segment<3>(drift_offset_));
 }
 
-Eigen::MatrixXd LinearTerms::project_jacobian(Eigen::MatrixXd& jacobian, const Eigen::Matrix3d& s) const {
+Eigen::MatrixXd LinearTerms::project_jacobian(Eigen::Ref<Eigen::MatrixXd> jacobian, const Eigen::Matrix3d& s) const {
   const Eigen::Index n = jacobian.rows() / 3;
   if (mean_only_) {
     Eigen::MatrixXd mean = project_out_bias_jacobian(jacobian, &weights_);
@@ -316,8 +318,11 @@ Eigen::MatrixXd LinearTerms::project_jacobian(Eigen::MatrixXd& jacobian, const E
     return mean;
   }
   for (Eigen::Index k = 0; k < n; ++k) {
-    const Eigen::MatrixXd rows = sqrt_w_[k] * (s * jacobian.middleRows(3 * k, 3));
-    jacobian.middleRows(3 * k, 3) = rows;
+    const Eigen::Matrix3d sw = sqrt_w_[k] * s;
+    for (Eigen::Index c = 0; c < jacobian.cols(); ++c) {
+      const Eigen::Vector3d column = sw * jacobian.block<3, 1>(3 * k, c);
+      jacobian.block<3, 1>(3 * k, c) = column;
+    }
   }
   jacobian.applyOnTheLeft(qr_.householderQ().adjoint());
   const Eigen::MatrixXd top =

@@ -2,6 +2,8 @@
 // frame D); see projected_residual_cost.hpp.
 #include "projected_residual_cost.hpp"
 
+#include <Eigen/QR>
+
 #include "attitude_manifold.hpp"
 #include "magrec/core/error.hpp"
 
@@ -19,6 +21,22 @@ void apply_shared_calibration(Calibration c, const double* entries, Eigen::Matri
     jacobian->rightCols(ds.cols()) = ds;
   }
   g_nT = s * g_nT;
+}
+
+Eigen::MatrixXd reduce_rows(Eigen::MatrixXd& projected, const Eigen::VectorXd* residual,
+                            Eigen::VectorXd* reduced_residual) {
+  const Eigen::Index p = projected.cols();
+  if (projected.rows() <= p) throw NumericalError("reduce_rows: no more rows than columns");
+  const Eigen::HouseholderQR<Eigen::Ref<Eigen::MatrixXd>> qr(projected);
+  Eigen::MatrixXd out = Eigen::MatrixXd::Zero(p + 1, p);
+  out.topRows(p) = qr.matrixQR().topRows(p).triangularView<Eigen::Upper>();
+  if (residual != nullptr) {
+    const Eigen::VectorXd qt_r = qr.householderQ().adjoint() * (*residual);
+    reduced_residual->resize(p + 1);
+    reduced_residual->head(p) = qt_r.head(p);
+    (*reduced_residual)[p] = qt_r.tail(qt_r.size() - p).norm();
+  }
+  return out;
 }
 
 bool read_model_blocks(double const* const* parameters, bool inertia_k3, int torque_axis, Eigen::Vector4d& q,
@@ -48,6 +66,7 @@ void write_model_block_jacobians(Eigen::MatrixXd& model_jacobian, const Eigen::V
 }
 
 bool ProjectedResidualCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
+  if (reduced_rows_) return evaluate_reduced(parameters, residuals, jacobians);
   Eigen::Vector4d q;
   Eigen::Matrix<double, kNumScalarBlocks, 1> x;
   RotationalState state;
@@ -61,7 +80,7 @@ bool ProjectedResidualCost::Evaluate(double const* const* parameters, double* re
   bool cached = false;
   {
     std::lock_guard<std::mutex> lock(cache_.mutex);
-    if (cache_.valid && cache_.q == q && cache_.x == x) {
+    if (cache_.valid && !cache_.reduced && cache_.q == q && cache_.x == x) {
       h_model = cache_.h;
       if (jacobians != nullptr) jac = cache_.jacobian;
       cached = true;
@@ -77,6 +96,7 @@ bool ProjectedResidualCost::Evaluate(double const* const* parameters, double* re
     if (jac.size() > 0) {
       std::lock_guard<std::mutex> lock(cache_.mutex);
       cache_.valid = true;
+      cache_.reduced = false;
       cache_.q = q;
       cache_.x = x;
       cache_.h = h_model;
@@ -108,6 +128,65 @@ bool ProjectedResidualCost::Evaluate(double const* const* parameters, double* re
     Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
         jacobians[1 + kNumScalarBlocks], 3 * n, num_s) = -jac.rightCols(num_s);
   }
+  return true;
+}
+
+// The reduced rows: one integration with the Jacobian at each new point (a trial point's is
+// cached for Ceres' second call, with the Jacobian, once it accepts the step).
+bool ProjectedResidualCost::evaluate_reduced(double const* const* parameters, double* residuals,
+                                             double** jacobians) const {
+  Eigen::Vector4d q;
+  Eigen::Matrix<double, kNumScalarBlocks, 1> x;
+  RotationalState state;
+  ModelParameters params;
+  if (!read_model_blocks(parameters, inertia_k3_, torque_axis_, q, x, state, params)) return false;
+  Eigen::VectorXd reduced_residual;
+  Eigen::MatrixXd reduced_jacobian;
+  bool cached = false;
+  {
+    std::lock_guard<std::mutex> lock(cache_.mutex);
+    if (cache_.valid && cache_.reduced && cache_.q == q && cache_.x == x && cache_.weights == weights_) {
+      reduced_residual = cache_.reduced_residual;
+      reduced_jacobian = cache_.reduced_jacobian;
+      cached = true;
+    }
+  }
+  if (!cached) {
+    Eigen::Matrix3Xd h_model;
+    Eigen::MatrixXd jac;
+    try {
+      model_.predict(state, params, h_model, &jac);
+    } catch (const NumericalError&) {
+      return false;
+    }
+    if (!h_model.allFinite() || !jac.allFinite()) return false;
+    Eigen::Matrix3Xd e = h_ - h_model;
+    const Eigen::Index n = e.cols();
+    Eigen::MatrixXd b_all;
+    try {
+      const LinearTerms terms(linear_, model_.times_s(), weights_, h_model);
+      const Eigen::VectorXd values = terms.eliminate(e);
+      b_all = project_model_jacobian(terms, jac, terms.calibration_matrix(values), torque_axis_);
+    } catch (const NumericalError&) {
+      return false;
+    }
+    Eigen::VectorXd r(3 * n);
+    for (Eigen::Index k = 0; k < n; ++k) r.segment<3>(3 * k) = sqrt_w_[k] * e.col(k);
+    reduced_jacobian = reduce_rows(jac, &r, &reduced_residual);
+    std::lock_guard<std::mutex> lock(cache_.mutex);
+    cache_.valid = true;
+    cache_.reduced = true;
+    cache_.q = q;
+    cache_.x = x;
+    cache_.h = std::move(h_model);
+    cache_.jacobian.resize(0, 0);
+    cache_.weights = weights_;
+    cache_.reduced_residual = reduced_residual;
+    cache_.reduced_jacobian = reduced_jacobian;
+    cache_.b_all = std::move(b_all);
+  }
+  Eigen::Map<Eigen::VectorXd>(residuals, reduced_residual.size()) = reduced_residual;
+  if (jacobians != nullptr) write_model_block_jacobians(reduced_jacobian, q, params, inertia_k3_, jacobians);
   return true;
 }
 

@@ -7,6 +7,9 @@
 // block for each of ω1, ω2, ω3, p1, p2, p3, λ, μ, ε, γ, α, β (ModelParameterIndex 3..14).
 // Residual r_{3n+i} = √w_n (h − ĥ − Δ_w)_i [nT], Δ_w the weighted mean (bias_projection.hpp); with
 // calibration r = √w_n (h − S ĝ − Δ − Δ' t)_i, the terms the weighted least-squares ones.
+// With reduced rows (the single-session fit) Ceres sees the 16 rows of reduce_rows() instead of
+// the 3N: the same cost, gradient and Levenberg–Marquardt steps, without Ceres' copies of a
+// 3N-row Jacobian (memory, and its dense QR per iteration).
 // Evaluate returns false (a rejected trial step) outside the physical inertia domain or when the
 // model cannot be evaluated.
 #pragma once
@@ -33,8 +36,23 @@ struct EvaluationCache {
   Eigen::Vector4d q = Eigen::Vector4d::Zero();
   Eigen::Matrix<double, kNumScalarBlocks, 1> x = Eigen::Matrix<double, kNumScalarBlocks, 1>::Zero();
   Eigen::Matrix3Xd h;
-  Eigen::MatrixXd jacobian;
+  Eigen::MatrixXd jacobian;  // the model's, ∂ĝ/∂x (3N x 15); empty when `reduced`
+  // Filled by a cost with reduced rows instead of `jacobian`, for the weights `weights`: the
+  // reduced residual and projected Jacobian of reduce_rows() and B of project_jacobian.
+  bool reduced = false;
+  Eigen::VectorXd weights;
+  Eigen::VectorXd reduced_residual;
+  Eigen::MatrixXd reduced_jacobian;
+  Eigen::MatrixXd b_all;
 };
+
+// The rows of a least-squares problem reduced to its triangular factor. `projected` (rows x p,
+// rows > p, the sign of ∂ĥ/∂x) is destroyed: Householder QR in place, projected = Q R. With
+// `residual` r: `reduced_residual` = [Q₁ᵀ r; ‖r − Q₁Q₁ᵀ r‖] (p + 1). Returns [R; 0] ((p + 1) x p).
+// Then ‖r − projected δ‖² = ‖reduced_residual − [R; 0] δ‖² for every δ, and the normal matrices
+// are equal: a least-squares solver takes the same steps on the p + 1 rows as on all of them.
+Eigen::MatrixXd reduce_rows(Eigen::MatrixXd& projected, const Eigen::VectorXd* residual = nullptr,
+                            Eigen::VectorXd* reduced_residual = nullptr);
 
 // The inertia coordinates of the solver when λ and μ are both free: the λ slot holds
 // k3 = (I1 − I2)/I3 = λ(1 − μ) − 1 and μ = k1 = (I2 − I3)/I1 stays. The physical domain (positive
@@ -60,21 +78,19 @@ inline void to_state(const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumS
 // terms.project_jacobian(jacobian, s) (linear_terms.hpp) on a model Jacobian of all 15 columns.
 // Without a torque axis and with more linear terms than the bias, the ε column (zero then) is left
 // out of the products, so that the other columns come out bit for bit as the 14-column fit gave
-// them (the blocked Householder products round differently with another column count); the bias
-// alone is removed column by column, and the copies would cost a third of a local fit's time
-// (measured on the example, bench_estimate.cpp). Returns B with a zero ε column then.
+// them (the blocked Householder products round differently with another column count): it is
+// moved last by column swaps and the first 14 columns projected in place (a copy of the 3N x 14
+// would be 67 MB at N = 200 000). The bias alone is removed column by column. Returns B with a
+// zero ε column then.
 inline Eigen::MatrixXd project_model_jacobian(const LinearTerms& terms, Eigen::MatrixXd& jacobian,
                                               const Eigen::Matrix3d& s, int torque_axis) {
   const bool bias_only = terms.size() == 3 && terms.free_terms().size() == 3;
   if (torque_axis != 0 || bias_only) return terms.project_jacobian(jacobian, s);
-  const Eigen::Index rows = jacobian.rows(), after = jacobian.cols() - kEpsilon - 1;
-  Eigen::MatrixXd narrow(rows, jacobian.cols() - 1);
-  narrow.leftCols(kEpsilon) = jacobian.leftCols(kEpsilon);
-  narrow.rightCols(after) = jacobian.rightCols(after);
-  const Eigen::MatrixXd b_narrow = terms.project_jacobian(narrow, s);
-  jacobian.leftCols(kEpsilon) = narrow.leftCols(kEpsilon);
+  const Eigen::Index last = jacobian.cols() - 1, after = last - kEpsilon;
+  for (Eigen::Index c = kEpsilon; c < last; ++c) jacobian.col(c).swap(jacobian.col(c + 1));
+  const Eigen::MatrixXd b_narrow = terms.project_jacobian(jacobian.leftCols(last), s);
+  for (Eigen::Index c = last; c > kEpsilon; --c) jacobian.col(c).swap(jacobian.col(c - 1));
   jacobian.col(kEpsilon).setZero();
-  jacobian.rightCols(after) = narrow.rightCols(after);
   Eigen::MatrixXd b(b_narrow.rows(), jacobian.cols());
   b.leftCols(kEpsilon) = b_narrow.leftCols(kEpsilon);
   b.col(kEpsilon).setZero();
@@ -107,10 +123,12 @@ class ProjectedResidualCost final : public ceres::CostFunction {
   // `torque_axis`: of the model's constant torque (0: none; the ε block is then held by the caller).
   // `shared_calibration` (joint fit): a last parameter block of its S entries, applied to the model
   // by apply_shared_calibration (`linear` then eliminates no S of its own).
+  // `reduced_rows`: the kNumFitParameters + 1 rows of reduce_rows() instead of the 3N (when 3N is
+  // more and there is no shared calibration); the Jacobian is then always computed.
   ProjectedResidualCost(const ForwardModel& model, const Eigen::Matrix3Xd& h, const Eigen::VectorXd& weights,
                         EvaluationCache& cache, bool always_jacobian = true, LinearTermsSpec linear = {},
                         bool inertia_k3 = false, int torque_axis = 0,
-                        Calibration shared_calibration = Calibration::kNone)
+                        Calibration shared_calibration = Calibration::kNone, bool reduced_rows = false)
       : model_(model),
         h_(h),
         weights_(weights),
@@ -120,8 +138,10 @@ class ProjectedResidualCost final : public ceres::CostFunction {
         always_jacobian_(always_jacobian),
         inertia_k3_(inertia_k3),
         torque_axis_(torque_axis),
-        shared_calibration_(shared_calibration) {
-    set_num_residuals(static_cast<int>(3 * h.cols()));
+        shared_calibration_(shared_calibration),
+        reduced_rows_(reduced_rows && shared_calibration == Calibration::kNone &&
+                      3 * h.cols() > kNumFitParameters + 1) {
+    set_num_residuals(reduced_rows_ ? kNumFitParameters + 1 : static_cast<int>(3 * h.cols()));
     mutable_parameter_block_sizes()->push_back(4);
     for (int b = 0; b < kNumScalarBlocks; ++b) mutable_parameter_block_sizes()->push_back(1);
     if (shared_calibration != Calibration::kNone)
@@ -131,6 +151,8 @@ class ProjectedResidualCost final : public ceres::CostFunction {
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 
  private:
+  bool evaluate_reduced(double const* const* parameters, double* residuals, double** jacobians) const;
+
   const ForwardModel& model_;
   const Eigen::Matrix3Xd& h_;
   const Eigen::VectorXd& weights_;
@@ -141,6 +163,7 @@ class ProjectedResidualCost final : public ceres::CostFunction {
   bool inertia_k3_;
   int torque_axis_;
   Calibration shared_calibration_;
+  bool reduced_rows_;
 };
 
 }  // namespace magrec::detail

@@ -325,6 +325,101 @@ InitialGuess perturbed_kinematic_start() {
   return start;
 }
 
+// reduce_rows (projected_residual_cost.hpp): for a random tall matrix and residual, the 7 rows
+// [Q₁ᵀr; ρ], [R; 0] give ‖r − Pδ‖² for any δ, and the same PᵀP and Pᵀr, entry by entry.
+TEST(ReduceRows, SameSumOfSquaresNormalMatrixAndGradient) {
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  const auto random = [&](Eigen::Index rows, Eigen::Index cols) {
+    Eigen::MatrixXd a(rows, cols);
+    for (Eigen::Index i = 0; i < a.size(); ++i) a.data()[i] = normal(rng);
+    return a;
+  };
+  const Eigen::MatrixXd p = random(90, 6) * Eigen::Vector<double, 6>(1, 10, 1e-3, 1e4, 1, 0.1).asDiagonal();
+  const Eigen::VectorXd r = random(90, 1);
+  Eigen::MatrixXd work = p;
+  Eigen::VectorXd r_reduced;
+  const Eigen::MatrixXd p_reduced = detail::reduce_rows(work, &r, &r_reduced);
+  ASSERT_EQ(p_reduced.rows(), 7);
+  ASSERT_EQ(p_reduced.cols(), 6);
+  ASSERT_EQ(r_reduced.size(), 7);
+  EXPECT_TRUE(p_reduced.row(6).isZero(0.0));
+  const Eigen::MatrixXd normal_full = p.transpose() * p, normal_reduced = p_reduced.transpose() * p_reduced;
+  const Eigen::VectorXd gradient_full = p.transpose() * r, gradient_reduced = p_reduced.transpose() * r_reduced;
+  for (int i = 0; i < 6; ++i) {
+    EXPECT_NEAR(gradient_reduced[i], gradient_full[i], 1e-12 * p.col(i).norm() * r.norm()) << i;
+    for (int j = 0; j < 6; ++j)
+      EXPECT_NEAR(normal_reduced(i, j), normal_full(i, j), 1e-12 * p.col(i).norm() * p.col(j).norm()) << i << j;
+  }
+  for (int trial = 0; trial < 5; ++trial) {
+    const Eigen::VectorXd delta = random(6, 1).cwiseQuotient(p.colwise().norm().transpose());
+    const double full = (r - p * delta).squaredNorm(), reduced = (r_reduced - p_reduced * delta).squaredNorm();
+    EXPECT_NEAR(reduced, full, 1e-12 * full) << trial;
+  }
+  Eigen::MatrixXd square = random(6, 6);
+  EXPECT_THROW(detail::reduce_rows(square), NumericalError);
+}
+
+// The cost with reduced rows (fit()'s) against the same cost on all 3N rows, symmetric S and a
+// drift eliminated, with weights, λ in k3: equal cost, gradient and normal matrix over every
+// block (the quaternion's ambient columns included), so Levenberg–Marquardt takes the same steps.
+TEST(ProjectedResidualCost, ReducedRowsGiveTheFullRowsCostGradientAndNormalMatrix) {
+  const int n = 40;
+  const KinematicModel model = calibration_kinematic_model(n, 9.0);
+  const RotationalState s = kinematic_state();
+  const ModelParameters p = kinematic_params();
+  Eigen::Matrix3Xd g_true;
+  model.predict(s, p, g_true, nullptr);
+  const Eigen::Matrix3Xd h = calibrated(g_true, model.times_s(), true_calibration(), kTrueBias, kTrueDrift, 100.0, 3);
+  const Eigen::VectorXd weights = Eigen::VectorXd::LinSpaced(n, 0.5, 1.0);
+  const LinearTermsSpec spec{Calibration::kSymmetric, true, {}, {}};
+  detail::EvaluationCache full_cache, reduced_cache;
+  const detail::ProjectedResidualCost full(model, h, weights, full_cache, true, spec, true);
+  const detail::ProjectedResidualCost reduced(model, h, weights, reduced_cache, true, spec, true, 0, Calibration::kNone,
+                                              true);
+  ASSERT_EQ(full.num_residuals(), 3 * n);
+  ASSERT_EQ(reduced.num_residuals(), kNumFitParameters + 1);
+  const Eigen::Vector4d q =
+      quaternion_multiply(s.q_body_to_teme, quaternion_from_rotation_vector(Eigen::Vector3d(0.05, 0, -0.03)));
+  auto x = pack_parameters(s, p);
+  x[kOmega2] += 0.002;
+  x[kAlpha] += 0.01;
+  std::vector<double> scalars(x.data() + 3, x.data() + kNumFitParameters);
+  scalars[kLambda - 3] = detail::k3_from_lambda(x[kLambda], x[kMu]);
+  // The residuals and the Jacobian over all blocks, [ambient quaternion (4) | ω1..β (12)].
+  const auto evaluate = [&](const detail::ProjectedResidualCost& cost, Eigen::MatrixXd& jacobian) {
+    const int rows = cost.num_residuals();
+    std::vector<const double*> blocks = {q.data()};
+    for (const double& v : scalars) blocks.push_back(&v);
+    Eigen::VectorXd r(rows);
+    Eigen::Matrix<double, Eigen::Dynamic, 4, Eigen::RowMajor> ambient(rows, 4);
+    std::vector<Eigen::VectorXd> columns(scalars.size(), Eigen::VectorXd(rows));
+    std::vector<double*> jp{ambient.data()};
+    for (auto& c : columns) jp.push_back(c.data());
+    EXPECT_TRUE(cost.Evaluate(blocks.data(), r.data(), jp.data()));
+    jacobian.resize(rows, 4 + static_cast<Eigen::Index>(columns.size()));
+    jacobian.leftCols<4>() = ambient;
+    for (std::size_t b = 0; b < columns.size(); ++b) jacobian.col(4 + static_cast<Eigen::Index>(b)) = columns[b];
+    return r;
+  };
+  Eigen::MatrixXd j_full, j_reduced;
+  const Eigen::VectorXd r_full = evaluate(full, j_full), r_reduced = evaluate(reduced, j_reduced);
+  EXPECT_NEAR(r_reduced.squaredNorm(), r_full.squaredNorm(), 1e-12 * r_full.squaredNorm());
+  const Eigen::VectorXd g_full = j_full.transpose() * r_full, g_reduced = j_reduced.transpose() * r_reduced;
+  const Eigen::MatrixXd n_full = j_full.transpose() * j_full, n_reduced = j_reduced.transpose() * j_reduced;
+  for (Eigen::Index i = 0; i < j_full.cols(); ++i) {
+    const double ci = j_full.col(i).norm();
+    EXPECT_NEAR(g_reduced[i], g_full[i], 1e-10 * ci * r_full.norm()) << i;
+    for (Eigen::Index k = 0; k < j_full.cols(); ++k)
+      EXPECT_NEAR(n_reduced(i, k), n_full(i, k), 1e-10 * ci * j_full.col(k).norm()) << i << ", " << k;
+  }
+  // A second call at the same point (Ceres' after accepting a step) comes from the cache, equal.
+  Eigen::MatrixXd j_again;
+  const Eigen::VectorXd r_again = evaluate(reduced, j_again);
+  for (Eigen::Index i = 0; i < r_again.size(); ++i) EXPECT_EQ(r_again[i], r_reduced[i]) << i;
+  EXPECT_TRUE(j_again.isApprox(j_reduced, 0.0));
+}
+
 TEST(CalibrationFit, KinematicRecoversSymmetricScaleAndDriftWithin3Sigma) {
   const KinematicModel model = calibration_kinematic_model(400, 3.0);
   Eigen::Matrix3Xd g;

@@ -21,6 +21,7 @@ Eigen::Vector3d project_out_bias(Eigen::Matrix3Xd& residual_nT, const Eigen::Vec
 
 // Subtracts from each Jacobian row 3n+i the (weighted) mean over n of the rows of component i;
 // returns those means as a 3 x m matrix (∂(mean model)/∂x, used for the bias's covariance).
-Eigen::MatrixXd project_out_bias_jacobian(Eigen::MatrixXd& jacobian, const Eigen::VectorXd* weights = nullptr);
+Eigen::MatrixXd project_out_bias_jacobian(Eigen::Ref<Eigen::MatrixXd> jacobian,
+                                          const Eigen::VectorXd* weights = nullptr);
 
 }  // namespace magrec

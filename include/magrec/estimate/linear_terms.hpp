@@ -107,7 +107,7 @@ class LinearTerms {
   // (3N x m, unweighted) on input, P⊥ W^½ (S ∂ĝ/∂x) on output, the sign of ∂ĥ/∂x (the residual's
   // Jacobian is its negative). Returns B = X̃⁺ W^½ (S ∂ĝ/∂x) (num_free x m, X̃ = W^½ X): the
   // change of the free terms' least-squares values per unit x is −B (0 rows beyond the rank).
-  Eigen::MatrixXd project_jacobian(Eigen::MatrixXd& jacobian, const Eigen::Matrix3d& s) const;
+  Eigen::MatrixXd project_jacobian(Eigen::Ref<Eigen::MatrixXd> jacobian, const Eigen::Matrix3d& s) const;
 
   // (X̃ᵀ X̃)⁻¹ over the free terms (num_free²), NaN rows/columns for terms the design does not
   // determine (rank deficiency).
