@@ -7,7 +7,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${SANITIZE_BUILD:-build-asan}
 JOBS=${JOBS:-$(nproc)}
-# The whole suite runs, the 17 recovery sessions included: ~12 min of tests on 2 cores, most of
+# The whole suite runs, 15 of the 18 recovery sessions included: ~12 min of tests on 2 cores, most of
 # it the global searches, 10-20x slower under ASan + UBSan than in Release (docs/validation.md).
 # The trust cases (tests/trust: seven blind fits through the CLI, 2-3 min of CPU each in Release,
 # 20-40 min each sanitized) are left out: they run the same library code as the recovery sessions,
@@ -20,9 +20,12 @@ JOBS=${JOBS:-$(nproc)}
 # joint fit by the JointFit tests, and all of them run in Release. Also the batch's suspect
 # joint fit (3.5 s in Release, restarts of a 4-session joint fit; the consistency test itself is
 # covered by the JointConsistency tests), left out in session 10 to make room for the prior and
-# time-offset tests within the 40-min CI budget.
+# time-offset tests within the 40-min CI budget. And, since session 12 (CI at 39.1 of its 40
+# minutes), the three costliest recovery sessions in Release after the known failure, which run
+# the same search and fit code as the other fourteen: sso_45dps_1s, sso_100dps_0p2s_10min and
+# aist_seedlike (9.3, 8.1, 5.3 s in Release; ~10-20x that sanitized). They run in `make test`.
 # MAGREC_SANITIZE_EXCLUDE=<ctest regex> replaces that exclusion (empty: run everything).
-EXCLUDE=${MAGREC_SANITIZE_EXCLUDE-^(trust\.|BatchMpi\.|Batch\.(ChainStartsFromThePreviousGoodSession|CommandWritesTheSummaryAndExitsByTheWorstSession|JointFitOfTheExampleMissionRecoversTheTruth|JointFitOfSessionsThatDisagreeIsSuspect|SessionsAreFittedAsMagrecFitFitsThem)|FitCli\.OutputsAreByteIdenticalWhateverTheNumberOfThreads)}
+EXCLUDE=${MAGREC_SANITIZE_EXCLUDE-^(trust\.|BatchMpi\.|Batch\.(ChainStartsFromThePreviousGoodSession|CommandWritesTheSummaryAndExitsByTheWorstSession|JointFitOfTheExampleMissionRecoversTheTruth|JointFitOfSessionsThatDisagreeIsSuspect|SessionsAreFittedAsMagrecFitFitsThem)|FitCli\.OutputsAreByteIdenticalWhateverTheNumberOfThreads|Sessions/Recovery\..*/(sso_45dps_1s|sso_100dps_0p2s_10min|aist_seedlike)( |$))}
 
 start=$(date +%s)
 SANITIZE_BUILD="$BUILD" JOBS="$JOBS" bash scripts/sanitized-build.sh
