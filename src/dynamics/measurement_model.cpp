@@ -123,27 +123,27 @@ struct MeasurementModel::Impl {
                                  dop_options());
   }
 
-  // predict() with the Jacobian.
-  void predict_with_jacobian(const RotationalEquations& eq, const RotationalVector& y0, const ModelParameters& params,
-                             Eigen::Matrix3Xd& h_device_nT, Eigen::MatrixXd& jacobian,
-                             std::vector<RotationalState>* states) const;
+  // predict() with the Jacobian: ĥ into h_device_nT (3 x N, sized by the caller) and, in time
+  // order, on_rows(n, rows) with rows = ∂ĥ(t_n)/∂x (3 x 15, ModelParameterIndex's columns).
+  template <class OnRows>
+  void predict_jacobian_rows(const RotationalEquations& eq, const RotationalVector& y0, const ModelParameters& params,
+                             Eigen::Matrix3Xd& h_device_nT, std::vector<RotationalState>* states,
+                             OnRows&& on_rows) const;
 };
 
-void MeasurementModel::Impl::predict_with_jacobian(const RotationalEquations& eq, const RotationalVector& y0,
+template <class OnRows>
+void MeasurementModel::Impl::predict_jacobian_rows(const RotationalEquations& eq, const RotationalVector& y0,
                                                    const ModelParameters& params, Eigen::Matrix3Xd& h_device_nT,
-                                                   Eigen::MatrixXd& jacobian,
-                                                   std::vector<RotationalState>* states) const {
-  const std::size_t n_times = times_s.size();
+                                                   std::vector<RotationalState>* states, OnRows&& on_rows) const {
   const Eigen::Matrix3d a = device_matrix(params.gamma_rad, params.alpha_rad, params.beta_rad);
-  jacobian.resize(3 * static_cast<Eigen::Index>(n_times), kNumModelParameters);
   const DeviceMatrixPartials da = device_matrix_partials(params.gamma_rad, params.alpha_rad, params.beta_rad);
+  Eigen::Matrix<double, 3, kNumModelParameters> rows;
   integrate_with_sensitivities(
       eq, y0, [&](std::size_t n, const RotationalVector& ys, const Eigen::Map<const TangentSensitivity>& sens) {
         const auto col = static_cast<Eigen::Index>(n);
         const Eigen::Vector3d h_body = body_from_teme(ys.tail<4>(), h_teme_nT.col(col));
         h_device_nT.col(col) = a * h_body;
         if (states) (*states)[n] = to_state(ys);
-        auto rows = jacobian.middleRows<3>(3 * col);
         // ĥ = A h°, ∂h°/∂η = [h°×]
         Eigen::Matrix3d h_cross;
         h_cross << 0, -h_body[2], h_body[1], h_body[2], 0, -h_body[0], -h_body[1], h_body[0], 0;
@@ -154,6 +154,7 @@ void MeasurementModel::Impl::predict_with_jacobian(const RotationalEquations& eq
         rows.col(kGamma) = da.d_gamma * h_body;
         rows.col(kAlpha) = da.d_alpha * h_body;
         rows.col(kBeta) = da.d_beta * h_body;
+        on_rows(n, rows);
       });
 }
 
@@ -233,7 +234,31 @@ void MeasurementModel::predict(const RotationalState& initial, const ModelParame
     return;
   }
 
-  im.predict_with_jacobian(eq, y0, params, h_device_nT, *jacobian, states);
+  jacobian->resize(3 * static_cast<Eigen::Index>(n_times), kNumModelParameters);
+  im.predict_jacobian_rows(eq, y0, params, h_device_nT, states, [&](std::size_t n, const auto& rows) {
+    jacobian->middleRows<3>(3 * static_cast<Eigen::Index>(n)) = rows;
+  });
+}
+
+void MeasurementModel::predict_in_blocks(const RotationalState& initial, const ModelParameters& params,
+                                         Eigen::Matrix3Xd& h_device_nT, std::size_t block_samples,
+                                         const JacobianBlockSink& on_block) const {
+  const Impl& im = *impl_;
+  if (block_samples == 0) throw InputError(InputLocation{"", 0, "block_samples"}, "must be positive");
+  const RotationalEquations eq = Impl::equations(params);
+  const std::size_t n_times = im.times_s.size();
+  h_device_nT.resize(3, static_cast<Eigen::Index>(n_times));
+  const RotationalVector y0 = Impl::initial_vector(initial);
+  Eigen::MatrixXd block(3 * static_cast<Eigen::Index>(std::min(block_samples, n_times)), kNumModelParameters);
+  std::size_t first = 0;
+  im.predict_jacobian_rows(eq, y0, params, h_device_nT, nullptr, [&](std::size_t n, const auto& rows) {
+    block.middleRows<3>(3 * static_cast<Eigen::Index>(n - first)) = rows;
+    const std::size_t filled = n - first + 1;
+    if (filled == block_samples || n + 1 == n_times) {
+      on_block(first, block.topRows(3 * static_cast<Eigen::Index>(filled)));
+      first = n + 1;
+    }
+  });
 }
 
 void MeasurementModel::predict_rates(const RotationalState& initial, const ModelParameters& params,

@@ -1,5 +1,6 @@
 // MeasurementForwardModel: the dynamics layer's MeasurementModel seen through the estimator's
-// ForwardModel interface (same units: nT in D, seconds since t1, ModelParameterIndex columns).
+// ForwardModel interface (same units: nT in D, seconds since t1, ModelParameterIndex columns), and
+// ForwardModel's default block prediction.
 #include <utility>
 
 #include "magrec/estimate/fit.hpp"
@@ -19,6 +20,20 @@ const std::vector<double>& MeasurementForwardModel::times_s() const { return mod
 void MeasurementForwardModel::predict(const RotationalState& initial, const ModelParameters& params,
                                       Eigen::Matrix3Xd& h_device_nT, Eigen::MatrixXd* jacobian) const {
   model_->predict(initial, params, h_device_nT, jacobian, nullptr);
+}
+
+void MeasurementForwardModel::predict_in_blocks(const RotationalState& initial, const ModelParameters& params,
+                                                Eigen::Matrix3Xd& h_device_nT, std::size_t block_samples,
+                                                const MeasurementModel::JacobianBlockSink& on_block) const {
+  model_->predict_in_blocks(initial, params, h_device_nT, block_samples, on_block);
+}
+
+void ForwardModel::predict_in_blocks(const RotationalState& initial, const ModelParameters& params,
+                                     Eigen::Matrix3Xd& h_device_nT, std::size_t /*block_samples*/,
+                                     const MeasurementModel::JacobianBlockSink& on_block) const {
+  Eigen::MatrixXd jacobian;
+  predict(initial, params, h_device_nT, &jacobian);
+  on_block(0, jacobian);
 }
 
 ForwardModelFactory measurement_model_factory(std::shared_ptr<const Environment> environment,

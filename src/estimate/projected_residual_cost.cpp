@@ -153,26 +153,32 @@ bool ProjectedResidualCost::evaluate_reduced(double const* const* parameters, do
   }
   if (!cached) {
     Eigen::Matrix3Xd h_model;
-    Eigen::MatrixXd jac;
-    try {
-      model_.predict(state, params, h_model, &jac);
-    } catch (const NumericalError&) {
-      return false;
-    }
-    if (!h_model.allFinite() || !jac.allFinite()) return false;
-    Eigen::Matrix3Xd e = h_ - h_model;
-    const Eigen::Index n = e.cols();
     Eigen::MatrixXd b_all;
-    try {
-      const LinearTerms terms(linear_, model_.times_s(), weights_, h_model);
-      const Eigen::VectorXd values = terms.eliminate(e);
-      b_all = project_model_jacobian(terms, jac, terms.calibration_matrix(values), torque_axis_);
-    } catch (const NumericalError&) {
-      return false;
+    const bool bias_only = linear_.calibration == Calibration::kNone && !linear_.bias_drift && linear_.held.empty() &&
+                           linear_.regressors.empty();
+    if (bias_only && static_cast<std::size_t>(h_.cols()) > stream_block_samples_) {
+      if (!stream_reduced_rows(state, params, h_model, reduced_residual, reduced_jacobian, b_all)) return false;
+    } else {
+      Eigen::MatrixXd jac;
+      try {
+        model_.predict(state, params, h_model, &jac);
+      } catch (const NumericalError&) {
+        return false;
+      }
+      if (!h_model.allFinite() || !jac.allFinite()) return false;
+      Eigen::Matrix3Xd e = h_ - h_model;
+      const Eigen::Index n = e.cols();
+      try {
+        const LinearTerms terms(linear_, model_.times_s(), weights_, h_model);
+        const Eigen::VectorXd values = terms.eliminate(e);
+        b_all = project_model_jacobian(terms, jac, terms.calibration_matrix(values), torque_axis_);
+      } catch (const NumericalError&) {
+        return false;
+      }
+      Eigen::VectorXd r(3 * n);
+      for (Eigen::Index k = 0; k < n; ++k) r.segment<3>(3 * k) = sqrt_w_[k] * e.col(k);
+      reduced_jacobian = reduce_rows(jac, &r, &reduced_residual);
     }
-    Eigen::VectorXd r(3 * n);
-    for (Eigen::Index k = 0; k < n; ++k) r.segment<3>(3 * k) = sqrt_w_[k] * e.col(k);
-    reduced_jacobian = reduce_rows(jac, &r, &reduced_residual);
     std::lock_guard<std::mutex> lock(cache_.mutex);
     cache_.valid = true;
     cache_.reduced = true;
@@ -187,6 +193,49 @@ bool ProjectedResidualCost::evaluate_reduced(double const* const* parameters, do
   }
   Eigen::Map<Eigen::VectorXd>(residuals, reduced_residual.size()) = reduced_residual;
   if (jacobians != nullptr) write_model_block_jacobians(reduced_jacobian, q, params, inertia_k3_, jacobians);
+  return true;
+}
+
+// The bias-only reduced rows without the whole Jacobian: Householder QR of
+// [X̃ | W^½ J | ỹ] (X̃ = W^½ [I₃; I₃; …], the bias's design; J = ∂ĥ/∂x; ỹ = W^½ (h − ĥ)), one block
+// of samples at a time, the 19 x 19 triangle of the rows so far stacked on the next block. In the
+// final triangle [[R_xx, R_xj, r_x], [0, R_jj, r_j], [0, 0, ρ]], R_jj is the triangular factor of
+// the bias-projected P⊥ W^½ J, and (r_j, |ρ|) the projected residual in its basis: reduce_rows()'s
+// result for the materialised Jacobian. R_xx⁻¹ R_xj is the weighted mean of J (B).
+bool ProjectedResidualCost::stream_reduced_rows(const RotationalState& state, const ModelParameters& params,
+                                                Eigen::Matrix3Xd& h_model, Eigen::VectorXd& reduced_residual,
+                                                Eigen::MatrixXd& reduced_jacobian, Eigen::MatrixXd& b_all) const {
+  constexpr int p = kNumFitParameters, columns = 3 + p + 1;
+  Eigen::MatrixXd triangle(0, columns), stack;
+  try {
+    model_.predict_in_blocks(
+        state, params, h_model, stream_block_samples_,
+        [&](std::size_t first, const Eigen::Ref<const Eigen::MatrixXd>& rows) {
+          const Eigen::Index samples = rows.rows() / 3, top = triangle.rows();
+          stack.resize(top + 3 * samples, columns);
+          stack.topRows(top) = triangle;
+          for (Eigen::Index k = 0; k < samples; ++k) {
+            const Eigen::Index n = static_cast<Eigen::Index>(first) + k;
+            const double sw = sqrt_w_[n];
+            auto out = stack.middleRows<3>(top + 3 * k);
+            out.leftCols<3>() = sw * Eigen::Matrix3d::Identity();
+            out.middleCols<p>(3) = sw * rows.middleRows<3>(3 * k);
+            out.col(columns - 1) = sw * (h_.col(n) - h_model.col(n));
+          }
+          const Eigen::HouseholderQR<Eigen::Ref<Eigen::MatrixXd>> qr(stack);
+          triangle =
+              qr.matrixQR().topRows(std::min<Eigen::Index>(stack.rows(), columns)).triangularView<Eigen::Upper>();
+        });
+  } catch (const NumericalError&) {
+    return false;
+  }
+  if (triangle.rows() < columns || !triangle.allFinite() || !h_model.allFinite()) return false;
+  reduced_jacobian = Eigen::MatrixXd::Zero(p + 1, p);
+  reduced_jacobian.topRows(p) = triangle.block(3, 3, p, p);
+  reduced_residual.resize(p + 1);
+  reduced_residual.head(p) = triangle.block(3, columns - 1, p, 1);
+  reduced_residual[p] = std::abs(triangle(columns - 1, columns - 1));
+  b_all = triangle.topLeftCorner<3, 3>().triangularView<Eigen::Upper>().solve(triangle.block(0, 3, 3, p));
   return true;
 }
 

@@ -150,8 +150,16 @@ class ProjectedResidualCost final : public ceres::CostFunction {
 
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 
+  // With reduced rows and only the bias eliminated, sessions of more than this many samples stream
+  // the Jacobian in blocks of this many (stream_reduced_rows); shorter ones materialise it.
+  static constexpr std::size_t kStreamBlockSamples = 4096;
+  void set_stream_block_samples(std::size_t samples) { stream_block_samples_ = samples; }  // for tests
+
  private:
   bool evaluate_reduced(double const* const* parameters, double* residuals, double** jacobians) const;
+  bool stream_reduced_rows(const RotationalState& state, const ModelParameters& params, Eigen::Matrix3Xd& h_model,
+                           Eigen::VectorXd& reduced_residual, Eigen::MatrixXd& reduced_jacobian,
+                           Eigen::MatrixXd& b_all) const;
 
   const ForwardModel& model_;
   const Eigen::Matrix3Xd& h_;
@@ -164,6 +172,7 @@ class ProjectedResidualCost final : public ceres::CostFunction {
   int torque_axis_;
   Calibration shared_calibration_;
   bool reduced_rows_;
+  std::size_t stream_block_samples_ = kStreamBlockSamples;
 };
 
 }  // namespace magrec::detail

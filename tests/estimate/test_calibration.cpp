@@ -18,6 +18,7 @@
 #include "magrec/core/error.hpp"
 #include "magrec/dynamics/device_matrix.hpp"
 #include "magrec/estimate/fit.hpp"
+#include "magrec/estimate/forward_model.hpp"
 #include "magrec/estimate/kinematic_model.hpp"
 #include "magrec/estimate/linear_terms.hpp"
 #include "magrec/estimate/reconstruct.hpp"
@@ -360,6 +361,41 @@ TEST(ReduceRows, SameSumOfSquaresNormalMatrixAndGradient) {
   EXPECT_THROW(detail::reduce_rows(square), NumericalError);
 }
 
+// The residuals and the Jacobian of `cost` over all its blocks, [ambient quaternion (4) | ω1..β
+// (12)], at (q, scalars).
+Eigen::VectorXd evaluate_all_blocks(const detail::ProjectedResidualCost& cost, const Eigen::Vector4d& q,
+                                    const std::vector<double>& scalars, Eigen::MatrixXd& jacobian) {
+  const int rows = cost.num_residuals();
+  std::vector<const double*> blocks = {q.data()};
+  for (const double& v : scalars) blocks.push_back(&v);
+  Eigen::VectorXd r(rows);
+  Eigen::Matrix<double, Eigen::Dynamic, 4, Eigen::RowMajor> ambient(rows, 4);
+  std::vector<Eigen::VectorXd> columns(scalars.size(), Eigen::VectorXd(rows));
+  std::vector<double*> jp{ambient.data()};
+  for (auto& c : columns) jp.push_back(c.data());
+  EXPECT_TRUE(cost.Evaluate(blocks.data(), r.data(), jp.data()));
+  jacobian.resize(rows, 4 + static_cast<Eigen::Index>(columns.size()));
+  jacobian.leftCols<4>() = ambient;
+  for (std::size_t b = 0; b < columns.size(); ++b) jacobian.col(4 + static_cast<Eigen::Index>(b)) = columns[b];
+  return r;
+}
+
+// Two least-squares problems (r, J) give Levenberg–Marquardt the same steps: equal ‖r‖², Jᵀr
+// and JᵀJ, entry by entry, relative to the columns' scale.
+void expect_same_least_squares(const Eigen::VectorXd& r_a, const Eigen::MatrixXd& j_a, const Eigen::VectorXd& r_b,
+                               const Eigen::MatrixXd& j_b, double tolerance) {
+  ASSERT_EQ(j_a.cols(), j_b.cols());
+  EXPECT_NEAR(r_b.squaredNorm(), r_a.squaredNorm(), tolerance * r_a.squaredNorm());
+  const Eigen::VectorXd g_a = j_a.transpose() * r_a, g_b = j_b.transpose() * r_b;
+  const Eigen::MatrixXd n_a = j_a.transpose() * j_a, n_b = j_b.transpose() * j_b;
+  for (Eigen::Index i = 0; i < j_a.cols(); ++i) {
+    const double ci = j_a.col(i).norm();
+    EXPECT_NEAR(g_b[i], g_a[i], tolerance * ci * r_a.norm()) << i;
+    for (Eigen::Index k = 0; k < j_a.cols(); ++k)
+      EXPECT_NEAR(n_b(i, k), n_a(i, k), tolerance * ci * j_a.col(k).norm()) << i << ", " << k;
+  }
+}
+
 // The cost with reduced rows (fit()'s) against the same cost on all 3N rows, symmetric S and a
 // drift eliminated, with weights, λ in k3: equal cost, gradient and normal matrix over every
 // block (the quaternion's ambient columns included), so Levenberg–Marquardt takes the same steps.
@@ -386,38 +422,62 @@ TEST(ProjectedResidualCost, ReducedRowsGiveTheFullRowsCostGradientAndNormalMatri
   x[kAlpha] += 0.01;
   std::vector<double> scalars(x.data() + 3, x.data() + kNumFitParameters);
   scalars[kLambda - 3] = detail::k3_from_lambda(x[kLambda], x[kMu]);
-  // The residuals and the Jacobian over all blocks, [ambient quaternion (4) | ω1..β (12)].
-  const auto evaluate = [&](const detail::ProjectedResidualCost& cost, Eigen::MatrixXd& jacobian) {
-    const int rows = cost.num_residuals();
-    std::vector<const double*> blocks = {q.data()};
-    for (const double& v : scalars) blocks.push_back(&v);
-    Eigen::VectorXd r(rows);
-    Eigen::Matrix<double, Eigen::Dynamic, 4, Eigen::RowMajor> ambient(rows, 4);
-    std::vector<Eigen::VectorXd> columns(scalars.size(), Eigen::VectorXd(rows));
-    std::vector<double*> jp{ambient.data()};
-    for (auto& c : columns) jp.push_back(c.data());
-    EXPECT_TRUE(cost.Evaluate(blocks.data(), r.data(), jp.data()));
-    jacobian.resize(rows, 4 + static_cast<Eigen::Index>(columns.size()));
-    jacobian.leftCols<4>() = ambient;
-    for (std::size_t b = 0; b < columns.size(); ++b) jacobian.col(4 + static_cast<Eigen::Index>(b)) = columns[b];
-    return r;
-  };
   Eigen::MatrixXd j_full, j_reduced;
-  const Eigen::VectorXd r_full = evaluate(full, j_full), r_reduced = evaluate(reduced, j_reduced);
-  EXPECT_NEAR(r_reduced.squaredNorm(), r_full.squaredNorm(), 1e-12 * r_full.squaredNorm());
-  const Eigen::VectorXd g_full = j_full.transpose() * r_full, g_reduced = j_reduced.transpose() * r_reduced;
-  const Eigen::MatrixXd n_full = j_full.transpose() * j_full, n_reduced = j_reduced.transpose() * j_reduced;
-  for (Eigen::Index i = 0; i < j_full.cols(); ++i) {
-    const double ci = j_full.col(i).norm();
-    EXPECT_NEAR(g_reduced[i], g_full[i], 1e-10 * ci * r_full.norm()) << i;
-    for (Eigen::Index k = 0; k < j_full.cols(); ++k)
-      EXPECT_NEAR(n_reduced(i, k), n_full(i, k), 1e-10 * ci * j_full.col(k).norm()) << i << ", " << k;
-  }
+  const Eigen::VectorXd r_full = evaluate_all_blocks(full, q, scalars, j_full);
+  const Eigen::VectorXd r_reduced = evaluate_all_blocks(reduced, q, scalars, j_reduced);
+  expect_same_least_squares(r_full, j_full, r_reduced, j_reduced, 1e-10);
   // A second call at the same point (Ceres' after accepting a step) comes from the cache, equal.
   Eigen::MatrixXd j_again;
-  const Eigen::VectorXd r_again = evaluate(reduced, j_again);
+  const Eigen::VectorXd r_again = evaluate_all_blocks(reduced, q, scalars, j_again);
   for (Eigen::Index i = 0; i < r_again.size(); ++i) EXPECT_EQ(r_again[i], r_reduced[i]) << i;
   EXPECT_TRUE(j_again.isApprox(j_reduced, 0.0));
+}
+
+// The bias-only reduced rows streamed block by block (sessions longer than kStreamBlockSamples;
+// here blocks of 50 samples and a shorter last one, on the dynamic example) against the same rows
+// from the materialised Jacobian and against all 3N rows, with weights: the same least squares,
+// and the same B (the bias's change per unit x) in the cache for the statistics.
+TEST(ProjectedResidualCost, StreamedReducedRowsEqualTheMaterialisedOnes) {
+  test::ExampleSpec spec;
+  spec.span_min = 60.0;
+  const test::ExampleSession session = test::make_example_session(spec);
+  const MeasurementForwardModel model(*session.model);
+  const Eigen::Index n = session.h_nT.cols();
+  ASSERT_GT(n, 100);
+  ASSERT_NE(n % 50, 0);
+  const Eigen::VectorXd weights = Eigen::VectorXd::LinSpaced(n, 0.3, 1.0);
+  detail::EvaluationCache full_cache, materialised_cache, streamed_cache;
+  const detail::ProjectedResidualCost full(model, session.h_nT, weights, full_cache, true, {}, true);
+  detail::ProjectedResidualCost materialised(model, session.h_nT, weights, materialised_cache, true, {}, true, 0,
+                                             Calibration::kNone, true);
+  detail::ProjectedResidualCost streamed(model, session.h_nT, weights, streamed_cache, true, {}, true, 0,
+                                         Calibration::kNone, true);
+  materialised.set_stream_block_samples(static_cast<std::size_t>(n));  // not more than n: materialised
+  streamed.set_stream_block_samples(50);
+  RotationalState s = session.truth.state;
+  ModelParameters p = session.truth.parameters;
+  s.q_body_to_teme =
+      quaternion_multiply(s.q_body_to_teme, quaternion_from_rotation_vector(Eigen::Vector3d(0.01, -0.02, 0.005)));
+  s.omega_body_rad_s += Eigen::Vector3d(1e-4, -2e-4, 5e-5);
+  p.lambda *= 1.01;
+  const auto x = pack_parameters(s, p);
+  std::vector<double> scalars(x.data() + 3, x.data() + kNumFitParameters);
+  scalars[kLambda - 3] = detail::k3_from_lambda(x[kLambda], x[kMu]);
+  Eigen::MatrixXd j_full, j_materialised, j_streamed;
+  const Eigen::VectorXd r_full = evaluate_all_blocks(full, s.q_body_to_teme, scalars, j_full);
+  const Eigen::VectorXd r_materialised = evaluate_all_blocks(materialised, s.q_body_to_teme, scalars, j_materialised);
+  const Eigen::VectorXd r_streamed = evaluate_all_blocks(streamed, s.q_body_to_teme, scalars, j_streamed);
+  expect_same_least_squares(r_full, j_full, r_streamed, j_streamed, 1e-9);
+  expect_same_least_squares(r_materialised, j_materialised, r_streamed, j_streamed, 1e-9);
+  ASSERT_TRUE(streamed_cache.reduced && materialised_cache.reduced);
+  ASSERT_EQ(streamed_cache.b_all.rows(), 3);
+  for (int i = 0; i < 3; ++i)
+    for (int c = 0; c < kNumFitParameters; ++c)
+      EXPECT_NEAR(streamed_cache.b_all(i, c), materialised_cache.b_all(i, c),
+                  1e-10 * materialised_cache.b_all.col(c).norm() + 1e-300)
+          << i << ", " << c;
+  for (Eigen::Index k = 0; k < n; ++k)
+    for (int i = 0; i < 3; ++i) EXPECT_EQ(streamed_cache.h(i, k), materialised_cache.h(i, k));
 }
 
 TEST(CalibrationFit, KinematicRecoversSymmetricScaleAndDriftWithin3Sigma) {

@@ -13,6 +13,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -103,6 +104,15 @@ class MeasurementModel {
   // bit-identical with and without the Jacobian (error control is on the state only).
   void predict(const RotationalState& initial, const ModelParameters& params, Eigen::Matrix3Xd& h_device_nT,
                Eigen::MatrixXd* jacobian = nullptr, std::vector<RotationalState>* states = nullptr) const;
+
+  // predict() with the Jacobian handed over in blocks of at most `block_samples` consecutive
+  // samples instead of one 3N x 15 matrix (72 MB at N = 200 000): on_block(first, rows), in time
+  // order, rows 3n..3n+2 of `rows` those of sample first + n, the same values as predict()'s. ĥ is
+  // complete when the last block is handed over, and ĥ(t_n) already when n's block is.
+  using JacobianBlockSink =
+      std::function<void(std::size_t first_sample, const Eigen::Ref<const Eigen::MatrixXd>& rows)>;
+  void predict_in_blocks(const RotationalState& initial, const ModelParameters& params, Eigen::Matrix3Xd& h_device_nT,
+                         std::size_t block_samples, const JacobianBlockSink& on_block) const;
 
   // The angular velocity a gyro aligned with the magnetometer sees, ω_D = A ω_B [rad/s], column n
   // for time n; if `jacobian` is non-null it is resized to 3N x 15 with row 3n+i holding

@@ -30,6 +30,11 @@ class ForwardModel {
   // ∂ĥ_i(t_n)/∂x_j in row 3n+i. Throws NumericalError when the model cannot be evaluated.
   virtual void predict(const RotationalState& initial, const ModelParameters& params, Eigen::Matrix3Xd& h_device_nT,
                        Eigen::MatrixXd* jacobian) const = 0;
+  // The Jacobian in blocks of consecutive samples, as MeasurementModel::predict_in_blocks. This
+  // default computes the whole Jacobian and hands it over as one block.
+  virtual void predict_in_blocks(const RotationalState& initial, const ModelParameters& params,
+                                 Eigen::Matrix3Xd& h_device_nT, std::size_t block_samples,
+                                 const MeasurementModel::JacobianBlockSink& on_block) const;
 };
 
 // Builds a model of the same session restricted to the given times (used by the global search to
@@ -45,6 +50,8 @@ class MeasurementForwardModel final : public ForwardModel {
   const std::vector<double>& times_s() const override;
   void predict(const RotationalState& initial, const ModelParameters& params, Eigen::Matrix3Xd& h_device_nT,
                Eigen::MatrixXd* jacobian) const override;
+  void predict_in_blocks(const RotationalState& initial, const ModelParameters& params, Eigen::Matrix3Xd& h_device_nT,
+                         std::size_t block_samples, const MeasurementModel::JacobianBlockSink& on_block) const override;
   const MeasurementModel& model() const { return *model_; }
 
  private:
