@@ -12,19 +12,14 @@
 
 #include <gtest/gtest.h>
 
+#include "common/temp_files.hpp"
+
 namespace magrec::test {
 
 struct CliResult {
   int exit_code = -1;
   std::string out, err;
 };
-
-inline std::string slurp(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 class CliTest : public ::testing::Test {
  protected:

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "common/temp_files.hpp"
 #include "magrec/core/atomic_file.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/io/motion_csv.hpp"
@@ -21,18 +22,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string slurp(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using test::slurp;
 
-fs::path fresh_directory() {
-  std::string pattern = (fs::temp_directory_path() / "magrec_atomic_XXXXXX").string();
-  if (mkdtemp(pattern.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
-  return fs::path(pattern);
-}
+fs::path fresh_directory() { return test::fresh_directory("magrec_atomic"); }
 
 int files_in(const fs::path& dir) {
   int n = 0;

@@ -194,20 +194,36 @@ KinematicModel calibration_kinematic_model(int n, double step_s) {
   return KinematicModel(UtcInstant::parse("2013-05-16T20:25:29Z"), times, test::toy_field_samples(times));
 }
 
+// 40 samples of the kinematic model with a symmetric S, a drift and 100-nT noise, weighted
+// 0.5 → 1: the case of the cost's Jacobian and reduced-rows checks.
+struct CalibratedKinematicCase {
+  static constexpr int n = 40;
+  KinematicModel model = calibration_kinematic_model(n, 9.0);
+  RotationalState s = kinematic_state();
+  ModelParameters p = kinematic_params();
+  Eigen::Matrix3Xd h;
+  Eigen::VectorXd weights = Eigen::VectorXd::LinSpaced(n, 0.5, 1.0);
+  LinearTermsSpec spec{Calibration::kSymmetric, true, {}, {}};
+  CalibratedKinematicCase() {
+    Eigen::Matrix3Xd g_true;
+    model.predict(s, p, g_true, nullptr);
+    h = calibrated(g_true, model.times_s(), true_calibration(), kTrueBias, kTrueDrift, 100.0, 3);
+  }
+};
+
 // The cost's Jacobian with a symmetric S and a drift eliminated (weighted): Kaufman's form is the
 // part of the true Jacobian outside the span of the linear terms; the true one adds
 // −X̃ (X̃ᵀX̃)⁻¹ D̃ₖᵀ r̃ (Golub–Pereyra, D̃ₖ the design built from ∂ĝ/∂xₖ), checked by central
 // differences of the residuals.
 TEST(ProjectedResidualCost, CalibratedJacobianMatchesFiniteDifferences) {
-  const int n = 40;
-  const KinematicModel model = calibration_kinematic_model(n, 9.0);
-  const RotationalState s = kinematic_state();
-  const ModelParameters p = kinematic_params();
-  Eigen::Matrix3Xd g_true;
-  model.predict(s, p, g_true, nullptr);
-  const Eigen::Matrix3Xd h = calibrated(g_true, model.times_s(), true_calibration(), kTrueBias, kTrueDrift, 100.0, 3);
-  const Eigen::VectorXd weights = Eigen::VectorXd::LinSpaced(n, 0.5, 1.0);
-  const LinearTermsSpec spec{Calibration::kSymmetric, true, {}, {}};
+  const CalibratedKinematicCase kc;
+  const int n = kc.n;
+  const KinematicModel& model = kc.model;
+  const RotationalState& s = kc.s;
+  const ModelParameters& p = kc.p;
+  const Eigen::Matrix3Xd& h = kc.h;
+  const Eigen::VectorXd& weights = kc.weights;
+  const LinearTermsSpec& spec = kc.spec;
   detail::EvaluationCache cache;
   const detail::ProjectedResidualCost cost(model, h, weights, cache, true, spec);
   Eigen::Vector4d q =
@@ -400,15 +416,14 @@ void expect_same_least_squares(const Eigen::VectorXd& r_a, const Eigen::MatrixXd
 // drift eliminated, with weights, λ in k3: equal cost, gradient and normal matrix over every
 // block (the quaternion's ambient columns included), so Levenberg–Marquardt takes the same steps.
 TEST(ProjectedResidualCost, ReducedRowsGiveTheFullRowsCostGradientAndNormalMatrix) {
-  const int n = 40;
-  const KinematicModel model = calibration_kinematic_model(n, 9.0);
-  const RotationalState s = kinematic_state();
-  const ModelParameters p = kinematic_params();
-  Eigen::Matrix3Xd g_true;
-  model.predict(s, p, g_true, nullptr);
-  const Eigen::Matrix3Xd h = calibrated(g_true, model.times_s(), true_calibration(), kTrueBias, kTrueDrift, 100.0, 3);
-  const Eigen::VectorXd weights = Eigen::VectorXd::LinSpaced(n, 0.5, 1.0);
-  const LinearTermsSpec spec{Calibration::kSymmetric, true, {}, {}};
+  const CalibratedKinematicCase kc;
+  const int n = kc.n;
+  const KinematicModel& model = kc.model;
+  const RotationalState& s = kc.s;
+  const ModelParameters& p = kc.p;
+  const Eigen::Matrix3Xd& h = kc.h;
+  const Eigen::VectorXd& weights = kc.weights;
+  const LinearTermsSpec& spec = kc.spec;
   detail::EvaluationCache full_cache, reduced_cache;
   const detail::ProjectedResidualCost full(model, h, weights, full_cache, true, spec, true);
   const detail::ProjectedResidualCost reduced(model, h, weights, reduced_cache, true, spec, true, 0, Calibration::kNone,

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "common/python_runner.hpp"
+#include "common/temp_files.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/io/measurements_csv.hpp"
 
@@ -25,19 +26,10 @@ namespace fs = std::filesystem;
 
 const std::string kReference = std::string(MAGREC_TEST_DATA_DIR) + "/io/measurements.csv";
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using test::slurp;
 
 // A fresh empty directory under the system temporary directory.
-fs::path fresh_directory() {
-  std::string pattern = (fs::temp_directory_path() / "magrec_csv_XXXXXX").string();
-  if (mkdtemp(pattern.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
-  return fs::path(pattern);
-}
+fs::path fresh_directory() { return test::fresh_directory("magrec_csv"); }
 
 struct BadCase {
   const char* label;
