@@ -55,16 +55,10 @@ void AtomicFileWriter::commit() {
   fchmod(fd_, 0644);
   if (::fsync(fd_) != 0) fail("cannot flush the file to disk");
   const int fd = fd_;
-  fd_ = -1;
-  if (::close(fd) != 0) {
-    std::remove(temp_.c_str());
-    throw InputError(InputLocation{path_, 0, ""}, "cannot flush the file to disk");
-  }
-  if (std::rename(temp_.c_str(), path_.c_str()) != 0) {
-    const int err = errno;
-    std::remove(temp_.c_str());
-    throw InputError(InputLocation{path_, 0, ""}, std::string("cannot rename into place: ") + std::strerror(err));
-  }
+  fd_ = -1;  // closed below whatever happens: fail() must not close it again
+  if (::close(fd) != 0) fail("cannot flush the file to disk");
+  if (std::rename(temp_.c_str(), path_.c_str()) != 0)
+    fail(std::string("cannot rename into place: ") + std::strerror(errno));
 }
 
 void write_file_atomically(const std::string& path, std::string_view content) {

@@ -207,8 +207,7 @@ LinearTerms::LinearTerms(const LinearTermsSpec& spec, const std::vector<double>&
   const Eigen::Index n = g_nT.cols();
   if (weights.size() != n || static_cast<Eigen::Index>(times_s.size()) != n)
     throw NumericalError("LinearTerms: times, weights and model differ in size");
-  mean_only_ =
-      spec.calibration == Calibration::kNone && !spec.bias_drift && spec.held.empty() && spec.regressors.empty();
+  mean_only_ = spec.bias_only();
   if (mean_only_) {
     rank_ = 3;
     return;

@@ -66,12 +66,12 @@ void write_model_block_jacobians(Eigen::MatrixXd& model_jacobian, const Eigen::V
 }
 
 bool ProjectedResidualCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
-  if (reduced_rows_) return evaluate_reduced(parameters, residuals, jacobians);
   Eigen::Vector4d q;
   Eigen::Matrix<double, kNumScalarBlocks, 1> x;
   RotationalState state;
   ModelParameters params;
   if (!read_model_blocks(parameters, inertia_k3_, torque_axis_, q, x, state, params)) return false;
+  if (reduced_rows_) return evaluate_reduced(q, x, state, params, residuals, jacobians);
 
   // Ceres evaluates a trial point without the Jacobian and, when it accepts the step, asks again
   // with it: computing the Jacobian always (and caching it) saves the second integration.
@@ -133,13 +133,10 @@ bool ProjectedResidualCost::Evaluate(double const* const* parameters, double* re
 
 // The reduced rows: one integration with the Jacobian at each new point (a trial point's is
 // cached for Ceres' second call, with the Jacobian, once it accepts the step).
-bool ProjectedResidualCost::evaluate_reduced(double const* const* parameters, double* residuals,
-                                             double** jacobians) const {
-  Eigen::Vector4d q;
-  Eigen::Matrix<double, kNumScalarBlocks, 1> x;
-  RotationalState state;
-  ModelParameters params;
-  if (!read_model_blocks(parameters, inertia_k3_, torque_axis_, q, x, state, params)) return false;
+bool ProjectedResidualCost::evaluate_reduced(const Eigen::Vector4d& q,
+                                             const Eigen::Matrix<double, kNumScalarBlocks, 1>& x,
+                                             const RotationalState& state, const ModelParameters& params,
+                                             double* residuals, double** jacobians) const {
   Eigen::VectorXd reduced_residual;
   Eigen::MatrixXd reduced_jacobian;
   bool cached = false;
@@ -154,9 +151,7 @@ bool ProjectedResidualCost::evaluate_reduced(double const* const* parameters, do
   if (!cached) {
     Eigen::Matrix3Xd h_model;
     Eigen::MatrixXd b_all;
-    const bool bias_only = linear_.calibration == Calibration::kNone && !linear_.bias_drift && linear_.held.empty() &&
-                           linear_.regressors.empty();
-    if (bias_only && static_cast<std::size_t>(h_.cols()) > stream_block_samples_) {
+    if (linear_.bias_only() && static_cast<std::size_t>(h_.cols()) > stream_block_samples_) {
       if (!stream_reduced_rows(state, params, h_model, reduced_residual, reduced_jacobian, b_all)) return false;
     } else {
       Eigen::MatrixXd jac;

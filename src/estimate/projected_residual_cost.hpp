@@ -156,7 +156,10 @@ class ProjectedResidualCost final : public ceres::CostFunction {
   void set_stream_block_samples(std::size_t samples) { stream_block_samples_ = samples; }  // for tests
 
  private:
-  bool evaluate_reduced(double const* const* parameters, double* residuals, double** jacobians) const;
+  // Evaluate() with reduced rows, at the blocks it read.
+  bool evaluate_reduced(const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumScalarBlocks, 1>& x,
+                        const RotationalState& state, const ModelParameters& params, double* residuals,
+                        double** jacobians) const;
   bool stream_reduced_rows(const RotationalState& state, const ModelParameters& params, Eigen::Matrix3Xd& h_model,
                            Eigen::VectorXd& reduced_residual, Eigen::MatrixXd& reduced_jacobian,
                            Eigen::MatrixXd& b_all) const;

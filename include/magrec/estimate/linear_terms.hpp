@@ -49,6 +49,11 @@ struct LinearTermsSpec {
   // values of S, not of E): the profile-likelihood tests use it. Empty in normal use.
   std::map<std::string, double> held;
   std::vector<BiasRegressor> regressors;
+
+  // Only the bias, estimated: the elimination is the plain weighted mean removal.
+  bool bias_only() const {
+    return calibration == Calibration::kNone && !bias_drift && held.empty() && regressors.empty();
+  }
 };
 
 // Number of S entries estimated by the mode: 0, 3, 6, 9.
