@@ -190,6 +190,11 @@ MeasurementModel& MeasurementModel::operator=(MeasurementModel&&) noexcept = def
 
 const std::vector<double>& MeasurementModel::times_s() const { return impl_->times_s; }
 const Environment& MeasurementModel::environment() const { return *impl_->environment; }
+const IntegratorOptions& MeasurementModel::options() const { return impl_->options; }
+
+MeasurementModel MeasurementModel::with_options(const IntegratorOptions& options) const {
+  return MeasurementModel(impl_->environment, impl_->times_s, options);
+}
 
 std::vector<RotationalState> MeasurementModel::propagate(const RotationalState& initial,
                                                          const ModelParameters& params) const {

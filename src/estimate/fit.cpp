@@ -12,6 +12,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
+#include <utility>
 
 #include "fit_problem.hpp"
 #include "fit_statistics.hpp"
@@ -36,17 +38,45 @@ LinearTermsSpec linear_spec(const FitOptions& options) {
   return LinearTermsSpec{options.calibration, options.bias_drift, options.held_linear_terms, options.bias_regressors};
 }
 
+// The relative excess of the model's final cost over the coarse model's cost at the start beyond
+// which the coarse phase is taken to have misled the fit. The two models differ by ≲ 1e-5 of the
+// cost near a start (tolerances 1e4 times looser: ≲ 1 nT on 3.6-h sessions).
+constexpr double kCoarseStartMargin = 1e-3;
+
 struct SolveOutcome {
   bool converged = false;
   int iterations = 0;
   std::string message;
+  double initial_cost = 0.0, final_cost = 0.0;  // Ceres' ½ Σ r²
 };
 
 // One weighted least-squares solve with Ceres; updates q and x in place.
 SolveOutcome solve_weighted(const ForwardModel& model, const Eigen::Matrix3Xd& h, const Eigen::VectorXd& weights,
                             const std::array<bool, kNumFitParameters>& fixed, const FitOptions& options,
                             int torque_axis, const double* prior_noise_nT, const double* gyro_weight,
-                            Eigen::Vector4d& q, Eigen::Matrix<double, kNumScalarBlocks, 1>& x, EvaluationCache& cache) {
+                            Eigen::Vector4d& q, Eigen::Matrix<double, kNumScalarBlocks, 1>& x, EvaluationCache& cache,
+                            const ForwardModel* coarse = nullptr) {
+  if (coarse) {
+    // First on the loosened model to its minimum, then on the model from there (FitOptions::
+    // coarse_tolerance_factor): the answer is the model's. Should the coarse minimum lead the
+    // model's descent to a cost above the start's, the model starts again from the start.
+    const Eigen::Vector4d q_start = q;
+    const Eigen::Matrix<double, kNumScalarBlocks, 1> x_start = x;
+    EvaluationCache coarse_cache;
+    const SolveOutcome first = solve_weighted(*coarse, h, weights, fixed, options, torque_axis, prior_noise_nT,
+                                              gyro_weight, q, x, coarse_cache);
+    SolveOutcome out =
+        solve_weighted(model, h, weights, fixed, options, torque_axis, prior_noise_nT, gyro_weight, q, x, cache);
+    out.iterations += first.iterations;
+    if (out.final_cost > first.initial_cost * (1.0 + kCoarseStartMargin)) {
+      q = q_start;
+      x = x_start;
+      const int spent = out.iterations;
+      out = solve_weighted(model, h, weights, fixed, options, torque_axis, prior_noise_nT, gyro_weight, q, x, cache);
+      out.iterations += spent;
+    }
+    return out;
+  }
   ceres::Problem::Options problem_options;
   problem_options.manifold_ownership = ceres::TAKE_OWNERSHIP;
   problem_options.cost_function_ownership = ceres::TAKE_OWNERSHIP;
@@ -78,6 +108,8 @@ SolveOutcome solve_weighted(const ForwardModel& model, const Eigen::Matrix3Xd& h
   out.converged = summary.termination_type == ceres::CONVERGENCE;
   out.iterations = summary.num_successful_steps + summary.num_unsuccessful_steps;
   out.message = summary.message;
+  out.initial_cost = summary.initial_cost;
+  out.final_cost = summary.final_cost;
   if (summary.termination_type == ceres::FAILURE && summary.iterations.empty()) {
     throw NumericalError("fit: the model cannot be evaluated at the initial values (" + summary.message + ")");
   }
@@ -335,10 +367,15 @@ FitResult fit(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT, 
     gyro_weight = prior_noise_nT / std::max(sigma_g, 1e-12);
   };
   int weight_passes = 0;
+  // The coarse model serves the first solve only: the reweighted ones start next to the minimum.
+  std::unique_ptr<ForwardModel> coarse;
+  if (options.coarse_tolerance_factor > 1.0) coarse = model.loosened(options.coarse_tolerance_factor);
   const auto solve = [&]() {
     const auto once = [&]() {
-      return solve_weighted(model, h_measured_nT, weights, fixed, options, torque_axis, &prior_noise_nT, &gyro_weight,
-                            q, x, cache);
+      const SolveOutcome o = solve_weighted(model, h_measured_nT, weights, fixed, options, torque_axis, &prior_noise_nT,
+                                            &gyro_weight, q, x, cache, coarse.get());
+      coarse.reset();
+      return o;
     };
     if (options.priors.empty() && !options.gyro) return once();
     reweigh();

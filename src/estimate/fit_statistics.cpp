@@ -29,15 +29,15 @@ void evaluate_fit_values(const ForwardModel& model, const Eigen::Matrix3Xd& h, c
   bool have_h = false, have_reduced = false;
   {
     std::lock_guard<std::mutex> lock(cache.mutex);
-    if (cache.valid && cache.q == q && cache.x == x) {
-      h_model = cache.h;
+    if (const CachedEvaluation* hit = cache.find(q, x)) {
+      h_model = hit->h;
       have_h = true;
-      if (!cache.reduced) {
-        jac = cache.jacobian;
-      } else if (want_jacobian && cache.weights == weights) {
+      if (!hit->reduced) {
+        jac = hit->jacobian;
+      } else if (want_jacobian && hit->weights == weights) {
         // The reduced rows of a single-session fit at these weights: R and B as its cost had them.
-        jacobian->projected = cache.reduced_jacobian;
-        jacobian->b_all = cache.b_all;
+        jacobian->projected = hit->reduced_jacobian;
+        jacobian->b_all = hit->b_all;
         have_reduced = true;
       }
     }

@@ -351,12 +351,13 @@ class ParallelSessionEvaluation final : public ceres::EvaluationCallback {
     JointSessionPrediction& p = predictions_[k];
     if (!wanted_[k] || !p.ok) return;
     SessionState& st = setup_.sessions[k];
+    detail::CachedEvaluation entry;
+    entry.q = st.q;
+    entry.x = keys_[k];
+    entry.h = std::move(p.h_model_nT);
+    entry.jacobian = std::move(p.jacobian);
     std::lock_guard<std::mutex> lock(st.cache->mutex);
-    st.cache->valid = true;
-    st.cache->q = st.q;
-    st.cache->x = keys_[k];
-    st.cache->h = std::move(p.h_model_nT);
-    st.cache->jacobian = std::move(p.jacobian);
+    st.cache->store(std::move(entry));
     p.ok = false;
   }
 

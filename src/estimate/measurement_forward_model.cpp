@@ -28,6 +28,13 @@ void MeasurementForwardModel::predict_in_blocks(const RotationalState& initial, 
   model_->predict_in_blocks(initial, params, h_device_nT, block_samples, on_block);
 }
 
+std::unique_ptr<ForwardModel> MeasurementForwardModel::loosened(double factor) const {
+  IntegratorOptions options = model_->options();
+  options.relative_tolerance *= factor;
+  options.absolute_tolerance *= factor;
+  return std::make_unique<MeasurementForwardModel>(std::make_unique<MeasurementModel>(model_->with_options(options)));
+}
+
 void ForwardModel::predict_in_blocks(const RotationalState& initial, const ModelParameters& params,
                                      Eigen::Matrix3Xd& h_device_nT, std::size_t /*block_samples*/,
                                      const MeasurementModel::JacobianBlockSink& on_block) const {

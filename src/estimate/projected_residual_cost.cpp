@@ -80,9 +80,9 @@ bool ProjectedResidualCost::Evaluate(double const* const* parameters, double* re
   bool cached = false;
   {
     std::lock_guard<std::mutex> lock(cache_.mutex);
-    if (cache_.valid && !cache_.reduced && cache_.q == q && cache_.x == x) {
-      h_model = cache_.h;
-      if (jacobians != nullptr) jac = cache_.jacobian;
+    if (const CachedEvaluation* hit = cache_.find(q, x); hit != nullptr && !hit->reduced) {
+      h_model = hit->h;
+      if (jacobians != nullptr) jac = hit->jacobian;
       cached = true;
     }
   }
@@ -94,13 +94,13 @@ bool ProjectedResidualCost::Evaluate(double const* const* parameters, double* re
     }
     if (!h_model.allFinite() || (jac.size() > 0 && !jac.allFinite())) return false;
     if (jac.size() > 0) {
+      CachedEvaluation entry;
+      entry.q = q;
+      entry.x = x;
+      entry.h = h_model;
+      entry.jacobian = jac;
       std::lock_guard<std::mutex> lock(cache_.mutex);
-      cache_.valid = true;
-      cache_.reduced = false;
-      cache_.q = q;
-      cache_.x = x;
-      cache_.h = h_model;
-      cache_.jacobian = jac;
+      cache_.store(std::move(entry));
     }
   }
   if (shared_calibration_ != Calibration::kNone)
@@ -142,9 +142,9 @@ bool ProjectedResidualCost::evaluate_reduced(const Eigen::Vector4d& q,
   bool cached = false;
   {
     std::lock_guard<std::mutex> lock(cache_.mutex);
-    if (cache_.valid && cache_.reduced && cache_.q == q && cache_.x == x && cache_.weights == weights_) {
-      reduced_residual = cache_.reduced_residual;
-      reduced_jacobian = cache_.reduced_jacobian;
+    if (const CachedEvaluation* hit = cache_.find(q, x); hit != nullptr && hit->reduced && hit->weights == weights_) {
+      reduced_residual = hit->reduced_residual;
+      reduced_jacobian = hit->reduced_jacobian;
       cached = true;
     }
   }
@@ -174,17 +174,17 @@ bool ProjectedResidualCost::evaluate_reduced(const Eigen::Vector4d& q,
       for (Eigen::Index k = 0; k < n; ++k) r.segment<3>(3 * k) = sqrt_w_[k] * e.col(k);
       reduced_jacobian = reduce_rows(jac, &r, &reduced_residual);
     }
+    CachedEvaluation entry;
+    entry.q = q;
+    entry.x = x;
+    entry.h = std::move(h_model);
+    entry.reduced = true;
+    entry.weights = weights_;
+    entry.reduced_residual = reduced_residual;
+    entry.reduced_jacobian = reduced_jacobian;
+    entry.b_all = std::move(b_all);
     std::lock_guard<std::mutex> lock(cache_.mutex);
-    cache_.valid = true;
-    cache_.reduced = true;
-    cache_.q = q;
-    cache_.x = x;
-    cache_.h = std::move(h_model);
-    cache_.jacobian.resize(0, 0);
-    cache_.weights = weights_;
-    cache_.reduced_residual = reduced_residual;
-    cache_.reduced_jacobian = reduced_jacobian;
-    cache_.b_all = std::move(b_all);
+    cache_.store(std::move(entry));
   }
   Eigen::Map<Eigen::VectorXd>(residuals, reduced_residual.size()) = reduced_residual;
   if (jacobians != nullptr) write_model_block_jacobians(reduced_jacobian, q, params, inertia_k3_, jacobians);

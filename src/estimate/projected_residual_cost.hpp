@@ -20,31 +20,12 @@
 #include <mutex>
 #include <utility>
 
+#include "evaluation_cache.hpp"
 #include "magrec/estimate/forward_model.hpp"
 #include "magrec/estimate/linear_terms.hpp"
 #include "magrec/estimate/parameters.hpp"
 
 namespace magrec::detail {
-
-constexpr int kNumScalarBlocks = kNumFitParameters - 3;  // ω1..β (ε included), one Ceres block each
-
-// The last full evaluation (values, ĥ, Jacobian), so that the solution's Jacobian is not
-// recomputed when Ceres already asked for it there.
-struct EvaluationCache {
-  std::mutex mutex;
-  bool valid = false;
-  Eigen::Vector4d q = Eigen::Vector4d::Zero();
-  Eigen::Matrix<double, kNumScalarBlocks, 1> x = Eigen::Matrix<double, kNumScalarBlocks, 1>::Zero();
-  Eigen::Matrix3Xd h;
-  Eigen::MatrixXd jacobian;  // the model's, ∂ĝ/∂x (3N x 15); empty when `reduced`
-  // Filled by a cost with reduced rows instead of `jacobian`, for the weights `weights`: the
-  // reduced residual and projected Jacobian of reduce_rows() and B of project_jacobian.
-  bool reduced = false;
-  Eigen::VectorXd weights;
-  Eigen::VectorXd reduced_residual;
-  Eigen::MatrixXd reduced_jacobian;
-  Eigen::MatrixXd b_all;
-};
 
 // The rows of a least-squares problem reduced to its triangular factor. `projected` (rows x p,
 // rows > p, the sign of ∂ĥ/∂x) is destroyed: Householder QR in place, projected = Q R. With

@@ -484,15 +484,19 @@ TEST(ProjectedResidualCost, StreamedReducedRowsEqualTheMaterialisedOnes) {
   const Eigen::VectorXd r_streamed = evaluate_all_blocks(streamed, s.q_body_to_teme, scalars, j_streamed);
   expect_same_least_squares(r_full, j_full, r_streamed, j_streamed, 1e-9);
   expect_same_least_squares(r_materialised, j_materialised, r_streamed, j_streamed, 1e-9);
-  ASSERT_TRUE(streamed_cache.reduced && materialised_cache.reduced);
-  ASSERT_EQ(streamed_cache.b_all.rows(), 3);
+  const detail::CachedEvaluation* streamed_entry = streamed_cache.newest();
+  const detail::CachedEvaluation* materialised_entry = materialised_cache.newest();
+  ASSERT_TRUE(streamed_entry && materialised_entry);
+  ASSERT_TRUE(streamed_entry->reduced && materialised_entry->reduced);
+  const Eigen::MatrixXd& b_streamed = streamed_entry->b_all;
+  const Eigen::MatrixXd& b_materialised = materialised_entry->b_all;
+  ASSERT_EQ(b_streamed.rows(), 3);
   for (int i = 0; i < 3; ++i)
     for (int c = 0; c < kNumFitParameters; ++c)
-      EXPECT_NEAR(streamed_cache.b_all(i, c), materialised_cache.b_all(i, c),
-                  1e-10 * materialised_cache.b_all.col(c).norm() + 1e-300)
+      EXPECT_NEAR(b_streamed(i, c), b_materialised(i, c), 1e-10 * b_materialised.col(c).norm() + 1e-300)
           << i << ", " << c;
   for (Eigen::Index k = 0; k < n; ++k)
-    for (int i = 0; i < 3; ++i) EXPECT_EQ(streamed_cache.h(i, k), materialised_cache.h(i, k));
+    for (int i = 0; i < 3; ++i) EXPECT_EQ(streamed_entry->h(i, k), materialised_entry->h(i, k));
 }
 
 TEST(CalibrationFit, KinematicRecoversSymmetricScaleAndDriftWithin3Sigma) {

@@ -83,12 +83,15 @@ double expect_same_joint_fit(const FitResult& single, const FitResult& joint, do
 }
 
 // With one session the joint problem is fit()'s: the same minimum, σ's and covariance. The dense
-// QR solver takes fit()'s path; the sparse one another path to the same minimum, so both are run
-// with tolerances tight enough for the minimum itself to agree to ~1e-9.
+// QR solver takes the path of fit() without its coarse phase (the joint fit has none); the sparse
+// one another path to the same minimum, so both are run with tolerances tight enough for the
+// minimum itself to agree to ~1e-9.
 TEST(JointFit, OneSessionIsTheSingleSessionFit) {
   const test::ExampleSession s = joint_test_session(0);
   const InitialGuess start = joint_start_off_truth(s.truth);
-  const FitResult single = fit(*s.model, s.h_nT, start);
+  FitOptions no_coarse;
+  no_coarse.coarse_tolerance_factor = 1.0;
+  const FitResult single = fit(*s.model, s.h_nT, start, no_coarse);
   ASSERT_TRUE(single.converged) << single.termination;
   JointFitOptions options;
   options.linear_solver = JointLinearSolver::kDenseQr;
@@ -129,6 +132,7 @@ TEST(JointFit, OneSessionWithCalibrationIsTheSingleSessionFit) {
   FitOptions calibrated;
   calibrated.calibration = Calibration::kSymmetric;
   calibrated.bias_drift = true;
+  calibrated.coarse_tolerance_factor = 1.0;  // fit()'s path, as the dense joint fit's
   const FitResult single = fit(*s.model, s.h_nT, start, calibrated);
   ASSERT_TRUE(single.converged) << single.termination;
   JointFitOptions options;

@@ -89,6 +89,9 @@ class MeasurementModel {
 
   const std::vector<double>& times_s() const;
   const Environment& environment() const;
+  const IntegratorOptions& options() const;
+  // The same model with other integrator options (the environment shared, the times copied).
+  MeasurementModel with_options(const IntegratorOptions& options) const;
 
   // State at every measurement time (no sensitivities). The initial quaternion is normalised on
   // entry (InputError if it is zero); nothing is renormalised afterwards (|Q| drifts by

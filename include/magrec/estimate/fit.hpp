@@ -61,6 +61,10 @@ struct FitOptions {
   // near-axisymmetric bodies; docs/estimation.md §2); false: in (λ, μ).
   bool inertia_in_k1_k3 = true;
   bool solver_progress_to_stdout = false;  // Ceres' per-iteration table (debugging)
+  // The first solve runs on the model with integration tolerances this much looser
+  // (ForwardModel::loosened), then on the model from its minimum: iterations at a fraction of the
+  // cost, the same answer. ≤ 1: none.
+  double coarse_tolerance_factor = 1e4;
   // Magnetometer calibration h = S A h° + Δ (+ Δ' t): the linear terms eliminated with the bias
   // (linear_terms.hpp). With kFull the device angles γ, α, β are held at their initial values
   // (S then absorbs A). `held_linear_terms`: terms held at a value (profile likelihoods).

@@ -35,6 +35,9 @@ class ForwardModel {
   virtual void predict_in_blocks(const RotationalState& initial, const ModelParameters& params,
                                  Eigen::Matrix3Xd& h_device_nT, std::size_t block_samples,
                                  const MeasurementModel::JacobianBlockSink& on_block) const;
+  // The same measurements with integration tolerances `factor` times looser: a cheaper model for
+  // a fit's first iterations (fit.cpp). nullptr (this default) when the model has no such knob.
+  virtual std::unique_ptr<ForwardModel> loosened(double /*factor*/) const { return nullptr; }
 };
 
 // Builds a model of the same session restricted to the given times (used by the global search to
@@ -52,6 +55,7 @@ class MeasurementForwardModel final : public ForwardModel {
                Eigen::MatrixXd* jacobian) const override;
   void predict_in_blocks(const RotationalState& initial, const ModelParameters& params, Eigen::Matrix3Xd& h_device_nT,
                          std::size_t block_samples, const MeasurementModel::JacobianBlockSink& on_block) const override;
+  std::unique_ptr<ForwardModel> loosened(double factor) const override;
   const MeasurementModel& model() const { return *model_; }
 
  private:
