@@ -563,7 +563,7 @@ def main():
         if runs:
             iters = int(runs[0]["solver_iterations"])
             rows.append((label, min_ms(runs, "real_time"), min_ms(runs, "cpu_time"), iters,
-                         f"{iters} solver iterations, one integration with sensitivities each"))
+                         f"{iters} solver iterations, each one integration with sensitivities (most of them at the coarse phase's looser tolerance)"))
     print(f"\nper fit ({len(fits)} Python fit(s), min; magrec: least of 2 × {args.bench_repetitions} repetitions)")
     print(f"{'':34} {'wall/fit':>12} {'CPU/fit':>12} {'iterations':>10} {'wall/iter':>12} {'CPU/iter':>12}")
     for label, wall_ms, cpu_ms, iters, evals in rows:
