@@ -39,8 +39,10 @@ LinearTermsSpec linear_spec(const FitOptions& options) {
 }
 
 // The relative excess of the model's final cost over the coarse model's cost at the start beyond
-// which the coarse phase is taken to have misled the fit. The two models differ by ≲ 1e-5 of the
-// cost near a start (tolerances 1e4 times looser: ≲ 1 nT on 3.6-h sessions).
+// which the coarse phase is taken to have misled the fit. At one point the two costs differ by
+// ~(2 Σ r·e + Σ e²) / Σ r² ~ 2|e| / (σ √(3N)) + |e|²/σ², e the coarse model's error (≲ 1 nT on
+// 3.6-h sessions at 1e4): below the margin unless σ is a few nT, where a needless restart from
+// the start costs time, not accuracy.
 constexpr double kCoarseStartMargin = 1e-3;
 
 struct SolveOutcome {
