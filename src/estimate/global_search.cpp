@@ -203,13 +203,17 @@ struct SearchContext {
   GlobalSearchResult& result;
 
   // The fit options of a search stage: `free` minus what the user fixed, the stage's iteration
-  // budget, no covariance and no robust loss.
+  // budget, no covariance, no robust loss and no coarse first phase. The stages' fits start near
+  // their minima (continuation) and count iterations against a budget: with the coarse phase,
+  // iss_1p9dps_5h_creep's search took 14.7 s instead of 6.2 and iss_0p01dps_12h_other_axis's
+  // 29.2 s instead of 16.2 (Release).
   FitOptions stage_options(const FixedParameters& fixed) const {
     FitOptions o = search_fit;
     o.fixed = fixed;
     o.max_iterations = policy.max_iterations_per_stage;
     o.compute_covariance = false;
     o.robust_loss = RobustLoss::kNone;
+    o.coarse_tolerance_factor = 1.0;
     return o;
   }
   // A model over the first `count` samples.

@@ -64,7 +64,8 @@ Subset subset(const std::vector<double>& t, const Eigen::Matrix3Xd& h, const std
 
 Attempt fit_and_screen(const std::shared_ptr<const Environment>& environment, const std::vector<double>& t,
                        const Eigen::Matrix3Xd& h, const IntegratorOptions& integrator, InitialGuess guess,
-                       std::vector<std::size_t> used, std::size_t gross_rejected, const ReconstructOptions& options) {
+                       std::vector<std::size_t> used, std::size_t gross_rejected, const ReconstructOptions& options,
+                       bool start_near_minimum) {
   Attempt a;
   constexpr int kMaxPasses = 4;
   const std::array<bool, kNumFitParameters> fixed = options.fit.fixed.mask();
@@ -78,6 +79,9 @@ Attempt fit_and_screen(const std::shared_ptr<const Environment>& environment, co
     a.model = std::make_unique<MeasurementModel>(environment, s.t, integrator);
     FitOptions fit_options = options.fit;
     fit_options.bias_regressors = regressors_at(options.bias_regressors, used);
+    // The coarse first phase pays only from a far start: not from the search's minima, nor for
+    // the refits below (iss_0p01dps_12h_other_axis: 22.1 s with it there, 12.7 s without).
+    if (start_near_minimum || pass > 0) fit_options.coarse_tolerance_factor = 1.0;
     const auto fit_with = [&](const InitialGuess& start, const FitOptions& fo) {
       if (!options.calibration) return fit_choosing_calibration(MeasurementForwardModel(*a.model), s.h, start, fo);
       FitOptions calibrated = fo;
@@ -94,7 +98,9 @@ Attempt fit_and_screen(const std::shared_ptr<const Environment>& environment, co
     if (relabel_allowed) {
       InitialGuess canonical{a.fit.initial_state, a.fit.parameters};
       if (!canonicalise_body_frame(canonical.state, canonical.parameters).isIdentity()) {
-        FitResult refit = fit_from(canonical);
+        FitOptions near = fit_options;
+        near.coarse_tolerance_factor = 1.0;
+        FitResult refit = fit_with(canonical, near);
         if (refit.converged && refit.phi_nT2 <= a.fit.phi_nT2 * (1.0 + 1e-6)) a.fit = std::move(refit);
       }
     }
@@ -292,7 +298,8 @@ Reconstruction reconstruct(std::shared_ptr<const Environment> environment, const
     if (!best || better(a, *best)) best = std::move(a);
   };
   if (initial) {
-    consider(fit_and_screen(environment, times_s, h_measured_nT, integrator, *initial, used, gross_count, options));
+    consider(
+        fit_and_screen(environment, times_s, h_measured_nT, integrator, *initial, used, gross_count, options, false));
   } else {
     const Subset s = subset(times_s, h_measured_nT, used);
     Eigen::VectorXd used_field(static_cast<Eigen::Index>(used.size()));
@@ -361,8 +368,8 @@ Reconstruction reconstruct(std::shared_ptr<const Environment> environment, const
       for (std::size_t f = 1; f < found.finalists.size() && f < 4; ++f) starts.push_back(found.finalists[f].guess);
       for (std::size_t k = 0; k < starts.size(); ++k) {
         if (k > 0 && round_best && !round_best->diagnostics.suspect && (options.fit.priors.empty() || k > 1)) break;
-        Attempt a =
-            fit_and_screen(environment, times_s, h_measured_nT, integrator, starts[k], used, gross_count, options);
+        Attempt a = fit_and_screen(environment, times_s, h_measured_nT, integrator, starts[k], used, gross_count,
+                                   options, true);
         if (!round_best || better(a, *round_best)) round_best = std::move(a);
       }
       last_round_s = seconds_since(round_start);
