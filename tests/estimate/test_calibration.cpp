@@ -216,14 +216,9 @@ struct CalibratedKinematicCase {
 // −X̃ (X̃ᵀX̃)⁻¹ D̃ₖᵀ r̃ (Golub–Pereyra, D̃ₖ the design built from ∂ĝ/∂xₖ), checked by central
 // differences of the residuals.
 TEST(ProjectedResidualCost, CalibratedJacobianMatchesFiniteDifferences) {
+  constexpr int n = CalibratedKinematicCase::n;
   const CalibratedKinematicCase kc;
-  const int n = kc.n;
-  const KinematicModel& model = kc.model;
-  const RotationalState& s = kc.s;
-  const ModelParameters& p = kc.p;
-  const Eigen::Matrix3Xd& h = kc.h;
-  const Eigen::VectorXd& weights = kc.weights;
-  const LinearTermsSpec& spec = kc.spec;
+  const auto& [model, s, p, h, weights, spec] = kc;
   detail::EvaluationCache cache;
   const detail::ProjectedResidualCost cost(model, h, weights, cache, true, spec);
   Eigen::Vector4d q =
@@ -416,14 +411,9 @@ void expect_same_least_squares(const Eigen::VectorXd& r_a, const Eigen::MatrixXd
 // drift eliminated, with weights, λ in k3: equal cost, gradient and normal matrix over every
 // block (the quaternion's ambient columns included), so Levenberg–Marquardt takes the same steps.
 TEST(ProjectedResidualCost, ReducedRowsGiveTheFullRowsCostGradientAndNormalMatrix) {
+  constexpr int n = CalibratedKinematicCase::n;
   const CalibratedKinematicCase kc;
-  const int n = kc.n;
-  const KinematicModel& model = kc.model;
-  const RotationalState& s = kc.s;
-  const ModelParameters& p = kc.p;
-  const Eigen::Matrix3Xd& h = kc.h;
-  const Eigen::VectorXd& weights = kc.weights;
-  const LinearTermsSpec& spec = kc.spec;
+  const auto& [model, s, p, h, weights, spec] = kc;
   detail::EvaluationCache full_cache, reduced_cache;
   const detail::ProjectedResidualCost full(model, h, weights, full_cache, true, spec, true);
   const detail::ProjectedResidualCost reduced(model, h, weights, reduced_cache, true, spec, true, 0, Calibration::kNone,
