@@ -12,8 +12,9 @@ Each blind fit is classified (issue 13):
   silent miss  exit 0 and not found: a wrong answer reported as a success;
   error        any other exit code (or the --fit-timeout), counted apart.
 Ranges: rate 0.01-100 deg/s (log-uniform), span 10 min - 12 h, sampling 0.1-60 s but at most
---max-samples samples (the step is raised to fit) and at least 8 samples per turn where the rate
-allows, noise 10-1000 nT, 0-2 gaps, inclinations 51.6, 64.9, 97.5 deg, random physical lambda, mu,
+--max-samples samples (the step is raised to fit), at least --min-samples (the step is lowered:
+with the default 100, 300 components for 18 unknowns; 16 samples for 18 unknowns, which the draw
+once gave, do not determine the motion) and at least 8 samples per turn where the rate allows, noise 10-1000 nT, 0-2 gaps, inclinations 51.6, 64.9, 97.5 deg, random physical lambda, mu,
 dipole, misalignment (< 0.2 rad), attitude and rotation axis, hard-iron bias up to 1e5 nT. The
 sessions depend on --seed alone (session k of `--seed 1` is the same for any --sessions).
 
@@ -50,13 +51,14 @@ TLES = {
 PARAMETERS = ["lambda", "mu", "gamma", "alpha", "beta", "p1", "p2", "p3"]
 
 
-def random_case(rng, max_samples):
+def random_case(rng, min_samples, max_samples):
     inclination = rng.choice(sorted(TLES))
     line1, line2, epoch = TLES[inclination]
     rate = 10 ** rng.uniform(-2, 2)
     span_min = 10 ** rng.uniform(math.log10(10), math.log10(720))
     step = 10 ** rng.uniform(-1, math.log10(60))
     step = max(step, span_min * 60 / max_samples)
+    step = min(step, span_min * 60 / min_samples)
     # Keep the rotation resolvable: at least 8 samples per turn where the span allows.
     step = min(step, max(0.1, 360.0 / rate / 8), 60.0)
     step = max(step, span_min * 60 / max_samples)
@@ -225,6 +227,8 @@ def main():
     parser.add_argument("--fit-arg", action="append", default=[],
                         help="extra option for every fit, e.g. --fit-arg=--search-budget=60 (repeatable)")
     parser.add_argument("--fit-timeout", type=float, default=0.0, help="seconds per fit, 0 = none")
+    parser.add_argument("--min-samples", type=int, default=100,
+                        help="the step is lowered to give at least this many samples (default 100)")
     parser.add_argument("--max-samples", type=int, default=12000)
     parser.add_argument("--out", default=str(ROOT / "build" / "sweep"))
     args = parser.parse_args()
@@ -232,7 +236,7 @@ def main():
     if args.threads is None:
         args.threads = max(1, (os.cpu_count() or 1) // max(1, args.jobs))
     rng = random.Random(args.seed)
-    cases = [random_case(rng, args.max_samples) for _ in range(args.sessions)]
+    cases = [random_case(rng, args.min_samples, args.max_samples) for _ in range(args.sessions)]
     pathlib.Path(args.out).mkdir(parents=True, exist_ok=True)
     per_seed = " | ".join(f"{'Phi r-1':>10} {'max|z|':>6} {'wall s':>6} {'CPU s':>6} {'exit':>4} {'seed ' + str(s):<11}"
                           for s in args.fit_seeds)

@@ -12,6 +12,9 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
+#include <string>
+#include <vector>
 
 #include "magrec/core/error.hpp"
 #include "magrec/core/robust_stats.hpp"
@@ -44,6 +47,71 @@ bool better(const Attempt& a, const Attempt& b) {
     return (x.fit.phi_nT2 / s2 + x.fit.prior.penalty) / std::max(x.fit.degrees_of_freedom, 1.0);
   };
   return objective(a) < objective(b);
+}
+
+// Where one of the search's fits ended, in the body-frame convention, for the ambiguity test. It
+// need not have converged: any point within the Δχ² of the best and far from it shows that the
+// data do not pin the answer down to its formal σ's.
+struct Minimum {
+  double phi_nT2 = 0.0;
+  std::size_t samples = 0;
+  Calibration calibration = Calibration::kNone;
+  std::array<double, kNumFitParameters> value{}, sigma{};
+  std::array<bool, kNumFitParameters> free{};
+};
+
+// nullopt for a fit not in the convention (its values would be those of relabelled axes:
+// body_frame_convention.hpp).
+std::optional<Minimum> minimum_of(const Attempt& a) {
+  RotationalState state = a.fit.initial_state;
+  ModelParameters params = a.fit.parameters;
+  if (!canonicalise_body_frame(state, params).isIdentity()) return std::nullopt;
+  return Minimum{a.fit.phi_nT2, a.used.size(), a.fit.calibration.mode, a.fit.value, a.fit.sigma, a.fit.free};
+}
+
+// The problem, in words, when another of `minima` fits the same samples with the same calibration
+// within policy.ambiguity_delta_chi2 of `best` and lies more than ambiguity_separation_sigma of
+// best's σ from it in a model parameter; empty otherwise.
+std::string ambiguity(const Attempt& best, const std::vector<Minimum>& minima, const DiagnosticsPolicy& policy) {
+  const std::optional<Minimum> b = minimum_of(best);
+  if (!b || !(best.fit.sigma_nT > 0.0)) return {};
+  const double s2 = best.fit.sigma_nT * best.fit.sigma_nT;
+  for (const Minimum& m : minima) {
+    if (m.samples != b->samples || m.calibration != b->calibration) continue;
+    const double delta_chi2 = (m.phi_nT2 - b->phi_nT2) / s2;
+    if (std::abs(delta_chi2) > policy.ambiguity_delta_chi2) continue;
+    int far = -1;
+    double separation = 0.0;
+    for (int j : report_parameter_indices()) {
+      const auto i = static_cast<std::size_t>(j);
+      if (!b->free[i] || !m.free[i] || !(b->sigma[i] > 0.0)) continue;
+      const double z = std::abs(m.value[i] - b->value[i]) / b->sigma[i];
+      if (z > separation) {
+        separation = z;
+        far = j;
+      }
+    }
+    if (separation <= policy.ambiguity_separation_sigma) continue;
+    const auto i = static_cast<std::size_t>(far);
+    return fmt::format(
+        "the search also reached a solution almost as good (delta chi2 = {:.2g}) with {} = {:.4g} against {:.4g} "
+        "here, {:.0f} sigma away: the data do not single out one solution and the formal sigmas understate the "
+        "uncertainty (give a longer session, or fix or put priors on the parameters)",
+        delta_chi2, fit_parameter_names()[i], m.value[i], b->value[i], separation);
+  }
+  return {};
+}
+
+// A good verdict on so few samples that it is not decisive (DiagnosticsPolicy::
+// confirm_below_samples): the search goes on as for a suspect one.
+bool needs_confirmation(const Attempt& a, const DiagnosticsPolicy& policy) {
+  const std::size_t n = a.used.size();
+  if (a.diagnostics.suspect || n >= policy.confirm_below_samples || n == 0) return false;
+  const FitDiagnostics& d = a.diagnostics;
+  double max_lag1 = 0.0;
+  for (double r : d.lag1_autocorrelation) max_lag1 = std::max(max_lag1, std::abs(r));
+  return !d.noise.resolved || !(d.sigma_ratio <= policy.confirm_max_sigma_ratio) ||
+         max_lag1 > policy.confirm_lag1_standard_errors / std::sqrt(static_cast<double>(n));
 }
 
 struct Subset {
@@ -95,14 +163,16 @@ Attempt fit_and_screen(const std::shared_ptr<const Environment>& environment, co
     // A minimum reached in a relabelled body frame (the device matrix far from I, e.g. α near π)
     // is the same motion as its canonical image (body_frame_convention.hpp), which has the same Φ:
     // refit from there so that the report follows the convention.
-    if (relabel_allowed) {
+    // Along a flat direction (a near-symmetric body's α) the refit can move on to another
+    // relabelled point: at most three relabellings (sweep session s012).
+    for (int relabel = 0; relabel < 3 && relabel_allowed; ++relabel) {
       InitialGuess canonical{a.fit.initial_state, a.fit.parameters};
-      if (!canonicalise_body_frame(canonical.state, canonical.parameters).isIdentity()) {
-        FitOptions near = fit_options;
-        near.coarse_tolerance_factor = 1.0;
-        FitResult refit = fit_with(canonical, near);
-        if (refit.converged && refit.phi_nT2 <= a.fit.phi_nT2 * (1.0 + 1e-6)) a.fit = std::move(refit);
-      }
+      if (canonicalise_body_frame(canonical.state, canonical.parameters).isIdentity()) break;
+      FitOptions near = fit_options;
+      near.coarse_tolerance_factor = 1.0;
+      FitResult refit = fit_with(canonical, near);
+      if (!refit.converged || refit.phi_nT2 > a.fit.phi_nT2 * (1.0 + 1e-6)) break;
+      a.fit = std::move(refit);
     }
     if (!options.screen_outliers || pass + 1 == kMaxPasses) {
       a.used = used;
@@ -294,6 +364,7 @@ Reconstruction reconstruct(std::shared_ptr<const Environment> environment, const
         fmt::format("{} of {} samples are left after the outlier screening: too few for a search", used.size(), n));
 
   std::optional<Attempt> best;
+  std::vector<Minimum> minima;  // where every search fit ended, for the ambiguity test
   auto consider = [&](Attempt a) {
     if (!best || better(a, *best)) best = std::move(a);
   };
@@ -367,9 +438,12 @@ Reconstruction reconstruct(std::shared_ptr<const Environment> environment, const
       }
       for (std::size_t f = 1; f < found.finalists.size() && f < 4; ++f) starts.push_back(found.finalists[f].guess);
       for (std::size_t k = 0; k < starts.size(); ++k) {
-        if (k > 0 && round_best && !round_best->diagnostics.suspect && (options.fit.priors.empty() || k > 1)) break;
+        if (k > 0 && round_best && !round_best->diagnostics.suspect &&
+            !needs_confirmation(*round_best, options.policy) && (options.fit.priors.empty() || k > 1))
+          break;
         Attempt a = fit_and_screen(environment, times_s, h_measured_nT, integrator, starts[k], used, gross_count,
                                    options, true);
+        if (std::optional<Minimum> m = minimum_of(a)) minima.push_back(*m);
         if (!round_best || better(a, *round_best)) round_best = std::move(a);
       }
       last_round_s = seconds_since(round_start);
@@ -378,9 +452,14 @@ Reconstruction reconstruct(std::shared_ptr<const Environment> environment, const
       record.suspect = round_best->diagnostics.suspect;
       out.rounds.push_back(record);
       consider(std::move(*round_best));
-      if (!best->diagnostics.suspect) break;
+      if (!best->diagnostics.suspect && !needs_confirmation(*best, options.policy)) break;
     }
     out.search_budget_s = budget == 0.0 ? search_budget_for(out.rounds.front().seconds) : budget;
+    if (const std::string why = ambiguity(*best, minima, options.policy); !why.empty()) {
+      FitDiagnostics& d = best->diagnostics;
+      d.reason = d.suspect ? d.reason + "; " + why : why;
+      d.suspect = true;
+    }
   }
   out.fit = std::move(best->fit);
   out.diagnostics = std::move(best->diagnostics);

@@ -15,7 +15,8 @@ found or flagged) for every blind fit (`seeds`: the `magrec fit --seed` values, 
 and the case's extra demands hold (`max_iterations`: the blind fit converged
 within that many iterations; `corrupt`: rows of measurements.csv replaced before fitting, then
 `expect_exit = 2` wants that exit code with the file and line in the message, otherwise the blind
-fit must list those lines in report.json "diagnostics.rejected" and be found).
+fit must list those lines in report.json "diagnostics.rejected" and be found; `search_rounds`:
+the blind fits' --search-rounds in place of the harness's).
 CASE_DIR/fit.toml, when present, is passed to both fits as `--config` (e.g. a --from/--to window).
 
 Usage: run_trust_case.py --magrec build/bin/magrec --case tests/data/trust/NAME --work DIR
@@ -220,7 +221,8 @@ def main():
                         f"iterations (wanted converged within {limit})")
     for seed in seeds:
         name = f"blind --seed {seed}"
-        rounds = ["--search-rounds", str(args.search_rounds)] if args.search_rounds else []
+        search_rounds = expect.get("search_rounds", args.search_rounds)
+        rounds = ["--search-rounds", str(search_rounds)] if search_rounds else []
         code, blind, wall, err = run_fit(args.magrec, session, measurements, args.work / f"blind-seed{seed}",
                                          fit_config + ["--seed", str(seed)] + rounds, args.threads)
         print(describe(name, code, blind, wall, truth, args.work / f"blind-seed{seed}"))

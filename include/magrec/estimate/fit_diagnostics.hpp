@@ -23,6 +23,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <cstddef>
 #include <limits>
 #include <string>
 #include <vector>
@@ -45,6 +46,19 @@ struct DiagnosticsPolicy {
   double max_sigma_ratio = 1.5;         // σ_fit / σ_noise above this: suspect
   double max_lag1 = 0.5;                // any axis' lag-1 autocorrelation above this: suspect
   double max_rejected_fraction = 0.05;  // more samples rejected than this: suspect
+  // Search-level tests (reconstruct()): another minimum within this Δχ² = ΔΦ/σ² of the best and
+  // more than `ambiguity_separation_sigma` formal σ away from it in a model parameter makes the
+  // answer ambiguous (suspect). Below `confirm_below_samples` samples the tests above have little
+  // power against a wrong minimum (lag-1's standard error 1/√N > 0.05, the noise estimate's some
+  // 10-30 %; a sweep session of 97 samples reached a wrong minimum at σ ratio 1.19, lag-1 0.39):
+  // there a good verdict ends the search only when it is clear, the noise measured, σ ratio ≤
+  // `confirm_max_sigma_ratio` and every lag-1 ≤ `confirm_lag1_standard_errors` / √N; otherwise
+  // the search goes on as for a suspect fit (more rounds within the budget, every finalist).
+  double ambiguity_delta_chi2 = 9.0;
+  double ambiguity_separation_sigma = 5.0;
+  std::size_t confirm_below_samples = 400;
+  double confirm_max_sigma_ratio = 1.1;
+  double confirm_lag1_standard_errors = 3.0;
 };
 
 struct FitDiagnostics {
