@@ -238,11 +238,7 @@ void run_fit(const FitArgs& a) {
     gyro_options.time_format = parse_time_format(a.gyro_time_format, "--gyro-time-format");
   if (a.skip_bad_rows) gyro_options.skip_bad_rows = true;
   if (a.use_gyro) config.use_gyro = true;
-  if (a.gyro_sigma_deg_s != 0.0) {
-    if (!(a.gyro_sigma_deg_s > 0.0) || !std::isfinite(a.gyro_sigma_deg_s))
-      throw InputError(InputLocation{"", 0, "--gyro-sigma"}, "must be > 0 deg/s (omit it to estimate the noise)");
-    config.gyro_sigma_rad_s = a.gyro_sigma_deg_s * kRadPerDeg;
-  }
+  if (a.gyro_sigma_deg_s != 0.0) config.gyro_sigma_rad_s = a.gyro_sigma_deg_s * kRadPerDeg;  // checked by fit_session
   if (a.norad) config.orbit.norad = a.norad;
   if (!a.name.empty()) config.orbit.name = a.name;
   fit_options.search_budget_s = a.search_budget_s;

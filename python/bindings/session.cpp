@@ -344,11 +344,7 @@ seconds are rounded to the microsecond), h_device_nT (N x 3, nT, device frame) a
         }
         if (estimate_time_offset) o.config.estimate_time_offset = true;
         if (use_gyro) o.config.use_gyro = true;
-        if (gyro_sigma_deg_s) {  // as --gyro-sigma
-          if (!(*gyro_sigma_deg_s > 0.0) || !std::isfinite(*gyro_sigma_deg_s))
-            throw InputError(InputLocation{"", 0, "--gyro-sigma"}, "must be > 0 deg/s (omit it to estimate the noise)");
-          o.config.gyro_sigma_rad_s = *gyro_sigma_deg_s * kRadPerDeg;
-        }
+        if (gyro_sigma_deg_s) o.config.gyro_sigma_rad_s = *gyro_sigma_deg_s * kRadPerDeg;  // checked by fit_session
         o.search_budget_s = search_budget_s;
         if (search_rounds) o.max_search_rounds = *search_rounds;
         o.screen_outliers = !keep_outliers;

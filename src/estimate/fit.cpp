@@ -7,6 +7,7 @@
 #include <ceres/ceres.h>
 
 #include <fmt/format.h>
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
@@ -14,7 +15,9 @@
 #include <limits>
 #include <memory>
 #include <utility>
+#include <vector>
 
+#include "attitude_manifold.hpp"
 #include "fit_problem.hpp"
 #include "fit_statistics.hpp"
 #include "gyro_residual_cost.hpp"
@@ -52,12 +55,51 @@ struct SolveOutcome {
   double initial_cost = 0.0, final_cost = 0.0;  // Ceres' ½ Σ r²
 };
 
-// One weighted least-squares solve with Ceres; updates q and x in place.
+// The decrease of Ceres' cost ½|r|² that its first Levenberg–Marquardt step from the problem's
+// current values would bring by the step's own linear model: (JᵀJ + D/R) δ = −g with g = Jᵀ r,
+// D = diag(JᵀJ) and R Ceres' initial trust-region radius (tangent space; columns scaled to unit
+// norm, as Ceres' Jacobi scaling does; zero columns, of constant blocks, take no step). Near a
+// minimum the actual decrease is this one's (Ceres' step quality ρ → 1). Plain Gauss–Newton
+// would overstate what Ceres does: along the near-null directions of correlated parameters it
+// predicts ~10³ times the decrease that Ceres' damped step measures (9e-10 against 9e-13 of the
+// cost on the example). `cost` receives the cost. Bounds are ignored: that can only overstate.
+double predicted_first_step_decrease(ceres::Problem& problem, double& cost) {
+  std::vector<double> gradient;
+  ceres::CRSMatrix jacobian;
+  if (!problem.Evaluate(ceres::Problem::EvaluateOptions(), &cost, nullptr, &gradient, &jacobian))
+    return std::numeric_limits<double>::infinity();
+  const int n = jacobian.num_cols;
+  Eigen::MatrixXd normal = Eigen::MatrixXd::Zero(n, n);
+  Eigen::VectorXd row(n);
+  for (int i = 0; i < jacobian.num_rows; ++i) {
+    row.setZero();
+    for (int k = jacobian.rows[static_cast<std::size_t>(i)]; k < jacobian.rows[static_cast<std::size_t>(i) + 1]; ++k)
+      row[jacobian.cols[static_cast<std::size_t>(k)]] = jacobian.values[static_cast<std::size_t>(k)];
+    normal.selfadjointView<Eigen::Lower>().rankUpdate(row);
+  }
+  normal = normal.selfadjointView<Eigen::Lower>();
+  Eigen::VectorXd g = Eigen::Map<const Eigen::VectorXd>(gradient.data(), n);
+  for (int j = 0; j < n; ++j) {
+    const double d = normal(j, j) > 0.0 ? 1.0 / std::sqrt(normal(j, j)) : 0.0;
+    normal.row(j) *= d;
+    normal.col(j) *= d;
+    g[j] *= d;
+    if (d == 0.0) normal(j, j) = 1.0;
+  }
+  const double damping = 1.0 / ceres::Solver::Options().initial_trust_region_radius;
+  const Eigen::MatrixXd damped = normal + damping * Eigen::MatrixXd::Identity(n, n);
+  const Eigen::VectorXd step = -damped.ldlt().solve(g);
+  return -(g.dot(step) + 0.5 * step.dot(normal * step));
+}
+
+// One weighted least-squares solve with Ceres; updates q and x in place. With `near_minimum` (the
+// coarse model's minimum as the start) it predicts Ceres' function-tolerance test instead of
+// spending a trial step on it (predicted_first_step_decrease).
 SolveOutcome solve_weighted(const ForwardModel& model, const Eigen::Matrix3Xd& h, const Eigen::VectorXd& weights,
                             const std::array<bool, kNumFitParameters>& fixed, const FitOptions& options,
                             int torque_axis, const double* prior_noise_nT, const double* gyro_weight,
                             Eigen::Vector4d& q, Eigen::Matrix<double, kNumScalarBlocks, 1>& x, EvaluationCache& cache,
-                            const ForwardModel* coarse = nullptr) {
+                            const ForwardModel* coarse = nullptr, bool near_minimum = false) {
   if (coarse) {
     // First on the loosened model to its minimum, then on the model from there (FitOptions::
     // coarse_tolerance_factor): the answer is the model's. Should the coarse minimum lead the
@@ -67,8 +109,8 @@ SolveOutcome solve_weighted(const ForwardModel& model, const Eigen::Matrix3Xd& h
     EvaluationCache coarse_cache;
     const SolveOutcome first = solve_weighted(*coarse, h, weights, fixed, options, torque_axis, prior_noise_nT,
                                               gyro_weight, q, x, coarse_cache);
-    SolveOutcome out =
-        solve_weighted(model, h, weights, fixed, options, torque_axis, prior_noise_nT, gyro_weight, q, x, cache);
+    SolveOutcome out = solve_weighted(model, h, weights, fixed, options, torque_axis, prior_noise_nT, gyro_weight, q, x,
+                                      cache, nullptr, true);
     out.iterations += first.iterations;
     if (out.final_cost > first.initial_cost * (1.0 + kCoarseStartMargin)) {
       q = q_start;
@@ -101,20 +143,59 @@ SolveOutcome solve_weighted(const ForwardModel& model, const Eigen::Matrix3Xd& h
     problem.AddResidualBlock(new detail::GyroResidualCost(*options.gyro, gyro_weight, inertia_k3, torque_axis), nullptr,
                              gyro_blocks);
   }
-  const ceres::Solver::Options solver_options = detail::local_fit_solver_options(options, ceres::DENSE_QR);
+  ceres::Solver::Options solver_options = detail::local_fit_solver_options(options, ceres::DENSE_QR);
   ceres::Solver::Summary summary;
-  ceres::Solve(solver_options, &problem, &summary);
+  SolveOutcome out;
+  const auto solve = [&](int max_iterations) {
+    solver_options.max_num_iterations = max_iterations;
+    ceres::Solve(solver_options, &problem, &summary);
+    if (summary.termination_type == ceres::FAILURE && summary.iterations.empty()) {
+      throw NumericalError("fit: the model cannot be evaluated at the initial values (" + summary.message + ")");
+    }
+    if (out.iterations == 0) out.initial_cost = summary.initial_cost;
+    out.converged = summary.termination_type == ceres::CONVERGENCE;
+    out.iterations += summary.num_successful_steps + summary.num_unsuccessful_steps;
+    out.message = summary.message;
+    out.final_cost = summary.final_cost;
+  };
+  // Ceres' function-tolerance test is judged on a trial step: its last evaluation is a step beyond
+  // the solution that it then rejects, an integration with sensitivities for nothing. From the
+  // coarse model's minimum the model's own is one step away (often none), so there the decrease
+  // Ceres' next step would bring is predicted from the Jacobian already evaluated (in the cache,
+  // for Ceres and for the statistics): at the start and after one step. At or below ftol × cost
+  // the point is the minimum by Ceres' criterion; otherwise Ceres goes on.
+  bool finished = false;
+  int steps_taken = 0;  // by solve(1) below (Ceres counts its iteration 0 as well)
+  if (near_minimum) {
+    // Ceres starts a problem with bounds from Plus(x, 0), which renormalises q (to the last bit):
+    // the prediction must be made at the point Ceres then evaluates, or its cache entry is missed.
+    const detail::BodyRotationManifold manifold;
+    const double zero[3] = {0.0, 0.0, 0.0};
+    for (int i = 0; i < 4; ++i) {
+      Eigen::Vector4d settled;
+      if (!manifold.Plus(q.data(), zero, settled.data()) || settled == q) break;
+      q = settled;
+    }
+  }
+  for (int steps = 0; near_minimum && !finished && steps <= 1 && steps < options.max_iterations; ++steps) {
+    double cost = 0.0;
+    const double predicted = predicted_first_step_decrease(problem, cost);
+    if (steps == 0) out.initial_cost = cost;
+    if (predicted <= options.function_tolerance * cost) {
+      out.converged = finished = true;
+      out.final_cost = cost;
+      out.message = fmt::format(
+          "Function tolerance reached: the next step would lower the cost by {:.3g} of it (predicted) <= {:.3g}",
+          predicted / cost, options.function_tolerance);
+    } else if (steps == 0) {
+      solve(1);
+      steps_taken = 1;
+      finished = summary.termination_type != ceres::NO_CONVERGENCE;  // converged (or failed) in that step
+    }
+  }
+  if (!finished) solve(options.max_iterations - steps_taken);
   x = xs;
   if (inertia_k3) x[kLambda - 3] = detail::lambda_from_k3(xs[kLambda - 3], xs[kMu - 3]);
-  SolveOutcome out;
-  out.converged = summary.termination_type == ceres::CONVERGENCE;
-  out.iterations = summary.num_successful_steps + summary.num_unsuccessful_steps;
-  out.message = summary.message;
-  out.initial_cost = summary.initial_cost;
-  out.final_cost = summary.final_cost;
-  if (summary.termination_type == ceres::FAILURE && summary.iterations.empty()) {
-    throw NumericalError("fit: the model cannot be evaluated at the initial values (" + summary.message + ")");
-  }
   return out;
 }
 
@@ -247,14 +328,11 @@ void evaluate_solution(const ForwardModel& model, const Eigen::Matrix3Xd& h, con
   data.topRows(jf.rows()) = jf;
   // (Without a gyro it is 0 x 0, and assigning that to a 0 x m block is an Eigen assertion.)
   if (gyro_rows.rows() > 0) data.bottomRows(gyro_rows.rows()) = gyro_rows;
-  const auto sigmas_of = [&](const CovarianceAnalysis& c) {
-    std::vector<double> out(static_cast<std::size_t>(m));
-    for (int i = 0; i < m; ++i) out[static_cast<std::size_t>(i)] = std::sqrt(c.covariance(i, i));
-    return out;
-  };
   if (options.gyro) {
     const CovarianceAnalysis magnetometer = analyse_covariance(jf, sigma2, options.rank_tolerance);
-    result.gyro.sigma_magnetometer_only = sigmas_of(magnetometer);
+    std::vector<double>& sigma_m = result.gyro.sigma_magnetometer_only;
+    sigma_m.resize(static_cast<std::size_t>(m));
+    for (int i = 0; i < m; ++i) sigma_m[static_cast<std::size_t>(i)] = std::sqrt(magnetometer.covariance(i, i));
   }
   // With priors, the posterior covariance σ² (J̃ᵀJ̃ + σ² Jpᵀ Jp)⁻¹: the priors' rows σ Jp below.
   Eigen::MatrixXd augmented = data;

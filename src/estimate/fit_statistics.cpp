@@ -63,9 +63,8 @@ void evaluate_fit_values(const ForwardModel& model, const Eigen::Matrix3Xd& h, c
   const Eigen::VectorXd values = terms.eliminate(e);
   const Eigen::Matrix3d s_matrix = terms.calibration_matrix(values);
   const Eigen::Vector3d drift = terms.drift(values);
-  const bool bias_only = spec.calibration == Calibration::kNone && !spec.bias_drift && spec.regressors.empty();
   result.bias_nT = terms.bias(values);
-  if (bias_only) {
+  if (spec.bias_only()) {
     result.h_model_nT = h_model;
   } else {
     result.h_model_nT = s_matrix * h_model + varying_bias_nT(spec, times, values);

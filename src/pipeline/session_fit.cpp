@@ -97,6 +97,8 @@ void check_session_fit_options(const SessionFitOptions& options) {
   if (options.search_budget_s && !(*options.search_budget_s > 0.0))
     throw InputError(InputLocation{"", 0, "--search-budget"}, "must be > 0 s");
   if (options.max_search_rounds < 1) throw InputError(InputLocation{"", 0, "--search-rounds"}, "must be at least 1");
+  if (!(options.config.gyro_sigma_rad_s >= 0.0) || !std::isfinite(options.config.gyro_sigma_rad_s))
+    throw InputError(InputLocation{"", 0, "--gyro-sigma"}, "must be > 0 deg/s (omit it to estimate the noise)");
   if (options.config.gyro_sigma_rad_s != 0.0 && !options.config.use_gyro)
     throw InputError(InputLocation{"", 0, "--gyro-sigma"},
                      "has no effect without --use-gyro (the gyro check does not weigh the gyro)");

@@ -136,5 +136,28 @@ TEST(CoarsePhase, GivesTheSameFitAsTheModelAlone) {
   EXPECT_NEAR(coarse.phi_nT2, at_truth.phi_nT2, 1e-9 * at_truth.phi_nT2);
 }
 
+// The fine phase after the coarse one ends without a trial step when Ceres' next step would lower
+// Φ by no more than the function tolerance, by that step's own linear model (fit.cpp,
+// predicted_first_step_decrease). Checked independently: Ceres' own criteria, run on from that
+// point, find nothing to gain.
+TEST(CoarsePhase, FinishWithoutATrialStepIsAMinimumByCeresOwnCriteria) {
+  const test::ExampleSession& s = example();
+  FitOptions plain;
+  plain.coarse_tolerance_factor = 1.0;
+  const FitResult at_truth = fit(*s.model, s.h_nT, s.truth, plain);
+  const FitResult coarse = fit(*s.model, s.h_nT, far_start(s, at_truth), FitOptions{});
+  ASSERT_TRUE(coarse.converged) << coarse.termination;
+  // The finish without a trial step was taken (otherwise this test would check nothing new).
+  EXPECT_NE(coarse.termination.find("the next step would lower the cost"), std::string::npos) << coarse.termination;
+  const FitResult on = fit(*s.model, s.h_nT, InitialGuess{coarse.initial_state, coarse.parameters}, plain);
+  ASSERT_TRUE(on.converged) << on.termination;
+  EXPECT_GE(on.phi_nT2, coarse.phi_nT2 * (1.0 - 1e-9));
+  for (int j = 0; j < kNumFitParameters; ++j) {
+    const auto k = static_cast<std::size_t>(j);
+    if (!on.free[k]) continue;
+    EXPECT_NEAR(on.value[k], coarse.value[k], 1e-3 * on.sigma[k]) << fit_parameter_names()[k];
+  }
+}
+
 }  // namespace
 }  // namespace magrec

@@ -178,6 +178,7 @@ TEST(JointFit, OneSessionWithASharedCalibrationIsTheSingleSessionFit) {
   tight.function_tolerance = 1e-15;
   tight.parameter_tolerance = 1e-15;
   tight.max_iterations = 500;
+  tight.coarse_tolerance_factor = 1.0;  // fit()'s path, as the dense joint fit's
   const FitResult single = fit(*s.model, h, start, tight);
   ASSERT_TRUE(single.converged) << single.termination;
   JointFitOptions options;
