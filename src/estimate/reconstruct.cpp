@@ -19,6 +19,7 @@
 #include "magrec/core/error.hpp"
 #include "magrec/core/robust_stats.hpp"
 #include "magrec/estimate/body_frame_convention.hpp"
+#include "magrec/frames/rotations.hpp"
 
 namespace magrec {
 
@@ -112,6 +113,44 @@ bool needs_confirmation(const Attempt& a, const DiagnosticsPolicy& policy) {
   for (double r : d.lag1_autocorrelation) max_lag1 = std::max(max_lag1, std::abs(r));
   return !d.noise.resolved || !(d.sigma_ratio <= policy.confirm_max_sigma_ratio) ||
          max_lag1 > policy.confirm_lag1_standard_errors / std::sqrt(static_cast<double>(n));
+}
+
+// Starts `policy.probe_sigma` σ along each side of the least determined directions of `fit`
+// (DiagnosticsPolicy: valley probes), physical ones only; none unless two free parameters
+// correlate beyond policy.probe_above_correlation.
+std::vector<InitialGuess> valley_probes(const FitResult& fit, const DiagnosticsPolicy& policy) {
+  std::vector<InitialGuess> out;
+  const Eigen::Index m = fit.correlation.rows();
+  if (m < 2 || fit.covariance.rows() != m || static_cast<Eigen::Index>(fit.free_indices.size()) != m) return out;
+  double worst = 0.0;
+  for (Eigen::Index i = 0; i < m; ++i)
+    for (Eigen::Index j = 0; j < i; ++j) worst = std::max(worst, std::abs(fit.correlation(i, j)));
+  const Eigen::VectorXd sigma = fit.covariance.diagonal().cwiseMax(0.0).cwiseSqrt();
+  if (!(worst > policy.probe_above_correlation) || !sigma.allFinite() || !fit.correlation.allFinite()) return out;
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(fit.correlation);  // ascending
+  for (int e = 0; e < policy.probe_directions && e < m; ++e) {
+    const Eigen::Index col = m - 1 - e;
+    if (!(eigen.eigenvalues()[col] > 0.0)) continue;
+    const Eigen::VectorXd step =
+        std::sqrt(eigen.eigenvalues()[col]) * eigen.eigenvectors().col(col).cwiseProduct(sigma);
+    for (const double k : {-policy.probe_sigma, policy.probe_sigma}) {
+      Eigen::Matrix<double, kNumFitParameters, 1> x = pack_parameters(fit.initial_state, fit.parameters);
+      Eigen::Vector3d dtheta = Eigen::Vector3d::Zero();
+      for (Eigen::Index c = 0; c < m; ++c) {
+        const int j = fit.free_indices[static_cast<std::size_t>(c)];
+        if (j < 3) dtheta[j] = k * step[c];
+        else x[j] += k * step[c];
+      }
+      InitialGuess g{fit.initial_state, fit.parameters};
+      unpack_parameters(x, g.state, g.parameters);
+      const double mu = g.parameters.mu, k3 = g.parameters.lambda * (1.0 - mu) - 1.0;
+      if (!(g.parameters.lambda > 0.0) || !(std::abs(mu) < 1.0) || !(std::abs(k3) < 1.0)) continue;
+      g.state.q_body_to_teme =
+          quaternion_multiply(fit.initial_state.q_body_to_teme, quaternion_from_rotation_vector(dtheta));
+      out.push_back(g);
+    }
+  }
+  return out;
 }
 
 struct Subset {
@@ -455,6 +494,16 @@ Reconstruction reconstruct(std::shared_ptr<const Environment> environment, const
       if (!best->diagnostics.suspect && !needs_confirmation(*best, options.policy)) break;
     }
     out.search_budget_s = budget == 0.0 ? search_budget_for(out.rounds.front().seconds) : budget;
+    for (const InitialGuess& probe : valley_probes(best->fit, options.policy)) {
+      try {
+        Attempt a =
+            fit_and_screen(environment, times_s, h_measured_nT, integrator, probe, used, gross_count, options, true);
+        if (std::optional<Minimum> m = minimum_of(a)) minima.push_back(*m);
+        consider(std::move(a));
+      } catch (const NumericalError&) {
+        // a probe the model cannot integrate: the valley ends there
+      }
+    }
     if (const std::string why = ambiguity(*best, minima, options.policy); !why.empty()) {
       FitDiagnostics& d = best->diagnostics;
       d.reason = d.suspect ? d.reason + "; " + why : why;
