@@ -405,7 +405,8 @@ void setup_fit(CLI::App& app) {
       "  magrec fit --tle sat.tle --measurements session.csv --initial result/report.json --fix lambda,mu\n"
       "Exit codes: 0 converged and good, 1 not converged (results still written), 2 bad input, 3 internal error,\n"
       "  4 suspect: a solution was written, but the residuals show it is not the minimum or the model does not\n"
-      "  fit the data (report.json \"diagnostics\" says why).");
+      "  fit the data, or the search found another solution almost as good far from it (report.json\n"
+      "  \"diagnostics\" says why).");
   cmd->callback([a] { run_fit(*a); });
 }
 
