@@ -143,8 +143,7 @@ std::vector<InitialGuess> valley_probes(const FitResult& fit, const DiagnosticsP
       }
       InitialGuess g{fit.initial_state, fit.parameters};
       unpack_parameters(x, g.state, g.parameters);
-      const double mu = g.parameters.mu, k3 = g.parameters.lambda * (1.0 - mu) - 1.0;
-      if (!(g.parameters.lambda > 0.0) || !(std::abs(mu) < 1.0) || !(std::abs(k3) < 1.0)) continue;
+      if (!inertia_ratios_physical(g.parameters.lambda, g.parameters.mu)) continue;
       g.state.q_body_to_teme =
           quaternion_multiply(fit.initial_state.q_body_to_teme, quaternion_from_rotation_vector(dtheta));
       out.push_back(g);
