@@ -59,10 +59,9 @@ struct SolveOutcome {
 // current values would bring by the step's own linear model: (JᵀJ + D/R) δ = −g with g = Jᵀ r,
 // D = diag(JᵀJ) and R Ceres' initial trust-region radius (tangent space; columns scaled to unit
 // norm, as Ceres' Jacobi scaling does; zero columns, of constant blocks, take no step). Near a
-// minimum the actual decrease is this one's (Ceres' step quality ρ → 1). Plain Gauss–Newton
-// would overstate what Ceres does: along the near-null directions of correlated parameters it
-// predicts ~10³ times the decrease that Ceres' damped step measures (9e-10 against 9e-13 of the
-// cost on the example). `cost` receives the cost. Bounds are ignored: that can only overstate.
+// minimum the actual decrease is this one's (on the example's fine phase: predicted 1.760, Ceres'
+// step 1.758, ρ 0.999; the undamped Gauss–Newton value 1.767). `cost` receives the cost. Bounds
+// are ignored: that can only overstate the decrease.
 double predicted_first_step_decrease(ceres::Problem& problem, double& cost) {
   std::vector<double> gradient;
   ceres::CRSMatrix jacobian;
