@@ -62,9 +62,9 @@ struct FitOptions {
   bool inertia_in_k1_k3 = true;
   bool solver_progress_to_stdout = false;  // Ceres' per-iteration table (debugging)
   // The first solve runs on the model with integration tolerances this much looser
-  // (ForwardModel::loosened), then on the model from its minimum (unless the Gauss–Newton decrease
-  // predicted there is within the function tolerance): iterations at a fraction of the cost, the
-  // same answer. ≤ 1: none.
+  // (ForwardModel::loosened), then on the model from its minimum (Ceres' function-tolerance test
+  // there predicted from the Jacobian, not spent on a trial step): iterations at a fraction of the
+  // cost, the same answer. ≤ 1: none.
   double coarse_tolerance_factor = 1e4;
   // Magnetometer calibration h = S A h° + Δ (+ Δ' t): the linear terms eliminated with the bias
   // (linear_terms.hpp). With kFull the device angles γ, α, β are held at their initial values
