@@ -493,7 +493,11 @@ Reconstruction reconstruct(std::shared_ptr<const Environment> environment, const
       if (!best->diagnostics.suspect && !needs_confirmation(*best, options.policy)) break;
     }
     out.search_budget_s = budget == 0.0 ? search_budget_for(out.rounds.front().seconds) : budget;
-    for (const InitialGuess& probe : valley_probes(best->fit, options.policy)) {
+    // Only behind a good verdict: a suspect fit is no answer to guard, and from a wrong minimum the
+    // probes' fits run to their iteration caps (trust case sso_cubesat_20dps: over 600 s).
+    const std::vector<InitialGuess> probes =
+        best->diagnostics.suspect ? std::vector<InitialGuess>{} : valley_probes(best->fit, options.policy);
+    for (const InitialGuess& probe : probes) {
       try {
         Attempt a =
             fit_and_screen(environment, times_s, h_measured_nT, integrator, probe, used, gross_count, options, true);

@@ -59,7 +59,7 @@ struct DiagnosticsPolicy {
   std::size_t confirm_below_samples = 400;
   double confirm_max_sigma_ratio = 1.1;
   double confirm_lag1_standard_errors = 3.0;
-  // Valley probes (reconstruct()): when two free parameters of the search's best fit correlate
+  // Valley probes (reconstruct()): when two free parameters of the search's best, good fit correlate
   // beyond `probe_above_correlation`, its formal σ's describe a long thin valley where the
   // quadratic picture is least trustworthy. The fit is restarted `probe_sigma` σ along each side of
   // the `probe_directions` least determined directions (eigenvectors of the correlation matrix);
