@@ -111,6 +111,7 @@ bool ProjectedResidualCost::Evaluate(double const* const* parameters, double* re
   try {
     const LinearTerms terms(linear_, model_.times_s(), weights_, h_model);
     values = terms.eliminate(e);
+    if (!e.allFinite()) return false;
     const Eigen::Index n = e.cols();
     for (Eigen::Index k = 0; k < n; ++k) {
       for (int i = 0; i < 3; ++i) residuals[3 * k + i] = sqrt_w_[k] * e(i, k);
@@ -121,6 +122,7 @@ bool ProjectedResidualCost::Evaluate(double const* const* parameters, double* re
   } catch (const NumericalError&) {
     return false;
   }
+  if (!jac.allFinite()) return false;
   const Eigen::Index n = e.cols();
   write_model_block_jacobians(jac, q, params, inertia_k3_, jacobians);
   if (shared_calibration_ != Calibration::kNone && jacobians[1 + kNumScalarBlocks] != nullptr) {
@@ -174,6 +176,9 @@ bool ProjectedResidualCost::evaluate_reduced(const Eigen::Vector4d& q,
       for (Eigen::Index k = 0; k < n; ++k) r.segment<3>(3 * k) = sqrt_w_[k] * e.col(k);
       reduced_jacobian = reduce_rows(jac, &r, &reduced_residual);
     }
+    // Finite model values can still overflow in the elimination or the QR (a trial point with a
+    // huge dipole: Jacobian entries ~1e200); Ceres would reject the step too, but with a log dump.
+    if (!reduced_residual.allFinite() || !reduced_jacobian.allFinite()) return false;
     CachedEvaluation entry;
     entry.q = q;
     entry.x = x;

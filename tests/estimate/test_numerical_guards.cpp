@@ -22,7 +22,9 @@
 namespace magrec {
 namespace {
 
-enum class Failure { kThrow, kNaN };
+// kHugeJacobian: a finite model whose Jacobian has one entry of 1e200 (a trial point with an absurd
+// dipole): the residual is finite, the QR of the reduced rows overflows.
+enum class Failure { kThrow, kNaN, kHugeJacobian };
 
 // Fails the listed evaluations (1-based call numbers) in the chosen way, otherwise the wrapped model.
 class FailingModel final : public ForwardModel {
@@ -42,6 +44,10 @@ class FailingModel final : public ForwardModel {
     if (std::find(failing_.begin(), failing_.end(), call) == failing_.end()) return;
     ++failures_;
     if (how_ == Failure::kThrow) throw NumericalError("test double: the integration diverged");
+    if (how_ == Failure::kHugeJacobian) {
+      if (jac != nullptr) (*jac)(3 * (h.cols() / 2) + 1, kOmega1) = 1e200;
+      return;
+    }
     h(1, h.cols() / 2) = std::numeric_limits<double>::quiet_NaN();
   }
   int failures() const { return failures_; }
@@ -123,10 +129,14 @@ TEST(NumericalGuards, DivergingTrialStepsAreRejectedAndTheFitGoesOn) {
   options.fixed = FixedParameters::parse("p,inertia,device");
   const FitResult clean = fit(kinematic, h, perturbed(t), options);
   ASSERT_TRUE(clean.converged) << clean.termination;
-  for (Failure how : {Failure::kThrow, Failure::kNaN}) {
+  for (Failure how : {Failure::kThrow, Failure::kNaN, Failure::kHugeJacobian}) {
     // Calls 2, 3, 5, 6: the first trial steps (call 1 is the start, which must evaluate).
     const FailingModel failing(kinematic, {2, 3, 5, 6}, how);
+    // The cost function itself refuses the point: Ceres then rejects the step without its
+    // "Error in evaluating the ResidualBlock" dump on stderr (seen on a real blind search).
+    testing::internal::CaptureStderr();
     const FitResult r = fit(failing, h, perturbed(t), options);
+    EXPECT_EQ(testing::internal::GetCapturedStderr(), "");
     EXPECT_EQ(failing.failures(), 4);
     EXPECT_TRUE(r.converged) << r.termination;
     EXPECT_NEAR(r.phi_nT2, clean.phi_nT2, 1e-9 * clean.phi_nT2);
