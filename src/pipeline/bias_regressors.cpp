@@ -25,13 +25,51 @@ std::vector<double> shadow_indicator(const Session& session, const std::vector<d
   return out;
 }
 
+namespace {
+
+// s at t1 + t_s from SGP4 directly: for times before the session, outside the interpolation table.
+double shadow_indicator_direct(const Session& session, double t_s, double dut1_s) {
+  const UtcInstant t = session.t1().plus_seconds(t_s);
+  const SunDirection sun = sun_direction(t, dut1_s);
+  return 1.0 - illumination_fraction(session.environment()->orbit().propagate(t).r_km, sun.unit_teme * sun.distance_km);
+}
+
+// r' = (s − r)/τ over [t0, t1] with s linear from s0 to s1 (exact):
+// r1 = s1 + (r0 − s0) e^(−h/τ) − (s1 − s0)(τ/h)(1 − e^(−h/τ)).
+double relax(double r, double s0, double s1, double h, double tau_s) {
+  const double decay = std::exp(-h / tau_s);
+  return s1 + (r - s0) * decay - (s1 - s0) * (tau_s / h) * (1.0 - decay);
+}
+
+}  // namespace
+
 std::vector<double> shadow_response(const Session& session, double tau_s, double dut1_s) {
   const std::vector<double>& t = session.t_s();
   std::vector<double> out;
   out.reserve(t.size());
   if (t.empty()) return out;
-  double s_prev = shadow_indicator(session, {t.front()}, dut1_s).front();
+  // The history: from equilibrium kResponseHistoryTaus τ before the first sample, in steps of
+  // 10 s where s is the same at both ends (in the sunlight or the umbra: a shadow passage lasts
+  // minutes), of 1 s across a boundary.
+  constexpr int kCoarse = 10;
+  const int coarse_steps = static_cast<int>(std::ceil(kResponseHistoryTaus * tau_s / kCoarse));
+  const double t_start = t.front() - kCoarse * coarse_steps;
+  double s_prev = shadow_indicator_direct(session, t_start, dut1_s);
   double r = s_prev;
+  for (int j = 1; j <= coarse_steps; ++j) {
+    const double t_end = t_start + kCoarse * j;
+    const double s_end = j == coarse_steps ? shadow_indicator(session, {t.front()}, dut1_s).front()
+                                           : shadow_indicator_direct(session, t_end, dut1_s);
+    if (s_end == s_prev) {
+      r = relax(r, s_prev, s_end, kCoarse, tau_s);
+      continue;
+    }
+    for (int i = 1; i <= kCoarse; ++i) {
+      const double s1 = i == kCoarse ? s_end : shadow_indicator_direct(session, t_end - kCoarse + i, dut1_s);
+      r = relax(r, s_prev, s1, 1.0, tau_s);
+      s_prev = s1;
+    }
+  }
   out.push_back(r);
   for (std::size_t k = 1; k < t.size(); ++k) {
     const int steps = std::max(1, static_cast<int>(std::ceil(t[k] - t[k - 1] - 1e-9)));
@@ -39,11 +77,8 @@ std::vector<double> shadow_response(const Session& session, double tau_s, double
     std::vector<double> sub(static_cast<std::size_t>(steps));
     for (int j = 0; j < steps; ++j) sub[static_cast<std::size_t>(j)] = t[k - 1] + (j + 1) * h;
     sub.back() = t[k];
-    const std::vector<double> s = shadow_indicator(session, sub, dut1_s);
-    const double decay = std::exp(-h / tau_s);
-    // r' = (s − r)/τ with s linear from s0 to s1 over h: r1 = s1 + (r0 − s0) e^(−h/τ) − (s1 − s0)(τ/h)(1 − e^(−h/τ)).
-    for (double s1 : s) {
-      r = s1 + (r - s_prev) * decay - (s1 - s_prev) * (tau_s / h) * (1.0 - decay);
+    for (double s1 : shadow_indicator(session, sub, dut1_s)) {
+      r = relax(r, s_prev, s1, h, tau_s);
       s_prev = s1;
     }
     out.push_back(r);

@@ -69,7 +69,8 @@ TEST(SessionBiasRegressors, ResponseFollowsTheAnalyticStepResponse) {
   FitConfig config = suchai_config("2023-09-04T14:55:00Z", "2023-09-04T15:35:00Z");
   config.bias.columns.clear();
   const Session s = Session::from_files(kRealCsv, kRealTle, config);
-  const double tau = 600.0;
+  // τ = 120 s: its history (6τ, from 14:43) lies in sunlight, 35 min after the previous exit.
+  const double tau = 120.0;
   const std::vector<double> response = shadow_response(s, tau, 0.0);
   const std::vector<double> indicator = shadow_indicator(s, s.t_s(), 0.0);
   ASSERT_EQ(response.size(), s.t_s().size());
@@ -88,6 +89,38 @@ TEST(SessionBiasRegressors, ResponseFollowsTheAnalyticStepResponse) {
     } else if (t > t_half + 60.0) {
       EXPECT_NEAR(response[k], 1.0 - std::exp(-(t - t_half) / tau), 2e-3) << t;
     }
+  }
+}
+
+// A window that starts 5 min after the eclipse exit (15:42:59) carries the relaxation from it:
+// its response agrees on every sample with that of the whole 90 min, computed from 14:48 (found:
+// within 1.1e-3 for τ = 1800 s, whose 3-h history starts in an earlier orbit's cycle).
+TEST(SessionBiasRegressors, ResponseCarriesTheHistoryBeforeTheWindow) {
+  FitConfig late_config = suchai_config("2023-09-04T15:48:00Z", "2023-09-04T16:18:00Z");
+  FitConfig whole_config = suchai_config("2023-09-04T14:48:00Z", "2023-09-04T16:18:00Z");
+  late_config.bias.columns.clear();
+  whole_config.bias.columns.clear();
+  const Session late = Session::from_files(kRealCsv, kRealTle, late_config);
+  const Session whole = Session::from_files(kRealCsv, kRealTle, whole_config);
+  for (double tau : {300.0, 1800.0}) {
+    const std::vector<double> r_late = shadow_response(late, tau, 0.0);
+    const std::vector<double> r_whole = shadow_response(whole, tau, 0.0);
+    const double offset_s = late.t1().seconds_since(whole.t1());
+    std::size_t j = 0, compared = 0;
+    for (std::size_t k = 0; k < r_late.size(); ++k) {
+      const double t = late.t_s()[k] + offset_s;
+      while (j < whole.t_s().size() && whole.t_s()[j] < t - 1e-6) ++j;
+      if (j == whole.t_s().size() || std::abs(whole.t_s()[j] - t) > 1e-6) continue;
+      // Each history starts from equilibrium 6τ back, |r − s| ≤ 1 there: each is off by ≤ e^−6.
+      EXPECT_NEAR(r_late[k], r_whole[j], std::exp(-kResponseHistoryTaus)) << "tau " << tau << " t " << t;
+      ++compared;
+    }
+    EXPECT_EQ(compared, r_late.size());
+    // The 36-min eclipse left the response well above 0 at 15:48 (it would be 0 from equilibrium
+    // at t1), decaying through the window: after the exit at t_x ≈ 15:43, r = r_x e^(−(t − t_x)/τ).
+    EXPECT_GT(r_late.front(), tau == 300.0 ? 0.2 : 0.5) << tau;
+    const double t_span = late.t_s().back() - late.t_s().front();
+    EXPECT_NEAR(r_late.back() / r_late.front(), std::exp(-t_span / tau), 1e-3 * std::exp(-t_span / tau) + 1e-9) << tau;
   }
 }
 

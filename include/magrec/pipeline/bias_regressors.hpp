@@ -8,9 +8,10 @@
 // Shadow indicator: s(t) = 1 − illumination fraction of the Sun's disc seen from the satellite
 // (environment/sun_shadow.hpp: ERFA's Sun, conical shadow of a spherical Earth), so 0 in
 // sunlight, 1 in the umbra, between in the penumbra; dimensionless. Response with time constant
-// τ: r' = (s − r)/τ from r(t1) = s(t1) (the sensor in equilibrium at the start), integrated
-// exactly for s linear over sub-steps of at most 1 s (so gaps in the data are bridged with the
-// orbit, not interpolated).
+// τ: r' = (s − r)/τ, integrated exactly for s linear over sub-steps of at most 1 s where s
+// changes (so gaps in the data are bridged with the orbit, not interpolated), from equilibrium
+// (r = s) at kResponseHistoryTaus τ before t1: a window that starts soon after a shadow boundary
+// carries the relaxation from it (what is forgotten of the state then is at most e^−6 = 0.25 %).
 //
 // Names: a column's own name; "eclipse"; "eclipse_tau<τ>s" (e.g. eclipse_tau600s).
 // Units: s since t1; columns in the file's own unit (coefficients are nT per that unit).
@@ -38,7 +39,8 @@ std::vector<BiasRegressor> session_bias_regressors(const Session& session, const
 std::vector<double> shadow_indicator(const Session& session, const std::vector<double>& times_s, double dut1_s);
 
 // The first-order response of the shadow indicator with time constant `tau_s` at the session's
-// sample times (as described above).
+// sample times (as described above; the orbit before t1 from SGP4).
+inline constexpr double kResponseHistoryTaus = 6.0;
 std::vector<double> shadow_response(const Session& session, double tau_s, double dut1_s);
 
 }  // namespace magrec
