@@ -165,9 +165,10 @@ SolveOutcome solve_weighted(const ForwardModel& model, const Eigen::Matrix3Xd& h
   // the point is the minimum by Ceres' criterion; otherwise Ceres goes on.
   bool finished = false;
   int steps_taken = 0;  // by solve(1) below (Ceres counts its iteration 0 as well)
-  if (near_minimum) {
+  {
     // Ceres starts a problem with bounds from Plus(x, 0), which renormalises q (to the last bit):
-    // the prediction must be made at the point Ceres then evaluates, or its cache entry is missed.
+    // the start is checked (and the prediction below made) at the point Ceres then evaluates, so
+    // that its cache entry serves Ceres' first evaluation.
     const detail::BodyRotationManifold manifold;
     const double zero[3] = {0.0, 0.0, 0.0};
     for (int i = 0; i < 4; ++i) {
@@ -176,6 +177,10 @@ SolveOutcome solve_weighted(const ForwardModel& model, const Eigen::Matrix3Xd& h
       q = settled;
     }
   }
+  // A start the model cannot be evaluated at is an error; checked here because Ceres would first
+  // log its failure on stderr.
+  if (double cost = 0.0; !problem.Evaluate(ceres::Problem::EvaluateOptions(), &cost, nullptr, nullptr, nullptr))
+    throw NumericalError("fit: the model cannot be evaluated at the initial values");
   for (int steps = 0; near_minimum && !finished && steps <= 1 && steps < options.max_iterations; ++steps) {
     double cost = 0.0;
     const double predicted = predicted_first_step_decrease(problem, cost);

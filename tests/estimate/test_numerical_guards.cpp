@@ -150,8 +150,11 @@ TEST(NumericalGuards, DivergingTrialStepsAreRejectedAndTheFitGoesOn) {
     }
   }
   // A start at which the model cannot be evaluated is a NumericalError, not a report of garbage.
+  // Nothing of Ceres' own on stderr (its "Terminating: Residual and Jacobian evaluation failed").
   const FailingModel broken(kinematic, {1}, Failure::kThrow);
+  testing::internal::CaptureStderr();
   EXPECT_THROW(fit(broken, h, perturbed(t), options), NumericalError);
+  EXPECT_EQ(testing::internal::GetCapturedStderr(), "");
 }
 
 TEST(NumericalGuards, InertiaRatiosNeverLeaveThePhysicalDomain) {
