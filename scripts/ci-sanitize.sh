@@ -9,8 +9,8 @@ BUILD=${SANITIZE_BUILD:-build-asan}
 JOBS=${JOBS:-$(nproc)}
 # The whole suite runs, 15 of the 18 recovery sessions included: ~12 min of tests on 2 cores, most of
 # it the global searches, 10-20x slower under ASan + UBSan than in Release (docs/validation.md).
-# The trust cases (tests/trust: seven blind fits through the CLI, 2-3 min of CPU each in Release,
-# 20-40 min each sanitized) are left out: they run the same library code as the recovery sessions,
+# The trust cases (tests/trust: blind fits through the CLI, 2-3 min of CPU each in Release,
+# 20-40 min each sanitized) and the real-data window (tests/realdata, ~2 min) are left out: they run the same library code as the recovery sessions,
 # which do run here, and they run in Release in `make test`. So is the mpirun test (BatchMpi):
 # LeakSanitizer reports Open MPI's own allocations, and it runs the batch code of the Batch tests.
 # So are the four batch tests that repeat whole searches through the batch (chained sessions,
@@ -25,7 +25,7 @@ JOBS=${JOBS:-$(nproc)}
 # the same search and fit code as the other fourteen: sso_45dps_1s, sso_100dps_0p2s_10min and
 # aist_seedlike (9.3, 8.1, 5.3 s in Release; ~10-20x that sanitized). They run in `make test`.
 # MAGREC_SANITIZE_EXCLUDE=<ctest regex> replaces that exclusion (empty: run everything).
-EXCLUDE=${MAGREC_SANITIZE_EXCLUDE-^(trust\.|BatchMpi\.|Batch\.(ChainStartsFromThePreviousGoodSession|CommandWritesTheSummaryAndExitsByTheWorstSession|JointFitOfTheExampleMissionRecoversTheTruth|JointFitOfSessionsThatDisagreeIsSuspect|SessionsAreFittedAsMagrecFitFitsThem)|FitCli\.OutputsAreByteIdenticalWhateverTheNumberOfThreads|Sessions/Recovery\..*/(sso_45dps_1s|sso_100dps_0p2s_10min|aist_seedlike)( |$))}
+EXCLUDE=${MAGREC_SANITIZE_EXCLUDE-^(trust\.|realdata\.|BatchMpi\.|Batch\.(ChainStartsFromThePreviousGoodSession|CommandWritesTheSummaryAndExitsByTheWorstSession|JointFitOfTheExampleMissionRecoversTheTruth|JointFitOfSessionsThatDisagreeIsSuspect|SessionsAreFittedAsMagrecFitFitsThem)|FitCli\.OutputsAreByteIdenticalWhateverTheNumberOfThreads|Sessions/Recovery\..*/(sso_45dps_1s|sso_100dps_0p2s_10min|aist_seedlike)( |$))}
 
 start=$(date +%s)
 SANITIZE_BUILD="$BUILD" JOBS="$JOBS" bash scripts/sanitized-build.sh
