@@ -2,9 +2,9 @@
 # The real-data example (examples/suchai3-2023-09-04, REAL SUCHAI-3 telemetry, MIT licence of SPEL):
 #  1. a blind fit, from the raw magnetometer and the TLE alone, of 10 minutes in sunlight, with the
 #     magnetometer's scale / soft-iron matrix and the sun-sensor currents as bias regressors;
-#  2. 30 minutes across the eclipse entry with what the data alone cannot give: the authors' CAD
-#     inertia held (λ = 5.598, μ = 0.8227), a constant torque about the spin axis and the
-#     eclipse step of the bias.
+#  2. a blind fit of 30 minutes across the eclipse entry, with what a real CubeSat needs besides:
+#     a constant torque about the spin axis, the eclipse step of the bias and its relaxation
+#     (tau = 1800 s), a linear bias drift. No initial guess, no prior, no inertia held.
 # Both compare the reconstructed angular velocity with the onboard gyro, which the fits do not use.
 # Usage: examples/run-demo-real.sh [path/to/magrec]   (env: MAGREC_DEMO_REAL_OUT)
 set -euo pipefail
@@ -19,9 +19,9 @@ echo "== 1. magrec fit, blind, 14:50-15:00 UTC (examples/suchai3-2023-09-04, REA
 status=0
 "$magrec" fit "${inputs[@]}" --out "$out/blind-10min" || status=$?
 echo
-echo "== 2. magrec fit, 14:50-15:20 UTC, CAD inertia held, torque about the spin axis, eclipse step"
+echo "== 2. magrec fit, blind, 14:50-15:20 UTC: torque about the spin axis, eclipse step and relaxation, bias drift"
 status2=0
-"$magrec" fit "${inputs[@]}" --to 2023-09-04T15:20:00Z --fix lambda=5.598,mu=0.8227 --torque-axis 2 \
-    --bias-eclipse --out "$out/cad-30min" || status2=$?
-echo "== results in $out/blind-10min and $out/cad-30min: report.json, motion.csv, gyro-check.csv, fit.png"
+"$magrec" fit "${inputs[@]}" --to 2023-09-04T15:20:00Z --torque-axis 2 --bias-eclipse --bias-eclipse-relax 1800 \
+    --bias-drift --out "$out/blind-30min" || status2=$?
+echo "== results in $out/blind-10min and $out/blind-30min: report.json, motion.csv, gyro-check.csv, fit.png"
 exit $(( status > status2 ? status : status2 ))
