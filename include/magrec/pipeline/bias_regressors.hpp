@@ -38,9 +38,11 @@ std::vector<BiasRegressor> session_bias_regressors(const Session& session, const
 // The shadow indicator s(t1 + t_s) for each of `times_s`.
 std::vector<double> shadow_indicator(const Session& session, const std::vector<double>& times_s, double dut1_s);
 
+// How far before t1 a response starts from equilibrium, in units of its τ.
+inline constexpr double kResponseHistoryTaus = 6.0;
+
 // The first-order response of the shadow indicator with time constant `tau_s` at the session's
 // sample times (as described above; the orbit before t1 from SGP4).
-inline constexpr double kResponseHistoryTaus = 6.0;
 std::vector<double> shadow_response(const Session& session, double tau_s, double dut1_s);
 
 }  // namespace magrec
