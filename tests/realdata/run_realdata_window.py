@@ -67,8 +67,9 @@ def main():
     rms = gyro.get("rms_deg_s") or [float("nan")] * 3
     print("sigma %.1f nT, noise from the data %.1f nT (ratio %.2f), verdict %s" %
           (report["sigma_nT"], noise, report["sigma_nT"] / noise, d["verdict"]))
-    print("omega - gyro RMS (%.3f, %.3f, %.3f) deg/s per device axis after a gyro bias of %s deg/s" %
-          (tuple(rms) + (gyro.get("bias_deg_s"),)))
+    bias = gyro.get("bias_deg_s") or [float("nan")] * 3
+    print("omega - gyro RMS (%.3f, %.3f, %.3f) deg/s per device axis after a gyro bias of (%.3f, %.3f, %.3f) deg/s"
+          % (tuple(rms) + tuple(bias)))
     print("lambda %.6g, mu %.6g" % (lam, mu))
     failures = []
     if proc.returncode != 0:
