@@ -21,7 +21,6 @@
 #include "magrec/environment/session_environment.hpp"
 #include "magrec/estimate/fit.hpp"
 #include "magrec/field/igrf.hpp"
-#include "magrec/frames/rotations.hpp"
 #include "magrec/io/measurements_csv.hpp"
 #include "magrec/io/report_json.hpp"
 #include "magrec/orbit/sgp4.hpp"
@@ -39,19 +38,13 @@ const ExampleSession& example() {
 // The truth moved by ±2 formal σ per free parameter (σ from the fit started at the truth).
 magrec::InitialGuess perturbed_start(const ExampleSession& s) {
   const magrec::FitResult at_truth = magrec::fit(*s.model, s.h_nT, s.truth);
-  auto x = magrec::pack_parameters(s.truth.state, s.truth.parameters);
-  magrec::InitialGuess g = s.truth;
-  Eigen::Vector3d dtheta;
-  int c = 0;  // counts the free parameters (the signs alternate over them)
-  for (int j = 0; j < magrec::kNumFitParameters; ++j) {
-    if (!at_truth.free[static_cast<std::size_t>(j)]) continue;  // ε without a torque axis
-    const double shift = (c++ % 2 == 0 ? 2.0 : -2.0) * at_truth.sigma[static_cast<std::size_t>(j)];
-    if (j < 3) dtheta[j] = shift;
-    else x[j] += shift;
+  Eigen::VectorXd delta(static_cast<Eigen::Index>(at_truth.free_indices.size()));
+  for (std::size_t c = 0; c < at_truth.free_indices.size(); ++c) {  // the signs alternate over them
+    const auto j = static_cast<std::size_t>(at_truth.free_indices[c]);
+    delta[static_cast<Eigen::Index>(c)] = (c % 2 == 0 ? 2.0 : -2.0) * at_truth.sigma[j];
   }
-  magrec::unpack_parameters(x, g.state, g.parameters);
-  g.state.q_body_to_teme =
-      magrec::quaternion_multiply(s.truth.state.q_body_to_teme, magrec::quaternion_from_rotation_vector(dtheta));
+  magrec::InitialGuess g = s.truth;
+  magrec::displace_parameters(at_truth.free_indices, delta, g.state, g.parameters);
   return g;
 }
 
@@ -61,18 +54,8 @@ magrec::InitialGuess ellipsoid_start(const ExampleSession& s) {
   const Eigen::MatrixXd l = at_truth.covariance.llt().matrixL();
   Eigen::VectorXd z(l.rows());
   for (Eigen::Index i = 0; i < z.size(); ++i) z[i] = i % 2 == 0 ? 1.0 : -1.0;
-  const Eigen::VectorXd delta = l * z;
-  auto x = magrec::pack_parameters(s.truth.state, s.truth.parameters);
-  Eigen::Vector3d dtheta = Eigen::Vector3d::Zero();
-  for (std::size_t c = 0; c < at_truth.free_indices.size(); ++c) {
-    const int j = at_truth.free_indices[c];
-    if (j < 3) dtheta[j] = delta[static_cast<Eigen::Index>(c)];
-    else x[j] += delta[static_cast<Eigen::Index>(c)];
-  }
   magrec::InitialGuess g = s.truth;
-  magrec::unpack_parameters(x, g.state, g.parameters);
-  g.state.q_body_to_teme =
-      magrec::quaternion_multiply(s.truth.state.q_body_to_teme, magrec::quaternion_from_rotation_vector(dtheta));
+  magrec::displace_parameters(at_truth.free_indices, l * z, g.state, g.parameters);
   return g;
 }
 

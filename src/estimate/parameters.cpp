@@ -14,6 +14,7 @@
 
 #include "magrec/core/error.hpp"
 #include "magrec/core/text.hpp"
+#include "magrec/frames/rotations.hpp"
 
 namespace magrec {
 
@@ -69,6 +70,20 @@ void unpack_parameters(const Eigen::Matrix<double, kNumFitParameters, 1>& x, Rot
   params.gamma_rad = x[kGamma];
   params.alpha_rad = x[kAlpha];
   params.beta_rad = x[kBeta];
+}
+
+void displace_parameters(const std::vector<int>& indices, const Eigen::VectorXd& delta, RotationalState& state,
+                         ModelParameters& params) {
+  Eigen::Matrix<double, kNumFitParameters, 1> x = pack_parameters(state, params);
+  Eigen::Vector3d dtheta = Eigen::Vector3d::Zero();
+  for (std::size_t c = 0; c < indices.size(); ++c) {
+    const int j = indices[c];
+    const double d = delta[static_cast<Eigen::Index>(c)];
+    if (j < 3) dtheta[j] = d;
+    else x[j] += d;
+  }
+  unpack_parameters(x, state, params);
+  state.q_body_to_teme = quaternion_multiply(state.q_body_to_teme, quaternion_from_rotation_vector(dtheta));
 }
 
 namespace {

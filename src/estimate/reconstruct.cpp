@@ -19,7 +19,6 @@
 #include "magrec/core/error.hpp"
 #include "magrec/core/robust_stats.hpp"
 #include "magrec/estimate/body_frame_convention.hpp"
-#include "magrec/frames/rotations.hpp"
 
 namespace magrec {
 
@@ -134,19 +133,9 @@ std::vector<InitialGuess> valley_probes(const FitResult& fit, const DiagnosticsP
     const Eigen::VectorXd step =
         std::sqrt(eigen.eigenvalues()[col]) * eigen.eigenvectors().col(col).cwiseProduct(sigma);
     for (const double k : {-policy.probe_sigma, policy.probe_sigma}) {
-      Eigen::Matrix<double, kNumFitParameters, 1> x = pack_parameters(fit.initial_state, fit.parameters);
-      Eigen::Vector3d dtheta = Eigen::Vector3d::Zero();
-      for (Eigen::Index c = 0; c < m; ++c) {
-        const int j = fit.free_indices[static_cast<std::size_t>(c)];
-        if (j < 3) dtheta[j] = k * step[c];
-        else x[j] += k * step[c];
-      }
       InitialGuess g{fit.initial_state, fit.parameters};
-      unpack_parameters(x, g.state, g.parameters);
-      if (!inertia_ratios_physical(g.parameters.lambda, g.parameters.mu)) continue;
-      g.state.q_body_to_teme =
-          quaternion_multiply(fit.initial_state.q_body_to_teme, quaternion_from_rotation_vector(dtheta));
-      out.push_back(g);
+      displace_parameters(fit.free_indices, k * step, g.state, g.parameters);
+      if (inertia_ratios_physical(g.parameters.lambda, g.parameters.mu)) out.push_back(g);
     }
   }
   return out;

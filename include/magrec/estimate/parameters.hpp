@@ -48,6 +48,12 @@ Eigen::Matrix<double, kNumFitParameters, 1> pack_parameters(const RotationalStat
 void unpack_parameters(const Eigen::Matrix<double, kNumFitParameters, 1>& x, RotationalState& state,
                        ModelParameters& params);  // θ entries ignored
 
+// `state`, `params` moved by delta[c] along degree of freedom indices[c], in the fit's own
+// coordinates: θ as Q ← Q ∘ exp(θ) (one rotation for the three together, the fit's attitude
+// manifold), every other one added to its value.
+void displace_parameters(const std::vector<int>& indices, const Eigen::VectorXd& delta, RotationalState& state,
+                         ModelParameters& params);
+
 // Which degrees of freedom are held fixed, and at what value (nullopt: at the initial value).
 // Names accepted: any of fit_parameter_names() except theta*, and the groups
 // "omega" (ω1..3), "p" (p1..3), "attitude" / "quaternion" (θ1..3, always at the initial value),
