@@ -35,7 +35,7 @@ struct FitArgs {
   std::optional<double> robust_scale_nT, search_budget_s;
   std::optional<int> search_rounds;
   bool no_plot = false, keep_outliers = false, bias_drift = false, bias_eclipse = false, time_offset = false,
-       use_gyro = false;
+       use_gyro = false, torque_rate = false;
   double gyro_sigma_deg_s = 0.0;  // --gyro-sigma; 0: not given
 };
 
@@ -87,6 +87,13 @@ void print_summary(const FitResult& r) {
         r.parameters.torque_axis, r.value[kEpsilon] * kDegPerRad,
         r.free[kEpsilon] && std::isfinite(s) ? fmt::format(" +- {:.2g}", s * kDegPerRad) : "", r.parameters.torque_axis,
         r.parameters.torque_axis);
+    if (r.free[kEpsilonRate] || r.value[kEpsilonRate] != 0.0) {
+      row("eps_rate", kEpsilonRate, r);
+      const double sr = r.sigma[kEpsilonRate];
+      fmt::print("  torque ramp: epsilon(t) = epsilon + epsilon_rate t, epsilon_rate = {:.4g} deg/s^3{} (t in s since t1)\n",
+                 r.value[kEpsilonRate] * kDegPerRad,
+                 r.free[kEpsilonRate] && std::isfinite(sr) ? fmt::format(" +- {:.2g}", sr * kDegPerRad) : "");
+    }
   }
   const Eigen::Vector3d w = r.initial_state.omega_body_rad_s * kDegPerRad;
   fmt::print("  omega(t1) = ({:.4f}, {:.4f}, {:.4f}) deg/s   bias = ({:.1f}, {:.1f}, {:.1f}) nT\n", w[0], w[1], w[2],
@@ -199,6 +206,7 @@ void run_fit(const FitArgs& a) {
   if (!a.bias_eclipse_relax.empty())
     config.bias.eclipse_relax_s = parse_relaxation_times(a.bias_eclipse_relax, "--bias-eclipse-relax");
   if (a.torque_axis) options.torque_axis = *a.torque_axis;
+  if (a.torque_rate) options.torque_rate = true;
   if (a.time_offset) config.estimate_time_offset = true;
   if (!a.priors.empty()) {  // the command line replaces the file's priors
     options.priors.clear();
@@ -398,6 +406,9 @@ void setup_fit(CLI::App& app) {
                   "Also estimate a constant body-frame torque about principal axis 1, 2 or 3, as epsilon = torque / "
                   "I_k [rad/s^2]")
       ->check(CLI::Range(1, 3));
+  cmd->add_flag("--torque-rate", a->torque_rate,
+                "With --torque-axis: let that torque change linearly in time, epsilon + epsilon_rate t (t since t1), "
+                "and estimate epsilon_rate [rad/s^3]");
   cmd->add_flag("--no-plot", a->no_plot, "Do not draw fit.png / fit.pdf / correlation.png");
   cmd->footer(
       "Examples:\n"

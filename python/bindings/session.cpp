@@ -302,7 +302,7 @@ seconds are rounded to the microsecond), h_device_nT (N x 3, nT, device frame) a
          const std::optional<double>& search_budget_s, const py::object& initial, const std::optional<int>& threads,
          const std::optional<int>& max_iterations, bool keep_outliers, bool bias_drift,
          const std::optional<int>& torque_axis, const py::object& inertia_kg_m2, const py::object& prior,
-         bool estimate_time_offset, bool use_gyro, const std::optional<double>& gyro_sigma_deg_s) {
+         bool estimate_time_offset, bool use_gyro, const std::optional<double>& gyro_sigma_deg_s, bool torque_rate) {
         // As `magrec fit` merges its command line into FIT.toml's options.
         SessionFitOptions o;
         o.config = session.config;
@@ -327,6 +327,7 @@ seconds are rounded to the microsecond), h_device_nT (N x 3, nT, device frame) a
             throw InputError(InputLocation{"", 0, "torque_axis"}, "must be 1, 2 or 3");
           options.torque_axis = *torque_axis;
         }
+        if (torque_rate) options.torque_rate = true;
         if (!inertia_kg_m2.is_none()) {
           // Named as on the command line, so that a refusal reads as the CLI's.
           if (py::isinstance<py::str>(inertia_kg_m2))
@@ -383,7 +384,7 @@ seconds are rounded to the microsecond), h_device_nT (N x 3, nT, device frame) a
       py::arg("threads") = py::none(), py::arg("max_iterations") = py::none(), py::arg("keep_outliers") = false,
       py::arg("bias_drift") = false, py::arg("torque_axis") = py::none(), py::arg("inertia_kg_m2") = py::none(),
       py::arg("prior") = py::none(), py::arg("estimate_time_offset") = false, py::arg("use_gyro") = false,
-      py::arg("gyro_sigma_deg_s") = py::none(),
+      py::arg("gyro_sigma_deg_s") = py::none(), py::arg("torque_rate") = false,
       R"(Reconstructs the motion of a session and estimates its parameters, as `magrec fit` does.
 
 Without `initial` the global search starts from the data alone. Options as on the command line:
@@ -392,7 +393,8 @@ calibration ("auto", "none", "scale", "symmetric", "full"), robust ("none", "hub
 robust_scale_nT, seed and threads of the search, search_rounds, search_budget_s, initial (a
 report.json / truth.json path, a dict of the same form, or a Reconstruction), max_iterations,
 keep_outliers, bias_drift, torque_axis (1, 2 or 3: also estimate a constant body torque about
-that axis, "epsilon" = torque / I_k in rad/s^2), inertia_kg_m2 (I1, or [I1, I2, I3] or "I1,I2,I3", which also fixes
+that axis, "epsilon" = torque / I_k in rad/s^2) with torque_rate (let it change linearly in time:
+"epsilon_rate" in rad/s^3, t since t1), inertia_kg_m2 (I1, or [I1, I2, I3] or "I1,I2,I3", which also fixes
 lambda and mu: .physical then gives inertia, dipole and torque in SI, and fix may name m1..m3 in
 A m^2), prior (Gaussian priors: "lambda=5.6:0.3,mu=0.82:0.05", a list of such strings, or a dict
 name -> (value, sigma), with "inertia" -> ([I1, I2, I3], sigma or [s1, s2, s3]) in kg m^2; .priors

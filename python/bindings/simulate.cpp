@@ -128,6 +128,7 @@ py::dict simulation_dict(const SessionCase& c, const Tle& tle, const SimulatedSe
   truth["p3"] = t.p_seed[2];
   if (t.torque_axis != 0) {
     truth["epsilon"] = t.epsilon_rad_s2;
+    truth["epsilon_rate"] = t.epsilon_rate_rad_s3;
     truth["torque_axis"] = t.torque_axis;
   }
   truth["omega_rad_s"] = vector_of(c.initial.omega_body_rad_s);

@@ -179,6 +179,7 @@ OPTION_CASES = [
     (['--max-iterations', '3', '--keep-outliers'], {}, {'max_iterations': 3, 'keep_outliers': True}),
     (['--inertia-kg-m2', '0.03', '--fix', 'm3=0.0018'], {}, {'inertia_kg_m2': 0.03, 'fix': {'m3': 0.0018}}),
     (['--inertia-kg-m2', '0.03,0.0337,0.0245'], {}, {'inertia_kg_m2': [0.03, 0.0337, 0.0245]}),
+    (['--torque-axis', '2', '--torque-rate'], {}, {'torque_axis': 2, 'torque_rate': True}),
 ]
 
 

@@ -47,7 +47,7 @@ FIT_OPTIONS = {'--initial': ('initial', str), '--max-iterations': ('max_iteratio
                '--calibration': ('calibration', str), '--seed': ('seed', int), '--threads': ('threads', int),
                '--search-rounds': ('search_rounds', int), '--search-budget': ('search_budget_s', float),
                '--bias-drift': ('bias_drift', None), '--keep-outliers': ('keep_outliers', None),
-               '--inertia-kg-m2': ('inertia_kg_m2', str)}
+               '--inertia-kg-m2': ('inertia_kg_m2', str), '--torque-rate': ('torque_rate', None)}
 WRITE_OPTIONS = {'--out': ('out_dir', str), '--aem': ('aem', str), '--step': ('step_s', float),
                  '--frame': ('frame', str), '--no-plot': (None, None)}  # Reconstruction.write
 

@@ -30,7 +30,7 @@ namespace magrec {
 namespace {
 
 constexpr int kStateSize = 7;
-constexpr int kFullSize = kStateSize + 6 * kNumDynamicParameters;  // y, then the 6×12 tangent sensitivities
+constexpr int kFullSize = kStateSize + 6 * kNumDynamicParameters;  // y, then the 6×13 tangent sensitivities
 using FullVector = Eigen::Matrix<double, kFullSize, 1>;
 
 // Error weights from the norms of the ω block (components 0..2) and the Q block (3..6).
@@ -93,14 +93,15 @@ struct MeasurementModel::Impl {
 
   static RotationalEquations equations(const ModelParameters& p) {
     if (!std::isfinite(p.lambda) || !std::isfinite(p.mu) || !p.p_seed.allFinite() ||
-        (p.torque_axis != 0 && !std::isfinite(p.epsilon_rad_s2)))
+        (p.torque_axis != 0 && (!std::isfinite(p.epsilon_rad_s2) || !std::isfinite(p.epsilon_rate_rad_s3))))
       throw NumericalError("MeasurementModel: non-finite model parameters");
     return RotationalEquations(p.lambda, p.mu, p.p_seed, p.gravity_gradient_torque, p.torque_axis,
-                               p.epsilon_rad_s2 / seed_units::kAcceleration_rad_s2);
+                               p.epsilon_rad_s2 / seed_units::kAcceleration_rad_s2,
+                               p.epsilon_rate_rad_s3 / seed_units::kJerk_rad_s3);
   }
 
-  // Integrates the state with its 12 tangent sensitivity columns (the ε column stays zero without
-  // a torque axis) and calls on_sample(n, state, sensitivities) at every output time n.
+  // Integrates the state with its 13 tangent sensitivity columns (the ε, ε̇ columns stay zero
+  // without a torque axis) and calls on_sample(n, state, sensitivities) at every output time n.
   template <class OnSample>
   void integrate_with_sensitivities(const RotationalEquations& eq, const RotationalVector& y0,
                                     OnSample&& on_sample) const {
@@ -112,7 +113,7 @@ struct MeasurementModel::Impl {
       environment_at(tau, x, h);
       RotationalVector dy_state;
       eq.rhs_with_sensitivities(y.head<kStateSize>(), Eigen::Map<const TangentSensitivity>(y.data() + kStateSize), x, h,
-                                dy_state, Eigen::Map<TangentSensitivity>(dy.data() + kStateSize));
+                                tau, dy_state, Eigen::Map<TangentSensitivity>(dy.data() + kStateSize));
       dy.head<kStateSize>() = dy_state;
     };
     auto observer = [&](std::size_t n, double, const FullVector& y) {
@@ -124,7 +125,7 @@ struct MeasurementModel::Impl {
   }
 
   // predict() with the Jacobian: ĥ into h_device_nT (3 x N, sized by the caller) and, in time
-  // order, on_rows(n, rows) with rows = ∂ĥ(t_n)/∂x (3 x 15, ModelParameterIndex's columns).
+  // order, on_rows(n, rows) with rows = ∂ĥ(t_n)/∂x (3 x 16, ModelParameterIndex's columns).
   template <class OnRows>
   void predict_jacobian_rows(const RotationalEquations& eq, const RotationalVector& y0, const ModelParameters& params,
                              Eigen::Matrix3Xd& h_device_nT, std::vector<RotationalState>* states,
@@ -151,6 +152,7 @@ void MeasurementModel::Impl::predict_jacobian_rows(const RotationalEquations& eq
         rows.leftCols<kNumDynamicParameters>().noalias() = dh_deta * sens.bottomRows<3>();
         rows.middleCols<3>(kOmega1) /= seed_units::kRate_rad_s;  // ∂/∂ω in rad/s = 1e3 ∂/∂ω in seed units
         rows.col(kEpsilon) /= seed_units::kAcceleration_rad_s2;  // ∂/∂ε in rad/s² = 1e6 ∂/∂ε in seed units
+        rows.col(kEpsilonRate) /= seed_units::kJerk_rad_s3;
         rows.col(kGamma) = da.d_gamma * h_body;
         rows.col(kAlpha) = da.d_alpha * h_body;
         rows.col(kBeta) = da.d_beta * h_body;
@@ -204,7 +206,7 @@ std::vector<RotationalState> MeasurementModel::propagate(const RotationalState& 
   auto rhs = [&](double tau, const RotationalVector& y, RotationalVector& dy) {
     Eigen::Vector3d x, h;
     im.environment_at(tau, x, h);
-    dy = eq.rhs(y, x, h);
+    dy = eq.rhs(y, x, h, tau);
   };
   auto observer = [&](std::size_t n, double, const RotationalVector& y) { states[n] = Impl::to_state(y); };
   integrate_dop853<kStateSize>(rhs, im.scale(), 0.0, Impl::initial_vector(initial),
@@ -228,7 +230,7 @@ void MeasurementModel::predict(const RotationalState& initial, const ModelParame
     auto rhs = [&](double tau, const RotationalVector& y, RotationalVector& dy) {
       Eigen::Vector3d x, h;
       im.environment_at(tau, x, h);
-      dy = eq.rhs(y, x, h);
+      dy = eq.rhs(y, x, h, tau);
     };
     auto observer = [&](std::size_t n, double, const RotationalVector& y) {
       const auto col = static_cast<Eigen::Index>(n);
@@ -292,6 +294,7 @@ void MeasurementModel::predict_rates(const RotationalState& initial, const Model
         rows.leftCols<kNumDynamicParameters>().noalias() = (seed_units::kRate_rad_s * a) * sens.topRows<3>();
         rows.middleCols<3>(kOmega1) /= seed_units::kRate_rad_s;
         rows.col(kEpsilon) /= seed_units::kAcceleration_rad_s2;
+        rows.col(kEpsilonRate) /= seed_units::kJerk_rad_s3;
         rows.col(kGamma) = da.d_gamma * omega_body;
         rows.col(kAlpha) = da.d_alpha * omega_body;
         rows.col(kBeta) = da.d_beta * omega_body;

@@ -9,7 +9,8 @@
 //   ∂ω'/∂x = −ν [[0, a1x3, a1x2], [a2x3, 0, a2x1], [a3x2, a3x1, 0]],
 //   ∂ω'/∂h° = [[0, −p3, p2], [b2p3, 0, −b2p1], [−b3p2, b3p1, 0]],
 //   ∂ω'/∂p = [[0, h3, −h2], [−b2h3, 0, b2h1], [b3h2, −b3h1, 0]],
-//   ∂ω'/∂ε = e_k (the torque term is ε alone in ω_k': no dependence on the state or λ, μ, p).
+//   ∂ω'/∂ε = e_k, ∂ω'/∂ε̇ = t e_k (the torque term is ε + ε̇ t alone in ω_k': no dependence on the
+//   state or λ, μ, p).
 // Attitude in tangent form, Q̃ = Q ∘ (1, η/2): C(Q̃)ᵀX = (I − [η×]) x, so ∂x/∂η = [x×], ∂h°/∂η = [h°×]
 // and ∂ω'/∂η = (∂ω'/∂x)[x×] + (∂ω'/∂h°)[h°×]. From Q̃' = ½ Q̃∘(0, ω + δω) and Q' = ½ Q∘(0, ω),
 // to first order (0, η') = (1, η/2)∘(0, ω + δω) − (0, ω)∘(1, η/2) = (0, δω + η × ω), i.e.
@@ -44,16 +45,19 @@ Eigen::Matrix<double, 3, 4> body_from_teme_jacobian(const Quaternion4& q, const 
 }
 
 RotationalEquations::RotationalEquations(double lambda, double mu, const Eigen::Vector3d& p_seed,
-                                         bool gravity_gradient_torque, int torque_axis, double epsilon_seed)
+                                         bool gravity_gradient_torque, int torque_axis, double epsilon_seed,
+                                         double epsilon_rate_seed)
     : lambda_(lambda),
       mu_(mu),
       p_(p_seed),
       gravity_(gravity_gradient_torque),
       torque_axis_(torque_axis),
-      epsilon_(torque_axis == 0 ? 0.0 : epsilon_seed) {
+      epsilon_(torque_axis == 0 ? 0.0 : epsilon_seed),
+      epsilon_rate_(torque_axis == 0 ? 0.0 : epsilon_rate_seed) {
   if (torque_axis < 0 || torque_axis > 3)
     throw InputError(InputLocation{"", 0, "torque_axis"}, "must be 1, 2 or 3 (0: no constant torque)");
-  if (!std::isfinite(epsilon_seed)) throw NumericalError("RotationalEquations: non-finite epsilon");
+  if (!std::isfinite(epsilon_seed) || !std::isfinite(epsilon_rate_seed))
+    throw NumericalError("RotationalEquations: non-finite epsilon or epsilon rate");
   const double d = 1.0 + lambda * mu, d2 = d * d;
   a1_ = mu;
   a2_ = (1.0 - lambda) / d;
@@ -101,7 +105,7 @@ RotationalEquations::Point RotationalEquations::point(const RotationalVector& y,
 
 // f from the point quantities (shared, so that rhs() and the state column of
 // rhs_with_sensitivities() are the same arithmetic).
-RotationalVector RotationalEquations::rhs_at(const Point& pt) const {
+RotationalVector RotationalEquations::rhs_at(const Point& pt, double tau_seed) const {
   const double a1 = a1_, a2 = a2_, a3 = a3_, b2 = b2_, b3 = b3_;
   RotationalVector f;
   const Eigen::Vector3d& w = pt.w;
@@ -109,7 +113,7 @@ RotationalVector RotationalEquations::rhs_at(const Point& pt) const {
   f[0] = a1 * pt.g[0] + pt.tau[0];
   f[1] = a2 * pt.g[1] + b2 * pt.tau[1];
   f[2] = a3 * pt.g[2] + b3 * pt.tau[2];
-  if (torque_axis_ != 0) f[torque_axis_ - 1] += epsilon_;
+  if (torque_axis_ != 0) f[torque_axis_ - 1] += epsilon_ + epsilon_rate_ * tau_seed;
   f[3] = -0.5 * (q[1] * w[0] + q[2] * w[1] + q[3] * w[2]);
   f[4] = 0.5 * (q[0] * w[0] + q[2] * w[2] - q[3] * w[1]);
   f[5] = 0.5 * (q[0] * w[1] + q[3] * w[0] - q[1] * w[2]);
@@ -118,8 +122,8 @@ RotationalVector RotationalEquations::rhs_at(const Point& pt) const {
 }
 
 RotationalVector RotationalEquations::rhs(const RotationalVector& y, const Eigen::Vector3d& x_teme_Mm,
-                                          const Eigen::Vector3d& h_teme_nT) const {
-  return rhs_at(point(y, x_teme_Mm, h_teme_nT));
+                                          const Eigen::Vector3d& h_teme_nT, double tau_seed) const {
+  return rhs_at(point(y, x_teme_Mm, h_teme_nT), tau_seed);
 }
 
 void RotationalEquations::jacobians(const RotationalVector& y, const Eigen::Vector3d& x_teme_Mm,
@@ -161,12 +165,13 @@ void RotationalEquations::jacobians_at(const Point& pt, Eigen::Matrix<double, 3,
 
 void RotationalEquations::rhs_with_sensitivities(const RotationalVector& y, Eigen::Map<const TangentSensitivity> s,
                                                  const Eigen::Vector3d& x_teme_Mm, const Eigen::Vector3d& h_teme_nT,
-                                                 RotationalVector& dy_dt, Eigen::Map<TangentSensitivity> ds_dt) const {
+                                                 double tau_seed, RotationalVector& dy_dt,
+                                                 Eigen::Map<TangentSensitivity> ds_dt) const {
   const Point pt = point(y, x_teme_Mm, h_teme_nT);
   Eigen::Matrix<double, 3, 6> j;
   Eigen::Matrix<double, 3, 5> jp;
   jacobians_at(pt, j, jp);
-  dy_dt = rhs_at(pt);
+  dy_dt = rhs_at(pt, tau_seed);
   const double w0 = pt.w[0], w1 = pt.w[1], w2 = pt.w[2];
   // Column by column, in scalars: the same sums as the row expressions
   // ds_dt.row(i) = Σ_k j(i, k) s.row(k), which under the sanitizers cost ten times the arithmetic.
@@ -181,7 +186,10 @@ void RotationalEquations::rhs_with_sensitivities(const RotationalVector& y, Eige
     ds_dt(5, c) = s2 - (w0 * s4 - w1 * s3);
   }
   ds_dt.block<3, 5>(0, 6) += jp;                                                     // columns p1, p2, p3, λ, μ
-  if (torque_axis_ != 0) ds_dt(torque_axis_ - 1, kNumDynamicParameters - 1) += 1.0;  // ε: ∂ω_k'/∂ε = 1
+  if (torque_axis_ != 0) {
+    ds_dt(torque_axis_ - 1, kNumDynamicParameters - 2) += 1.0;       // ε: ∂ω_k'/∂ε = 1
+    ds_dt(torque_axis_ - 1, kNumDynamicParameters - 1) += tau_seed;  // ε̇: ∂ω_k'/∂ε̇ = t
+  }
 }
 
 TangentSensitivity RotationalEquations::initial_sensitivities() {

@@ -51,14 +51,15 @@ Eigen::Matrix3d canonicalise_body_frame(RotationalState& state, ModelParameters&
   params.alpha_rad = angles[1];
   params.beta_rad = angles[2];
   state.omega_body_rad_s = best.transpose() * state.omega_body_rad_s;
-  // A constant torque M e_k becomes Pᵀ M e_k = P(k, k') M e_k' about the axis k' that takes the
-  // moment I_k: ε' = P(k, k') ε.
+  // A torque M e_k becomes Pᵀ M e_k = P(k, k') M e_k' about the axis k' that takes the moment
+  // I_k: ε' = P(k, k') ε, and its rate likewise.
   if (params.torque_axis != 0) {
     const int k = params.torque_axis - 1;
     for (int j = 0; j < 3; ++j) {
       if (best(k, j) == 0.0) continue;
       params.torque_axis = j + 1;
       params.epsilon_rad_s2 *= best(k, j);
+      params.epsilon_rate_rad_s3 *= best(k, j);
       break;
     }
   }

@@ -144,6 +144,7 @@ std::vector<std::string> fixed_parameter_names(const FitResult& result) {
     const auto i = static_cast<std::size_t>(k);
     if (result.free[i]) continue;
     if (k == kEpsilon && result.parameters.torque_axis == 0) continue;  // no constant torque in the model
+    if (k == kEpsilonRate && (result.parameters.torque_axis == 0 || result.value[i] == 0.0)) continue;  // no ramp
     if (k <= kTheta3) {
       if (!attitude_fixed) names.emplace_back("attitude");
       attitude_fixed = true;

@@ -340,10 +340,10 @@ void evaluate_solution(const ForwardModel& model, const Eigen::Matrix3Xd& h, con
   }
   // With priors, the posterior covariance σ² (J̃ᵀJ̃ + σ² Jpᵀ Jp)⁻¹: the priors' rows σ Jp below.
   Eigen::MatrixXd augmented = data;
-  const Eigen::Matrix<double, kNumFitParameters, 1> x15 =
+  const Eigen::Matrix<double, kNumFitParameters, 1> x_all =
       Eigen::Map<const Eigen::Matrix<double, kNumFitParameters, 1>>(result.value.data());
   if (!options.priors.empty()) {
-    const PriorRows rows = prior_rows(options.priors, x15);
+    const PriorRows rows = prior_rows(options.priors, x_all);
     augmented.conservativeResize(data.rows() + rows.jacobian.rows(), Eigen::NoChange);
     for (int c = 0; c < m; ++c)
       augmented.col(c).tail(rows.jacobian.rows()) =
@@ -360,7 +360,7 @@ void evaluate_solution(const ForwardModel& model, const Eigen::Matrix3Xd& h, con
   }
   if (options.priors.empty()) return;
   const CovarianceAnalysis cov_data = analyse_covariance(data, sigma2, options.rank_tolerance);
-  result.prior = summarise_priors(options.priors, x15, result.free_indices, cov.covariance, cov_data.covariance,
+  result.prior = summarise_priors(options.priors, x_all, result.free_indices, cov.covariance, cov_data.covariance,
                                   std::sqrt(sigma2), result.warnings);
 }
 
@@ -385,6 +385,7 @@ void check_priors(const FitOptions& options, const std::array<bool, kNumFitParam
                                      fit_parameter_names()[static_cast<std::size_t>(index)], p.text,
                                      hold_device && index >= kGamma ? " (a full calibration holds the device angles)"
                                      : index == kEpsilon            ? " (epsilon needs a torque axis)"
+                                     : index == kEpsilonRate        ? " (epsilon_rate needs a torque axis and --torque-rate)"
                                                                     : ""));
 }
 
@@ -394,7 +395,8 @@ FitResult fit(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT, 
               const FitOptions& options) {
   // Without a torque axis ε is held at 0 (and counts nowhere).
   const int torque_axis = fit_torque_axis(options.torque_axis, initial.parameters);
-  std::array<bool, kNumFitParameters> fixed = fit_fixed_mask(options.fixed, torque_axis);
+  const bool torque_rate = fit_torque_rate(options.torque_rate, torque_axis, initial.parameters);
+  std::array<bool, kNumFitParameters> fixed = fit_fixed_mask(options.fixed, torque_axis, torque_rate);
   // A full S absorbs the device rotation A (S A is then a general matrix): the device angles are
   // held, at their initial values.
   const bool hold_device =

@@ -56,18 +56,18 @@ PriorCost::PriorCost(std::vector<ParameterPrior> priors, bool inertia_k3, const 
 }
 
 bool PriorCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
-  Eigen::Matrix<double, kNumFitParameters, 1> x15 = Eigen::Matrix<double, kNumFitParameters, 1>::Zero();
-  for (std::size_t i = 0; i < slots_.size(); ++i) x15[slots_[i]] = parameters[i][0];
+  Eigen::Matrix<double, kNumFitParameters, 1> x_all = Eigen::Matrix<double, kNumFitParameters, 1>::Zero();
+  for (std::size_t i = 0; i < slots_.size(); ++i) x_all[slots_[i]] = parameters[i][0];
   // With k3 in the λ slot: λ = (1 + k3)/(1 − μ), ∂λ/∂k3 = 1/(1 − μ), ∂λ/∂μ = λ/(1 − μ).
   double dlambda_dk3 = 1.0, dlambda_dmu = 0.0;
   const bool k3 = inertia_k3_ && std::find(slots_.begin(), slots_.end(), kLambda) != slots_.end();
   if (k3) {
-    const double one_minus_mu = 1.0 - x15[kMu];
-    x15[kLambda] = lambda_from_k3(x15[kLambda], x15[kMu]);
+    const double one_minus_mu = 1.0 - x_all[kMu];
+    x_all[kLambda] = lambda_from_k3(x_all[kLambda], x_all[kMu]);
     dlambda_dk3 = 1.0 / one_minus_mu;
-    dlambda_dmu = x15[kLambda] / one_minus_mu;
+    dlambda_dmu = x_all[kLambda] / one_minus_mu;
   }
-  const PriorRows rows = prior_rows(priors_, x15);
+  const PriorRows rows = prior_rows(priors_, x_all);
   const double noise = *noise_nT_;
   const auto n = rows.residual.size();
   Eigen::Map<Eigen::VectorXd>(residuals, n) = noise * rows.residual;

@@ -138,8 +138,8 @@ std::vector<std::pair<double, double>> default_lambda_mu_grid() {
 // changes the measured field by 10³ nT within one turn, and a fit that must hold A = I drifts into
 // a compensating wrong (λ, μ) from which the continuation never recovers.
 constexpr int kMaxLevel = 2;
-// The degrees of freedom of the search's fits: all but ε (the search has no constant torque).
-constexpr double kSearchParameters = kNumFitParameters - 1;
+// The degrees of freedom of the search's fits: all but ε, ε̇ (the search has no torque).
+constexpr double kSearchParameters = kNumFitParameters - 2;
 std::array<bool, kNumFitParameters> free_set_of_step(int step) {
   std::array<bool, kNumFitParameters> f{};
   for (int j = kTheta1; j <= kOmega3; ++j) f[static_cast<std::size_t>(j)] = true;
@@ -666,7 +666,8 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
   // fit (reconstruct()) frees it, from the search's answer.
   ctx.search_fit.fixed = options.fixed;
   ctx.search_fit.fixed.by_name.erase("epsilon");
-  ctx.user_fixed = fit_fixed_mask(ctx.search_fit.fixed, 0);
+  ctx.search_fit.fixed.by_name.erase("epsilon_rate");
+  ctx.user_fixed = fit_fixed_mask(ctx.search_fit.fixed, 0, false);
   RotationalState base_state;
   ctx.search_fit.fixed.apply(base_state, ctx.base_params);
   // One of λ, μ fixed: the other starts inside the physical range the fixed one leaves (λ = 3.5

@@ -182,8 +182,9 @@ Setup build_setup(const std::vector<JointSession>& sessions, const JointFitOptio
     // A constant torque is each session's own: its axis from the options or the session's start.
     st.torque_axis = fit_torque_axis(fo.torque_axis, in.initial.parameters, st.id);
     const Mask own_fixed = in.fixed.mask();
-    const Mask session_fixed = fit_fixed_mask(fo.fixed, st.torque_axis);
-    (void)fit_fixed_mask(in.fixed, st.torque_axis);  // ε given a value without an axis
+    const bool torque_rate = fit_torque_rate(fo.torque_rate, st.torque_axis, in.initial.parameters, st.id);
+    const Mask session_fixed = fit_fixed_mask(fo.fixed, st.torque_axis, torque_rate);
+    (void)fit_fixed_mask(in.fixed, st.torque_axis, torque_rate);  // ε given a value without an axis
     for (int j = 0; j < kNumFitParameters; ++j) {
       const auto u = static_cast<std::size_t>(j);
       if (own_fixed[u] && s.shared[u])
@@ -455,9 +456,9 @@ SharedParameters parse_shared_parameters(std::string_view text, std::string_view
       out.insert({kP1, kP2, kP3});
     } else if (std::find(shareable_names().begin(), shareable_names().end(), name) != shareable_names().end()) {
       out.insert(fit_parameter_index(name));
-    } else if (name == "epsilon") {
+    } else if (name == "epsilon" || name == "epsilon_rate") {
       throw InputError(where,
-                       "'epsilon' cannot be shared: a constant torque is each session's own (its axis from "
+                       "'" + name + "' cannot be shared: a constant torque is each session's own (its axis from "
                        "the fit options or the session's start)");
     } else if (name == "calibration") {
       calibration = true;

@@ -8,7 +8,7 @@
 namespace magrec {
 
 // A field added to ModelParameters or RotationalState must travel too: pack it below.
-static_assert(sizeof(ModelParameters) == 80 && sizeof(RotationalState) == 64,
+static_assert(sizeof(ModelParameters) == 88 && sizeof(RotationalState) == 64,
               "ModelParameters or RotationalState changed: update pack_joint_point / unpack_joint_point");
 
 void predict_joint_session(const ForwardModel& model, const JointSessionPoint& point, JointSessionPrediction& out) {
@@ -46,6 +46,7 @@ std::array<double, kJointPointDoubles> pack_joint_point(const JointSessionPoint&
           p.alpha_rad,
           p.beta_rad,
           p.epsilon_rad_s2,
+          p.epsilon_rate_rad_s3,
           static_cast<double>(p.torque_axis),
           p.gravity_gradient_torque ? 1.0 : 0.0};
 }
@@ -63,8 +64,9 @@ JointSessionPoint unpack_joint_point(const double* x) {
   p.alpha_rad = x[13];
   p.beta_rad = x[14];
   p.epsilon_rad_s2 = x[15];
-  p.torque_axis = static_cast<int>(x[16]);
-  p.gravity_gradient_torque = x[17] != 0.0;
+  p.epsilon_rate_rad_s3 = x[16];
+  p.torque_axis = static_cast<int>(x[17]);
+  p.gravity_gradient_torque = x[18] != 0.0;
   return point;
 }
 

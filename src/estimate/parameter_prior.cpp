@@ -120,7 +120,7 @@ std::vector<ParameterPrior> parse_priors(std::string_view text, std::string_view
   return out;
 }
 
-PriorRows prior_rows(const std::vector<ParameterPrior>& priors, const Eigen::Matrix<double, 15, 1>& x15) {
+PriorRows prior_rows(const std::vector<ParameterPrior>& priors, const Eigen::Matrix<double, kNumFitParameters, 1>& x_all) {
   Eigen::Index rows = 0;
   for (const ParameterPrior& p : priors) rows += static_cast<Eigen::Index>(p.indices.size());
   PriorRows out{Eigen::VectorXd::Zero(rows), Eigen::MatrixXd::Zero(rows, kNumFitParameters)};
@@ -129,7 +129,7 @@ PriorRows prior_rows(const std::vector<ParameterPrior>& priors, const Eigen::Mat
     const auto k = static_cast<Eigen::Index>(p.indices.size());
     const Eigen::MatrixXd l_inv = Eigen::MatrixXd(p.covariance.llt().matrixL()).inverse();
     Eigen::VectorXd d(k);
-    for (Eigen::Index i = 0; i < k; ++i) d[i] = x15[p.indices[static_cast<std::size_t>(i)]] - p.mean[i];
+    for (Eigen::Index i = 0; i < k; ++i) d[i] = x_all[p.indices[static_cast<std::size_t>(i)]] - p.mean[i];
     out.residual.segment(at, k) = l_inv * d;
     for (Eigen::Index i = 0; i < k; ++i)
       out.jacobian.block(at, p.indices[static_cast<std::size_t>(i)], k, 1) = l_inv.col(i);
@@ -138,18 +138,18 @@ PriorRows prior_rows(const std::vector<ParameterPrior>& priors, const Eigen::Mat
   return out;
 }
 
-void move_to_prior_means(const std::vector<ParameterPrior>& priors, Eigen::Matrix<double, 15, 1>& x15) {
+void move_to_prior_means(const std::vector<ParameterPrior>& priors, Eigen::Matrix<double, kNumFitParameters, 1>& x_all) {
   for (const ParameterPrior& p : priors)
-    for (std::size_t i = 0; i < p.indices.size(); ++i) x15[p.indices[i]] = p.mean[static_cast<Eigen::Index>(i)];
-  if (!inertia_ratios_physical(x15[kLambda], x15[kMu])) clamp_inertia_ratios(x15[kLambda], x15[kMu]);
+    for (std::size_t i = 0; i < p.indices.size(); ++i) x_all[p.indices[i]] = p.mean[static_cast<Eigen::Index>(i)];
+  if (!inertia_ratios_physical(x_all[kLambda], x_all[kMu])) clamp_inertia_ratios(x_all[kLambda], x_all[kMu]);
 }
 
-PriorSummary summarise_priors(const std::vector<ParameterPrior>& priors, const Eigen::Matrix<double, 15, 1>& x15,
+PriorSummary summarise_priors(const std::vector<ParameterPrior>& priors, const Eigen::Matrix<double, kNumFitParameters, 1>& x_all,
                               const std::vector<int>& free_indices, const Eigen::MatrixXd& cov_post,
                               const Eigen::MatrixXd& cov_data, double noise_nT, std::vector<std::string>& warnings) {
   PriorSummary s;
   s.noise_nT = noise_nT;
-  s.penalty = prior_rows(priors, x15).residual.squaredNorm();
+  s.penalty = prior_rows(priors, x_all).residual.squaredNorm();
   const auto column_of = [&](int index) {
     return static_cast<Eigen::Index>(std::find(free_indices.begin(), free_indices.end(), index) - free_indices.begin());
   };
@@ -171,7 +171,7 @@ PriorSummary summarise_priors(const std::vector<ParameterPrior>& priors, const E
       t.unit = fit_parameter_units()[static_cast<std::size_t>(index)];
       t.prior_value = p.mean[i];
       t.prior_sigma = std::sqrt(p.covariance(i, i));
-      t.value = x15[index];
+      t.value = x_all[index];
       const Eigen::Index c = column_of(index);
       t.sigma = std::sqrt(cov_post(c, c));
       t.sigma_data_only = std::sqrt(cov_data(c, c));

@@ -1,6 +1,6 @@
-// Names, units, packing and fixing of the 15 fit degrees of freedom; the torque axis of a fit; the
+// Names, units, packing and fixing of the 16 fit degrees of freedom; the torque axis of a fit; the
 // inertia-ratio domain. Units as in parameters.hpp (rad, rad/s, seed units of p, dimensionless λ
-// and μ, rad/s² for ε).
+// and μ, rad/s² for ε, rad/s³ for ε̇).
 #include "magrec/estimate/parameters.hpp"
 
 #include <algorithm>
@@ -19,16 +19,17 @@
 namespace magrec {
 
 const std::array<std::string, kNumFitParameters>& fit_parameter_names() {
-  static const std::array<std::string, kNumFitParameters> names = {"theta1", "theta2",  "theta3", "omega1", "omega2",
-                                                                   "omega3", "p1",      "p2",     "p3",     "lambda",
-                                                                   "mu",     "epsilon", "gamma",  "alpha",  "beta"};
+  static const std::array<std::string, kNumFitParameters> names = {
+      "theta1", "theta2", "theta3",  "omega1",       "omega2", "omega3", "p1",  "p2",
+      "p3",     "lambda", "mu",      "epsilon",      "epsilon_rate",     "gamma", "alpha", "beta"};
   return names;
 }
 
 const std::array<std::string, kNumFitParameters>& fit_parameter_units() {
   static const std::string p_unit = "0.1 g^-1/2 cm^1/2 s^-1";
   static const std::array<std::string, kNumFitParameters> units = {
-      "rad", "rad", "rad", "rad/s", "rad/s", "rad/s", p_unit, p_unit, p_unit, "1", "1", "rad/s^2", "rad", "rad", "rad"};
+      "rad", "rad", "rad", "rad/s", "rad/s", "rad/s", p_unit, p_unit, p_unit, "1", "1", "rad/s^2", "rad/s^3",
+      "rad", "rad", "rad"};
   return units;
 }
 
@@ -54,6 +55,7 @@ Eigen::Matrix<double, kNumFitParameters, 1> pack_parameters(const RotationalStat
   x[kLambda] = params.lambda;
   x[kMu] = params.mu;
   x[kEpsilon] = params.epsilon_rad_s2;
+  x[kEpsilonRate] = params.epsilon_rate_rad_s3;
   x[kGamma] = params.gamma_rad;
   x[kAlpha] = params.alpha_rad;
   x[kBeta] = params.beta_rad;
@@ -67,6 +69,7 @@ void unpack_parameters(const Eigen::Matrix<double, kNumFitParameters, 1>& x, Rot
   params.lambda = x[kLambda];
   params.mu = x[kMu];
   params.epsilon_rad_s2 = x[kEpsilon];
+  params.epsilon_rate_rad_s3 = x[kEpsilonRate];
   params.gamma_rad = x[kGamma];
   params.alpha_rad = x[kAlpha];
   params.beta_rad = x[kBeta];
@@ -112,7 +115,7 @@ std::array<bool, kNumFitParameters> FixedParameters::mask() const {
     if (members.empty()) {
       throw InputError(InputLocation{"", 0, "fix"},
                        "unknown parameter '" + name +
-                           "' (expected lambda, mu, epsilon, gamma, alpha, beta, p1, p2, p3, p, omega1, omega2, "
+                           "' (expected lambda, mu, epsilon, epsilon_rate, gamma, alpha, beta, p1, p2, p3, p, omega1, omega2, "
                            "omega3, omega, device, inertia, attitude, or the dipole in SI m1, m2, m3, m)");
     }
     if (members.front() == kTheta1 && value.has_value()) {
@@ -195,25 +198,40 @@ int fit_torque_axis(int requested, const ModelParameters& initial, std::string_v
   return requested;
 }
 
-std::array<bool, kNumFitParameters> fit_fixed_mask(const FixedParameters& fixed, int torque_axis) {
+bool fit_torque_rate(bool requested, int torque_axis, const ModelParameters& initial, std::string_view source) {
+  const bool rate = requested || (initial.torque_axis != 0 && initial.epsilon_rate_rad_s3 != 0.0);
+  if (rate && torque_axis == 0)
+    throw InputError(InputLocation{std::string(source), 0, "torque_rate"},
+                     "a torque rate (epsilon_rate) needs a torque axis (--torque-axis 1|2|3, FIT.toml fit.torque_axis)");
+  return rate;
+}
+
+std::array<bool, kNumFitParameters> fit_fixed_mask(const FixedParameters& fixed, int torque_axis, bool torque_rate) {
   std::array<bool, kNumFitParameters> mask = fixed.mask();
+  if (!torque_rate) mask[kEpsilonRate] = true;
   if (torque_axis != 0) return mask;
   mask[kEpsilon] = true;
-  if (const auto it = fixed.by_name.find("epsilon"); it != fixed.by_name.end() && it->second && *it->second != 0.0)
-    throw InputError(InputLocation{"", 0, "epsilon"},
-                     fmt::format("epsilon = {:g} rad/s^2 needs a torque axis (--torque-axis 1|2|3, FIT.toml "
-                                 "fit.torque_axis)",
-                                 *it->second));
+  mask[kEpsilonRate] = true;
+  for (const char* name : {"epsilon", "epsilon_rate"}) {
+    if (const auto it = fixed.by_name.find(name); it != fixed.by_name.end() && it->second && *it->second != 0.0)
+      throw InputError(InputLocation{"", 0, name},
+                       fmt::format("{} = {:g} {} needs a torque axis (--torque-axis 1|2|3, FIT.toml fit.torque_axis)",
+                                   name, *it->second, std::string_view(name) == "epsilon" ? "rad/s^2" : "rad/s^3"));
+  }
   return mask;
 }
 
 void start_torque_axis(ModelParameters& params, int torque_axis, int initial_axis, const FixedParameters& fixed) {
-  const auto held = fixed.by_name.find("epsilon");
-  const bool held_at_value = held != fixed.by_name.end() && held->second.has_value();
+  const auto held_at_value = [&](const char* name) {
+    const auto held = fixed.by_name.find(name);
+    return held != fixed.by_name.end() && held->second.has_value();
+  };
   params.torque_axis = torque_axis;
-  if (torque_axis == 0 || (initial_axis != torque_axis && !held_at_value)) params.epsilon_rad_s2 = 0.0;
-  if (!std::isfinite(params.epsilon_rad_s2))
-    throw InputError(InputLocation{"", 0, "epsilon"}, "the initial epsilon is not finite");
+  if (torque_axis == 0 || (initial_axis != torque_axis && !held_at_value("epsilon"))) params.epsilon_rad_s2 = 0.0;
+  if (torque_axis == 0 || (initial_axis != torque_axis && !held_at_value("epsilon_rate")))
+    params.epsilon_rate_rad_s3 = 0.0;
+  if (!std::isfinite(params.epsilon_rad_s2) || !std::isfinite(params.epsilon_rate_rad_s3))
+    throw InputError(InputLocation{"", 0, "epsilon"}, "the initial epsilon or epsilon_rate is not finite");
 }
 
 bool inertia_ratios_physical(double lambda, double mu) {

@@ -143,9 +143,15 @@ std::vector<PhysicalQuantity> physical_quantities(const FitResult& fit, const In
     const double moment = k == 1 ? i1 : k == 2 ? i2 : i3;
     Gradient g = k == 1 ? zero : k == 2 ? g_i2 : g_i3;
     if (inertia.full) g = zero;
+    Gradient g_rate = g;
     g *= p.epsilon_rad_s2;
     g[kEpsilon] = moment;
     add("torque", "N m", p.epsilon_rad_s2 * moment, g, false);
+    if (p.epsilon_rate_rad_s3 != 0.0) {  // a torque ramp (FitOptions::torque_rate)
+      g_rate *= p.epsilon_rate_rad_s3;
+      g_rate[kEpsilonRate] = moment;
+      add("torque_rate", "N m/s", p.epsilon_rate_rad_s3 * moment, g_rate, false);
+    }
   }
   return out;
 }

@@ -4,7 +4,7 @@
 // projected form, exact when only the bias is eliminated).
 //
 // Parameter blocks: [0] the attitude quaternion (4, on BodyRotationManifold), then one scalar
-// block for each of ω1, ω2, ω3, p1, p2, p3, λ, μ, ε, γ, α, β (ModelParameterIndex 3..14).
+// block for each of ω1, ω2, ω3, p1, p2, p3, λ, μ, ε, ε̇, γ, α, β (ModelParameterIndex 3..15).
 // Residual r_{3n+i} = √w_n (h − ĥ − Δ_w)_i [nT], Δ_w the weighted mean (bias_projection.hpp); with
 // calibration r = √w_n (h − S ĝ − Δ − Δ' t)_i, the terms the weighted least-squares ones.
 // With reduced rows (the single-session fit) Ceres sees the 16 rows of reduce_rows() instead of
@@ -44,7 +44,7 @@ inline double k3_from_lambda(double lambda, double mu) { return lambda * (1.0 - 
 inline double lambda_from_k3(double k3, double mu) { return (1.0 + k3) / (1.0 - mu); }
 
 // The state and parameters of solver values (x in (λ, μ)); `torque_axis` is the fit's (0: none,
-// ε then 0 whatever x holds).
+// ε and ε̇ then 0 whatever x holds).
 inline void to_state(const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumScalarBlocks, 1>& x, int torque_axis,
                      RotationalState& state, ModelParameters& params) {
   Eigen::Matrix<double, kNumFitParameters, 1> full;
@@ -52,29 +52,32 @@ inline void to_state(const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumS
   full.tail<kNumScalarBlocks>() = x;
   unpack_parameters(full, state, params);
   params.torque_axis = torque_axis;
-  if (torque_axis == 0) params.epsilon_rad_s2 = 0.0;
+  if (torque_axis == 0) params.epsilon_rad_s2 = params.epsilon_rate_rad_s3 = 0.0;
   state.q_body_to_teme = q / q.norm();
 }
 
-// terms.project_jacobian(jacobian, s) (linear_terms.hpp) on a model Jacobian of all 15 columns.
-// Without a torque axis and with more linear terms than the bias, the ε column (zero then) is left
-// out of the products, so that the other columns come out bit for bit as the 14-column fit gave
-// them (the blocked Householder products round differently with another column count): it is
-// moved last by column swaps and the first 14 columns projected in place (a copy of the 3N x 14
-// would be 67 MB at N = 200 000). The bias alone is removed column by column. Returns B with a
-// zero ε column then.
+// terms.project_jacobian(jacobian, s) (linear_terms.hpp) on a model Jacobian of all 16 columns.
+// Without a torque axis and with more linear terms than the bias, the ε, ε̇ columns (zero then)
+// are left out of the products, so that the other columns come out bit for bit as the 14-column
+// fit gave them (the blocked Householder products round differently with another column count):
+// they are moved last by column swaps and the first 14 columns projected in place (a copy of the
+// 3N x 14 would be 67 MB at N = 200 000). The bias alone is removed column by column. Returns B
+// with zero ε, ε̇ columns then.
 inline Eigen::MatrixXd project_model_jacobian(const LinearTerms& terms, Eigen::MatrixXd& jacobian,
                                               const Eigen::Matrix3d& s, int torque_axis) {
   const bool bias_only = terms.size() == 3 && terms.free_terms().size() == 3;
   if (torque_axis != 0 || bias_only) return terms.project_jacobian(jacobian, s);
-  const Eigen::Index last = jacobian.cols() - 1, after = last - kEpsilon;
-  for (Eigen::Index c = kEpsilon; c < last; ++c) jacobian.col(c).swap(jacobian.col(c + 1));
-  const Eigen::MatrixXd b_narrow = terms.project_jacobian(jacobian.leftCols(last), s);
-  for (Eigen::Index c = last; c > kEpsilon; --c) jacobian.col(c).swap(jacobian.col(c - 1));
-  jacobian.col(kEpsilon).setZero();
+  constexpr Eigen::Index kTorqueColumns = kEpsilonRate - kEpsilon + 1;
+  const Eigen::Index kept = jacobian.cols() - kTorqueColumns, after = kept - kEpsilon;
+  for (int t = 0; t < kTorqueColumns; ++t)  // ε, ε̇ to the end (zero columns: their order does not matter)
+    for (Eigen::Index c = kEpsilon; c + 1 < jacobian.cols() - t; ++c) jacobian.col(c).swap(jacobian.col(c + 1));
+  const Eigen::MatrixXd b_narrow = terms.project_jacobian(jacobian.leftCols(kept), s);
+  for (int t = 0; t < kTorqueColumns; ++t)
+    for (Eigen::Index c = jacobian.cols() - 1; c > kEpsilon; --c) jacobian.col(c).swap(jacobian.col(c - 1));
+  jacobian.middleCols(kEpsilon, kTorqueColumns).setZero();
   Eigen::MatrixXd b(b_narrow.rows(), jacobian.cols());
   b.leftCols(kEpsilon) = b_narrow.leftCols(kEpsilon);
-  b.col(kEpsilon).setZero();
+  b.middleCols(kEpsilon, kTorqueColumns).setZero();
   b.rightCols(after) = b_narrow.rightCols(after);
   return b;
 }

@@ -107,6 +107,12 @@ SessionCase session_case_from_table(const toml::table& root, const std::string& 
     r.fail(r.node("truth.epsilon"), "truth.epsilon", "a constant torque needs truth.torque_axis = 1, 2 or 3");
   if (std::abs(t.epsilon_rad_s2) > 1e-2)
     r.fail(r.node("truth.epsilon"), "truth.epsilon", "above 1e-2 rad/s^2 (epsilon is torque / I_k in rad/s^2)");
+  t.epsilon_rate_rad_s3 = r.number("truth.epsilon_rate", 0.0);
+  if (t.epsilon_rate_rad_s3 != 0.0 && t.torque_axis == 0)
+    r.fail(r.node("truth.epsilon_rate"), "truth.epsilon_rate", "a torque rate needs truth.torque_axis = 1, 2 or 3");
+  if (std::abs(t.epsilon_rate_rad_s3) > 1e-5)
+    r.fail(r.node("truth.epsilon_rate"), "truth.epsilon_rate",
+           "above 1e-5 rad/s^3 (epsilon_rate is the rate of torque / I_k in rad/s^3)");
   const std::vector<double> omega = r.numbers("truth.omega_rad_s", 3, true);
   c.initial.omega_body_rad_s = Eigen::Vector3d(omega[0], omega[1], omega[2]);
   if (c.initial.omega_body_rad_s.norm() > 20.0)
@@ -145,7 +151,7 @@ SessionCase session_case_from_table(const toml::table& root, const std::string& 
       {"satellite", {"tle", "tle_file"}},
       {"session", {"t1", "span_min", "steps_s", "N", "gaps", "seed"}},
       {"truth",
-       {"lambda", "mu", "gamma", "alpha", "beta", "p1", "p2", "p3", "epsilon", "torque_axis", "omega_rad_s",
+       {"lambda", "mu", "gamma", "alpha", "beta", "p1", "p2", "p3", "epsilon", "epsilon_rate", "torque_axis", "omega_rad_s",
         "quaternion"}},
       {"noise", {"sigma_nT", "bias_nT", "bias_drift_nT_s", "outlier_fraction", "seed"}},
       {"sensor", {"calibration"}}};

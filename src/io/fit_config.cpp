@@ -268,6 +268,10 @@ FitConfig parse_fit_config(const std::string& toml_text, const std::string& sour
         }
       } else if (key == "fit.torque_axis") {
         c.options.torque_axis = static_cast<int>(tv::integer(source, node, key, 1, 3));
+      } else if (key == "fit.torque_rate") {
+        const std::optional<bool> v = node.value_exact<bool>();
+        if (!v) tv::fail(source, node, key, "must be true or false");
+        c.options.torque_rate = *v;
       } else if (key == "fit.inertia_kg_m2") {
         std::vector<double> values;
         if (const toml::array* array = node.as_array()) {

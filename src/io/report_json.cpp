@@ -179,6 +179,18 @@ nlohmann::json report_to_json(const FitResult& r, const ReportContext& context) 
                          {"axis", r.parameters.torque_axis},
                          {"value_deg_s2", r.value[k] * kDegPerRad},
                          {"sigma_deg_s2", sigma.is_null() ? sigma : nlohmann::json(r.sigma[k] * kDegPerRad)}};
+    // Its rate (a torque ramp epsilon + epsilon_rate t, t since t1), when the fit has one.
+    const auto kr = static_cast<std::size_t>(kEpsilonRate);
+    if (r.free[kr] || r.value[kr] != 0.0) {
+      const nlohmann::json sigma_rate = r.free[kr] ? number_or_null(r.sigma[kr]) : nlohmann::json(nullptr);
+      params["epsilon_rate"] = {
+          {"value", r.value[kr]},
+          {"sigma", sigma_rate},
+          {"unit", units[kr]},
+          {"axis", r.parameters.torque_axis},
+          {"value_deg_s3", r.value[kr] * kDegPerRad},
+          {"sigma_deg_s3", sigma_rate.is_null() ? sigma_rate : nlohmann::json(r.sigma[kr] * kDegPerRad)}};
+    }
   }
   j["parameters"] = params;
   nlohmann::json omega_sigma = nlohmann::json::array();
@@ -312,7 +324,8 @@ InitialValues parse_initial_json(std::string_view text, std::string_view source)
       const int index = fit_parameter_index(key);
       if (index < kP1) {
         throw InputError(InputLocation{file, line_of_key(text, key), "parameters." + key},
-                         "unknown parameter (expected lambda, mu, epsilon, gamma, alpha, beta, p1, p2, p3)");
+                         "unknown parameter (expected lambda, mu, epsilon, epsilon_rate, gamma, alpha, beta, p1, p2, "
+                         "p3)");
       }
       packed[index] = number(value, key);
       out.given[static_cast<std::size_t>(index)] = true;
@@ -328,6 +341,9 @@ InitialValues parse_initial_json(std::string_view text, std::string_view source)
   if (out.given[kEpsilon] && torque_axis == 0)
     throw InputError(InputLocation{file, line_of_key(text, "epsilon"), "parameters.epsilon"},
                      "a constant torque needs its axis: {\"value\": ..., \"axis\": 1|2|3} (or options.torque_axis)");
+  if (out.given[kEpsilonRate] && torque_axis == 0)
+    throw InputError(InputLocation{file, line_of_key(text, "epsilon_rate"), "parameters.epsilon_rate"},
+                     "a torque rate needs the torque's axis (parameters.epsilon.axis or options.torque_axis)");
   out.guess.parameters.torque_axis = torque_axis;
   if (j.contains("initial_state")) {
     const auto& s = j.at("initial_state");

@@ -87,7 +87,9 @@ void check_session_fit_options(const SessionFitOptions& options) {
     throw InputError(InputLocation{"", 0, "--torque-axis"}, "must be 1, 2 or 3");
   if (options.initial_path.empty()) {
     require_fixed_values(fit.fixed, options.fix_source);
-    (void)fit_fixed_mask(fit.fixed, fit.torque_axis);  // a value for epsilon needs an axis (the file may give one)
+    (void)fit_fixed_mask(fit.fixed, fit.torque_axis, false);  // a value for epsilon needs an axis (the file may give one)
+    if (fit.torque_rate && fit.torque_axis == 0)
+      throw InputError(InputLocation{"", 0, "--torque-rate"}, "needs a torque axis: add --torque-axis 1|2|3");
   }
   if (fit.robust_loss == RobustLoss::kNone && fit.robust_scale_nT != 0.0)
     throw InputError(InputLocation{"", 0, "--robust-scale"},
@@ -294,6 +296,7 @@ nlohmann::json session_options_json(const SessionFitOptions& options) {
         {"eclipse_relax_s", c.bias.eclipse_relax_s}}},
       // As given (null: none; the axis of the fit may then come from --initial, parameters.epsilon.axis).
       {"torque_axis", f.torque_axis != 0 ? nlohmann::json(f.torque_axis) : nlohmann::json(nullptr)},
+      {"torque_rate", f.torque_rate},
       {"prior", prior_texts},
       {"estimate_time_offset", options.config.estimate_time_offset},
       {"search_budget_s",

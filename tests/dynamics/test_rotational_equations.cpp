@@ -147,12 +147,14 @@ TEST(RotationalEquations, JacobiansMatchFiniteDifferences) {
     const bool gravity = trial % 4 != 3;
     const int axis = trial % 4;                       // 0: no constant torque
     const double epsilon = 1e-3 * (1.0 + trial % 5);  // seed units (1e-6 rad/s²)
-    const RotationalEquations eq(c.lambda, c.mu, c.p_seed, gravity, axis, epsilon);
+    const double rate = 2e-3 * (trial % 3);           // seed units (1e-9 rad/s³): ramps on 2 of 3
+    const double tau = 0.37 * (1 + trial % 7);        // seed time (1e3 s since t1)
+    const RotationalEquations eq(c.lambda, c.mu, c.p_seed, gravity, axis, epsilon, rate);
     Eigen::Matrix<double, 3, 6> j;
     Eigen::Matrix<double, 3, 5> jp;
     eq.jacobians(c.y, c.x_teme_Mm, c.h_teme_nT, j, jp);
     auto wdot = [&](const RotationalEquations& e, const RotationalVector& y) -> Eigen::Vector3d {
-      return e.rhs(y, c.x_teme_Mm, c.h_teme_nT).head<3>();
+      return e.rhs(y, c.x_teme_Mm, c.h_teme_nT, tau).head<3>();
     };
     auto check = [&](double exact, double fd, double scale, const char* what, int i, int k) {
       const double err = std::abs(exact - fd) / std::max(scale, 1e-3);
@@ -182,7 +184,8 @@ TEST(RotationalEquations, JacobiansMatchFiniteDifferences) {
       if (k < 3) pp[k] += d, pm[k] -= d;
       if (k == 3) lp += d, lm -= d;
       if (k == 4) mp += d, mm -= d;
-      const RotationalEquations ep(lp, mp, pp, gravity, axis, epsilon), em(lm, mm, pm, gravity, axis, epsilon);
+      const RotationalEquations ep(lp, mp, pp, gravity, axis, epsilon, rate),
+          em(lm, mm, pm, gravity, axis, epsilon, rate);
       const Eigen::Vector3d fd = (wdot(ep, c.y) - wdot(em, c.y)) / (2 * d);
       for (int i = 0; i < 3; ++i) check(jp(i, k), fd[i], fd.norm(), "dwdot/dparam", i, k);
     }
@@ -190,25 +193,39 @@ TEST(RotationalEquations, JacobiansMatchFiniteDifferences) {
     // ∂ω'/∂ε: ε enters ω_k' alone (exactly linear, so the difference is exact to rounding).
     {
       const double d = 1e-3;
-      const RotationalEquations ep(c.lambda, c.mu, c.p_seed, gravity, axis, epsilon + d),
-          em(c.lambda, c.mu, c.p_seed, gravity, axis, epsilon - d);
+      const RotationalEquations ep(c.lambda, c.mu, c.p_seed, gravity, axis, epsilon + d, rate),
+          em(c.lambda, c.mu, c.p_seed, gravity, axis, epsilon - d, rate);
       const Eigen::Vector3d fd = (wdot(ep, c.y) - wdot(em, c.y)) / (2 * d);
       for (int i = 0; i < 3; ++i) EXPECT_NEAR(fd[i], axis == i + 1 ? 1.0 : 0.0, 1e-6) << "trial " << trial;
     }
+    // ∂ω'/∂ε̇ = t e_k, likewise exact; and the ramp is ε + ε̇ t on top of the constant torque's ω'.
+    {
+      const double d = 1e-3;
+      const RotationalEquations ep(c.lambda, c.mu, c.p_seed, gravity, axis, epsilon, rate + d),
+          em(c.lambda, c.mu, c.p_seed, gravity, axis, epsilon, rate - d),
+          e0(c.lambda, c.mu, c.p_seed, gravity, 0);
+      const Eigen::Vector3d fd = (wdot(ep, c.y) - wdot(em, c.y)) / (2 * d);
+      const Eigen::Vector3d torque = wdot(eq, c.y) - wdot(e0, c.y);
+      for (int i = 0; i < 3; ++i) {
+        EXPECT_NEAR(fd[i], axis == i + 1 ? tau : 0.0, 1e-6 * tau) << "trial " << trial;
+        EXPECT_NEAR(torque[i], axis == i + 1 ? epsilon + rate * tau : 0.0, 1e-9) << "trial " << trial;
+      }
+    }
 
     // The assembled system: state derivative identical to rhs(); sensitivity columns as documented
-    // (p, λ, μ in columns 6..10, ε in 11).
+    // (p, λ, μ in columns 6..10, ε in 11, ε̇ in 12).
     TangentSensitivity s = TangentSensitivity::Random(), ds;
     RotationalVector dy;
-    eq.rhs_with_sensitivities(c.y, Eigen::Map<const TangentSensitivity>(s.data()), c.x_teme_Mm, c.h_teme_nT, dy,
+    eq.rhs_with_sensitivities(c.y, Eigen::Map<const TangentSensitivity>(s.data()), c.x_teme_Mm, c.h_teme_nT, tau, dy,
                               Eigen::Map<TangentSensitivity>(ds.data()));
-    const RotationalVector f = eq.rhs(c.y, c.x_teme_Mm, c.h_teme_nT);
+    const RotationalVector f = eq.rhs(c.y, c.x_teme_Mm, c.h_teme_nT, tau);
     for (int i = 0; i < 7; ++i) EXPECT_EQ(dy[i], f[i]);
     const Eigen::Vector3d w = c.y.head<3>();
     for (int col = 0; col < kNumDynamicParameters; ++col) {
       Eigen::Vector3d top = j * s.col(col);
       if (col >= 6 && col <= 10) top += jp.col(col - 6);
-      if (col == kNumDynamicParameters - 1 && axis != 0) top[axis - 1] += 1.0;
+      if (col == kNumDynamicParameters - 2 && axis != 0) top[axis - 1] += 1.0;
+      if (col == kNumDynamicParameters - 1 && axis != 0) top[axis - 1] += tau;
       const Eigen::Vector3d bottom = s.col(col).head<3>() - w.cross(Eigen::Vector3d(s.col(col).tail<3>()));
       for (int i = 0; i < 3; ++i) {
         EXPECT_NEAR(ds(i, col), top[i], 1e-13 * std::max(1.0, top.norm()));
@@ -228,7 +245,7 @@ TEST(RotationalEquations, TangentKinematicsMatchFiniteDifferences) {
     TangentSensitivity s = TangentSensitivity::Random();
     TangentSensitivity ds;
     RotationalVector dy;
-    eq.rhs_with_sensitivities(c.y, Eigen::Map<const TangentSensitivity>(s.data()), c.x_teme_Mm, c.h_teme_nT, dy,
+    eq.rhs_with_sensitivities(c.y, Eigen::Map<const TangentSensitivity>(s.data()), c.x_teme_Mm, c.h_teme_nT, 0.0, dy,
                               Eigen::Map<TangentSensitivity>(ds.data()));
     const Eigen::Matrix<double, 4, kNumDynamicParameters> dq =
         RotationalEquations::quaternion_sensitivities(c.y.tail<4>(), s);

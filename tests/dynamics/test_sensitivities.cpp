@@ -1,9 +1,9 @@
 // MeasurementModel sensitivities over a 30-minute session in the analytic environment: every one
-// of the 15 Jacobian columns of predict() (a constant torque about axis 2 included) against central
-// finite differences of predict(), both at tight tolerances (this checks the variational equations
-// themselves), and the Jacobian at the default options against the tight one (their integration
-// accuracy); without a torque axis the ε column is zero and the other 14 are bit for bit those
-// with the axis and ε = 0; plus the consistency guarantees of the interface (same states with and
+// of the 16 Jacobian columns of predict() (a torque ramp about axis 2 included: ε and ε̇) against
+// central finite differences of predict(), both at tight tolerances (this checks the variational
+// equations themselves), and the Jacobian at the default options against the tight one (their
+// integration accuracy); without a torque axis the ε, ε̇ columns are zero and the other 14 are bit
+// for bit those with the axis and ε = ε̇ = 0; plus the consistency guarantees of the interface (same states with and
 // without Jacobian, concurrent const calls, errors).
 #include <cmath>
 #include <iostream>
@@ -43,6 +43,8 @@ void perturb(int k, double delta, RotationalState& s, ModelParameters& p) {
     p.mu += delta;
   } else if (k == kEpsilon) {
     p.epsilon_rad_s2 += delta;
+  } else if (k == kEpsilonRate) {
+    p.epsilon_rate_rad_s3 += delta;
   } else if (k == kGamma) {
     p.gamma_rad += delta;
   } else if (k == kAlpha) {
@@ -52,22 +54,25 @@ void perturb(int k, double delta, RotationalState& s, ModelParameters& p) {
   }
 }
 
-// The seed-like body with a constant torque about axis 2: ε = 1e-7 rad/s² turns the body by
-// ε t²/2 = 0.16 rad about x2 in the 30 minutes (a real CubeSat's order: 4e-9 N m over I2 0.04 kg m²).
+// The seed-like body with a torque about axis 2: ε = 1e-7 rad/s² turns the body by ε t²/2 =
+// 0.16 rad about x2 in the 30 minutes (a real CubeSat's order: 4e-9 N m over I2 0.04 kg m²), and
+// its ramp ε̇ = 3e-11 rad/s³ (+5.4e-8 rad/s² by the end) by ε̇ t³/6 = 0.03 rad more.
 // (At 3e-7 the p1 column's worst entry, 0.6 % of the column maximum, misses the 1e-6 bound by a
 // little, 1.3e-6 at steps 1e-8 and 3e-9: the p columns' margin is narrow anyway, 6e-7 at ε = 0.)
 ModelParameters torqued_parameters() {
   ModelParameters p = test::seed_like_parameters();
   p.torque_axis = 2;
   p.epsilon_rad_s2 = 1e-7;
+  p.epsilon_rate_rad_s3 = 3e-11;
   return p;
 }
 
 // Steps balancing truncation (∝ δ²) against the integration noise of the tight runs (∝ 1/δ);
 // scanned: the differences are flat to ~1e-8 of the column maximum around these values. ε's
-// turns the body by ~ δ t²/2 = 1.6e-5 rad at the end, as the θ steps do.
-constexpr double kStep[kNumModelParameters] = {1e-5, 1e-5, 1e-5, 3e-8,  3e-8, 3e-8, 1e-8, 1e-8,
-                                               1e-8, 1e-6, 1e-6, 1e-11, 1e-5, 1e-5, 1e-5};
+// turns the body by ~ δ t²/2 = 1.6e-5 rad at the end, as the θ steps do, and ε̇'s by δ t³/6 =
+// 1e-5 rad.
+constexpr double kStep[kNumModelParameters] = {1e-5, 1e-5, 1e-5, 3e-8,  3e-8,  3e-8, 1e-8, 1e-8,
+                                               1e-8, 1e-6, 1e-6, 1e-11, 1e-14, 1e-5, 1e-5, 1e-5};
 
 // The central difference of `evaluate(state, params, out)` (a 3 x N output) for parameter k.
 template <class Evaluate>
@@ -83,7 +88,7 @@ Eigen::VectorXd central_difference(const Evaluate& evaluate, int k, const Rotati
   return (plus - minus).reshaped() / (2 * kStep[k]);
 }
 
-TEST(Sensitivities, AllFifteenColumnsMatchCentralDifferences) {
+TEST(Sensitivities, AllSixteenColumnsMatchCentralDifferences) {
   auto env = std::make_shared<test::AnalyticEnvironment>();
   const std::vector<double> times = test::uniform_times(1800.0, 10.0);
   const MeasurementModel model(env, times);
@@ -125,10 +130,10 @@ TEST(Sensitivities, AllFifteenColumnsMatchCentralDifferences) {
   }
 }
 
-// predict_rates(): ω_D = A ω_B is propagate()'s ω rotated by the device matrix, and its 15
+// predict_rates(): ω_D = A ω_B is propagate()'s ω rotated by the device matrix, and its 16
 // Jacobian columns match central differences of predict_rates() (same steps, same bound as the
 // field's columns above).
-TEST(RateSensitivities, AllFifteenColumnsMatchCentralDifferences) {
+TEST(RateSensitivities, AllSixteenColumnsMatchCentralDifferences) {
   auto env = std::make_shared<test::AnalyticEnvironment>();
   const std::vector<double> times = test::uniform_times(1800.0, 10.0);
   IntegratorOptions tight;
@@ -185,11 +190,19 @@ TEST(Sensitivities, WithoutTorqueAxisTheOtherColumnsAreUnchanged) {
   EXPECT_EQ(h_none, h_axis);
   ASSERT_EQ(j_none.cols(), kNumModelParameters);
   for (int k = 0; k < kNumModelParameters; ++k) {
-    if (k == kEpsilon) continue;
+    if (k == kEpsilon || k == kEpsilonRate) continue;
     EXPECT_EQ(j_none.col(k), j_axis.col(k)) << "column " << k;
   }
   EXPECT_TRUE(j_none.col(kEpsilon).isZero(0));
-  EXPECT_GT(j_axis.col(kEpsilon).cwiseAbs().maxCoeff(), 1e9);  // nT per rad/s² over 30 min
+  EXPECT_TRUE(j_none.col(kEpsilonRate).isZero(0));
+  EXPECT_GT(j_axis.col(kEpsilon).cwiseAbs().maxCoeff(), 1e9);       // nT per rad/s² over 30 min
+  EXPECT_GT(j_axis.col(kEpsilonRate).cwiseAbs().maxCoeff(), 1e11);  // nT per rad/s³ (∝ t³/6)
+  // A rate given without an axis is ignored, as ε is.
+  ModelParameters rate_only = none;
+  rate_only.epsilon_rate_rad_s3 = 1e-9;
+  Eigen::Matrix3Xd h_rate_only;
+  model.predict(initial_state(), rate_only, h_rate_only);
+  EXPECT_EQ(h_rate_only, h_none);
 }
 
 TEST(Sensitivities, StatesAndModelDoNotDependOnJacobianRequest) {

@@ -39,7 +39,8 @@ struct ExampleSpec {
   double lambda = 1.226, mu = 0.306, gamma = 0.024, alpha = 0.160, beta = -0.191;
   Eigen::Vector3d p_seed = Eigen::Vector3d(5e-5, -3e-5, 4e-5);
   int torque_axis = 0;          // a constant body torque about this axis (0: none) ...
-  double epsilon_rad_s2 = 0.0;  // ... as torque / I_k
+  double epsilon_rad_s2 = 0.0;  // ... as torque / I_k at t1
+  double epsilon_rate_rad_s3 = 0.0;  // ... changing at this rate (a torque ramp)
   std::uint64_t noise_seed = 20130516;
 };
 
@@ -66,6 +67,7 @@ inline ExampleSession make_example_session(const ExampleSpec& spec = {}) {
   s.truth.parameters.p_seed = spec.p_seed;
   s.truth.parameters.torque_axis = spec.torque_axis;
   s.truth.parameters.epsilon_rad_s2 = spec.epsilon_rad_s2;
+  s.truth.parameters.epsilon_rate_rad_s3 = spec.epsilon_rate_rad_s3;
   s.bias_nT = spec.bias_nT;
   s.sigma_nT = spec.sigma_nT;
   s.model->predict(s.truth.state, s.truth.parameters, s.h_nT);

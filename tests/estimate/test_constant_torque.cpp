@@ -6,7 +6,10 @@
 // phase lag ε t²/2 = 20° after 30 minutes. Checked: ε and every other parameter recovered within
 // 3σ from a start with ε = 0; the same data fitted without the torque leave residuals far above
 // the noise; the profile of Φ in ε has the width of its formal σ; and without the option nothing
-// about ε appears in the fit or the report. Units: nT (D), rad, rad/s, rad/s², s since t1.
+// about ε appears in the fit or the report. The torque ramp (FitOptions::torque_rate, ε + ε̇ t) on
+// the same session with a changing torque: ε and ε̇ recovered within 3σ, the profile of Φ in ε̇ has
+// the width of its formal σ, a constant torque alone leaves the residuals above the noise, and
+// the report carries ε̇ back through --initial. Units: nT (D), rad, rad/s, rad/s², rad/s³, s since t1.
 #include <gtest/gtest.h>
 
 #include <Eigen/LU>
@@ -199,6 +202,11 @@ TEST(ConstantTorque, AbsentWithoutTheOptionAndReadBackWithIt) {
   EXPECT_NEAR(e.at("value_deg_s2").get<double>(), r.value[kEpsilon] * 180.0 / std::numbers::pi, 1e-20);
   const auto order = t.at("parameter_order").get<std::vector<std::string>>();
   EXPECT_NE(std::find(order.begin(), order.end(), "epsilon"), order.end());
+  // No ramp unless asked for: neither among the parameters nor listed as held.
+  EXPECT_FALSE(t.at("parameters").contains("epsilon_rate"));
+  for (const auto& name : t.at("fixed")) EXPECT_NE(name.get<std::string>(), "epsilon_rate");
+  EXPECT_FALSE(r.free[kEpsilonRate]);
+  EXPECT_EQ(r.value[kEpsilonRate], 0.0);
   const InitialValues back = parse_initial_json(t.dump(1));
   EXPECT_EQ(back.guess.parameters.torque_axis, 2);
   EXPECT_EQ(back.guess.parameters.epsilon_rad_s2, r.value[kEpsilon]);
@@ -207,6 +215,140 @@ TEST(ConstantTorque, AbsentWithoutTheOptionAndReadBackWithIt) {
   FitOptions bad;
   bad.fixed.by_name["epsilon"] = 1e-7;
   EXPECT_THROW(fit(*spinner().model, spinner().h_nT, start_without_epsilon(), bad), InputError);
+}
+
+
+// A torque that changes over the session (the real SUCHAI-3's spin-axis torque goes from −9.6e-7
+// to +4.8e-7 rad/s² within an hour): ε = 2.15e-7 rad/s² at t1 and ε̇ = −2.4e-10 rad/s³, through
+// zero at 15 min and −2.2e-7 at the end; the ramp alone turns the body by ε̇ t³/6 = −13° in the
+// 30 minutes.
+constexpr double kTrueEpsilonRate = -2.4e-10;  // rad/s³
+
+const test::ExampleSession& ramped_spinner() {
+  static const test::ExampleSession session = [] {
+    test::ExampleSpec spec;
+    spec.span_min = 30.0;
+    spec.step_min_s = spec.step_max_s = 1.0;
+    spec.sigma_nT = 300.0;
+    spec.omega_rad_s = Eigen::Vector3d(0.8, 56.0, -0.6) * kDeg;
+    spec.lambda = 5.598;
+    spec.mu = 0.8227;
+    spec.gamma = 0.02;
+    spec.alpha = -0.03;
+    spec.beta = 0.01;
+    spec.p_seed = Eigen::Vector3d(1e-5, -5e-6, 8e-6);
+    spec.torque_axis = 2;
+    spec.epsilon_rad_s2 = kTrueEpsilon;
+    spec.epsilon_rate_rad_s3 = kTrueEpsilonRate;
+    return test::make_example_session(spec);
+  }();
+  return session;
+}
+
+// The truth with neither torque term (both start at 0).
+InitialGuess ramp_start() {
+  InitialGuess g = ramped_spinner().truth;
+  g.parameters.epsilon_rad_s2 = g.parameters.epsilon_rate_rad_s3 = 0.0;
+  g.parameters.torque_axis = 0;
+  return g;
+}
+
+FitOptions with_ramp() {
+  FitOptions o = with_torque();
+  o.torque_rate = true;
+  return o;
+}
+
+const FitResult& ramp_fit() {
+  static const FitResult r = fit(*ramped_spinner().model, ramped_spinner().h_nT, ramp_start(), with_ramp());
+  return r;
+}
+
+TEST(TorqueRamp, RecoveredWithTheOtherParametersWithin3Sigma) {
+  const FitResult& r = ramp_fit();
+  ASSERT_TRUE(r.converged) << r.termination;
+  EXPECT_TRUE(r.free[kEpsilon]);
+  EXPECT_TRUE(r.free[kEpsilonRate]);
+  EXPECT_EQ(r.num_free, 16);
+  EXPECT_LT(std::abs(r.value[kEpsilon] - kTrueEpsilon), 3.0 * r.sigma[kEpsilon]);
+  EXPECT_LT(std::abs(r.value[kEpsilonRate] - kTrueEpsilonRate), 3.0 * r.sigma[kEpsilonRate]);
+  EXPECT_LT(r.sigma[kEpsilonRate], 0.1 * std::abs(kTrueEpsilonRate));  // detected at > 10 σ
+  EXPECT_LT(worst_z(r, ramped_spinner().truth), 3.0);
+  EXPECT_NEAR(r.sigma_nT, ramped_spinner().sigma_nT, 0.05 * ramped_spinner().sigma_nT);
+  std::cout << "[ info ] ramp: epsilon " << r.value[kEpsilon] << " +- " << r.sigma[kEpsilon] << " rad/s^2 (truth "
+            << kTrueEpsilon << "), epsilon_rate " << r.value[kEpsilonRate] << " +- " << r.sigma[kEpsilonRate]
+            << " rad/s^3 (truth " << kTrueEpsilonRate << "), corr " << correlation_of(r, "epsilon", "epsilon_rate")
+            << ", sigma " << r.sigma_nT << " nT, " << r.iterations << " iterations, worst |z| "
+            << worst_z(r, ramped_spinner().truth) << "\n";
+}
+
+// A constant torque alone cannot follow the ramp's cubic phase over 30 min, though the free ω(t1),
+// ε and the attitude absorb all but a small part of it (σ 305 against 302 nT): the rise of Φ
+// without the rate, in units of σ², is the likelihood-ratio statistic of ε̇ = 0 and must match
+// the Wald statistic (ε̇ / σ_ε̇)² of the fit with it (equal for a linear model; ~10 % apart here),
+// far beyond chance. ε then comes out near the torque's mean over the session, not its value at t1.
+TEST(TorqueRamp, AConstantTorqueAloneMissesItByTheRatesOwnSignificance) {
+  const FitResult& ramp = ramp_fit();
+  const FitResult r = fit(*ramped_spinner().model, ramped_spinner().h_nT, ramp_start(), with_torque());
+  ASSERT_TRUE(r.converged) << r.termination;
+  EXPECT_FALSE(r.free[kEpsilonRate]);
+  const double likelihood_ratio = (r.phi_nT2 - ramp.phi_nT2) / (ramp.sigma_nT * ramp.sigma_nT);
+  const double wald = std::pow(ramp.value[kEpsilonRate] / ramp.sigma[kEpsilonRate], 2);
+  EXPECT_GT(likelihood_ratio, 25.0);  // > 5 σ
+  EXPECT_NEAR(likelihood_ratio / wald, 1.0, 0.2);
+  EXPECT_LT(std::abs(r.value[kEpsilon] - (kTrueEpsilon + kTrueEpsilonRate * 900.0)), 0.2 * kTrueEpsilon);
+  std::cout << "[ info ] constant torque on the ramp: sigma " << r.sigma_nT << " nT (with the ramp " << ramp.sigma_nT
+            << " nT), likelihood ratio " << likelihood_ratio << " against Wald " << wald << ", epsilon "
+            << r.value[kEpsilon] << " rad/s^2 (mean of the truth " << kTrueEpsilon + kTrueEpsilonRate * 900.0
+            << ")\n";
+}
+
+// The profile of Φ in ε̇, as for ε above: held at the estimate ± 2σ, the rest refitted.
+TEST(TorqueRamp, ProfileOfTheRateHasTheWidthOfItsFormalSigma) {
+  const FitResult& best = ramp_fit();
+  const double rate = best.value[kEpsilonRate], sd = best.sigma[kEpsilonRate];
+  const double sigma2 = best.sigma_nT * best.sigma_nT;
+  for (double k : {-2.0, 2.0}) {
+    FitOptions options = with_ramp();
+    options.fixed.by_name["epsilon_rate"] = rate + k * sd;
+    const FitResult r =
+        fit(*ramped_spinner().model, ramped_spinner().h_nT, InitialGuess{best.initial_state, best.parameters}, options);
+    ASSERT_TRUE(r.converged) << r.termination;
+    EXPECT_EQ(r.value[kEpsilonRate], rate + k * sd);
+    EXPECT_FALSE(r.free[kEpsilonRate]);
+    const double rise = (r.phi_nT2 - best.phi_nT2) / sigma2;
+    const double width_over_sigma = std::abs(k) / std::sqrt(rise);
+    EXPECT_NEAR(width_over_sigma, 1.0, 0.1) << "epsilon_rate = estimate " << k << " sigma";
+    std::cout << "[ info ] epsilon_rate held at estimate " << k << " sigma: Phi rises by " << rise
+              << " sigma^2, profile half-width / formal sigma " << width_over_sigma << "\n";
+  }
+}
+
+// report.json carries the rate with its unit and axis, and --initial reads it back (the rate then
+// stays free in a refit without the option: the initial values have one); a rate needs an axis.
+TEST(TorqueRamp, ReportedAndReadBackAndRefusedWithoutAnAxis) {
+  const FitResult& r = ramp_fit();
+  const nlohmann::json t = report_to_json(r);
+  const auto& e = t.at("parameters").at("epsilon_rate");
+  EXPECT_EQ(e.at("axis").get<int>(), 2);
+  EXPECT_EQ(e.at("unit").get<std::string>(), "rad/s^3");
+  EXPECT_EQ(e.at("value").get<double>(), r.value[kEpsilonRate]);
+  EXPECT_EQ(e.at("sigma").get<double>(), r.sigma[kEpsilonRate]);
+  EXPECT_NEAR(e.at("value_deg_s3").get<double>(), r.value[kEpsilonRate] * 180.0 / std::numbers::pi, 1e-22);
+  const auto order = t.at("parameter_order").get<std::vector<std::string>>();
+  EXPECT_NE(std::find(order.begin(), order.end(), "epsilon_rate"), order.end());
+  EXPECT_EQ(t.at("covariance").size(), 16u);
+  const InitialValues back = parse_initial_json(t.dump(1));
+  EXPECT_EQ(back.guess.parameters.torque_axis, 2);
+  EXPECT_EQ(back.guess.parameters.epsilon_rate_rad_s3, r.value[kEpsilonRate]);
+  EXPECT_TRUE(fit_torque_rate(false, 2, back.guess.parameters));
+  EXPECT_THROW(parse_initial_json(R"({"parameters": {"epsilon_rate": 1e-10}})"), InputError);
+  FitOptions no_axis;
+  no_axis.torque_rate = true;
+  EXPECT_THROW(fit(*ramped_spinner().model, ramped_spinner().h_nT, ramp_start(), no_axis), InputError);
+  FitOptions held_without_axis;
+  held_without_axis.fixed.by_name["epsilon_rate"] = 1e-10;
+  EXPECT_THROW(fit(*ramped_spinner().model, ramped_spinner().h_nT, ramp_start(), held_without_axis), InputError);
 }
 
 }  // namespace

@@ -50,6 +50,7 @@ TEST(JointPredictor, PackingCopiesEveryField) {
   p.params.alpha_rad = 0.16;
   p.params.beta_rad = -0.191;
   p.params.epsilon_rad_s2 = 1e-7;
+  p.params.epsilon_rate_rad_s3 = -2e-11;
   p.params.torque_axis = 3;
   p.params.gravity_gradient_torque = false;
   const JointSessionPoint q = unpack_joint_point(pack_joint_point(p).data());
@@ -62,6 +63,7 @@ TEST(JointPredictor, PackingCopiesEveryField) {
   EXPECT_EQ(q.params.alpha_rad, p.params.alpha_rad);
   EXPECT_EQ(q.params.beta_rad, p.params.beta_rad);
   EXPECT_EQ(q.params.epsilon_rad_s2, p.params.epsilon_rad_s2);
+  EXPECT_EQ(q.params.epsilon_rate_rad_s3, p.params.epsilon_rate_rad_s3);
   EXPECT_EQ(q.params.torque_axis, 3);
   EXPECT_FALSE(q.params.gravity_gradient_torque);
 }

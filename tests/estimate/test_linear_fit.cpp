@@ -98,7 +98,7 @@ TEST(LinearFit, BiasEliminationEqualsExplicitBiasLeastSquares) {
 
   std::vector<int> free;
   for (int j = 3; j < kNumFitParameters; ++j)
-    if (j != kEpsilon) free.push_back(j);  // ε is held without a torque axis
+    if (j != kEpsilon && j != kEpsilonRate) free.push_back(j);  // ε, ε̇ are held without a torque axis
   const ExplicitSolution e = explicit_bias_solution(model, h, free, pack_parameters(truth.state, truth.params));
   ASSERT_EQ(r.num_free, 11);
   EXPECT_EQ(r.parameter_order.front(), "omega1");
@@ -224,7 +224,7 @@ TEST(LinearFit, FormalSigmaMatchesMonteCarloScatter) {
   const int runs = 300;
   std::vector<std::size_t> free;  // ω, p, λ, μ, γ, α, β (ε is held without a torque axis)
   for (int j = 3; j < kNumFitParameters; ++j)
-    if (j != kEpsilon) free.push_back(static_cast<std::size_t>(j));
+    if (j != kEpsilon && j != kEpsilonRate) free.push_back(static_cast<std::size_t>(j));
   const auto m = static_cast<Eigen::Index>(free.size());
   Eigen::MatrixXd estimates(runs, m);
   Eigen::VectorXd mean_sigma = Eigen::VectorXd::Zero(m);

@@ -183,5 +183,53 @@ TEST(BodyFrameConvention, RelabellingLeavesTheMeasurementsUnchanged) {
   }
 }
 
+// A torque ramp about axis 2 travels with the relabelling: in a description whose axes are cycled
+// (x2 becomes x1') or turned by 180° about x1 (x2' = −x2) the same torque is ε' = ±ε, ε̇' = ±ε̇
+// about the relabelled axis, the measurements are the same, and canonicalise_body_frame() brings
+// axis, ε and ε̇ back.
+TEST(BodyFrameConvention, ATorqueRampMovesWithTheAxes) {
+  const test::ExampleSession& s = example();
+  const std::vector<double> times(s.times_s.begin(), s.times_s.begin() + 200);
+  const MeasurementModel model(s.environment, times);
+  ModelParameters truth = s.truth.parameters;
+  truth.torque_axis = 2;
+  truth.epsilon_rad_s2 = 3e-7;
+  truth.epsilon_rate_rad_s3 = -2e-10;
+  Eigen::Matrix3Xd reference;
+  model.predict(s.truth.state, truth, reference);
+  const Eigen::Matrix3d a_truth = device_matrix(truth.gamma_rad, truth.alpha_rad, truth.beta_rad);
+  Eigen::Matrix3d cyclic;
+  cyclic << 0, 0, 1, 1, 0, 0, 0, 1, 0;
+  for (const Eigen::Matrix3d& q : {cyclic, Eigen::Matrix3d(Eigen::Vector3d(1, -1, -1).asDiagonal())}) {
+    RotationalState state = s.truth.state;
+    ModelParameters params = truth;
+    const Eigen::Vector3d moments(params.lambda, 1.0 + params.lambda * params.mu, 1.0);
+    const Eigen::Vector3d moved = (q.transpose() * moments.asDiagonal() * q).diagonal();
+    params.lambda = moved[0] / moved[2];
+    params.mu = (moved[1] - moved[2]) / moved[0];
+    params.p_seed = q.transpose() * (moments[0] * truth.p_seed) / moved[0];
+    const Eigen::Vector3d angles = device_angles_from_matrix(a_truth * q);
+    params.gamma_rad = angles[0];
+    params.alpha_rad = angles[1];
+    params.beta_rad = angles[2];
+    state.omega_body_rad_s = q.transpose() * state.omega_body_rad_s;
+    state.q_body_to_teme = matrix_to_quaternion(quaternion_to_matrix(state.q_body_to_teme) * q);
+    // M e2 = M Σ_j q(1, j) e_j': the axis j with q(1, j) = ±1.
+    int j = 0;
+    while (q(1, j) == 0.0) ++j;
+    params.torque_axis = j + 1;
+    params.epsilon_rad_s2 = q(1, j) * truth.epsilon_rad_s2;
+    params.epsilon_rate_rad_s3 = q(1, j) * truth.epsilon_rate_rad_s3;
+    Eigen::Matrix3Xd relabelled;
+    model.predict(state, params, relabelled);
+    EXPECT_LT((relabelled - reference).cwiseAbs().maxCoeff(), 0.05);  // nT: integration accuracy
+    canonicalise_body_frame(state, params);
+    EXPECT_EQ(params.torque_axis, 2);
+    EXPECT_NEAR(params.epsilon_rad_s2, truth.epsilon_rad_s2, 1e-22);
+    EXPECT_NEAR(params.epsilon_rate_rad_s3, truth.epsilon_rate_rad_s3, 1e-25);
+    EXPECT_NEAR(params.lambda, truth.lambda, 1e-12);
+  }
+}
+
 }  // namespace
 }  // namespace magrec

@@ -145,7 +145,7 @@ TEST(ReportJson, ReadsAnIndependentTruthFile) {
   ASSERT_TRUE(v.t1.has_value());
   EXPECT_EQ(v.t1->iso8601(3), "2013-05-16T12:30:00.000Z");
   for (int j = kP1; j < kNumFitParameters; ++j)
-    EXPECT_EQ(v.given[static_cast<std::size_t>(j)], j != kEpsilon)
+    EXPECT_EQ(v.given[static_cast<std::size_t>(j)], j != kEpsilon && j != kEpsilonRate)
         << fit_parameter_names()[static_cast<std::size_t>(j)];
   EXPECT_EQ(v.guess.parameters.torque_axis, 0);  // a file without a constant torque
 }

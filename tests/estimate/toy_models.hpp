@@ -28,7 +28,7 @@ class LinearToyModel final : public ForwardModel {
     c_.resize(3, n);
     for (int r = 0; r < 3 * n; ++r) {
       for (int j = 3; j < kNumFitParameters; ++j)
-        if (j != kEpsilon) g_(r, j) = 1000.0 * normal(rng) * column_scale(j);
+        if (j != kEpsilon && j != kEpsilonRate) g_(r, j) = 1000.0 * normal(rng) * column_scale(j);
     }
     for (int k = 0; k < n; ++k) {
       for (int i = 0; i < 3; ++i) c_(i, k) = 20000.0 * normal(rng);

@@ -4,7 +4,7 @@
 // motion (gravity-gradient and residual-dipole torques) together with their variational equations,
 // and returns at each measurement time the state and the model measurement ĥ = A h°, h° the field
 // in the body frame B, ĥ in the device frame D (nT, bias *not* included). With a Jacobian
-// requested it also returns ∂ĥ/∂(the 15 parameters) in the order of `ModelParameterIndex`.
+// requested it also returns ∂ĥ/∂(the 16 parameters) in the order of `ModelParameterIndex`.
 //
 // Units at this interface: ω in rad/s (body frame B), p in the seed's units
 // (0.1 g^-1/2 cm^1/2 s^-1; p_SI = 1000 p_seed A·m²/(kg·m²)), angles in rad, times in seconds
@@ -30,10 +30,13 @@ struct ModelParameters {
   double mu = 0.0;                                          // (I2 - I3) / I1
   Eigen::Vector3d p_seed = Eigen::Vector3d::Zero();         // dipole / I1, seed units
   double gamma_rad = 0.0, alpha_rad = 0.0, beta_rad = 0.0;  // device matrix A = Ry(α) Rz(β) Rx(γ)
-  // A constant body-frame torque M_k about principal axis `torque_axis` (1, 2 or 3), as the angular
-  // acceleration it gives about that axis: epsilon = M_k / I_k [rad/s²] (M_k = epsilon I_k in N·m
-  // with I_k in kg m²). torque_axis = 0: no such torque (epsilon is then ignored and reported as 0).
+  // A body-frame torque M_k about principal axis `torque_axis` (1, 2 or 3), as the angular
+  // acceleration it gives about that axis: epsilon = M_k / I_k [rad/s²] at t1 (M_k = epsilon I_k in
+  // N·m with I_k in kg m²), changing linearly at epsilon_rate [rad/s³]: M_k(t)/I_k = epsilon +
+  // epsilon_rate t, t in s since t1. torque_axis = 0: no such torque (both are then ignored and
+  // reported as 0).
   double epsilon_rad_s2 = 0.0;
+  double epsilon_rate_rad_s3 = 0.0;
   int torque_axis = 0;
   // Model switch, not a fitted parameter: false drops the gravity-gradient torque (tests, studies).
   bool gravity_gradient_torque = true;
@@ -44,7 +47,7 @@ struct RotationalState {
   Quaternion4 q_body_to_teme = Quaternion4(1, 0, 0, 0);  // scalar first, unit
 };
 
-// Columns of the Jacobian (and the order of the 15 degrees of freedom everywhere in magrec).
+// Columns of the Jacobian (and the order of the 16 degrees of freedom everywhere in magrec).
 enum ModelParameterIndex : int {
   kTheta1 = 0,
   kTheta2,
@@ -57,7 +60,8 @@ enum ModelParameterIndex : int {
   kP3,  // dipole / I1 [seed units]
   kLambda,
   kMu,       // inertia ratios [1]
-  kEpsilon,  // constant torque / I_k about ModelParameters::torque_axis [rad/s²]
+  kEpsilon,      // torque / I_k about ModelParameters::torque_axis at t1 [rad/s²]
+  kEpsilonRate,  // its rate of change [rad/s³]
   kGamma,
   kAlpha,
   kBeta,  // device-matrix angles [rad]
@@ -100,16 +104,16 @@ class MeasurementModel {
   // more than IntegratorOptions::max_steps steps). Thread-safe: const calls share no mutable state.
   std::vector<RotationalState> propagate(const RotationalState& initial, const ModelParameters& params) const;
 
-  // ĥ in D [nT], column n for time n; if `jacobian` is non-null it is resized to 3N x 15 with row
+  // ĥ in D [nT], column n for time n; if `jacobian` is non-null it is resized to 3N x 16 with row
   // 3n+i holding ∂ĥ_i(t_n)/∂(parameter) for the columns of ModelParameterIndex. Without a torque
-  // axis (params.torque_axis = 0) the ε column is zero.
+  // axis (params.torque_axis = 0) the ε and ε̇ columns are zero.
   // If `states` is non-null it receives the states as propagate() would. The states and ĥ are
   // bit-identical with and without the Jacobian (error control is on the state only).
   void predict(const RotationalState& initial, const ModelParameters& params, Eigen::Matrix3Xd& h_device_nT,
                Eigen::MatrixXd* jacobian = nullptr, std::vector<RotationalState>* states = nullptr) const;
 
   // predict() with the Jacobian handed over in blocks of at most `block_samples` consecutive
-  // samples instead of one 3N x 15 matrix (72 MB at N = 200 000): on_block(first, rows), in time
+  // samples instead of one 3N x 16 matrix (72 MB at N = 200 000): on_block(first, rows), in time
   // order, rows 3n..3n+2 of `rows` those of sample first + n, the same values as predict()'s. ĥ is
   // complete when the last block is handed over, and ĥ(t_n) already when n's block is.
   using JacobianBlockSink =
@@ -118,7 +122,7 @@ class MeasurementModel {
                          std::size_t block_samples, const JacobianBlockSink& on_block) const;
 
   // The angular velocity a gyro aligned with the magnetometer sees, ω_D = A ω_B [rad/s], column n
-  // for time n; if `jacobian` is non-null it is resized to 3N x 15 with row 3n+i holding
+  // for time n; if `jacobian` is non-null it is resized to 3N x 16 with row 3n+i holding
   // ∂ω_D,i(t_n)/∂(parameter) for the columns of ModelParameterIndex (same units as predict()'s).
   // The states are those of propagate() (the same steps).
   void predict_rates(const RotationalState& initial, const ModelParameters& params,

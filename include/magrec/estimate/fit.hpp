@@ -23,8 +23,8 @@
 // complement of their span, k counts them all, J is the projected Jacobian P⊥ W^½ S ∂ĝ/∂x
 // (Kaufman's form) and the linear terms get Cov c = σ² (X̃ᵀX̃)⁻¹ + B Cov Bᵀ, Cov(c, x) = −B Cov.
 //
-// Units: h in nT (device frame D), times in s since t1, the 15 parameters as in parameters.hpp
-// (ε free only with a torque axis, FitOptions::torque_axis).
+// Units: h in nT (device frame D), times in s since t1, the 16 parameters as in parameters.hpp
+// (ε free only with a torque axis, FitOptions::torque_axis; ε̇ with it and FitOptions::torque_rate).
 #pragma once
 
 #include <Eigen/Core>
@@ -79,6 +79,10 @@ struct FitOptions {
   // estimated (free unless `fixed` names it). 0: the initial guess's axis (parameters.torque_axis;
   // none by default, and then ε is held at 0 and absent from the covariance). fit_torque_axis().
   int torque_axis = 0;
+  // With the torque axis, also estimate the torque's rate of change ε̇ [rad/s³]: ε(t) = ε + ε̇ t,
+  // t since t1 (the first measurement). Also on when the initial guess has a non-zero rate.
+  // fit_torque_rate().
+  bool torque_rate = false;
   // Gaussian priors on free parameters (parameter_prior.hpp), weighed against the data with the
   // fit's own residual σ; a prior on a held parameter is refused.
   std::vector<ParameterPrior> priors;

@@ -23,6 +23,8 @@
 #include <string_view>
 #include <vector>
 
+#include "magrec/estimate/parameters.hpp"
+
 namespace magrec {
 
 struct ParameterPrior {
@@ -42,12 +44,12 @@ std::vector<ParameterPrior> parse_priors(std::string_view text, std::string_view
                                          const std::vector<ParameterPrior>& existing = {});
 
 // The prior's residuals r = L⁻¹ (x_I − m), C = L Lᵀ, stacked over `priors` (dimensionless), and
-// the matrix ∂r/∂x over the 15 parameters (rows: stacked dimensions). `x15`: the 15 parameters.
+// the matrix ∂r/∂x over the 16 parameters (rows: stacked dimensions). `x_all`: the 16 parameters.
 struct PriorRows {
   Eigen::VectorXd residual;
   Eigen::MatrixXd jacobian;  // rows x 15
 };
-PriorRows prior_rows(const std::vector<ParameterPrior>& priors, const Eigen::Matrix<double, 15, 1>& x15);
+PriorRows prior_rows(const std::vector<ParameterPrior>& priors, const Eigen::Matrix<double, kNumFitParameters, 1>& x_all);
 
 // One parameter under a prior, as a fit reports it (units of the parameter).
 struct PriorTerm {
@@ -70,14 +72,14 @@ struct PriorSummary {
   bool empty() const { return given.empty(); }
 };
 
-// The summary of `priors` at the posterior `x15` with the posterior covariance `cov_post` and the
+// The summary of `priors` at the posterior `x_all` with the posterior covariance `cov_post` and the
 // data-only covariance `cov_data` over the free parameters `free_indices` (NaN rows where the data
 // do not determine a parameter). Fills the warnings' sentences into `warnings`: a conflict, and a
 // parameter that the prior decides (share > 0.5).
 // `guess` moved to the priors' means (the parameters they name; λ, μ kept physical).
-void move_to_prior_means(const std::vector<ParameterPrior>& priors, Eigen::Matrix<double, 15, 1>& x15);
+void move_to_prior_means(const std::vector<ParameterPrior>& priors, Eigen::Matrix<double, kNumFitParameters, 1>& x_all);
 
-PriorSummary summarise_priors(const std::vector<ParameterPrior>& priors, const Eigen::Matrix<double, 15, 1>& x15,
+PriorSummary summarise_priors(const std::vector<ParameterPrior>& priors, const Eigen::Matrix<double, kNumFitParameters, 1>& x_all,
                               const std::vector<int>& free_indices, const Eigen::MatrixXd& cov_post,
                               const Eigen::MatrixXd& cov_data, double noise_nT, std::vector<std::string>& warnings);
 

@@ -8,6 +8,7 @@
 //   [truth]     lambda, mu, gamma, alpha, beta (rad), p1, p2, p3 (seed units),
 //               omega_rad_s = [3] (body frame), quaternion = [4] (B -> TEME, scalar first),
 //               epsilon (rad/s², optional) with torque_axis = 1|2|3: a constant body torque / I_k
+//               (epsilon_rate, rad/s³, optional: its rate of change, a torque ramp)
 //   [noise]     sigma_nT = 817.0, bias_nT = [3], outlier_fraction = 0.0 (all optional, default 0),
 //               seed (optional: the noise alone; default the session seed),
 //               bias_drift_nT_s = [3] (optional: the bias grows by Δ' t, t in s since t1)

@@ -12,6 +12,7 @@
 //   calibration = "auto"            # "auto" (the default rule) | "none" | "scale" | "symmetric" | "full"
 //   bias_drift = false              # estimate a linear drift of the bias [nT/s]
 //   torque_axis = 2                 # estimate a constant body torque about axis 1, 2 or 3 (epsilon)
+//   torque_rate = false             # with torque_axis: also its linear change in time (epsilon_rate)
 //   inertia_kg_m2 = 0.035           # I1 [kg m^2]: report I2, I3, the dipole and the torque in SI,
 //                                   # allow fix m1..m3 [A m^2]; [I1, I2, I3] also fixes lambda and mu
 //   [bias]                          # what the magnetometer bias follows besides a constant (and drift)

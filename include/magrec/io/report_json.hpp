@@ -3,7 +3,8 @@
 // The report's schema: {"N", "t1", "tN", "sigma_nT", "bias_nT":[3], "converged", "iterations",
 // "parameters": {"lambda"|"mu"|"gamma"|"alpha"|"beta"|"p1"|"p2"|"p3": {"value", "sigma", "unit"}}
 //   (with a torque axis also "epsilon": {"value", "sigma", "unit": "rad/s^2", "axis": 1|2|3,
-//   "value_deg_s2", "sigma_deg_s2"}),
+//   "value_deg_s2", "sigma_deg_s2"}, and with a torque rate "epsilon_rate": {"value", "sigma",
+//   "unit": "rad/s^3", "axis", "value_deg_s3", "sigma_deg_s3"}),
 // "initial_state": {"t1", "omega_rad_s":[3], "quaternion":[4], "omega_sigma_rad_s":[3]},
 // "parameter_order":[...], "covariance":[[...]], "correlation":[[...]], "tle": {...},
 // "calibration": {...}, "warnings":[...]}. Angles in rad, ω in rad/s (B frame), p in seed units, h in nT (D frame), the
