@@ -88,6 +88,12 @@ struct GlobalSearchPolicy {
   std::vector<double> rate_variants = {0.96, 0.98, 1.02, 1.04};
   double track_loss_ratio = 1.3;
   int max_reseeds = 3;
+
+  // A torque the caller asked for (GlobalSearchOptions::stage_torque_axis) enters the last-level
+  // fits of candidates whose window is at least this long: over shorter windows it is a rate
+  // change (ε t²/2 with ε ~ 1e-6 rad/s² is 10° at 600 s), and over much longer ones its phase
+  // leaves the search's track (SUCHAI-3 over 90 min).
+  double torque_min_window_s = 600.0;
 };
 
 // How a search runs, as a caller of reconstruct() chooses it.
@@ -102,7 +108,7 @@ struct GlobalSearchSettings {
 // What global_search() needs besides: the parameters held, and the calibration and regressors of
 // its last-level fits (reconstruct() derives them from its own options and the data). The fits
 // of the search otherwise use FitOptions' defaults (their iteration budget is the policy's; no
-// robust loss, no covariance, no constant torque).
+// robust loss, no covariance; a torque only as stage_torque_axis says).
 struct GlobalSearchOptions : GlobalSearchSettings {
   FixedParameters fixed;  // held in every fit of the search (an "epsilon" entry is ignored)
   // The magnetometer calibration of the continuation's fits once everything is free (earlier
@@ -110,6 +116,12 @@ struct GlobalSearchOptions : GlobalSearchSettings {
   Calibration stage_calibration = Calibration::kNone;
   // Bias regressors of those fits (one value per time of the search's samples; linear_terms.hpp).
   std::vector<BiasRegressor> stage_regressors;
+  // The body torque of the caller's fit (FitOptions::torque_axis, torque_rate), in those fits once
+  // the window reaches policy.torque_min_window_s (0: none). A candidate that carries it is no
+  // longer relabelled (body_frame_convention.hpp): the axis is the caller's, in the search's
+  // labelling up to then.
+  int stage_torque_axis = 0;
+  bool stage_torque_rate = false;
 };
 
 struct GlobalSearchCandidate {
