@@ -78,7 +78,7 @@ BatchJointSessions batch_joint_sessions(const BatchManifest& manifest, const std
     for (const nlohmann::json& x : calibration.value("bias_regressors", nlohmann::json::array()))
       used.insert(x.value("name", ""));
     std::vector<BiasRegressor> regressors;
-    for (BiasRegressor& g : session_bias_regressors(s, config.bias, config.dut1_s)) {
+    for (BiasRegressor& g : session_bias_regressors(s, config.bias, config.dut1_s, config.options.bias_drift)) {
       if (!used.count(g.name)) continue;
       std::vector<double> kept;
       for (const Eigen::Index c : columns) kept.push_back(g.values[static_cast<std::size_t>(c)]);

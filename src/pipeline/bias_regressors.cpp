@@ -93,10 +93,24 @@ bool constant(const BiasRegressor& r) {
   return r.values.empty() || *hi - *lo <= 1e-9 * std::max(1.0, std::abs(*hi));
 }
 
+// R² of the least-squares line a + b t through the values (1: the series is a straight line).
+double straight_line_r2(const std::vector<double>& t, const std::vector<double>& v) {
+  const auto n = static_cast<double>(v.size());
+  double mt = 0.0, mv = 0.0;
+  for (std::size_t k = 0; k < v.size(); ++k) mt += t[k] / n, mv += v[k] / n;
+  double stt = 0.0, stv = 0.0, svv = 0.0;
+  for (std::size_t k = 0; k < v.size(); ++k) {
+    stt += (t[k] - mt) * (t[k] - mt);
+    stv += (t[k] - mt) * (v[k] - mv);
+    svv += (v[k] - mv) * (v[k] - mv);
+  }
+  return stt > 0.0 && svv > 0.0 ? stv * stv / (stt * svv) : 1.0;
+}
+
 }  // namespace
 
 std::vector<BiasRegressor> session_bias_regressors(const Session& session, const BiasRegressorConfig& config,
-                                                   double dut1_s, std::vector<std::string>* warnings) {
+                                                   double dut1_s, bool bias_drift, std::vector<std::string>* warnings) {
   std::vector<BiasRegressor> out;
   const auto keep_if_varying = [&](BiasRegressor r, const char* why) {
     if (!constant(r)) {
@@ -124,8 +138,18 @@ std::vector<BiasRegressor> session_bias_regressors(const Session& session, const
                     "the session does not cross the Earth's shadow, so there is no eclipse step to fit");
   }
   for (double tau : config.eclipse_relax_s) {
-    keep_if_varying(BiasRegressor{fmt::format("eclipse_tau{:g}s", tau), "1", shadow_response(session, tau, dut1_s)},
-                    "the session does not cross the Earth's shadow");
+    BiasRegressor r{fmt::format("eclipse_tau{:g}s", tau), "1", shadow_response(session, tau, dut1_s)};
+    const double r2 = r.values.size() > 2 ? straight_line_r2(session.t_s(), r.values) : 1.0;
+    if (bias_drift && !constant(r) && r2 > kRelaxationLineR2) {
+      if (warnings)
+        warnings->push_back(fmt::format(
+            "bias regressor '{}' is a straight line in time over the session to R^2 = {:.4f} (a relaxation long after "
+            "its shadow boundary, or slower than the window) and was left out: with the bias drift it would be a "
+            "nearly collinear pair whose coefficients trade off by orders of magnitude",
+            r.name, r2));
+      continue;
+    }
+    keep_if_varying(std::move(r), "the session does not cross the Earth's shadow");
   }
   return out;
 }

@@ -126,7 +126,8 @@ SessionFit fit_session(const Session& session, const SessionFitOptions& options)
   reconstruct_options.calibration = options.config.calibration;
   std::vector<std::string> regressor_warnings;
   reconstruct_options.bias_regressors =
-      session_bias_regressors(session, options.config.bias, options.config.dut1_s, &regressor_warnings);
+      session_bias_regressors(session, options.config.bias, options.config.dut1_s,
+                              reconstruct_options.fit.bias_drift, &regressor_warnings);
   if (options.config.use_gyro) {
     const std::optional<SessionGyro>& g = session.gyro();
     if (!g)

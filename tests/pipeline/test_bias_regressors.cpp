@@ -34,7 +34,7 @@ TEST(SessionBiasRegressors, ShadowIndicatorAgreesWithTheSunSensors) {
   FitConfig config = suchai_config("2023-09-04T14:55:00Z", "2023-09-04T15:25:00Z");
   config.bias.eclipse = true;
   const Session s = Session::from_files(kRealCsv, kRealTle, config);
-  const std::vector<BiasRegressor> r = session_bias_regressors(s, config.bias, 0.0);
+  const std::vector<BiasRegressor> r = session_bias_regressors(s, config.bias, 0.0, false);
   ASSERT_EQ(r.size(), 4u);
   EXPECT_EQ(r[0].name, "sun2");
   EXPECT_EQ(r[3].name, "eclipse");
@@ -124,13 +124,40 @@ TEST(SessionBiasRegressors, ResponseCarriesTheHistoryBeforeTheWindow) {
   }
 }
 
+// With the bias drift, a relaxation that is a straight line over the window is left out with a
+// warning: 15:48-16:18 starts 5 min after the exit, so the τ = 1800 s response decays over one τ
+// (R² 0.984 against a line); τ = 300 s decays over six and stays. Without the drift both stay,
+// and across the entry (14:50-15:20) the response is far from a line and stays with the drift.
+TEST(SessionBiasRegressors, AStraightLineRelaxationIsLeftOutBesideTheDrift) {
+  FitConfig late = suchai_config("2023-09-04T15:48:00Z", "2023-09-04T16:18:00Z");
+  late.bias.columns.clear();
+  late.bias.eclipse_relax_s = {300.0, 1800.0};
+  const Session s = Session::from_files(kRealCsv, kRealTle, late);
+  std::vector<std::string> warnings;
+  const std::vector<BiasRegressor> with_drift = session_bias_regressors(s, late.bias, 0.0, true, &warnings);
+  ASSERT_EQ(with_drift.size(), 1u);  // the step is 0 all through (left out as constant), τ = 300 s stays
+  EXPECT_EQ(with_drift[0].name, "eclipse_tau300s");
+  ASSERT_EQ(warnings.size(), 2u);
+  EXPECT_NE(warnings[1].find("'eclipse_tau1800s' is a straight line in time over the session to R^2 = 0.98"),
+            std::string::npos)
+      << warnings[1];
+  warnings.clear();
+  EXPECT_EQ(session_bias_regressors(s, late.bias, 0.0, false, &warnings).size(), 2u);
+  EXPECT_EQ(warnings.size(), 1u);
+  FitConfig entry = suchai_config("2023-09-04T14:50:00Z", "2023-09-04T15:20:00Z");
+  entry.bias.columns.clear();
+  entry.bias.eclipse_relax_s = {1800.0};
+  const Session e = Session::from_files(kRealCsv, kRealTle, entry);
+  EXPECT_EQ(session_bias_regressors(e, entry.bias, 0.0, true).size(), 2u);
+}
+
 TEST(SessionBiasRegressors, Refusals) {
   // All sunlit: no eclipse step to fit; the currents vary. Left out with a warning.
   FitConfig config = suchai_config("2023-09-04T14:50:00Z", "2023-09-04T15:00:00Z");
   config.bias.eclipse = true;
   const Session s = Session::from_files(kRealCsv, kRealTle, config);
   std::vector<std::string> warnings;
-  const std::vector<BiasRegressor> sunlit = session_bias_regressors(s, config.bias, 0.0, &warnings);
+  const std::vector<BiasRegressor> sunlit = session_bias_regressors(s, config.bias, 0.0, false, &warnings);
   ASSERT_EQ(sunlit.size(), 3u);
   ASSERT_EQ(warnings.size(), 1u);
   EXPECT_NE(warnings[0].find("'eclipse' is constant (0)"), std::string::npos) << warnings[0];
@@ -139,13 +166,13 @@ TEST(SessionBiasRegressors, Refusals) {
   FitConfig dark = suchai_config("2023-09-04T15:10:00Z", "2023-09-04T15:30:00Z");
   const Session d = Session::from_files(kRealCsv, kRealTle, dark);
   warnings.clear();
-  EXPECT_TRUE(session_bias_regressors(d, dark.bias, 0.0, &warnings).empty());
+  EXPECT_TRUE(session_bias_regressors(d, dark.bias, 0.0, false, &warnings).empty());
   EXPECT_EQ(warnings.size(), 3u);
   // A column not read.
   BiasRegressorConfig other;
   other.columns = {"sun9"};
   try {
-    session_bias_regressors(s, other, 0.0);
+    session_bias_regressors(s, other, 0.0, false);
     ADD_FAILURE() << "no refusal";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("'sun9'"), std::string::npos) << e.what();

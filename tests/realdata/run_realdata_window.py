@@ -2,7 +2,8 @@
 """A blind fit of a window of REAL telemetry (examples/suchai3-2023-09-04, SUCHAI-3) through the
 command line, checked against what the data themselves and an independent sensor say (issue 14):
 
-  - exit 0 and diagnostics.verdict "good";
+  - exit 0 and diagnostics.verdict "good" (or, with --expect-verdict suspect, exit 4 and that
+    verdict: a window whose residuals are measurably above the noise must say so);
   - residual sigma <= --max-sigma-nT (issue 14: 500 nT on a 30-min part) and within
     --max-ratio of the noise the diagnostics measure from the data (second differences);
   - the reconstructed omega within --max-gyro-rms-deg-s RMS of the onboard gyro on every device
@@ -38,6 +39,7 @@ def main():
     parser.add_argument("--threads", default="1")
     parser.add_argument("--max-sigma-nT", type=float, default=500.0)
     parser.add_argument("--max-ratio", type=float, default=1.5)
+    parser.add_argument("--expect-verdict", choices=["good", "suspect"], default="good")
     parser.add_argument("--max-gyro-rms-deg-s", type=float, default=0.5)
     parser.add_argument("fit_options", nargs=argparse.REMAINDER)
     args = parser.parse_args()
@@ -72,10 +74,11 @@ def main():
           % (tuple(rms) + tuple(bias)))
     print("lambda %.6g, mu %.6g" % (lam, mu))
     failures = []
-    if proc.returncode != 0:
-        failures.append("exit %d, not 0" % proc.returncode)
-    if d["verdict"] != "good":
-        failures.append("verdict %s: %s" % (d["verdict"], d.get("reason")))
+    expected_exit = 0 if args.expect_verdict == "good" else 4
+    if proc.returncode != expected_exit:
+        failures.append("exit %d, not %d" % (proc.returncode, expected_exit))
+    if d["verdict"] != args.expect_verdict:
+        failures.append("verdict %s, not %s: %s" % (d["verdict"], args.expect_verdict, d.get("reason")))
     if not report["sigma_nT"] <= args.max_sigma_nT:
         failures.append("sigma %.1f nT > %.0f nT" % (report["sigma_nT"], args.max_sigma_nT))
     if not report["sigma_nT"] <= args.max_ratio * noise:

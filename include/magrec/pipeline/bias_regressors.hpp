@@ -30,10 +30,20 @@ namespace magrec {
 // order: columns (as named), eclipse, its responses (as the times are given). A regressor
 // constant over the window would be the bias itself (a session wholly in sunlight has no eclipse
 // step, sun-sensor currents are 0 all through an eclipse): it is left out, with a sentence in
-// `warnings` (so that one configuration serves every session of a mission). Throws InputError
-// when a column was not read (the session must come from a file read with it as an extra column).
+// `warnings` (so that one configuration serves every session of a mission). With the bias drift
+// (`bias_drift`), a relaxation response that is a straight line over the window to R² above
+// kRelaxationLineR2 is left out likewise: the drift already is that line, and the nearly
+// collinear pair (variance inflation 1/(1 − R²) > 33) lets the fit trade their coefficients by
+// orders of magnitude (SUCHAI-3, 15:48-16:18, 5 min after an exit with τ = 1800 s: a decay over
+// one τ, R² 0.984; relaxation −6.9e5 nT against a drift of −151 nT/s, and a search that lost the
+// 365-nT minimum the model contains). A decay over 1.5 τ or a window with the boundary in it is
+// below (R² 0.964, 0.75). Throws
+// InputError when a column was not read (the session must come from a file read with it as an
+// extra column).
+inline constexpr double kRelaxationLineR2 = 0.97;
 std::vector<BiasRegressor> session_bias_regressors(const Session& session, const BiasRegressorConfig& config,
-                                                   double dut1_s, std::vector<std::string>* warnings = nullptr);
+                                                   double dut1_s, bool bias_drift,
+                                                   std::vector<std::string>* warnings = nullptr);
 
 // The shadow indicator s(t1 + t_s) for each of `times_s`.
 std::vector<double> shadow_indicator(const Session& session, const std::vector<double>& times_s, double dut1_s);
