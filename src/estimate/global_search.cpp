@@ -457,10 +457,8 @@ void continue_candidate(const SearchContext& ctx, Candidate& c, int level, bool 
         window_options.bias_regressors.push_back(BiasRegressor{
             b.name, b.unit,
             std::vector<double>(b.values.begin(), b.values.begin() + static_cast<std::ptrdiff_t>(count))});
-      if (ctx.options.stage_torque_axis != 0 && c.window_s >= policy.torque_min_window_s) {
+      if (ctx.options.stage_torque_axis != 0 && c.window_s >= policy.torque_min_window_s)
         window_options.torque_axis = ctx.options.stage_torque_axis;
-        window_options.torque_rate = ctx.options.stage_torque_rate;
-      }
     }
     const FitResult r = fit(*model, session.h.leftCols(static_cast<Eigen::Index>(count)), c.guess, window_options);
     c.guess.state = r.initial_state;
@@ -667,8 +665,9 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
                       if (options.progress) options.progress(stage, reported);
                     },
                     result};
-  // The search runs without a torque (ε, ε̇ held at 0, no torque axis) except in the long windows
-  // of options.stage_torque_axis; a user's value for them is the final fit's (reconstruct()).
+  // The search runs without a torque (ε, ε̇ held at 0, no torque axis) except for a constant ε in
+  // the long windows of options.stage_torque_axis; a user's value for them is the final fit's
+  // (reconstruct()).
   ctx.search_fit.fixed = options.fixed;
   ctx.search_fit.fixed.by_name.erase("epsilon");
   ctx.search_fit.fixed.by_name.erase("epsilon_rate");

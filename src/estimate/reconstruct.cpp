@@ -437,7 +437,6 @@ Reconstruction reconstruct(std::shared_ptr<const Environment> environment, const
       // The torque asked for joins the continuation's long windows: a search without it loses
       // the phase of a torqued spinner over an orbit (SUCHAI-3, 90 min).
       search.stage_torque_axis = options.fit.torque_axis;
-      search.stage_torque_rate = options.fit.torque_axis != 0 && options.fit.torque_rate;
       if (continuation != Calibration::kNone)
         record.schedule += fmt::format(", continuation with a {} calibration", calibration_name(continuation));
       if (options.search.progress && round > 0) {

@@ -116,12 +116,13 @@ struct GlobalSearchOptions : GlobalSearchSettings {
   Calibration stage_calibration = Calibration::kNone;
   // Bias regressors of those fits (one value per time of the search's samples; linear_terms.hpp).
   std::vector<BiasRegressor> stage_regressors;
-  // The body torque of the caller's fit (FitOptions::torque_axis, torque_rate), in those fits once
-  // the window reaches policy.torque_min_window_s (0: none). A candidate that carries it is no
+  // The axis of the caller's body torque (FitOptions::torque_axis), a constant ε in those fits once
+  // the window reaches policy.torque_min_window_s (0: none). Its ramp (FitOptions::torque_rate)
+  // is left to the fits after the search: in the continuation it cost the search the 394-nT
+  // minimum of SUCHAI-3 15:20-15:50 (3457 nT, suspect). A candidate that carries the torque is no
   // longer relabelled (body_frame_convention.hpp): the axis is the caller's, in the search's
   // labelling up to then.
   int stage_torque_axis = 0;
-  bool stage_torque_rate = false;
 };
 
 struct GlobalSearchCandidate {
