@@ -91,8 +91,7 @@ struct GlobalSearchPolicy {
 
   // A torque the caller asked for (GlobalSearchOptions::stage_torque_axis) enters the last-level
   // fits of candidates whose window is at least this long: over shorter windows it is a rate
-  // change (ε t²/2 with ε ~ 1e-6 rad/s² is 10° at 600 s), and over much longer ones its phase
-  // leaves the search's track (SUCHAI-3 over 90 min).
+  // change (ε t²/2 with ε ~ 1e-6 rad/s² is 10° at 600 s).
   double torque_min_window_s = 600.0;
 };
 
@@ -118,8 +117,8 @@ struct GlobalSearchOptions : GlobalSearchSettings {
   std::vector<BiasRegressor> stage_regressors;
   // The axis of the caller's body torque (FitOptions::torque_axis), a constant ε in those fits once
   // the window reaches policy.torque_min_window_s (0: none). Its ramp (FitOptions::torque_rate)
-  // is left to the fits after the search: in the continuation it cost the search the 394-nT
-  // minimum of SUCHAI-3 15:20-15:50 (3457 nT, suspect). A candidate that carries the torque is no
+  // is left to the fits after the search (carried in the continuation too, it led to the same
+  // minima on every SUCHAI-3 window tried). A candidate that carries the torque is no
   // longer relabelled (body_frame_convention.hpp): the axis is the caller's, in the search's
   // labelling up to then.
   int stage_torque_axis = 0;
