@@ -138,7 +138,7 @@ std::vector<std::pair<double, double>> default_lambda_mu_grid() {
 // changes the measured field by 10³ nT within one turn, and a fit that must hold A = I drifts into
 // a compensating wrong (λ, μ) from which the continuation never recovers.
 constexpr int kMaxLevel = 2;
-// The degrees of freedom of the search's fits: all but ε, ε̇ (a torque only in its long windows).
+// The degrees of freedom of the search's fits: all but ε, ε̇ (the search has no torque).
 constexpr double kSearchParameters = kNumFitParameters - 2;
 std::array<bool, kNumFitParameters> free_set_of_step(int step) {
   std::array<bool, kNumFitParameters> f{};
@@ -194,7 +194,7 @@ struct SearchContext {
   const GlobalSearchOptions& options;
   const GlobalSearchPolicy& policy;
   SearchSession session;
-  FitOptions search_fit;  // defaults with the user's fixed set (no torque: see stage_torque_axis)
+  FitOptions search_fit;  // defaults with the user's fixed set (no torque)
   std::array<bool, kNumFitParameters> user_fixed{};
   ModelParameters base_params;                            // user-fixed values, defaults (A = I, p = 0) elsewhere
   std::vector<std::pair<double, double>> lambda_mu_grid;  // the (λ, μ) starts, given what is fixed
@@ -457,14 +457,11 @@ void continue_candidate(const SearchContext& ctx, Candidate& c, int level, bool 
         window_options.bias_regressors.push_back(BiasRegressor{
             b.name, b.unit,
             std::vector<double>(b.values.begin(), b.values.begin() + static_cast<std::ptrdiff_t>(count))});
-      if (ctx.options.stage_torque_axis != 0 && c.window_s >= policy.torque_min_window_s)
-        window_options.torque_axis = ctx.options.stage_torque_axis;
     }
     const FitResult r = fit(*model, session.h.leftCols(static_cast<Eigen::Index>(count)), c.guess, window_options);
     c.guess.state = r.initial_state;
     c.guess.parameters = r.parameters;
-    if (level >= 1 && may_relabel && c.guess.parameters.torque_axis == 0)
-      canonicalise_body_frame(c.guess.state, c.guess.parameters);
+    if (level >= 1 && may_relabel) canonicalise_body_frame(c.guess.state, c.guess.parameters);
     c.phi = r.phi_nT2;
     c.score = r.phi_nT2 / session.variance_sum(count);
     c.converged = r.converged;
@@ -665,9 +662,8 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
                       if (options.progress) options.progress(stage, reported);
                     },
                     result};
-  // The search runs without a torque (ε, ε̇ held at 0, no torque axis) except for a constant ε in
-  // the long windows of options.stage_torque_axis; a user's value for them is the final fit's
-  // (reconstruct()).
+  // The search runs without a constant torque (ε held at 0 and no torque axis): only the final
+  // fit (reconstruct()) frees it, from the search's answer.
   ctx.search_fit.fixed = options.fixed;
   ctx.search_fit.fixed.by_name.erase("epsilon");
   ctx.search_fit.fixed.by_name.erase("epsilon_rate");

@@ -434,9 +434,6 @@ Reconstruction reconstruct(std::shared_ptr<const Environment> environment, const
       if (continuation == Calibration::kFull) continuation = Calibration::kSymmetric;  // the search keeps A free
       search.stage_calibration = continuation;
       search.stage_regressors = regressors_at(options.bias_regressors, used);
-      // The torque asked for joins the continuation's long windows: a search without it loses
-      // the phase of a torqued spinner over an orbit (SUCHAI-3, 90 min).
-      search.stage_torque_axis = options.fit.torque_axis;
       if (continuation != Calibration::kNone)
         record.schedule += fmt::format(", continuation with a {} calibration", calibration_name(continuation));
       if (options.search.progress && round > 0) {

@@ -28,14 +28,14 @@ add_test(NAME realdata.suchai3_90min_torque_ramp_blind
                  --bias-eclipse --bias-eclipse-relax 1800 --bias-drift)
 set_tests_properties(realdata.suchai3_90min_torque_ramp_blind PROPERTIES LABELS realdata TIMEOUT 2400 PROCESSORS 1 COST 400)
 
-# The third 30 minutes, 5 min after the eclipse exit, with the ramp: the relaxation response is a
-# decay over one time constant there, a straight line beside the drift (R^2 0.984), and is left
-# out with a warning (bias_regressors.hpp); with it in the fit the search lost the 365-nT minimum
-# (session 15: 882.9 nT, suspect). ~2.5 min on one core.
+# The third 30 minutes, 5 min after the eclipse exit, with the options of the first: the
+# relaxation response is a decay over one time constant there, a straight line beside the drift
+# (R^2 0.984), and is left out with a warning (bias_regressors.hpp); with it in the fit the search
+# lost the 365-nT minimum (session 15: 882.9 nT, suspect). ~3.5 min on one core.
 add_test(NAME realdata.suchai3_15h48_30min_after_exit_blind
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_LIST_DIR}/run_realdata_window.py
                  --magrec $<TARGET_FILE:magrec_cli> --threads 1
                  --work ${CMAKE_CURRENT_BINARY_DIR}/realdata/suchai3_15h48_30min_after_exit_blind --
-                 --from 2023-09-04T15:48:00Z --to 2023-09-04T16:18:00Z --torque-axis 2 --torque-rate
+                 --from 2023-09-04T15:48:00Z --to 2023-09-04T16:18:00Z --torque-axis 2
                  --bias-eclipse --bias-eclipse-relax 1800 --bias-drift)
 set_tests_properties(realdata.suchai3_15h48_30min_after_exit_blind PROPERTIES LABELS realdata TIMEOUT 900 PROCESSORS 1 COST 200)

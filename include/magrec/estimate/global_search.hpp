@@ -88,11 +88,6 @@ struct GlobalSearchPolicy {
   std::vector<double> rate_variants = {0.96, 0.98, 1.02, 1.04};
   double track_loss_ratio = 1.3;
   int max_reseeds = 3;
-
-  // A torque the caller asked for (GlobalSearchOptions::stage_torque_axis) enters the last-level
-  // fits of candidates whose window is at least this long: over shorter windows it is a rate
-  // change (ε t²/2 with ε ~ 1e-6 rad/s² is 10° at 600 s).
-  double torque_min_window_s = 600.0;
 };
 
 // How a search runs, as a caller of reconstruct() chooses it.
@@ -107,7 +102,7 @@ struct GlobalSearchSettings {
 // What global_search() needs besides: the parameters held, and the calibration and regressors of
 // its last-level fits (reconstruct() derives them from its own options and the data). The fits
 // of the search otherwise use FitOptions' defaults (their iteration budget is the policy's; no
-// robust loss, no covariance; a torque only as stage_torque_axis says).
+// robust loss, no covariance, no constant torque).
 struct GlobalSearchOptions : GlobalSearchSettings {
   FixedParameters fixed;  // held in every fit of the search (an "epsilon" entry is ignored)
   // The magnetometer calibration of the continuation's fits once everything is free (earlier
@@ -115,13 +110,6 @@ struct GlobalSearchOptions : GlobalSearchSettings {
   Calibration stage_calibration = Calibration::kNone;
   // Bias regressors of those fits (one value per time of the search's samples; linear_terms.hpp).
   std::vector<BiasRegressor> stage_regressors;
-  // The axis of the caller's body torque (FitOptions::torque_axis), a constant ε in those fits once
-  // the window reaches policy.torque_min_window_s (0: none). Its ramp (FitOptions::torque_rate)
-  // is left to the fits after the search (carried in the continuation too, it led to the same
-  // minima on every SUCHAI-3 window tried). A candidate that carries the torque is no
-  // longer relabelled (body_frame_convention.hpp): the axis is the caller's, in the search's
-  // labelling up to then.
-  int stage_torque_axis = 0;
 };
 
 struct GlobalSearchCandidate {
