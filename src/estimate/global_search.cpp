@@ -552,7 +552,7 @@ std::vector<Candidate> continuation(SearchContext& ctx, const std::vector<Candid
   // (body_frame_convention.hpp) unless the user fixed a parameter the relabelling would change.
   bool may_relabel = true;
   for (int j = kP1; j < kNumFitParameters; ++j)
-    may_relabel = may_relabel && (j == kEpsilon || !ctx.user_fixed[static_cast<std::size_t>(j)]);
+    may_relabel = may_relabel && (j == kEpsilon || j == kEpsilonRate || !ctx.user_fixed[static_cast<std::size_t>(j)]);
   const std::array<bool, kNumFitParameters>& user_fixed = ctx.user_fixed;
   const bool scan_misalignment = !user_fixed[kGamma] && !user_fixed[kAlpha] && !user_fixed[kBeta];
   const bool scan_rate = !user_fixed[kOmega1] && !user_fixed[kOmega2] && !user_fixed[kOmega3];

@@ -166,7 +166,7 @@ Attempt fit_and_screen(const std::shared_ptr<const Environment>& environment, co
   const std::array<bool, kNumFitParameters> fixed = options.fit.fixed.mask();
   bool relabel_allowed = !options.calibration || *options.calibration != Calibration::kFull;
   for (int j = kP1; j < kNumFitParameters; ++j)  // as the search's may_relabel
-    relabel_allowed = relabel_allowed && (j == kEpsilon || !fixed[static_cast<std::size_t>(j)]);
+    relabel_allowed = relabel_allowed && (j == kEpsilon || j == kEpsilonRate || !fixed[static_cast<std::size_t>(j)]);
   // A torque is about the axis the user named in the fit's labelling: relabelling would move it.
   relabel_allowed = relabel_allowed && options.fit.torque_axis == 0 && guess.parameters.torque_axis == 0;
   for (int pass = 0;; ++pass) {
