@@ -90,9 +90,10 @@ void print_summary(const FitResult& r) {
     if (r.free[kEpsilonRate] || r.value[kEpsilonRate] != 0.0) {
       row("eps_rate", kEpsilonRate, r);
       const double sr = r.sigma[kEpsilonRate];
-      fmt::print("  torque ramp: epsilon(t) = epsilon + epsilon_rate t, epsilon_rate = {:.4g} deg/s^3{} (t in s since t1)\n",
-                 r.value[kEpsilonRate] * kDegPerRad,
-                 r.free[kEpsilonRate] && std::isfinite(sr) ? fmt::format(" +- {:.2g}", sr * kDegPerRad) : "");
+      fmt::print(
+          "  torque ramp: epsilon(t) = epsilon + epsilon_rate t, epsilon_rate = {:.4g} deg/s^3{} (t in s since t1)\n",
+          r.value[kEpsilonRate] * kDegPerRad,
+          r.free[kEpsilonRate] && std::isfinite(sr) ? fmt::format(" +- {:.2g}", sr * kDegPerRad) : "");
     }
   }
   const Eigen::Vector3d w = r.initial_state.omega_body_rad_s * kDegPerRad;

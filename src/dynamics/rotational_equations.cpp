@@ -185,7 +185,7 @@ void RotationalEquations::rhs_with_sensitivities(const RotationalVector& y, Eige
     ds_dt(4, c) = s1 - (w2 * s3 - w0 * s5);
     ds_dt(5, c) = s2 - (w0 * s4 - w1 * s3);
   }
-  ds_dt.block<3, 5>(0, 6) += jp;                                                     // columns p1, p2, p3, λ, μ
+  ds_dt.block<3, 5>(0, 6) += jp;  // columns p1, p2, p3, λ, μ
   if (torque_axis_ != 0) {
     ds_dt(torque_axis_ - 1, kNumDynamicParameters - 2) += 1.0;       // ε: ∂ω_k'/∂ε = 1
     ds_dt(torque_axis_ - 1, kNumDynamicParameters - 1) += tau_seed;  // ε̇: ∂ω_k'/∂ε̇ = t

@@ -385,8 +385,8 @@ void check_priors(const FitOptions& options, const std::array<bool, kNumFitParam
                                      fit_parameter_names()[static_cast<std::size_t>(index)], p.text,
                                      hold_device && index >= kGamma ? " (a full calibration holds the device angles)"
                                      : index == kEpsilon            ? " (epsilon needs a torque axis)"
-                                     : index == kEpsilonRate        ? " (epsilon_rate needs a torque axis and --torque-rate)"
-                                                                    : ""));
+                                     : index == kEpsilonRate ? " (epsilon_rate needs a torque axis and --torque-rate)"
+                                                             : ""));
 }
 
 }  // namespace

@@ -457,9 +457,9 @@ SharedParameters parse_shared_parameters(std::string_view text, std::string_view
     } else if (std::find(shareable_names().begin(), shareable_names().end(), name) != shareable_names().end()) {
       out.insert(fit_parameter_index(name));
     } else if (name == "epsilon" || name == "epsilon_rate") {
-      throw InputError(where,
-                       "'" + name + "' cannot be shared: a constant torque is each session's own (its axis from "
-                       "the fit options or the session's start)");
+      throw InputError(where, "'" + name +
+                                  "' cannot be shared: a constant torque is each session's own (its axis from "
+                                  "the fit options or the session's start)");
     } else if (name == "calibration") {
       calibration = true;
     } else if (name.rfind("theta", 0) == 0 || name.rfind("omega", 0) == 0 || name == "attitude" ||

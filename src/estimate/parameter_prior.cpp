@@ -120,7 +120,8 @@ std::vector<ParameterPrior> parse_priors(std::string_view text, std::string_view
   return out;
 }
 
-PriorRows prior_rows(const std::vector<ParameterPrior>& priors, const Eigen::Matrix<double, kNumFitParameters, 1>& x_all) {
+PriorRows prior_rows(const std::vector<ParameterPrior>& priors,
+                     const Eigen::Matrix<double, kNumFitParameters, 1>& x_all) {
   Eigen::Index rows = 0;
   for (const ParameterPrior& p : priors) rows += static_cast<Eigen::Index>(p.indices.size());
   PriorRows out{Eigen::VectorXd::Zero(rows), Eigen::MatrixXd::Zero(rows, kNumFitParameters)};
@@ -138,13 +139,15 @@ PriorRows prior_rows(const std::vector<ParameterPrior>& priors, const Eigen::Mat
   return out;
 }
 
-void move_to_prior_means(const std::vector<ParameterPrior>& priors, Eigen::Matrix<double, kNumFitParameters, 1>& x_all) {
+void move_to_prior_means(const std::vector<ParameterPrior>& priors,
+                         Eigen::Matrix<double, kNumFitParameters, 1>& x_all) {
   for (const ParameterPrior& p : priors)
     for (std::size_t i = 0; i < p.indices.size(); ++i) x_all[p.indices[i]] = p.mean[static_cast<Eigen::Index>(i)];
   if (!inertia_ratios_physical(x_all[kLambda], x_all[kMu])) clamp_inertia_ratios(x_all[kLambda], x_all[kMu]);
 }
 
-PriorSummary summarise_priors(const std::vector<ParameterPrior>& priors, const Eigen::Matrix<double, kNumFitParameters, 1>& x_all,
+PriorSummary summarise_priors(const std::vector<ParameterPrior>& priors,
+                              const Eigen::Matrix<double, kNumFitParameters, 1>& x_all,
                               const std::vector<int>& free_indices, const Eigen::MatrixXd& cov_post,
                               const Eigen::MatrixXd& cov_data, double noise_nT, std::vector<std::string>& warnings) {
   PriorSummary s;

@@ -20,16 +20,16 @@ namespace magrec {
 
 const std::array<std::string, kNumFitParameters>& fit_parameter_names() {
   static const std::array<std::string, kNumFitParameters> names = {
-      "theta1", "theta2", "theta3",  "omega1",       "omega2", "omega3", "p1",  "p2",
-      "p3",     "lambda", "mu",      "epsilon",      "epsilon_rate",     "gamma", "alpha", "beta"};
+      "theta1", "theta2", "theta3", "omega1",  "omega2",       "omega3", "p1",    "p2",
+      "p3",     "lambda", "mu",     "epsilon", "epsilon_rate", "gamma",  "alpha", "beta"};
   return names;
 }
 
 const std::array<std::string, kNumFitParameters>& fit_parameter_units() {
   static const std::string p_unit = "0.1 g^-1/2 cm^1/2 s^-1";
   static const std::array<std::string, kNumFitParameters> units = {
-      "rad", "rad", "rad", "rad/s", "rad/s", "rad/s", p_unit, p_unit, p_unit, "1", "1", "rad/s^2", "rad/s^3",
-      "rad", "rad", "rad"};
+      "rad",  "rad", "rad", "rad/s",   "rad/s",   "rad/s", p_unit, p_unit,
+      p_unit, "1",   "1",   "rad/s^2", "rad/s^3", "rad",   "rad",  "rad"};
   return units;
 }
 
@@ -113,10 +113,11 @@ std::array<bool, kNumFitParameters> FixedParameters::mask() const {
   for (const auto& [name, value] : by_name) {
     const auto members = members_of(name);
     if (members.empty()) {
-      throw InputError(InputLocation{"", 0, "fix"},
-                       "unknown parameter '" + name +
-                           "' (expected lambda, mu, epsilon, epsilon_rate, gamma, alpha, beta, p1, p2, p3, p, omega1, omega2, "
-                           "omega3, omega, device, inertia, attitude, or the dipole in SI m1, m2, m3, m)");
+      throw InputError(
+          InputLocation{"", 0, "fix"},
+          "unknown parameter '" + name +
+              "' (expected lambda, mu, epsilon, epsilon_rate, gamma, alpha, beta, p1, p2, p3, p, omega1, omega2, "
+              "omega3, omega, device, inertia, attitude, or the dipole in SI m1, m2, m3, m)");
     }
     if (members.front() == kTheta1 && value.has_value()) {
       throw InputError(InputLocation{"", 0, "fix"},
@@ -201,8 +202,9 @@ int fit_torque_axis(int requested, const ModelParameters& initial, std::string_v
 bool fit_torque_rate(bool requested, int torque_axis, const ModelParameters& initial, std::string_view source) {
   const bool rate = requested || (initial.torque_axis != 0 && initial.epsilon_rate_rad_s3 != 0.0);
   if (rate && torque_axis == 0)
-    throw InputError(InputLocation{std::string(source), 0, "torque_rate"},
-                     "a torque rate (epsilon_rate) needs a torque axis (--torque-axis 1|2|3, FIT.toml fit.torque_axis)");
+    throw InputError(
+        InputLocation{std::string(source), 0, "torque_rate"},
+        "a torque rate (epsilon_rate) needs a torque axis (--torque-axis 1|2|3, FIT.toml fit.torque_axis)");
   return rate;
 }
 

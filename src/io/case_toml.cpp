@@ -151,8 +151,8 @@ SessionCase session_case_from_table(const toml::table& root, const std::string& 
       {"satellite", {"tle", "tle_file"}},
       {"session", {"t1", "span_min", "steps_s", "N", "gaps", "seed"}},
       {"truth",
-       {"lambda", "mu", "gamma", "alpha", "beta", "p1", "p2", "p3", "epsilon", "epsilon_rate", "torque_axis", "omega_rad_s",
-        "quaternion"}},
+       {"lambda", "mu", "gamma", "alpha", "beta", "p1", "p2", "p3", "epsilon", "epsilon_rate", "torque_axis",
+        "omega_rad_s", "quaternion"}},
       {"noise", {"sigma_nT", "bias_nT", "bias_drift_nT_s", "outlier_fraction", "seed"}},
       {"sensor", {"calibration"}}};
   for (const auto& [section, node] : root) {

@@ -49,9 +49,8 @@ nlohmann::json simulation_truth_json(const SessionCase& c, const Tle& tle, const
     params["epsilon"] = {
         {"value", t.epsilon_rad_s2}, {"unit", fit_parameter_units()[kEpsilon]}, {"axis", t.torque_axis}};
   if (t.torque_axis != 0 && t.epsilon_rate_rad_s3 != 0.0)
-    params["epsilon_rate"] = {{"value", t.epsilon_rate_rad_s3},
-                              {"unit", fit_parameter_units()[kEpsilonRate]},
-                              {"axis", t.torque_axis}};
+    params["epsilon_rate"] = {
+        {"value", t.epsilon_rate_rad_s3}, {"unit", fit_parameter_units()[kEpsilonRate]}, {"axis", t.torque_axis}};
   nlohmann::json states = {
       {"t_s", s.t_s}, {"omega_rad_s", nlohmann::json::array()}, {"quaternion", nlohmann::json::array()}};
   for (const RotationalState& st : s.states) {

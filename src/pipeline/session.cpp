@@ -157,8 +157,8 @@ Session Session::from_series(MeasurementSeries all, const std::vector<Tle>& sets
     m.extra[name].assign(values.begin() + static_cast<std::ptrdiff_t>(range.begin),
                          values.begin() + static_cast<std::ptrdiff_t>(range.end));
   {
-    const std::array<bool, kNumFitParameters> fixed = fit_fixed_mask(config.options.fixed, config.options.torque_axis,
-                                                                      config.options.torque_rate);
+    const std::array<bool, kNumFitParameters> fixed =
+        fit_fixed_mask(config.options.fixed, config.options.torque_axis, config.options.torque_rate);
     check_enough_measurements(all, m.size(), config.from.has_value() || config.to.has_value(),
                               static_cast<int>(std::count(fixed.begin(), fixed.end(), false)));
   }

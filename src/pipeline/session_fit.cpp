@@ -87,7 +87,8 @@ void check_session_fit_options(const SessionFitOptions& options) {
     throw InputError(InputLocation{"", 0, "--torque-axis"}, "must be 1, 2 or 3");
   if (options.initial_path.empty()) {
     require_fixed_values(fit.fixed, options.fix_source);
-    (void)fit_fixed_mask(fit.fixed, fit.torque_axis, false);  // a value for epsilon needs an axis (the file may give one)
+    (void)fit_fixed_mask(fit.fixed, fit.torque_axis,
+                         false);  // a value for epsilon needs an axis (the file may give one)
     if (fit.torque_rate && fit.torque_axis == 0)
       throw InputError(InputLocation{"", 0, "--torque-rate"}, "needs a torque axis: add --torque-axis 1|2|3");
   }
@@ -125,9 +126,8 @@ SessionFit fit_session(const Session& session, const SessionFitOptions& options)
   reconstruct_options.fit = model_fit_options(options);
   reconstruct_options.calibration = options.config.calibration;
   std::vector<std::string> regressor_warnings;
-  reconstruct_options.bias_regressors =
-      session_bias_regressors(session, options.config.bias, options.config.dut1_s,
-                              reconstruct_options.fit.bias_drift, &regressor_warnings);
+  reconstruct_options.bias_regressors = session_bias_regressors(
+      session, options.config.bias, options.config.dut1_s, reconstruct_options.fit.bias_drift, &regressor_warnings);
   if (options.config.use_gyro) {
     const std::optional<SessionGyro>& g = session.gyro();
     if (!g)

@@ -202,8 +202,7 @@ TEST(RotationalEquations, JacobiansMatchFiniteDifferences) {
     {
       const double d = 1e-3;
       const RotationalEquations ep(c.lambda, c.mu, c.p_seed, gravity, axis, epsilon, rate + d),
-          em(c.lambda, c.mu, c.p_seed, gravity, axis, epsilon, rate - d),
-          e0(c.lambda, c.mu, c.p_seed, gravity, 0);
+          em(c.lambda, c.mu, c.p_seed, gravity, axis, epsilon, rate - d), e0(c.lambda, c.mu, c.p_seed, gravity, 0);
       const Eigen::Vector3d fd = (wdot(ep, c.y) - wdot(em, c.y)) / (2 * d);
       const Eigen::Vector3d torque = wdot(eq, c.y) - wdot(e0, c.y);
       for (int i = 0; i < 3; ++i) {

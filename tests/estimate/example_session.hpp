@@ -38,8 +38,8 @@ struct ExampleSpec {
   Eigen::Vector4d quaternion = Eigen::Vector4d(0.5, -0.3, 0.7, 0.2);  // normalised below
   double lambda = 1.226, mu = 0.306, gamma = 0.024, alpha = 0.160, beta = -0.191;
   Eigen::Vector3d p_seed = Eigen::Vector3d(5e-5, -3e-5, 4e-5);
-  int torque_axis = 0;          // a constant body torque about this axis (0: none) ...
-  double epsilon_rad_s2 = 0.0;  // ... as torque / I_k at t1
+  int torque_axis = 0;               // a constant body torque about this axis (0: none) ...
+  double epsilon_rad_s2 = 0.0;       // ... as torque / I_k at t1
   double epsilon_rate_rad_s3 = 0.0;  // ... changing at this rate (a torque ramp)
   std::uint64_t noise_seed = 20130516;
 };

@@ -217,7 +217,6 @@ TEST(ConstantTorque, AbsentWithoutTheOptionAndReadBackWithIt) {
   EXPECT_THROW(fit(*spinner().model, spinner().h_nT, start_without_epsilon(), bad), InputError);
 }
 
-
 // A torque that changes over the session (the real SUCHAI-3's spin-axis torque goes from −9.6e-7
 // to +4.8e-7 rad/s² within an hour): ε = 2.15e-7 rad/s² at t1 and ε̇ = −2.4e-10 rad/s³, through
 // zero at 15 min and −2.2e-7 at the end; the ramp alone turns the body by ε̇ t³/6 = −13° in the
@@ -299,8 +298,7 @@ TEST(TorqueRamp, AConstantTorqueAloneMissesItByTheRatesOwnSignificance) {
   EXPECT_LT(std::abs(r.value[kEpsilon] - (kTrueEpsilon + kTrueEpsilonRate * 900.0)), 0.2 * kTrueEpsilon);
   std::cout << "[ info ] constant torque on the ramp: sigma " << r.sigma_nT << " nT (with the ramp " << ramp.sigma_nT
             << " nT), likelihood ratio " << likelihood_ratio << " against Wald " << wald << ", epsilon "
-            << r.value[kEpsilon] << " rad/s^2 (mean of the truth " << kTrueEpsilon + kTrueEpsilonRate * 900.0
-            << ")\n";
+            << r.value[kEpsilon] << " rad/s^2 (mean of the truth " << kTrueEpsilon + kTrueEpsilonRate * 900.0 << ")\n";
 }
 
 // The profile of Φ in ε̇, as for ε above: held at the estimate ± 2σ, the rest refitted.

@@ -59,7 +59,7 @@ enum ModelParameterIndex : int {
   kP2,
   kP3,  // dipole / I1 [seed units]
   kLambda,
-  kMu,       // inertia ratios [1]
+  kMu,           // inertia ratios [1]
   kEpsilon,      // torque / I_k about ModelParameters::torque_axis at t1 [rad/s²]
   kEpsilonRate,  // its rate of change [rad/s³]
   kGamma,

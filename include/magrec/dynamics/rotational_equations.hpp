@@ -25,8 +25,8 @@
 // the linearisation, matches the attitude parameterisation Q(t1) = Q_ref ∘ exp(δθ) (so the θ
 // columns start as η = e_k) and costs 6×6 instead of 7×7 per column. ω(t1) and ε are in seed units
 // here (the measurement model converts to rad/s, rad/s² and rad/s³); ∂ω'/∂ε = e_k, ∂ω'/∂ε̇ = t e_k,
-// and the ε, ε̇ columns start at zero (and stay zero without a torque axis). Jacobians derived by hand (notes in the .cpp),
-// checked against finite differences in tests/dynamics.
+// and the ε, ε̇ columns start at zero (and stay zero without a torque axis). Jacobians derived by hand (notes in the
+// .cpp), checked against finite differences in tests/dynamics.
 #pragma once
 
 #include <Eigen/Core>
@@ -93,7 +93,7 @@ class RotationalEquations {
   double lambda_, mu_;
   Eigen::Vector3d p_;
   bool gravity_;
-  int torque_axis_;  // 0: none, else 1..3
+  int torque_axis_;      // 0: none, else 1..3
   double epsilon_;       // seed units (1e-6 rad/s²)
   double epsilon_rate_;  // seed units (1e-9 rad/s³)
   // ω'_i = a_i g_i + b_i τ_i with g the gyroscopic+gravity and τ the magnetic cross terms.

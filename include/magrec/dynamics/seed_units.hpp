@@ -11,8 +11,9 @@ inline constexpr double kTime_s = 1e3;                                 // one se
 inline constexpr double kLength_km = 1e3;                              // one seed length unit (1e6 m) in km
 inline constexpr double kRate_rad_s = 1e-3;                            // one seed angular-rate unit in rad/s
 inline constexpr double kAcceleration_rad_s2 = kRate_rad_s / kTime_s;  // one seed unit of ω' (1e-6 rad/s²)
-inline constexpr double kJerk_rad_s3 = kAcceleration_rad_s2 / kTime_s;    // one seed unit of the torque ramp ε̇ (1e-9 rad/s³)
-inline constexpr double kDipoleSI = 1e3;                               // p_SI [A·m²/(kg·m²)] per seed unit
+inline constexpr double kJerk_rad_s3 =
+    kAcceleration_rad_s2 / kTime_s;              // one seed unit of the torque ramp ε̇ (1e-9 rad/s³)
+inline constexpr double kDipoleSI = 1e3;         // p_SI [A·m²/(kg·m²)] per seed unit
 inline constexpr double kEarthMu = 398.6004418;  // μ_E in (1e6 m)³/(1e3 s)² (= 3.986004418e14 m³/s²)
 
 }  // namespace magrec::seed_units

@@ -49,7 +49,8 @@ struct PriorRows {
   Eigen::VectorXd residual;
   Eigen::MatrixXd jacobian;  // rows x 15
 };
-PriorRows prior_rows(const std::vector<ParameterPrior>& priors, const Eigen::Matrix<double, kNumFitParameters, 1>& x_all);
+PriorRows prior_rows(const std::vector<ParameterPrior>& priors,
+                     const Eigen::Matrix<double, kNumFitParameters, 1>& x_all);
 
 // One parameter under a prior, as a fit reports it (units of the parameter).
 struct PriorTerm {
@@ -79,7 +80,8 @@ struct PriorSummary {
 // `guess` moved to the priors' means (the parameters they name; λ, μ kept physical).
 void move_to_prior_means(const std::vector<ParameterPrior>& priors, Eigen::Matrix<double, kNumFitParameters, 1>& x_all);
 
-PriorSummary summarise_priors(const std::vector<ParameterPrior>& priors, const Eigen::Matrix<double, kNumFitParameters, 1>& x_all,
+PriorSummary summarise_priors(const std::vector<ParameterPrior>& priors,
+                              const Eigen::Matrix<double, kNumFitParameters, 1>& x_all,
                               const std::vector<int>& free_indices, const Eigen::MatrixXd& cov_post,
                               const Eigen::MatrixXd& cov_data, double noise_nT, std::vector<std::string>& warnings);
 
