@@ -128,6 +128,24 @@ TEST(GlobalSearch, BitIdenticalWhateverTheNumberOfThreads) {
   }
 }
 
+// The same motion seen through a relabelling of the body axes (v' = qᵀ v), built by hand, not
+// by body_frame_convention.cpp: moments permuted, p' = qᵀ p I1 / I1', A' = A q, C(Q') = C(Q) q,
+// ω' = qᵀ ω. The torque, if any, is left to the caller.
+void relabel_by_hand(const Eigen::Matrix3d& q, RotationalState& state, ModelParameters& params) {
+  const Eigen::Vector3d moments(params.lambda, 1.0 + params.lambda * params.mu, 1.0);
+  const Eigen::Vector3d moved = (q.transpose() * moments.asDiagonal() * q).diagonal();
+  const Eigen::Matrix3d a = device_matrix(params.gamma_rad, params.alpha_rad, params.beta_rad);
+  params.lambda = moved[0] / moved[2];
+  params.mu = (moved[1] - moved[2]) / moved[0];
+  params.p_seed = q.transpose() * (moments[0] * params.p_seed) / moved[0];
+  const Eigen::Vector3d angles = device_angles_from_matrix(a * q);
+  params.gamma_rad = angles[0];
+  params.alpha_rad = angles[1];
+  params.beta_rad = angles[2];
+  state.omega_body_rad_s = q.transpose() * state.omega_body_rad_s;
+  state.q_body_to_teme = matrix_to_quaternion(quaternion_to_matrix(state.q_body_to_teme) * q);
+}
+
 // A relabelled description of the same motion predicts the same measurements, and the
 // canonical labelling has A close to the identity.
 TEST(BodyFrameConvention, RelabellingLeavesTheMeasurementsUnchanged) {
@@ -136,8 +154,6 @@ TEST(BodyFrameConvention, RelabellingLeavesTheMeasurementsUnchanged) {
   const MeasurementModel model(s.environment, times);
   Eigen::Matrix3Xd reference;
   model.predict(s.truth.state, s.truth.parameters, reference);
-  const Eigen::Matrix3d a_truth =
-      device_matrix(s.truth.parameters.gamma_rad, s.truth.parameters.alpha_rad, s.truth.parameters.beta_rad);
   // Non-canonical descriptions: the truth seen through a relabelling Pᵀ, built by hand.
   std::vector<Eigen::Matrix3d> relabels;
   relabels.push_back(Eigen::Vector3d(1, -1, -1).asDiagonal());
@@ -150,20 +166,9 @@ TEST(BodyFrameConvention, RelabellingLeavesTheMeasurementsUnchanged) {
   relabels.push_back(odd);
   for (const Eigen::Matrix3d& q : relabels) {
     ASSERT_NEAR(q.determinant(), 1.0, 1e-15);
-    // Body components in the other labelling: v' = qᵀ v.
     RotationalState state = s.truth.state;
     ModelParameters params = s.truth.parameters;
-    const Eigen::Vector3d moments(params.lambda, 1.0 + params.lambda * params.mu, 1.0);
-    const Eigen::Vector3d moved = (q.transpose() * moments.asDiagonal() * q).diagonal();
-    params.lambda = moved[0] / moved[2];
-    params.mu = (moved[1] - moved[2]) / moved[0];
-    params.p_seed = q.transpose() * (moments[0] * s.truth.parameters.p_seed) / moved[0];
-    const Eigen::Vector3d angles = device_angles_from_matrix(a_truth * q);
-    params.gamma_rad = angles[0];
-    params.alpha_rad = angles[1];
-    params.beta_rad = angles[2];
-    state.omega_body_rad_s = q.transpose() * state.omega_body_rad_s;
-    state.q_body_to_teme = matrix_to_quaternion(quaternion_to_matrix(state.q_body_to_teme) * q);
+    relabel_by_hand(q, state, params);
     Eigen::Matrix3Xd relabelled;
     model.predict(state, params, relabelled);
     EXPECT_LT((relabelled - reference).cwiseAbs().maxCoeff(), 0.05);  // nT: integration accuracy
@@ -197,23 +202,12 @@ TEST(BodyFrameConvention, ATorqueRampMovesWithTheAxes) {
   truth.epsilon_rate_rad_s3 = -2e-10;
   Eigen::Matrix3Xd reference;
   model.predict(s.truth.state, truth, reference);
-  const Eigen::Matrix3d a_truth = device_matrix(truth.gamma_rad, truth.alpha_rad, truth.beta_rad);
   Eigen::Matrix3d cyclic;
   cyclic << 0, 0, 1, 1, 0, 0, 0, 1, 0;
   for (const Eigen::Matrix3d& q : {cyclic, Eigen::Matrix3d(Eigen::Vector3d(1, -1, -1).asDiagonal())}) {
     RotationalState state = s.truth.state;
     ModelParameters params = truth;
-    const Eigen::Vector3d moments(params.lambda, 1.0 + params.lambda * params.mu, 1.0);
-    const Eigen::Vector3d moved = (q.transpose() * moments.asDiagonal() * q).diagonal();
-    params.lambda = moved[0] / moved[2];
-    params.mu = (moved[1] - moved[2]) / moved[0];
-    params.p_seed = q.transpose() * (moments[0] * truth.p_seed) / moved[0];
-    const Eigen::Vector3d angles = device_angles_from_matrix(a_truth * q);
-    params.gamma_rad = angles[0];
-    params.alpha_rad = angles[1];
-    params.beta_rad = angles[2];
-    state.omega_body_rad_s = q.transpose() * state.omega_body_rad_s;
-    state.q_body_to_teme = matrix_to_quaternion(quaternion_to_matrix(state.q_body_to_teme) * q);
+    relabel_by_hand(q, state, params);
     // M e2 = M Σ_j q(1, j) e_j': the axis j with q(1, j) = ±1.
     int j = 0;
     while (q(1, j) == 0.0) ++j;
