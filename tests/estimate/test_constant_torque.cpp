@@ -156,26 +156,31 @@ TEST(ConstantTorque, WithoutItTheResidualsExceedTheNoise) {
             << " nT, noise " << spinner().sigma_nT << " nT)\n";
 }
 
-// The profile of Φ in ε: held at the estimate ± 2σ with everything else refitted, Φ rises by
-// (2σ/w)² σ_res², w the profile's 1σ half-width; w must be the formal σ within 10 %.
-TEST(ConstantTorque, ProfileOfEpsilonHasTheWidthOfItsFormalSigma) {
-  const FitResult& best = torque_fit();
-  const double eps = best.value[kEpsilon], sd = best.sigma[kEpsilon];
+// Parameter `index` (named `name`) held at the estimate ± 2σ of `best` with everything else
+// refitted from `best`: Φ rises by (2σ/w)² σ_res², w the profile's 1σ half-width, which must be
+// the formal σ within 10 %.
+void expect_profile_width_is_sigma(const test::ExampleSession& session, const FitResult& best, const FitOptions& base,
+                                   int index, const std::string& name) {
+  const auto i = static_cast<std::size_t>(index);
+  const double value = best.value[i], sd = best.sigma[i];
   const double sigma2 = best.sigma_nT * best.sigma_nT;
   for (double k : {-2.0, 2.0}) {
-    FitOptions options = with_torque();
-    options.fixed.by_name["epsilon"] = eps + k * sd;
-    const FitResult r =
-        fit(*spinner().model, spinner().h_nT, InitialGuess{best.initial_state, best.parameters}, options);
+    FitOptions options = base;
+    options.fixed.by_name[name] = value + k * sd;
+    const FitResult r = fit(*session.model, session.h_nT, InitialGuess{best.initial_state, best.parameters}, options);
     ASSERT_TRUE(r.converged) << r.termination;
-    EXPECT_EQ(r.value[kEpsilon], eps + k * sd);
-    EXPECT_FALSE(r.free[kEpsilon]);
+    EXPECT_EQ(r.value[i], value + k * sd);
+    EXPECT_FALSE(r.free[i]);
     const double rise = (r.phi_nT2 - best.phi_nT2) / sigma2;
     const double width_over_sigma = std::abs(k) / std::sqrt(rise);
-    EXPECT_NEAR(width_over_sigma, 1.0, 0.1) << "epsilon = estimate " << k << " sigma";
-    std::cout << "[ info ] epsilon held at estimate " << k << " sigma: Phi rises by " << rise
+    EXPECT_NEAR(width_over_sigma, 1.0, 0.1) << name << " = estimate " << k << " sigma";
+    std::cout << "[ info ] " << name << " held at estimate " << k << " sigma: Phi rises by " << rise
               << " sigma^2, profile half-width / formal sigma " << width_over_sigma << "\n";
   }
+}
+
+TEST(ConstantTorque, ProfileOfEpsilonHasTheWidthOfItsFormalSigma) {
+  expect_profile_width_is_sigma(spinner(), torque_fit(), with_torque(), kEpsilon, "epsilon");
 }
 
 // Off by default: ε is neither fitted nor reported, and a report with the torque carries its axis
@@ -303,23 +308,7 @@ TEST(TorqueRamp, AConstantTorqueAloneMissesItByTheRatesOwnSignificance) {
 
 // The profile of Φ in ε̇, as for ε above: held at the estimate ± 2σ, the rest refitted.
 TEST(TorqueRamp, ProfileOfTheRateHasTheWidthOfItsFormalSigma) {
-  const FitResult& best = ramp_fit();
-  const double rate = best.value[kEpsilonRate], sd = best.sigma[kEpsilonRate];
-  const double sigma2 = best.sigma_nT * best.sigma_nT;
-  for (double k : {-2.0, 2.0}) {
-    FitOptions options = with_ramp();
-    options.fixed.by_name["epsilon_rate"] = rate + k * sd;
-    const FitResult r =
-        fit(*ramped_spinner().model, ramped_spinner().h_nT, InitialGuess{best.initial_state, best.parameters}, options);
-    ASSERT_TRUE(r.converged) << r.termination;
-    EXPECT_EQ(r.value[kEpsilonRate], rate + k * sd);
-    EXPECT_FALSE(r.free[kEpsilonRate]);
-    const double rise = (r.phi_nT2 - best.phi_nT2) / sigma2;
-    const double width_over_sigma = std::abs(k) / std::sqrt(rise);
-    EXPECT_NEAR(width_over_sigma, 1.0, 0.1) << "epsilon_rate = estimate " << k << " sigma";
-    std::cout << "[ info ] epsilon_rate held at estimate " << k << " sigma: Phi rises by " << rise
-              << " sigma^2, profile half-width / formal sigma " << width_over_sigma << "\n";
-  }
+  expect_profile_width_is_sigma(ramped_spinner(), ramp_fit(), with_ramp(), kEpsilonRate, "epsilon_rate");
 }
 
 // report.json carries the rate with its unit and axis, and --initial reads it back (the rate then
