@@ -194,9 +194,9 @@ struct SearchContext {
   const GlobalSearchOptions& options;
   const GlobalSearchPolicy& policy;
   SearchSession session;
-  FitOptions search_fit;  // defaults with the user's fixed set (no torque)
-  std::array<bool, kNumFitParameters> user_fixed{};
-  ModelParameters base_params;                            // user-fixed values, defaults (A = I, p = 0) elsewhere
+  FitOptions search_fit;                       // defaults with the user's fixed set (no torque)
+  std::array<bool, kNumFitParameters> held{};  // the user's fixed set, and ε, ε̇ (no torque in the search)
+  ModelParameters base_params;                 // user-fixed values, defaults (A = I, p = 0) elsewhere
   std::vector<std::pair<double, double>> lambda_mu_grid;  // the (λ, μ) starts, given what is fixed
   int threads = 1;
   std::function<void(const std::string&, double)> report;
@@ -536,8 +536,8 @@ std::vector<Candidate> continuation(SearchContext& ctx, const std::vector<Candid
     for (const auto& [lambda, mu] : ctx.lambda_mu_grid) {
       Candidate c = k;
       c.guess.parameters = ctx.base_params;
-      if (!ctx.user_fixed[kLambda]) c.guess.parameters.lambda = lambda;
-      if (!ctx.user_fixed[kMu]) c.guess.parameters.mu = mu;
+      if (!ctx.held[kLambda]) c.guess.parameters.lambda = lambda;
+      if (!ctx.held[kMu]) c.guess.parameters.mu = mu;
       clamp_inertia_ratios(c.guess.parameters.lambda, c.guess.parameters.mu);
       c.next_window_s = c.window_s;
       candidates.push_back(c);
@@ -549,13 +549,13 @@ std::vector<Candidate> continuation(SearchContext& ctx, const std::vector<Candid
     return w;
   }();
   // The 24 equivalent labellings of the principal axes are reduced to the acute-angle one
-  // (body_frame_convention.hpp) unless the user fixed a parameter the relabelling would change.
-  bool may_relabel = true;
-  for (int j = kP1; j < kNumFitParameters; ++j)
-    may_relabel = may_relabel && (j == kEpsilon || j == kEpsilonRate || !ctx.user_fixed[static_cast<std::size_t>(j)]);
-  const std::array<bool, kNumFitParameters>& user_fixed = ctx.user_fixed;
-  const bool scan_misalignment = !user_fixed[kGamma] && !user_fixed[kAlpha] && !user_fixed[kBeta];
-  const bool scan_rate = !user_fixed[kOmega1] && !user_fixed[kOmega2] && !user_fixed[kOmega3];
+  // (body_frame_convention.hpp) unless the user fixed a parameter the relabelling would change:
+  // the user's own set (ctx.held also holds ε, ε̇, which the search leaves out).
+  const std::array<bool, kNumFitParameters> fixed_by_user = ctx.search_fit.fixed.mask();
+  const bool may_relabel = std::none_of(fixed_by_user.begin() + kP1, fixed_by_user.end(), [](bool f) { return f; });
+  const std::array<bool, kNumFitParameters>& held = ctx.held;
+  const bool scan_misalignment = !held[kGamma] && !held[kAlpha] && !held[kBeta];
+  const bool scan_rate = !held[kOmega1] && !held[kOmega2] && !held[kOmega3];
   auto add_variants = [&](const Candidate& base, double window, bool misalignment, bool rate) {
     std::vector<Candidate> v = variants_of(base, window, misalignment, rate, policy);
     candidates.insert(candidates.end(), v.begin(), v.end());
@@ -584,7 +584,7 @@ std::vector<Candidate> continuation(SearchContext& ctx, const std::vector<Candid
     ctx.report(
         fmt::format("dynamic fit, step {} ({} candidates, window {:.0f} s)", s + 1, candidates.size(), best_window),
         0.1 + 0.9 * std::log(best_window / first_min) / std::max(1e-9, std::log(session.span / first_min)));
-    FitOptions stage_options = ctx.stage_options(fixed_for(free_set_of_step(level), user_fixed));
+    FitOptions stage_options = ctx.stage_options(fixed_for(free_set_of_step(level), held));
     // The continuation was tuned with the solver in (λ, μ); the (k1, k3) coordinates straighten
     // the final fit's valley but change which basin short windows fall into (measured: the
     // recovery case sso_0p013dps_torqued is lost with them), so the stages keep (λ, μ).
@@ -667,14 +667,14 @@ GlobalSearchResult global_search(const Environment& environment, const std::vect
   ctx.search_fit.fixed = options.fixed;
   ctx.search_fit.fixed.by_name.erase("epsilon");
   ctx.search_fit.fixed.by_name.erase("epsilon_rate");
-  ctx.user_fixed = fit_fixed_mask(ctx.search_fit.fixed, 0, false);
+  ctx.held = fit_fixed_mask(ctx.search_fit.fixed, 0, false);
   RotationalState base_state;
   ctx.search_fit.fixed.apply(base_state, ctx.base_params);
   // One of λ, μ fixed: the other starts inside the physical range the fixed one leaves (λ = 3.5
   // with the default μ = 0 is not a body).
   ctx.lambda_mu_grid = lambda_mu_grid_given_fixed(
-      ctx.user_fixed[kLambda] ? std::optional<double>(ctx.base_params.lambda) : std::nullopt,
-      ctx.user_fixed[kMu] ? std::optional<double>(ctx.base_params.mu) : std::nullopt,
+      ctx.held[kLambda] ? std::optional<double>(ctx.base_params.lambda) : std::nullopt,
+      ctx.held[kMu] ? std::optional<double>(ctx.base_params.mu) : std::nullopt,
       options.policy.lambda_mu_grid.empty() ? default_lambda_mu_grid() : options.policy.lambda_mu_grid);
   if (!inertia_ratios_physical(ctx.base_params.lambda, ctx.base_params.mu))
     std::tie(ctx.base_params.lambda, ctx.base_params.mu) = ctx.lambda_mu_grid[ctx.lambda_mu_grid.size() / 2];

@@ -165,8 +165,8 @@ Attempt fit_and_screen(const std::shared_ptr<const Environment>& environment, co
   constexpr int kMaxPasses = 4;
   const std::array<bool, kNumFitParameters> fixed = options.fit.fixed.mask();
   bool relabel_allowed = !options.calibration || *options.calibration != Calibration::kFull;
-  for (int j = kP1; j < kNumFitParameters; ++j)  // as the search's may_relabel
-    relabel_allowed = relabel_allowed && (j == kEpsilon || j == kEpsilonRate || !fixed[static_cast<std::size_t>(j)]);
+  // As the search's may_relabel: none of the user's fixes beyond the attitude.
+  relabel_allowed = relabel_allowed && std::none_of(fixed.begin() + kP1, fixed.end(), [](bool f) { return f; });
   // A torque is about the axis the user named in the fit's labelling: relabelling would move it.
   relabel_allowed = relabel_allowed && options.fit.torque_axis == 0 && guess.parameters.torque_axis == 0;
   for (int pass = 0;; ++pass) {
