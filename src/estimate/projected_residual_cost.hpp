@@ -60,7 +60,7 @@ inline void to_state(const Eigen::Vector4d& q, const Eigen::Matrix<double, kNumS
 // Without a torque axis and with more linear terms than the bias, the ε, ε̇ columns (zero then)
 // are left out of the products, so that the other columns come out bit for bit as the 14-column
 // fit gave them (the blocked Householder products round differently with another column count):
-// they are moved last by column swaps and the first 14 columns projected in place (a copy of the
+// the columns after them are moved down over them and the first 14 projected in place (a copy of the
 // 3N x 14 would be 67 MB at N = 200 000). The bias alone is removed column by column. Returns B
 // with zero ε, ε̇ columns then.
 inline Eigen::MatrixXd project_model_jacobian(const LinearTerms& terms, Eigen::MatrixXd& jacobian,
@@ -69,11 +69,11 @@ inline Eigen::MatrixXd project_model_jacobian(const LinearTerms& terms, Eigen::M
   if (torque_axis != 0 || bias_only) return terms.project_jacobian(jacobian, s);
   constexpr Eigen::Index kTorqueColumns = kEpsilonRate - kEpsilon + 1;
   const Eigen::Index kept = jacobian.cols() - kTorqueColumns, after = kept - kEpsilon;
-  for (int t = 0; t < kTorqueColumns; ++t)  // ε, ε̇ to the end (zero columns: their order does not matter)
-    for (Eigen::Index c = kEpsilon; c + 1 < jacobian.cols() - t; ++c) jacobian.col(c).swap(jacobian.col(c + 1));
+  // The columns after ε, ε̇ move down over them (zero columns: nothing is lost), and back after.
+  for (Eigen::Index c = kEpsilon; c < kept; ++c) jacobian.col(c) = jacobian.col(c + kTorqueColumns);
   const Eigen::MatrixXd b_narrow = terms.project_jacobian(jacobian.leftCols(kept), s);
-  for (int t = 0; t < kTorqueColumns; ++t)
-    for (Eigen::Index c = jacobian.cols() - 1; c > kEpsilon; --c) jacobian.col(c).swap(jacobian.col(c - 1));
+  for (Eigen::Index c = jacobian.cols() - 1; c >= kEpsilon + kTorqueColumns; --c)
+    jacobian.col(c) = jacobian.col(c - kTorqueColumns);
   jacobian.middleCols(kEpsilon, kTorqueColumns).setZero();
   Eigen::MatrixXd b(b_narrow.rows(), jacobian.cols());
   b.leftCols(kEpsilon) = b_narrow.leftCols(kEpsilon);
