@@ -30,8 +30,9 @@ namespace magrec {
 namespace {
 
 constexpr int kStateSize = 7;
-constexpr int kFullSize = kStateSize + 6 * kNumDynamicParameters;  // y, then the 6×13 tangent sensitivities
-using FullVector = Eigen::Matrix<double, kFullSize, 1>;
+// y, then the 6×Cols tangent sensitivities (Cols 13, or 11 without a torque: rotational_equations.hpp).
+template <int Cols>
+using FullVectorOf = Eigen::Matrix<double, kStateSize + 6 * Cols, 1>;
 
 // Error weights from the norms of the ω block (components 0..2) and the Q block (3..6).
 struct StateNormScale {
@@ -100,25 +101,44 @@ struct MeasurementModel::Impl {
                                p.epsilon_rate_rad_s3 / seed_units::kJerk_rad_s3);
   }
 
-  // Integrates the state with its 13 tangent sensitivity columns (the ε, ε̇ columns stay zero
-  // without a torque axis) and calls on_sample(n, state, sensitivities) at every output time n.
+  // Integrates the state with its 13 tangent sensitivity columns and calls on_sample(n, state,
+  // sensitivities) at every output time n (a 6×13 TangentSensitivity or a Map of one). Without a
+  // torque axis the ε, ε̇ columns stay zero: only the first 11 are integrated (85 components become
+  // 73; the step sizes are the state's alone, so every other column is the same number), and
+  // on_sample gets them with the two zero columns appended.
   template <class OnSample>
   void integrate_with_sensitivities(const RotationalEquations& eq, const RotationalVector& y0,
                                     OnSample&& on_sample) const {
-    FullVector full0;
-    full0.head<kStateSize>() = y0;
-    Eigen::Map<TangentSensitivity>(full0.data() + kStateSize) = RotationalEquations::initial_sensitivities();
-    auto rhs = [&](double tau, const FullVector& y, FullVector& dy) {
+    if (eq.torque_axis() == 0) integrate_columns<kNumTorqueFreeDynamicParameters>(eq, y0, on_sample);
+    else integrate_columns<kNumDynamicParameters>(eq, y0, on_sample);
+  }
+
+  template <int Cols, class OnSample>
+  void integrate_columns(const RotationalEquations& eq, const RotationalVector& y0, OnSample& on_sample) const {
+    using Full = FullVectorOf<Cols>;
+    using Sensitivity = TangentSensitivityOf<Cols>;
+    Full full0;
+    full0.template head<kStateSize>() = y0;
+    Eigen::Map<Sensitivity>(full0.data() + kStateSize) =
+        RotationalEquations::initial_sensitivities().template leftCols<Cols>();
+    auto rhs = [&](double tau, const Full& y, Full& dy) {
       Eigen::Vector3d x, h;
       environment_at(tau, x, h);
       RotationalVector dy_state;
-      eq.rhs_with_sensitivities(y.head<kStateSize>(), Eigen::Map<const TangentSensitivity>(y.data() + kStateSize), x, h,
-                                tau, dy_state, Eigen::Map<TangentSensitivity>(dy.data() + kStateSize));
-      dy.head<kStateSize>() = dy_state;
+      eq.rhs_with_sensitivities<Cols>(y.template head<kStateSize>(),
+                                      Eigen::Map<const Sensitivity>(y.data() + kStateSize), x, h, tau, dy_state,
+                                      Eigen::Map<Sensitivity>(dy.data() + kStateSize));
+      dy.template head<kStateSize>() = dy_state;
     };
-    auto observer = [&](std::size_t n, double, const FullVector& y) {
-      const RotationalVector ys = y.head<kStateSize>();
-      on_sample(n, ys, Eigen::Map<const TangentSensitivity>(y.data() + kStateSize));
+    TangentSensitivity padded = TangentSensitivity::Zero();
+    auto observer = [&](std::size_t n, double, const Full& y) {
+      const RotationalVector ys = y.template head<kStateSize>();
+      if constexpr (Cols == kNumDynamicParameters) {
+        on_sample(n, ys, Eigen::Map<const TangentSensitivity>(y.data() + kStateSize));
+      } else {
+        padded.template leftCols<Cols>() = Eigen::Map<const Sensitivity>(y.data() + kStateSize);
+        on_sample(n, ys, padded);
+      }
     };
     integrate_dop853<kStateSize>(rhs, scale(), 0.0, full0, std::span<const double>(times_seed), observer,
                                  dop_options());
@@ -139,25 +159,24 @@ void MeasurementModel::Impl::predict_jacobian_rows(const RotationalEquations& eq
   const Eigen::Matrix3d a = device_matrix(params.gamma_rad, params.alpha_rad, params.beta_rad);
   const DeviceMatrixPartials da = device_matrix_partials(params.gamma_rad, params.alpha_rad, params.beta_rad);
   Eigen::Matrix<double, 3, kNumModelParameters> rows;
-  integrate_with_sensitivities(
-      eq, y0, [&](std::size_t n, const RotationalVector& ys, const Eigen::Map<const TangentSensitivity>& sens) {
-        const auto col = static_cast<Eigen::Index>(n);
-        const Eigen::Vector3d h_body = body_from_teme(ys.tail<4>(), h_teme_nT.col(col));
-        h_device_nT.col(col) = a * h_body;
-        if (states) (*states)[n] = to_state(ys);
-        // ĥ = A h°, ∂h°/∂η = [h°×]
-        Eigen::Matrix3d h_cross;
-        h_cross << 0, -h_body[2], h_body[1], h_body[2], 0, -h_body[0], -h_body[1], h_body[0], 0;
-        const Eigen::Matrix3d dh_deta = a * h_cross;
-        rows.leftCols<kNumDynamicParameters>().noalias() = dh_deta * sens.bottomRows<3>();
-        rows.middleCols<3>(kOmega1) /= seed_units::kRate_rad_s;  // ∂/∂ω in rad/s = 1e3 ∂/∂ω in seed units
-        rows.col(kEpsilon) /= seed_units::kAcceleration_rad_s2;  // ∂/∂ε in rad/s² = 1e6 ∂/∂ε in seed units
-        rows.col(kEpsilonRate) /= seed_units::kJerk_rad_s3;
-        rows.col(kGamma) = da.d_gamma * h_body;
-        rows.col(kAlpha) = da.d_alpha * h_body;
-        rows.col(kBeta) = da.d_beta * h_body;
-        on_rows(n, rows);
-      });
+  integrate_with_sensitivities(eq, y0, [&](std::size_t n, const RotationalVector& ys, const auto& sens) {
+    const auto col = static_cast<Eigen::Index>(n);
+    const Eigen::Vector3d h_body = body_from_teme(ys.tail<4>(), h_teme_nT.col(col));
+    h_device_nT.col(col) = a * h_body;
+    if (states) (*states)[n] = to_state(ys);
+    // ĥ = A h°, ∂h°/∂η = [h°×]
+    Eigen::Matrix3d h_cross;
+    h_cross << 0, -h_body[2], h_body[1], h_body[2], 0, -h_body[0], -h_body[1], h_body[0], 0;
+    const Eigen::Matrix3d dh_deta = a * h_cross;
+    rows.leftCols<kNumDynamicParameters>().noalias() = dh_deta * sens.template bottomRows<3>();
+    rows.middleCols<3>(kOmega1) /= seed_units::kRate_rad_s;  // ∂/∂ω in rad/s = 1e3 ∂/∂ω in seed units
+    rows.col(kEpsilon) /= seed_units::kAcceleration_rad_s2;  // ∂/∂ε in rad/s² = 1e6 ∂/∂ε in seed units
+    rows.col(kEpsilonRate) /= seed_units::kJerk_rad_s3;
+    rows.col(kGamma) = da.d_gamma * h_body;
+    rows.col(kAlpha) = da.d_alpha * h_body;
+    rows.col(kBeta) = da.d_beta * h_body;
+    on_rows(n, rows);
+  });
 }
 
 MeasurementModel::MeasurementModel(std::shared_ptr<const Environment> environment, std::vector<double> times_s,
@@ -284,21 +303,20 @@ void MeasurementModel::predict_rates(const RotationalState& initial, const Model
   }
   jacobian->resize(3 * n_times, kNumModelParameters);
   const DeviceMatrixPartials da = device_matrix_partials(params.gamma_rad, params.alpha_rad, params.beta_rad);
-  im.integrate_with_sensitivities(
-      eq, y0, [&](std::size_t n, const RotationalVector& ys, const Eigen::Map<const TangentSensitivity>& sens) {
-        const auto col = static_cast<Eigen::Index>(n);
-        const Eigen::Vector3d omega_body = ys.head<3>() * seed_units::kRate_rad_s;
-        omega_device_rad_s.col(col) = a * omega_body;
-        auto rows = jacobian->middleRows<3>(3 * col);
-        // ω_D = A ω_B: the ω rows of the sensitivities, from seed units to rad/s.
-        rows.leftCols<kNumDynamicParameters>().noalias() = (seed_units::kRate_rad_s * a) * sens.topRows<3>();
-        rows.middleCols<3>(kOmega1) /= seed_units::kRate_rad_s;
-        rows.col(kEpsilon) /= seed_units::kAcceleration_rad_s2;
-        rows.col(kEpsilonRate) /= seed_units::kJerk_rad_s3;
-        rows.col(kGamma) = da.d_gamma * omega_body;
-        rows.col(kAlpha) = da.d_alpha * omega_body;
-        rows.col(kBeta) = da.d_beta * omega_body;
-      });
+  im.integrate_with_sensitivities(eq, y0, [&](std::size_t n, const RotationalVector& ys, const auto& sens) {
+    const auto col = static_cast<Eigen::Index>(n);
+    const Eigen::Vector3d omega_body = ys.head<3>() * seed_units::kRate_rad_s;
+    omega_device_rad_s.col(col) = a * omega_body;
+    auto rows = jacobian->middleRows<3>(3 * col);
+    // ω_D = A ω_B: the ω rows of the sensitivities, from seed units to rad/s.
+    rows.leftCols<kNumDynamicParameters>().noalias() = (seed_units::kRate_rad_s * a) * sens.template topRows<3>();
+    rows.middleCols<3>(kOmega1) /= seed_units::kRate_rad_s;
+    rows.col(kEpsilon) /= seed_units::kAcceleration_rad_s2;
+    rows.col(kEpsilonRate) /= seed_units::kJerk_rad_s3;
+    rows.col(kGamma) = da.d_gamma * omega_body;
+    rows.col(kAlpha) = da.d_alpha * omega_body;
+    rows.col(kBeta) = da.d_beta * omega_body;
+  });
 }
 
 }  // namespace magrec

@@ -19,6 +19,8 @@
 // ∂(C(Q)ᵀv)/∂q = 2(q·v) I − 2 v qᵀ + 2 q vᵀ + 2 Q0 [v×].
 #include "magrec/dynamics/rotational_equations.hpp"
 
+#include <stdexcept>
+
 #include <cmath>
 
 #include <Eigen/Geometry>
@@ -163,10 +165,15 @@ void RotationalEquations::jacobians_at(const Point& pt, Eigen::Matrix<double, 3,
   dwdot_dparams(2, 4) = da3_dm_ * pt.g[2];
 }
 
-void RotationalEquations::rhs_with_sensitivities(const RotationalVector& y, Eigen::Map<const TangentSensitivity> s,
+template <int Cols>
+void RotationalEquations::rhs_with_sensitivities(const RotationalVector& y,
+                                                 Eigen::Map<const TangentSensitivityOf<Cols>> s,
                                                  const Eigen::Vector3d& x_teme_Mm, const Eigen::Vector3d& h_teme_nT,
                                                  double tau_seed, RotationalVector& dy_dt,
-                                                 Eigen::Map<TangentSensitivity> ds_dt) const {
+                                                 Eigen::Map<TangentSensitivityOf<Cols>> ds_dt) const {
+  static_assert(Cols == kNumDynamicParameters || Cols == kNumTorqueFreeDynamicParameters);
+  if (Cols != kNumDynamicParameters && torque_axis_ != 0)
+    throw std::logic_error("RotationalEquations: the torque's sensitivity columns are needed with a torque axis");
   const Point pt = point(y, x_teme_Mm, h_teme_nT);
   Eigen::Matrix<double, 3, 6> j;
   Eigen::Matrix<double, 3, 5> jp;
@@ -175,7 +182,7 @@ void RotationalEquations::rhs_with_sensitivities(const RotationalVector& y, Eige
   const double w0 = pt.w[0], w1 = pt.w[1], w2 = pt.w[2];
   // Column by column, in scalars: the same sums as the row expressions
   // ds_dt.row(i) = Σ_k j(i, k) s.row(k), which under the sanitizers cost ten times the arithmetic.
-  for (int c = 0; c < kNumDynamicParameters; ++c) {
+  for (int c = 0; c < Cols; ++c) {
     const double s0 = s(0, c), s1 = s(1, c), s2 = s(2, c), s3 = s(3, c), s4 = s(4, c), s5 = s(5, c);
     // δω' = J (δω, η)
     for (int i = 0; i < 3; ++i)
@@ -185,12 +192,22 @@ void RotationalEquations::rhs_with_sensitivities(const RotationalVector& y, Eige
     ds_dt(4, c) = s1 - (w2 * s3 - w0 * s5);
     ds_dt(5, c) = s2 - (w0 * s4 - w1 * s3);
   }
-  ds_dt.block<3, 5>(0, 6) += jp;  // columns p1, p2, p3, λ, μ
-  if (torque_axis_ != 0) {
-    ds_dt(torque_axis_ - 1, kNumDynamicParameters - 2) += 1.0;       // ε: ∂ω_k'/∂ε = 1
-    ds_dt(torque_axis_ - 1, kNumDynamicParameters - 1) += tau_seed;  // ε̇: ∂ω_k'/∂ε̇ = t
+  ds_dt.template block<3, 5>(0, 6) += jp;  // columns p1, p2, p3, λ, μ
+  if constexpr (Cols == kNumDynamicParameters) {
+    if (torque_axis_ != 0) {
+      ds_dt(torque_axis_ - 1, kNumDynamicParameters - 2) += 1.0;       // ε: ∂ω_k'/∂ε = 1
+      ds_dt(torque_axis_ - 1, kNumDynamicParameters - 1) += tau_seed;  // ε̇: ∂ω_k'/∂ε̇ = t
+    }
   }
 }
+
+template void RotationalEquations::rhs_with_sensitivities<kNumDynamicParameters>(
+    const RotationalVector&, Eigen::Map<const TangentSensitivityOf<kNumDynamicParameters>>, const Eigen::Vector3d&,
+    const Eigen::Vector3d&, double, RotationalVector&, Eigen::Map<TangentSensitivityOf<kNumDynamicParameters>>) const;
+template void RotationalEquations::rhs_with_sensitivities<kNumTorqueFreeDynamicParameters>(
+    const RotationalVector&, Eigen::Map<const TangentSensitivityOf<kNumTorqueFreeDynamicParameters>>,
+    const Eigen::Vector3d&, const Eigen::Vector3d&, double, RotationalVector&,
+    Eigen::Map<TangentSensitivityOf<kNumTorqueFreeDynamicParameters>>) const;
 
 TangentSensitivity RotationalEquations::initial_sensitivities() {
   TangentSensitivity s = TangentSensitivity::Zero();

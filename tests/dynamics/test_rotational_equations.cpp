@@ -6,6 +6,7 @@
 #include <fstream>
 #include <iostream>
 #include <random>
+#include <stdexcept>
 
 #include <gtest/gtest.h>
 #include <Eigen/Geometry>
@@ -233,6 +234,35 @@ TEST(RotationalEquations, JacobiansMatchFiniteDifferences) {
     }
   }
   std::cout << "[ info ] worst relative Jacobian error vs central differences: " << worst << "\n";
+}
+
+// Without a torque the 11 columns before ε, ε̇ are integrated alone (measurement_model.cpp): each
+// is bit for bit the 13-column system's, and the short system refuses equations with a torque.
+TEST(RotationalEquations, TorqueFreeColumnsAreTheFullSystemsBitForBit) {
+  constexpr int kShort = kNumTorqueFreeDynamicParameters;
+  std::mt19937 rng(11);
+  for (int trial = 0; trial < 20; ++trial) {
+    const RandomCase c = random_case(rng);
+    const RotationalEquations eq(c.lambda, c.mu, c.p_seed);
+    const TangentSensitivity s = TangentSensitivity::Random();
+    TangentSensitivity ds;
+    RotationalVector dy, dy_short;
+    eq.rhs_with_sensitivities(c.y, Eigen::Map<const TangentSensitivity>(s.data()), c.x_teme_Mm, c.h_teme_nT, 0.7, dy,
+                              Eigen::Map<TangentSensitivity>(ds.data()));
+    const TangentSensitivityOf<kShort> s_short = s.leftCols<kShort>();
+    TangentSensitivityOf<kShort> ds_short;
+    eq.rhs_with_sensitivities<kShort>(c.y, Eigen::Map<const TangentSensitivityOf<kShort>>(s_short.data()), c.x_teme_Mm,
+                                      c.h_teme_nT, 0.7, dy_short,
+                                      Eigen::Map<TangentSensitivityOf<kShort>>(ds_short.data()));
+    for (int i = 0; i < 7; ++i) EXPECT_EQ(dy_short[i], dy[i]) << "trial " << trial;
+    for (int r = 0; r < 6; ++r)
+      for (int col = 0; col < kShort; ++col) EXPECT_EQ(ds_short(r, col), ds(r, col)) << "trial " << trial;
+    const RotationalEquations torqued(c.lambda, c.mu, c.p_seed, true, 2, 1e-3, 1e-4);
+    EXPECT_THROW(torqued.rhs_with_sensitivities<kShort>(
+                     c.y, Eigen::Map<const TangentSensitivityOf<kShort>>(s_short.data()), c.x_teme_Mm, c.h_teme_nT, 0.7,
+                     dy_short, Eigen::Map<TangentSensitivityOf<kShort>>(ds_short.data())),
+                 std::logic_error);
+  }
 }
 
 // η kinematics: with Q̃ = Q ∘ exp(η) and ω̃ = ω + δω, d/dt of the attitude difference is δω − ω × η.

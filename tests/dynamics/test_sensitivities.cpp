@@ -178,6 +178,7 @@ TEST(RateSensitivities, AllSixteenColumnsMatchCentralDifferences) {
 
 // Without a torque axis the ε column is zero, and every other column (and ĥ) is bit for bit what
 // the axis with ε = 0 gives (ε = 0 adds exactly nothing to ω_k', and the columns do not mix).
+// Without an axis only 11 sensitivity columns are integrated (measurement_model.cpp): the same numbers.
 TEST(Sensitivities, WithoutTorqueAxisTheOtherColumnsAreUnchanged) {
   auto env = std::make_shared<test::AnalyticEnvironment>();
   const MeasurementModel model(env, test::uniform_times(1800.0, 10.0));

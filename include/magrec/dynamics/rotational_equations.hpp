@@ -40,7 +40,11 @@ inline constexpr int kNumDynamicParameters = 13;       // θ1..3, ω1..3, p1..3,
 // Rows 0..2: ∂ω/∂q_j [seed units per unit of q_j]; rows 3..5: η_j [rad per unit of q_j].
 // Row-major, so that each quantity's 13 derivatives are contiguous and the variational right-hand
 // side runs as vectorised row operations.
-using TangentSensitivity = Eigen::Matrix<double, 6, kNumDynamicParameters, Eigen::RowMajor>;
+template <int Cols>
+using TangentSensitivityOf = Eigen::Matrix<double, 6, Cols, Eigen::RowMajor>;
+using TangentSensitivity = TangentSensitivityOf<kNumDynamicParameters>;
+// Without a torque (axis 0) the ε, ε̇ columns, the last two, stay zero: the first 11 are integrated alone.
+inline constexpr int kNumTorqueFreeDynamicParameters = kNumDynamicParameters - 2;
 
 // v_B = C(Q)ᵀ v_I with C(Q) = (Q0² − |q|²) I + 2 q qᵀ + 2 Q0 [q×] (exact rotation for unit Q).
 Eigen::Vector3d body_from_teme(const Quaternion4& q, const Eigen::Vector3d& v_teme);
@@ -66,10 +70,13 @@ class RotationalEquations {
                  Eigen::Matrix<double, 3, 6>& dwdot_dstate, Eigen::Matrix<double, 3, 5>& dwdot_dparams) const;
 
   // dy/dt and ds/dt together; dy_dt is bit-for-bit rhs(y, ...). s and ds_dt are maps of
-  // contiguous row-major 6×13 storage (Map<...>(matrix.data()) for a TangentSensitivity).
-  void rhs_with_sensitivities(const RotationalVector& y, Eigen::Map<const TangentSensitivity> s,
+  // contiguous row-major 6×Cols storage (Map<...>(matrix.data()) for a TangentSensitivity): Cols is
+  // 13, or 11 (the columns before ε, ε̇) for equations without a torque (std::logic_error otherwise).
+  // Each column's derivative is the same arithmetic whichever Cols.
+  template <int Cols>
+  void rhs_with_sensitivities(const RotationalVector& y, Eigen::Map<const TangentSensitivityOf<Cols>> s,
                               const Eigen::Vector3d& x_teme_Mm, const Eigen::Vector3d& h_teme_nT, double tau_seed,
-                              RotationalVector& dy_dt, Eigen::Map<TangentSensitivity> ds_dt) const;
+                              RotationalVector& dy_dt, Eigen::Map<TangentSensitivityOf<Cols>> ds_dt) const;
 
   // s(t1): ∂ω/∂ω(t1) = I (seed units), η for θ_k = e_k, the rest (ε's and ε̇'s columns included) zero.
   static TangentSensitivity initial_sensitivities();
