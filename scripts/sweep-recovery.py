@@ -20,7 +20,8 @@ sessions depend on --seed alone (session k of `--seed 1` is the same for any --s
 
 Prints one row per session (as the sessions finish, --jobs at a time; each fit's wall and CPU
 time, the latter the child's own, since a shared machine's wall time says little), a summary line per fit seed
-with the three counts, and writes OUT/sweep.json ({"sessions": [...], "summary": {...}}). Exit 0
+with the three counts and how many of the sessions whose truth-started fit has every |z| <= 4
+(the only ones a blind fit can pass as found) were found, and writes OUT/sweep.json ({"sessions": [...], "summary": {...}}). Exit 0
 always (a measurement, not a test): the recovery suite in tests/recovery and the trust cases in
 tests/trust are the tests.
 
@@ -166,6 +167,13 @@ def classify(code, blind, reference, truth):
     return ("found" if ratio <= 1e-3 and max_z <= 4.0 else "silent miss"), ratio, max_z
 
 
+def findable_session(row):
+    """Whether the truth-started fit of a session has every |z| <= 4: where it has not, the data's
+    own minimum fails the "found" test and no blind fit can pass it."""
+    z = row["truth_start"]["max_z"]
+    return z == z and z <= 4.0
+
+
 def run_session(args, k, c):
     work = pathlib.Path(args.out) / f"s{k:03d}"
     work.mkdir(parents=True, exist_ok=True)
@@ -262,6 +270,14 @@ def main():
         print(f"fit seed {seed}: found {counts['found']}, flagged {counts['flagged']}, silent miss {counts['silent miss']}"
               f", error {counts['error']} of {len(rows)} sessions (session seed {args.seed})"
               + (f"; silent misses: {' '.join(misses)}" if misses else ""))
+        # Sessions that no fit can pass as "found": the truth-started fit itself has a |z| > 4 (too
+        # few data, or the data's minimum is not the truth's).
+        findable = [r for r in rows if "blind" in r and findable_session(r)]
+        found_there = sum(1 for r in findable if r["blind"][str(seed)]["result"] == "found")
+        summary[str(seed)]["findable"] = len(findable)
+        unfindable = [f"s{r['session']:03d}" for r in rows if "blind" in r and not findable_session(r)]
+        print(f"  found {found_there} of the {len(findable)} sessions whose truth-started fit has every |z| <= 4"
+              + (f" (not: {' '.join(unfindable)})" if unfindable else ""))
     wall = time.time() - start
     cpu = sum(r["truth_start"]["cpu_s"] + sum(b["cpu_s"] for b in r["blind"].values()) for r in rows if "blind" in r)
     print(f"{wall:.0f} s wall, {cpu:.0f} s CPU in the fits, {args.jobs} job(s) x {args.threads} thread(s)")
