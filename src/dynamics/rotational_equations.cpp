@@ -19,9 +19,8 @@
 // ∂(C(Q)ᵀv)/∂q = 2(q·v) I − 2 v qᵀ + 2 q vᵀ + 2 Q0 [v×].
 #include "magrec/dynamics/rotational_equations.hpp"
 
-#include <stdexcept>
-
 #include <cmath>
+#include <stdexcept>
 
 #include <Eigen/Geometry>
 
