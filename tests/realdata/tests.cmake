@@ -18,14 +18,16 @@ set_tests_properties(realdata.suchai3_14h50_30min_eclipse_entry_blind PROPERTIES
 # The whole 90 minutes (both shadow boundaries) with the torque ramp (--torque-rate): issue 14's
 # target for it, sigma <= 1000 nT and the gyro within 0.5 deg/s RMS, is met (700 nT, ~8 min on one
 # core), but the residuals stay 2.5 times the noise and correlated in time, so the fit must be
-# flagged suspect (exit 4), not reported as a success.
+# flagged suspect (exit 4), not reported as a success. One search round (`--search-rounds 1`):
+# the second, which a suspect verdict starts, ends at the same 700.4 nT (clean-clone CI, session
+# 17) and cost half of the test's 598 s, the longest item of the Release suite.
 add_test(NAME realdata.suchai3_90min_torque_ramp_blind
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_LIST_DIR}/run_realdata_window.py
                  --magrec $<TARGET_FILE:magrec_cli> --threads 1 --expect-verdict suspect
                  --max-sigma-nT 1000 --max-ratio 3
                  --work ${CMAKE_CURRENT_BINARY_DIR}/realdata/suchai3_90min_torque_ramp_blind --
                  --from 2023-09-04T14:48:00Z --to 2023-09-04T16:18:00Z --torque-axis 2 --torque-rate
-                 --bias-eclipse --bias-eclipse-relax 1800 --bias-drift)
+                 --bias-eclipse --bias-eclipse-relax 1800 --bias-drift --search-rounds 1)
 set_tests_properties(realdata.suchai3_90min_torque_ramp_blind PROPERTIES LABELS realdata TIMEOUT 2400 PROCESSORS 1 COST 400)
 
 # The third 30 minutes, 5 min after the eclipse exit, with the options of the first: the
