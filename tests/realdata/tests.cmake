@@ -16,7 +16,7 @@ add_test(NAME realdata.suchai3_14h50_30min_eclipse_entry_blind
 set_tests_properties(realdata.suchai3_14h50_30min_eclipse_entry_blind PROPERTIES LABELS realdata TIMEOUT 900 PROCESSORS 1 COST 200)
 
 # The whole 90 minutes (both shadow boundaries) with the torque ramp (--torque-rate): issue 14's
-# target for it, sigma <= 1000 nT and the gyro within 0.5 deg/s RMS, is met (700 nT, ~8 min on one
+# target for it, sigma <= 1000 nT and the gyro within 0.5 deg/s RMS, is met (700 nT, ~5 min on one
 # core), but the residuals stay 2.5 times the noise and correlated in time, so the fit must be
 # flagged suspect (exit 4), not reported as a success. One search round (`--search-rounds 1`):
 # the second, which a suspect verdict starts, ends at the same 700.4 nT (clean-clone CI, session
