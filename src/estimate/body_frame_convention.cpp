@@ -68,4 +68,9 @@ Eigen::Matrix3d canonicalise_body_frame(RotationalState& state, ModelParameters&
   return best;
 }
 
+bool relabelling_allowed(const FixedParameters& fixed) {
+  const std::array<bool, kNumFitParameters> mask = fixed.mask();
+  return std::none_of(mask.begin() + kP1, mask.end(), [](bool f) { return f; });
+}
+
 }  // namespace magrec

@@ -551,8 +551,7 @@ std::vector<Candidate> continuation(SearchContext& ctx, const std::vector<Candid
   // The 24 equivalent labellings of the principal axes are reduced to the acute-angle one
   // (body_frame_convention.hpp) unless the user fixed a parameter the relabelling would change:
   // the user's own set (ctx.held also holds ε, ε̇, which the search leaves out).
-  const std::array<bool, kNumFitParameters> fixed_by_user = ctx.search_fit.fixed.mask();
-  const bool may_relabel = std::none_of(fixed_by_user.begin() + kP1, fixed_by_user.end(), [](bool f) { return f; });
+  const bool may_relabel = relabelling_allowed(ctx.search_fit.fixed);
   const std::array<bool, kNumFitParameters>& held = ctx.held;
   const bool scan_misalignment = !held[kGamma] && !held[kAlpha] && !held[kBeta];
   const bool scan_rate = !held[kOmega1] && !held[kOmega2] && !held[kOmega3];

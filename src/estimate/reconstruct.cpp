@@ -163,10 +163,8 @@ Attempt fit_and_screen(const std::shared_ptr<const Environment>& environment, co
                        bool start_near_minimum) {
   Attempt a;
   constexpr int kMaxPasses = 4;
-  const std::array<bool, kNumFitParameters> fixed = options.fit.fixed.mask();
   bool relabel_allowed = !options.calibration || *options.calibration != Calibration::kFull;
-  // As the search's may_relabel: none of the user's fixes beyond the attitude.
-  relabel_allowed = relabel_allowed && std::none_of(fixed.begin() + kP1, fixed.end(), [](bool f) { return f; });
+  relabel_allowed = relabel_allowed && relabelling_allowed(options.fit.fixed);
   // A torque is about the axis the user named in the fit's labelling: relabelling would move it.
   relabel_allowed = relabel_allowed && options.fit.torque_axis == 0 && guess.parameters.torque_axis == 0;
   for (int pass = 0;; ++pass) {

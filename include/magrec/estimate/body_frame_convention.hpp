@@ -15,11 +15,16 @@
 #include <Eigen/Core>
 
 #include "magrec/dynamics/measurement_model.hpp"
+#include "magrec/estimate/parameters.hpp"
 
 namespace magrec {
 
 // Returns the P used (identity when nothing changed).
 Eigen::Matrix3d canonicalise_body_frame(RotationalState& state, ModelParameters& params);
+
+// Whether a fit may be relabelled: the user fixed nothing but the attitude (`fixed`, the user's own
+// set, not what the model holds), since a relabelling would change a fixed value's meaning.
+bool relabelling_allowed(const FixedParameters& fixed);
 
 // The angles (γ, α, β) of a proper orthogonal A = Ry(α) Rz(β) Rx(γ), β in [−π/2, π/2].
 Eigen::Vector3d device_angles_from_matrix(const Eigen::Matrix3d& a);
