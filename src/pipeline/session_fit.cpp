@@ -87,8 +87,8 @@ void check_session_fit_options(const SessionFitOptions& options) {
     throw InputError(InputLocation{"", 0, "--torque-axis"}, "must be 1, 2 or 3");
   if (options.initial_path.empty()) {
     require_fixed_values(fit.fixed, options.fix_source);
-    (void)fit_fixed_mask(fit.fixed, fit.torque_axis,
-                         false);  // a value for epsilon needs an axis (the file may give one)
+    // A value for epsilon needs an axis (the file may give one).
+    (void)fit_fixed_mask(fit.fixed, fit.torque_axis, false);
     if (fit.torque_rate && fit.torque_axis == 0)
       throw InputError(InputLocation{"", 0, "--torque-rate"}, "needs a torque axis: add --torque-axis 1|2|3");
   }
