@@ -475,6 +475,7 @@ Reconstruction reconstruct(std::shared_ptr<const Environment> environment, const
       record.seconds = last_round_s;
       record.sigma_nT = round_best->fit.sigma_nT;
       record.suspect = round_best->diagnostics.suspect;
+      record.log = found.log;
       out.rounds.push_back(record);
       consider(std::move(*round_best));
       if (!best->diagnostics.suspect && !needs_confirmation(*best, options.policy)) break;

@@ -350,7 +350,8 @@ nlohmann::json session_report_json(const Session& session, const SessionFit& fit
                         {"seed", sr.seed},
                         {"schedule", sr.schedule},
                         {"sigma_nT", sr.sigma_nT},
-                        {"verdict", sr.suspect ? "suspect" : "good"}});
+                        {"verdict", sr.suspect ? "suspect" : "good"},
+                        {"log", sr.log}});
     // No wall times here: the report is byte-identical whatever the machine and the threads. The
     // budget only decides how many rounds run while the verdict stays suspect; the rounds say
     // which ran (`--search-rounds` repeats them).

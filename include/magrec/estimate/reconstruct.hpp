@@ -61,6 +61,7 @@ struct SearchRound {
   double seconds = 0.0;  // wall time of the round (search + fits)
   double sigma_nT = 0.0;
   bool suspect = true;
+  std::vector<std::string> log;  // the search's stages (GlobalSearchResult::log)
 };
 
 struct Reconstruction {
