@@ -14,6 +14,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <utility>
 #include <vector>
 
@@ -23,7 +24,9 @@
 #include "gyro_residual_cost.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/core/robust_stats.hpp"
+#include "magrec/dynamics/device_matrix.hpp"
 #include "magrec/estimate/bias_projection.hpp"
+#include "magrec/estimate/body_frame_convention.hpp"
 #include "magrec/estimate/covariance.hpp"
 #include "magrec/estimate/linear_terms.hpp"
 #include "projected_residual_cost.hpp"
@@ -547,6 +550,34 @@ std::string implausible_calibration(const Eigen::Matrix3d& s) {
       eigenvalues[0], eigenvalues[1], eigenvalues[2]);
 }
 
+namespace {
+
+// A symmetric (or diagonal) S with exactly two negative eigenvalues is a magnetometer's
+// calibration after a 180° turn R of the device axes: with S = V diag(s) Vᵀ, R = V diag(sign s) Vᵀ
+// is a proper rotation commuting with S, and S A = |S| (R A) with |S| = V diag(|s|) Vᵀ. The same
+// motion and measurements, with the device matrix turned by R and a calibration near I: the start
+// with A' = R A, or nullopt when S is not of that kind. (One or three negative eigenvalues make
+// det S < 0, a mirror image: no rotation gives that.)
+std::optional<InitialGuess> turned_device_start(const FitResult& r) {
+  if (!r.free[kGamma] || !r.free[kAlpha] || !r.free[kBeta]) return std::nullopt;  // A as the user gave it
+  const Eigen::Matrix3d& s = r.calibration.matrix;
+  if (!(s - s.transpose()).isZero(1e-12 * std::max(1.0, s.norm()))) return std::nullopt;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(s);
+  const Eigen::Vector3d values = eigen.eigenvalues();
+  if ((values.array() < 0.0).count() != 2) return std::nullopt;
+  const Eigen::Matrix3d v = eigen.eigenvectors();
+  const Eigen::Matrix3d turn = v * values.array().sign().matrix().asDiagonal() * v.transpose();
+  const ModelParameters& p = r.parameters;
+  const Eigen::Vector3d angles = device_angles_from_matrix(turn * device_matrix(p.gamma_rad, p.alpha_rad, p.beta_rad));
+  InitialGuess start{r.initial_state, r.parameters};
+  start.parameters.gamma_rad = angles[0];
+  start.parameters.alpha_rad = angles[1];
+  start.parameters.beta_rad = angles[2];
+  return start;
+}
+
+}  // namespace
+
 FitResult fit_choosing_calibration(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT,
                                    const InitialGuess& initial, const FitOptions& options) {
   FitOptions none = options;
@@ -587,13 +618,14 @@ FitResult fit_choosing_calibration(const ForwardModel& model, const Eigen::Matri
                     "minimum)",
                     statistic, threshold));
   }
-  // The symmetric refit from the none minimum, and if that fails from the caller's start: a start
-  // fitted with a calibration (a report given back with --initial) can send the fit without one
-  // far away (on SUCHAI-3's 10-min window 201 iterations, not converged), and the symmetric fit
-  // from there did not converge either, while from the start it does.
+  // The symmetric refit from the none minimum, and if that fails or is refused from the caller's
+  // start: a start fitted with a calibration (a report given back with --initial) can send the
+  // fit without one far away (on SUCHAI-3's 10-min window 201 iterations, not converged), and the
+  // symmetric fit from there did not converge either, while from the start it does. A refit whose
+  // S is a 180° turn of the device axes is refitted with A turned back (turned_device_start()).
   FitResult r1;
-  std::string failure;
-  bool converged = false;
+  std::string failure = "the symmetric refit did not converge, from the none minimum nor from the start";
+  bool found = false;
   for (const InitialGuess& start : {InitialGuess{r0.initial_state, r0.parameters}, initial}) {
     try {
       r1 = fit(model, h_measured_nT, start, symmetric);
@@ -601,15 +633,27 @@ FitResult fit_choosing_calibration(const ForwardModel& model, const Eigen::Matri
       failure = fmt::format("the symmetric refit failed ({})", error.what());
       continue;
     }
-    if (r1.converged) {
-      converged = true;
+    if (!r1.converged) continue;
+    const std::string why = implausible_calibration(r1.calibration.matrix);
+    if (why.empty()) {
+      found = true;
       break;
     }
-    failure = "the symmetric refit did not converge, from the none minimum nor from the start";
+    failure = "the symmetric refit was refused: " + why;
+    if (const std::optional<InitialGuess> turned = turned_device_start(r1)) {
+      try {
+        FitResult refit = fit(model, h_measured_nT, *turned, symmetric);
+        if (refit.converged && implausible_calibration(refit.calibration.matrix).empty()) {
+          r1 = std::move(refit);
+          found = true;
+          break;
+        }
+      } catch (const NumericalError&) {
+        // the refusal stands
+      }
+    }
   }
-  if (!converged) return keep_none(failure);
-  if (const std::string why = implausible_calibration(r1.calibration.matrix); !why.empty())
-    return keep_none("the symmetric refit was refused: " + why);
+  if (!found) return keep_none(failure);
   r1.calibration.phi_none_nT2 = r0.phi_nT2;
   r1.calibration.phi_symmetric_nT2 = phi_symmetric;
   r1.calibration.selection_statistic = statistic;

@@ -17,6 +17,7 @@
 #include "example_session.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/dynamics/device_matrix.hpp"
+#include "magrec/estimate/body_frame_convention.hpp"
 #include "magrec/estimate/fit.hpp"
 #include "magrec/estimate/forward_model.hpp"
 #include "magrec/estimate/kinematic_model.hpp"
@@ -587,6 +588,39 @@ TEST(CalibrationFit, DynamicRecoversSymmetricScaleAndDriftWithin3Sigma) {
     const auto k = static_cast<std::size_t>(j);
     EXPECT_LT(std::abs(r.value[k] - x[j]), 4.0 * r.sigma[k]) << fit_parameter_names()[k];
   }
+}
+
+// A start whose device matrix is turned by 180° about an eigenvector v of the true S: the symmetric
+// fit from there fits the data exactly as well with S' = S R (R = 2vvᵀ − I commutes with S), whose
+// two negative eigenvalues implausible_calibration() refuses. The default rule must see through
+// it: |S'| = S with A turned back is the same fit, and S, A and σ are the truth's.
+TEST(CalibrationFit, DefaultRuleTurnsBackADeviceMatrixTurnedBy180Degrees) {
+  const CalibratedExample& e = calibrated_example();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(true_calibration());
+  const Eigen::Vector3d v = eigen.eigenvectors().col(0);
+  const Eigen::Matrix3d turn = 2.0 * v * v.transpose() - Eigen::Matrix3d::Identity();
+  ASSERT_NEAR(turn.determinant(), 1.0, 1e-12);
+  const ModelParameters& truth = e.session.truth.parameters;
+  InitialGuess start = e.session.truth;
+  const Eigen::Vector3d turned =
+      device_angles_from_matrix(turn * device_matrix(truth.gamma_rad, truth.alpha_rad, truth.beta_rad));
+  start.parameters.gamma_rad = turned[0];
+  start.parameters.alpha_rad = turned[1];
+  start.parameters.beta_rad = turned[2];
+  FitOptions options;
+  options.bias_drift = true;
+  const FitResult r = fit_choosing_calibration(*e.session.model, e.h_nT, start, options);
+  ASSERT_EQ(r.calibration.mode, Calibration::kSymmetric) << r.calibration.chosen_by;
+  EXPECT_EQ(implausible_calibration(r.calibration.matrix), "");
+  EXPECT_NEAR(r.sigma_nT, 300.0, 300.0 * 0.08);
+  const Eigen::Matrix3d s_true = true_calibration();
+  for (int i = 0; i < 3; ++i)
+    for (int j = i; j < 3; ++j)
+      EXPECT_LT(std::abs(r.calibration.matrix(i, j) - s_true(i, j)), 3.0 * r.calibration.matrix_sigma(i, j))
+          << "S" << i + 1 << j + 1;
+  const Eigen::Matrix3d a_fit = device_matrix(r.parameters.gamma_rad, r.parameters.alpha_rad, r.parameters.beta_rad);
+  const Eigen::Matrix3d a_true = device_matrix(truth.gamma_rad, truth.alpha_rad, truth.beta_rad);
+  EXPECT_LT((a_fit - a_true).cwiseAbs().maxCoeff(), 0.01) << a_fit;
 }
 
 // With a full S the device angles are held; S A is what the data fix, and it must be the truth's.
