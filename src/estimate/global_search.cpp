@@ -39,8 +39,9 @@ struct Candidate {
   double window_s = 0.0;       // its current window [t1, t1 + window_s]
   double next_window_s = 0.0;  // continuation: the window of its next fit
   bool converged = false;
-  bool finished = false;  // fitted on the whole session with everything free: never refitted
-  int family = 0;         // kinematic stage: which rate estimate it came from
+  bool finished = false;   // fitted on the whole session with everything free: never refitted
+  bool retreated = false;  // its last fit was rejected: back to the previous one, a shorter step next
+  int family = 0;          // kinematic stage: which rate estimate it came from
 };
 
 // A uniform double in [0, 1) from 53 random bits (the same on every platform).
@@ -420,6 +421,7 @@ std::vector<Candidate> variants_of(const Candidate& base, double window, bool mi
         v.guess.state.q_body_to_teme =
             quaternion_multiply(base.guess.state.q_body_to_teme, quaternion_from_rotation_vector(a));
         v.next_window_s = window;
+        v.phi = kInf;  // not fitted yet: no earlier fit to retreat to
         out.push_back(v);
       }
     }
@@ -430,6 +432,7 @@ std::vector<Candidate> variants_of(const Candidate& base, double window, bool mi
       v.finished = false;
       v.guess.state.omega_body_rad_s *= f;
       v.next_window_s = window;
+      v.phi = kInf;
       out.push_back(v);
     }
   }
@@ -438,8 +441,10 @@ std::vector<Candidate> variants_of(const Candidate& base, double window, bool mi
 
 // One continuation fit of `c` on its next window with the free set of `level` (options built by
 // the caller), and where its extrapolation stops explaining the data: c.next_window_s.
-void continue_candidate(const SearchContext& ctx, Candidate& c, int level, bool may_relabel,
+void continue_candidate(const SearchContext& ctx, Candidate& c, int level, bool may_relabel, bool may_retreat,
                         const FitOptions& stage_options) {
+  c.retreated = false;
+  const Candidate before = c;
   const SearchSession& session = ctx.session;
   const GlobalSearchPolicy& policy = ctx.policy;
   const std::vector<double>& times_s = session.t;
@@ -466,6 +471,24 @@ void continue_candidate(const SearchContext& ctx, Candidate& c, int level, bool 
     c.score = r.phi_nT2 / session.variance_sum(count);
     c.converged = r.converged;
     c.next_window_s = c.window_s;
+    // Step rejection: a fit whose residual variance grew far more than its window's on the
+    // candidate's own previous fit (same free set) has left the basin it was following, which a
+    // shorter step keeps (SUCHAI-3 15:00-15:30: a jump from 770 s to the whole 1800 s lost the
+    // motion, σ 353 → 889 nT). The candidate goes back to its previous fit with a step of the
+    // square root of the growth, down to retreat_min_growth.
+    if (may_retreat && std::isfinite(before.phi) && c.window_s > policy.retreat_min_growth * before.window_s) {
+      const auto variance = [&](double phi, double window) {
+        const double dof = 3.0 * static_cast<double>(session.count_within(window)) - kSearchParameters - 3.0;
+        return phi / std::max(1.0, dof);
+      };
+      if (variance(c.phi, c.window_s) > policy.retreat_variance_ratio * variance(before.phi, before.window_s)) {
+        const double shorter = std::min(session.span, before.window_s * std::sqrt(c.window_s / before.window_s));
+        c = before;
+        c.next_window_s = shorter;
+        c.retreated = true;
+        return;
+      }
+    }
     if (c.window_s >= session.span) {
       c.finished = level >= kMaxLevel;
       return;
@@ -593,8 +616,10 @@ std::vector<Candidate> continuation(SearchContext& ctx, const std::vector<Candid
     for (const Candidate& c : candidates) fits += c.finished ? 0 : 1;
     detail::parallel_for(static_cast<int>(candidates.size()), ctx.threads, [&](int i) {
       Candidate& c = candidates[static_cast<std::size_t>(i)];
-      if (!c.finished) continue_candidate(ctx, c, level, may_relabel, stage_options);
+      if (!c.finished) continue_candidate(ctx, c, level, may_relabel, s > kMaxLevel, stage_options);
     });
+    std::size_t retreated = 0;
+    for (const Candidate& c : candidates) retreated += c.retreated ? 1 : 0;
     double best_finished_phi = kInf;
     for (const Candidate& c : candidates) {
       if (c.finished) best_finished_phi = std::min(best_finished_phi, c.phi);
@@ -624,9 +649,10 @@ std::vector<Candidate> continuation(SearchContext& ctx, const std::vector<Candid
           reseed.size() > 1 ? fmt::format(" and the {:.0f} s one", best_leader->window_s) : ""));
     }
     ctx.result.log.push_back(fmt::format(
-        "step {}: {} fits, {} kept, best window {:.0f} s, unexplained variance {:.4g}, "
+        "step {}: {} fits{}, {} kept, best window {:.0f} s, unexplained variance {:.4g}, "
         "Φ {:.6g} nT²",
-        s + 1, fits, candidates.size(), candidates.front().window_s, candidates.front().score, candidates.front().phi));
+        s + 1, fits, retreated ? fmt::format(" ({} retreated to a shorter step)", retreated) : std::string(),
+        candidates.size(), candidates.front().window_s, candidates.front().score, candidates.front().phi));
     bool done = level >= kMaxLevel;
     for (const Candidate& c : candidates) done = done && c.window_s >= session.span;
     if (done) break;

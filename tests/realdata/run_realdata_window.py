@@ -8,7 +8,9 @@ command line, checked against what the data themselves and an independent sensor
     --max-ratio of the noise the diagnostics measure from the data (second differences);
   - the reconstructed omega within --max-gyro-rms-deg-s RMS of the onboard gyro on every device
     axis (report.json gyro_check: the gyro is not in the fit, a constant gyro bias is removed);
-  - lambda, mu physical (positive moments, the triangle inequality).
+  - lambda, mu physical (positive moments, the triangle inequality);
+  - every search round's log in report.json holds its continuation steps, and with
+    --expect-step-rejection the last round's shows a step undone (docs/estimation.md section 4).
 
 There is no attitude truth for real data: the gyro and the measured noise are the references.
 Usage: run_realdata_window.py --magrec build/bin/magrec --work DIR [--threads 1] -- FIT OPTIONS...
@@ -41,6 +43,8 @@ def main():
     parser.add_argument("--max-ratio", type=float, default=1.5)
     parser.add_argument("--expect-verdict", choices=["good", "suspect"], default="good")
     parser.add_argument("--max-gyro-rms-deg-s", type=float, default=0.5)
+    parser.add_argument("--expect-step-rejection", action="store_true",
+                        help="the last search round's log must show a continuation step undone")
     parser.add_argument("fit_options", nargs=argparse.REMAINDER)
     args = parser.parse_args()
     options = [o for o in args.fit_options if o != "--"]
@@ -74,6 +78,17 @@ def main():
           % (tuple(rms) + tuple(bias)))
     print("lambda %.6g, mu %.6g" % (lam, mu))
     failures = []
+    rounds = (report.get("search") or {}).get("rounds") or []
+    for r in rounds:
+        steps = [line for line in r.get("log", []) if line.startswith("step ")]
+        print("search round %d: sigma %.1f nT, %s, %d log lines, %d steps with a step undone" %
+              (r["round"], r["sigma_nT"], r["verdict"], len(r.get("log", [])),
+               sum("retreated to a shorter step" in line for line in steps)))
+        if not steps:
+            failures.append("search round %d: no continuation steps in its log" % r["round"])
+    if args.expect_step_rejection and not any("retreated to a shorter step" in line
+                                              for line in (rounds[-1].get("log", []) if rounds else [])):
+        failures.append("no step rejection in the last search round's log")
     expected_exit = 0 if args.expect_verdict == "good" else 4
     if proc.returncode != expected_exit:
         failures.append("exit %d, not %d" % (proc.returncode, expected_exit))

@@ -3,8 +3,9 @@
 # sigma <= 500 nT and <= 1.5 x the noise measured from the data, the reconstructed omega within
 # 0.5 deg/s RMS of the onboard gyro (not in the fit) on every axis, physical inertia ratios.
 # One window, the 30 minutes across the eclipse entry (the step, its relaxation from the history
-# before the window, the spin-axis torque, the bias drift: ~2 min on one core in Release), with
-# the options of `make demo-real`; the other 30-min parts are in docs/validation.md. Label
+# before the window, the spin-axis torque, the bias drift), with the options of `make demo-real`:
+# two search rounds since session 19, the first ending at 337.3 nT with λ at the edge of the
+# inertia domain (2e-6; a steady spin does not determine it), suspect; ~5 min on one core; the other 30-min parts are in docs/validation.md. Label
 # `realdata`; like the trust cases it is left out of the sanitized run (a whole blind search,
 # 10-20x slower there; its code is the recovery suite's).
 add_test(NAME realdata.suchai3_14h50_30min_eclipse_entry_blind
@@ -41,3 +42,17 @@ add_test(NAME realdata.suchai3_15h48_30min_after_exit_blind
                  --from 2023-09-04T15:48:00Z --to 2023-09-04T16:18:00Z --torque-axis 2
                  --bias-eclipse --bias-eclipse-relax 1800 --bias-drift)
 set_tests_properties(realdata.suchai3_15h48_30min_after_exit_blind PROPERTIES LABELS realdata TIMEOUT 900 PROCESSORS 1 COST 200)
+
+# A shifted 30 minutes, the eclipse entry 7 min in, with the options of the first: the search's
+# continuation used to jump from a 770-s window to the whole 1800 s and lose the motion (1192.9 nT,
+# not converged, the gyro 2.3 deg/s RMS away, exit 1); with the step rejection
+# (docs/estimation.md §4) the first round reaches 432.1 nT, good (ratio 1.49: near the verdict's
+# bound, so the residuals are at the noise but only just), the gyro within 0.17 deg/s RMS. One
+# search round: this tests the search, not the escalation. ~2 min on one core.
+add_test(NAME realdata.suchai3_15h00_30min_step_rejection_blind
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_LIST_DIR}/run_realdata_window.py
+                 --magrec $<TARGET_FILE:magrec_cli> --threads 1 --expect-step-rejection
+                 --work ${CMAKE_CURRENT_BINARY_DIR}/realdata/suchai3_15h00_30min_step_rejection_blind --
+                 --from 2023-09-04T15:00:00Z --to 2023-09-04T15:30:00Z --torque-axis 2 --bias-eclipse
+                 --bias-eclipse-relax 1800 --bias-drift --search-rounds 1)
+set_tests_properties(realdata.suchai3_15h00_30min_step_rejection_blind PROPERTIES LABELS realdata TIMEOUT 900 PROCESSORS 1 COST 200)

@@ -78,6 +78,12 @@ struct GlobalSearchPolicy {
   double min_window_growth = 1.15;
   double snap_to_span = 0.8;
   int max_steps = 200;
+  // Step rejection: a fit (everything free, the same free set as its previous one) on a window
+  // more than retreat_min_growth × its previous window whose residual variance exceeds
+  // retreat_variance_ratio × its previous one is undone, and the step shortened to the square
+  // root of its growth.
+  double retreat_variance_ratio = 2.0;
+  double retreat_min_growth = 1.3;
 
   // Variants of the leader: misaligned by ± misalignment_variant_rad about each axis (whenever its
   // window has grown misalignment_scan_growth-fold since the last scan), and after a track loss
