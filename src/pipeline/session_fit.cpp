@@ -13,6 +13,7 @@
 #include "magrec/core/atomic_file.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/core/sha256.hpp"
+#include "magrec/dynamics/device_matrix.hpp"
 
 namespace magrec {
 namespace {
@@ -154,6 +155,11 @@ SessionFit fit_session(const Session& session, const SessionFitOptions& options)
     const InertiaExcitation excitation = inertia_excitation(out.states, result.free[kLambda] || result.free[kMu]);
     out.reconstruction.diagnostics.omega_body_cone_deg = excitation.cone_half_angle_deg;
     if (excitation.weak) warnings.push_back(excitation.warning);
+    const ModelParameters& p = result.parameters;
+    if (const std::string w =
+            transverse_torque_warning(excitation, p.torque_axis, device_matrix(p.gamma_rad, p.alpha_rad, p.beta_rad));
+        !w.empty())
+      warnings.push_back(w);
   }
   for (const RejectedSample& r : out.reconstruction.rejected)
     out.rejected.push_back({session.measurements().time[r.index], session.line_of(r.index), r.reason});

@@ -67,5 +67,34 @@ TEST(InertiaExcitation, SteadySpinAboutAMajorAxisIsWeakTumblingIsNot) {
   EXPECT_EQ(inertia_excitation({RotationalState{}}, true).cone_half_angle_deg, 0.0);
 }
 
+// The steady spin above is about body axis 2: a torque about axis 2 is about the spin, one about
+// axis 1 or 3 is across it (90°) and said so, naming the spin's body axis and, through A, its
+// device axis (A a 90° turn about x3 here: body x2 reads on device axis 1).
+TEST(InertiaExcitation, TorqueAcrossASteadySpinIsWarnedOf) {
+  test::ExampleSpec spin;
+  spin.lambda = 1.5;
+  spin.mu = 0.8;
+  spin.omega_rad_s = Eigen::Vector3d(0.2, 56.0, -0.2) * kDegree;
+  const InertiaExcitation e = inertia_excitation(excitation_motion(spin), true);
+  ASSERT_LT(e.cone_half_angle_deg, kWeakInertiaExcitationDeg);
+  EXPECT_NEAR(std::abs(e.mean_direction_body[1]), 1.0, 1e-4);
+  EXPECT_NEAR(e.mean_direction_body.norm(), 1.0, 1e-12);
+  Eigen::Matrix3d a;  // h_D = A h_B: body x2 -> device -x1, body x1 -> device x2
+  a << 0, -1, 0, 1, 0, 0, 0, 0, 1;
+  EXPECT_EQ(transverse_torque_warning(e, 2, a), "");
+  EXPECT_EQ(transverse_torque_warning(e, 0, a), "");  // no torque
+  for (int axis : {1, 3}) {
+    const std::string w = transverse_torque_warning(e, axis, a);
+    EXPECT_NE(w.find("about body axis " + std::to_string(axis) + " but the spin is 90.0 deg from it"),
+              std::string::npos)
+        << w;
+    EXPECT_NE(w.find("closest to body axis 2, device axis 1"), std::string::npos) << w;
+    EXPECT_NE(w.find("--torque-axis 2"), std::string::npos) << w;
+  }
+  // A tumbling body has no spin axis to compare with.
+  const InertiaExcitation aist = inertia_excitation(excitation_motion(test::ExampleSpec{}), true);
+  EXPECT_EQ(transverse_torque_warning(aist, 1, Eigen::Matrix3d::Identity()), "");
+}
+
 }  // namespace inertia_excitation_test
 }  // namespace magrec
