@@ -439,6 +439,13 @@ std::vector<Candidate> variants_of(const Candidate& base, double window, bool mi
   return out;
 }
 
+// σ² per component of a fit with Φ = phi_nT2 on the window [t1, t1 + window_s], its degrees of
+// freedom removed: what the track-loss and step-rejection rules compare.
+double residual_variance(const SearchSession& session, double phi_nT2, double window_s) {
+  const double dof = 3.0 * static_cast<double>(session.count_within(window_s)) - kSearchParameters - 3.0;
+  return phi_nT2 / std::max(1.0, dof);
+}
+
 // One continuation fit of `c` on its next window with the free set of `level` (options built by
 // the caller), and where its extrapolation stops explaining the data: c.next_window_s.
 void continue_candidate(const SearchContext& ctx, Candidate& c, int level, bool may_relabel, bool may_retreat,
@@ -477,11 +484,8 @@ void continue_candidate(const SearchContext& ctx, Candidate& c, int level, bool 
     // motion, σ 353 → 889 nT). The candidate goes back to its previous fit with a step of the
     // square root of the growth, down to retreat_min_growth.
     if (may_retreat && std::isfinite(before.phi) && c.window_s > policy.retreat_min_growth * before.window_s) {
-      const auto variance = [&](double phi, double window) {
-        const double dof = 3.0 * static_cast<double>(session.count_within(window)) - kSearchParameters - 3.0;
-        return phi / std::max(1.0, dof);
-      };
-      if (variance(c.phi, c.window_s) > policy.retreat_variance_ratio * variance(before.phi, before.window_s)) {
+      if (residual_variance(session, c.phi, c.window_s) >
+          policy.retreat_variance_ratio * residual_variance(session, before.phi, before.window_s)) {
         const double shorter = std::min(session.span, before.window_s * std::sqrt(c.window_s / before.window_s));
         c = before;
         c.next_window_s = shorter;
@@ -582,10 +586,7 @@ std::vector<Candidate> continuation(SearchContext& ctx, const std::vector<Candid
     std::vector<Candidate> v = variants_of(base, window, misalignment, rate, policy);
     candidates.insert(candidates.end(), v.begin(), v.end());
   };
-  auto residual_variance = [&](const Candidate& c) {  // σ² per component, degrees of freedom removed
-    const double dof = 3.0 * static_cast<double>(session.count_within(c.window_s)) - kSearchParameters - 3.0;
-    return c.phi / std::max(1.0, dof);
-  };
+  auto variance = [&](const Candidate& c) { return residual_variance(session, c.phi, c.window_s); };
   int reseeds = 0;
   std::optional<Candidate> best_leader;              // the leader with the lowest residual variance so far
   std::vector<std::pair<Candidate, double>> reseed;  // bases, window
@@ -634,19 +635,19 @@ std::vector<Candidate> continuation(SearchContext& ctx, const std::vector<Candid
     // creep (×1.1-1.2 per step) never trips a step-to-step ratio until no variant can return to
     // the noise. Variants start from the previous leader and, if it is another, the best one.
     if (s > kMaxLevel && std::isfinite(leader_before.phi) &&
-        (!best_leader || residual_variance(leader_before) < residual_variance(*best_leader)))
+        (!best_leader || variance(leader_before) < variance(*best_leader)))
       best_leader = leader_before;
     if (best_leader && reseeds < policy.max_reseeds && candidates.front().window_s > leader_before.window_s &&
-        residual_variance(candidates.front()) > policy.track_loss_ratio * residual_variance(*best_leader)) {
+        variance(candidates.front()) > policy.track_loss_ratio * variance(*best_leader)) {
       ++reseeds;
       const double window = candidates.front().window_s;
       reseed.emplace_back(leader_before, window);
       if (best_leader->window_s != leader_before.window_s) reseed.emplace_back(*best_leader, window);
-      ctx.result.log.push_back(fmt::format(
-          "step {}: track loss (residual variance ×{:.2f} the best so far), re-seeding "
-          "from the {:.0f} s fit{}",
-          s + 1, residual_variance(candidates.front()) / residual_variance(*best_leader), leader_before.window_s,
-          reseed.size() > 1 ? fmt::format(" and the {:.0f} s one", best_leader->window_s) : ""));
+      ctx.result.log.push_back(
+          fmt::format("step {}: track loss (residual variance ×{:.2f} the best so far), re-seeding "
+                      "from the {:.0f} s fit{}",
+                      s + 1, variance(candidates.front()) / variance(*best_leader), leader_before.window_s,
+                      reseed.size() > 1 ? fmt::format(" and the {:.0f} s one", best_leader->window_s) : ""));
     }
     ctx.result.log.push_back(fmt::format(
         "step {}: {} fits{}, {} kept, best window {:.0f} s, unexplained variance {:.4g}, "
