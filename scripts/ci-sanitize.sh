@@ -7,7 +7,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${SANITIZE_BUILD:-build-asan}
 JOBS=${JOBS:-$(nproc)}
-# The whole suite runs, 15 of the 18 recovery sessions included: ~12 min of tests on 2 cores, most of
+# The whole suite runs, 14 of the 18 recovery sessions included: ~12 min of tests on 2 cores, most of
 # it the global searches, 10-20x slower under ASan + UBSan than in Release (docs/validation.md).
 # The trust cases (tests/trust: blind fits through the CLI, 2-3 min of CPU each in Release,
 # 20-40 min each sanitized) and the real-data window (tests/realdata, ~2 min) are left out: they run the same library code as the recovery sessions,
@@ -24,8 +24,11 @@ JOBS=${JOBS:-$(nproc)}
 # minutes), the three costliest recovery sessions in Release after the known failure, which run
 # the same search and fit code as the other fourteen: sso_45dps_1s, sso_100dps_0p2s_10min and
 # aist_seedlike (9.3, 8.1, 5.3 s in Release; ~10-20x that sanitized). They run in `make test`.
+# Since session 20 (CI at 42-45 min), also the known failure iss_0p01dps_12h_other_axis: 216 s
+# sanitized (15 s in Release), the costliest test left here, whose 12-h search runs the same code
+# as iss_0p01dps_12h_30s, which stays.
 # MAGREC_SANITIZE_EXCLUDE=<ctest regex> replaces that exclusion (empty: run everything).
-EXCLUDE=${MAGREC_SANITIZE_EXCLUDE-^(trust\.|realdata\.|BatchMpi\.|Batch\.(ChainStartsFromThePreviousGoodSession|CommandWritesTheSummaryAndExitsByTheWorstSession|JointFitOfTheExampleMissionRecoversTheTruth|JointFitOfSessionsThatDisagreeIsSuspect|SessionsAreFittedAsMagrecFitFitsThem)|FitCli\.OutputsAreByteIdenticalWhateverTheNumberOfThreads|Sessions/Recovery\..*/(sso_45dps_1s|sso_100dps_0p2s_10min|aist_seedlike)( |$))}
+EXCLUDE=${MAGREC_SANITIZE_EXCLUDE-^(trust\.|realdata\.|BatchMpi\.|Batch\.(ChainStartsFromThePreviousGoodSession|CommandWritesTheSummaryAndExitsByTheWorstSession|JointFitOfTheExampleMissionRecoversTheTruth|JointFitOfSessionsThatDisagreeIsSuspect|SessionsAreFittedAsMagrecFitFitsThem)|FitCli\.OutputsAreByteIdenticalWhateverTheNumberOfThreads|Sessions/Recovery\..*/(sso_45dps_1s|sso_100dps_0p2s_10min|aist_seedlike|iss_0p01dps_12h_other_axis)( |$))}
 
 start=$(date +%s)
 SANITIZE_BUILD="$BUILD" JOBS="$JOBS" bash scripts/sanitized-build.sh
