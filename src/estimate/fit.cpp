@@ -550,14 +550,6 @@ std::string implausible_calibration(const Eigen::Matrix3d& s) {
       eigenvalues[0], eigenvalues[1], eigenvalues[2]);
 }
 
-namespace {
-
-// A symmetric (or diagonal) S with exactly two negative eigenvalues is a magnetometer's
-// calibration after a 180° turn R of the device axes: with S = V diag(s) Vᵀ, R = V diag(sign s) Vᵀ
-// is a proper rotation commuting with S, and S A = |S| (R A) with |S| = V diag(|s|) Vᵀ. The same
-// motion and measurements, with the device matrix turned by R and a calibration near I: the start
-// with A' = R A, or nullopt when S is not of that kind. (One or three negative eigenvalues make
-// det S < 0, a mirror image: no rotation gives that.)
 std::optional<InitialGuess> turned_device_start(const FitResult& r) {
   if (!r.free[kGamma] || !r.free[kAlpha] || !r.free[kBeta]) return std::nullopt;  // A as the user gave it
   const Eigen::Matrix3d& s = r.calibration.matrix;
@@ -575,8 +567,6 @@ std::optional<InitialGuess> turned_device_start(const FitResult& r) {
   start.parameters.beta_rad = angles[2];
   return start;
 }
-
-}  // namespace
 
 FitResult fit_choosing_calibration(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT,
                                    const InitialGuess& initial, const FitOptions& options) {
@@ -622,36 +612,30 @@ FitResult fit_choosing_calibration(const ForwardModel& model, const Eigen::Matri
   // start: a start fitted with a calibration (a report given back with --initial) can send the
   // fit without one far away (on SUCHAI-3's 10-min window 201 iterations, not converged), and the
   // symmetric fit from there did not converge either, while from the start it does. A refit whose
-  // S is a 180° turn of the device axes is refitted with A turned back (turned_device_start()).
+  // S is a 180° turn of the device axes, converged or not, is refitted with A turned back
+  // (turned_device_start()): LM cannot take S's eigenvalues through 0 to a calibration near I
+  // (SUCHAI-3 15:20-15:50: 201 iterations to 413 nT at eigenvalues −1.03, −0.97, 0.89).
   FitResult r1;
   std::string failure = "the symmetric refit did not converge, from the none minimum nor from the start";
   bool found = false;
+  const auto accepted = [](const FitResult& r) {
+    return r.converged && implausible_calibration(r.calibration.matrix).empty();
+  };
   for (const InitialGuess& start : {InitialGuess{r0.initial_state, r0.parameters}, initial}) {
     try {
       r1 = fit(model, h_measured_nT, start, symmetric);
+      if (const std::optional<InitialGuess> turned = turned_device_start(r1)) {
+        r1 = fit(model, h_measured_nT, *turned, symmetric);
+      }
     } catch (const NumericalError& error) {
       failure = fmt::format("the symmetric refit failed ({})", error.what());
       continue;
     }
-    if (!r1.converged) continue;
-    const std::string why = implausible_calibration(r1.calibration.matrix);
-    if (why.empty()) {
+    if (accepted(r1)) {
       found = true;
       break;
     }
-    failure = "the symmetric refit was refused: " + why;
-    if (const std::optional<InitialGuess> turned = turned_device_start(r1)) {
-      try {
-        FitResult refit = fit(model, h_measured_nT, *turned, symmetric);
-        if (refit.converged && implausible_calibration(refit.calibration.matrix).empty()) {
-          r1 = std::move(refit);
-          found = true;
-          break;
-        }
-      } catch (const NumericalError&) {
-        // the refusal stands
-      }
-    }
+    if (r1.converged) failure = "the symmetric refit was refused: " + implausible_calibration(r1.calibration.matrix);
   }
   if (!found) return keep_none(failure);
   r1.calibration.phi_none_nT2 = r0.phi_nT2;

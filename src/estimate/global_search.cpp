@@ -473,6 +473,10 @@ void continue_candidate(const SearchContext& ctx, Candidate& c, int level, bool 
     const FitResult r = fit(*model, session.h.leftCols(static_cast<Eigen::Index>(count)), c.guess, window_options);
     c.guess.state = r.initial_state;
     c.guess.parameters = r.parameters;
+    // A calibrated continuation can end with S a 180° turn of the device axes (two negative
+    // eigenvalues): the same Φ with A turned back and S near I, which the final fit, started
+    // without a calibration, needs (SUCHAI-3 15:20-15:50: from the turned A it ran to 1261 nT).
+    if (const std::optional<InitialGuess> turned = turned_device_start(r)) c.guess.parameters = turned->parameters;
     if (level >= 1 && may_relabel) canonicalise_body_frame(c.guess.state, c.guess.parameters);
     c.phi = r.phi_nT2;
     c.score = r.phi_nT2 / session.variance_sum(count);

@@ -10,6 +10,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <optional>
 #include <random>
 
 #include "estimate/attitude_manifold.hpp"
@@ -621,6 +622,38 @@ TEST(CalibrationFit, DefaultRuleTurnsBackADeviceMatrixTurnedBy180Degrees) {
   const Eigen::Matrix3d a_fit = device_matrix(r.parameters.gamma_rad, r.parameters.alpha_rad, r.parameters.beta_rad);
   const Eigen::Matrix3d a_true = device_matrix(truth.gamma_rad, truth.alpha_rad, truth.beta_rad);
   EXPECT_LT((a_fit - a_true).cwiseAbs().maxCoeff(), 0.01) << a_fit;
+}
+
+// turned_device_start() on its own: a result whose S' = S R (R a 180° turn about an eigenvector
+// of S, so S' has two negative eigenvalues) and A' = Rᵀ A describes the same S' A' = S A; the start
+// it gives must have A back (|S'| = S), and there is none for a plausible S or for held angles.
+TEST(CalibrationFit, TurnedDeviceStartUndoesATurnOfTheDeviceAxes) {
+  const CalibratedExample& e = calibrated_example();
+  const Eigen::Matrix3d s_true = true_calibration();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(s_true);
+  const Eigen::Vector3d v = eigen.eigenvectors().col(2);
+  const Eigen::Matrix3d turn = 2.0 * v * v.transpose() - Eigen::Matrix3d::Identity();
+  const ModelParameters& truth = e.session.truth.parameters;
+  const Eigen::Matrix3d a_true = device_matrix(truth.gamma_rad, truth.alpha_rad, truth.beta_rad);
+  FitResult r = e.symmetric;
+  r.calibration.matrix = s_true * turn;
+  const Eigen::Vector3d turned = device_angles_from_matrix(turn.transpose() * a_true);
+  r.parameters.gamma_rad = turned[0];
+  r.parameters.alpha_rad = turned[1];
+  r.parameters.beta_rad = turned[2];
+  const std::optional<InitialGuess> start = turned_device_start(r);
+  ASSERT_TRUE(start.has_value());
+  const Eigen::Matrix3d a_back =
+      device_matrix(start->parameters.gamma_rad, start->parameters.alpha_rad, start->parameters.beta_rad);
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) EXPECT_NEAR(a_back(i, j), a_true(i, j), 1e-12) << "A" << i + 1 << j + 1;
+  EXPECT_EQ(start->parameters.lambda, r.parameters.lambda);
+  EXPECT_EQ(start->state.omega_body_rad_s, r.initial_state.omega_body_rad_s);
+  r.calibration.matrix = s_true;
+  EXPECT_FALSE(turned_device_start(r).has_value()) << "a plausible S is no turn";
+  r.calibration.matrix = s_true * turn;
+  r.free[kAlpha] = false;
+  EXPECT_FALSE(turned_device_start(r).has_value()) << "A held by the user is not turned";
 }
 
 // With a full S the device angles are held; S A is what the data fix, and it must be the truth's.

@@ -32,6 +32,7 @@
 #include <cstdint>
 #include <limits>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -176,13 +177,21 @@ FitResult fit(const MeasurementModel& model, const Eigen::Matrix3Xd& h_measured_
 // = none; when 3N ≥ 10 (free parameters + linear terms of symmetric) it eliminates a symmetric S
 // at that minimum (no refit) and, when 3N ln(Φ_none/Φ_symmetric) > 6 ln(3N) (the Bayesian
 // information criterion; with a robust loss 3N is 3 Σ w_n), refits with symmetric from there and
-// keeps that fit if it converged and its S is plausible (implausible_calibration). `calibration.chosen_by` says which
-// and why; the rule's figures are in `calibration` (phi_symmetric_nT2: at the none minimum). A magnetometer's
-// calibration is a small correction: the eigenvalues of S's symmetric part within [0.5, 1.5] (no reflection, no axis
-// gain off by a factor of 2). Outside, a fit is not describing a sensor but compensating a wrong motion (measured: a
-// wrong minimum of trust case (a) reached the noise with S11 = −0.97). Returns the plain-language reason when not
-// plausible, else "".
+// keeps that fit if it converged and its S is plausible (implausible_calibration).
+// `calibration.chosen_by` says which and why; the rule's figures are in `calibration` (phi_symmetric_nT2: at the none
+// minimum). A magnetometer's calibration is a small correction: the eigenvalues of S's symmetric part within [0.5, 1.5]
+// (no reflection, no axis gain off by a factor of 2). Outside, a fit is not describing a sensor but compensating a
+// wrong motion (measured: a wrong minimum of trust case (a) reached the noise with S11 = −0.97). Returns the
+// plain-language reason when not plausible, else "".
 std::string implausible_calibration(const Eigen::Matrix3d& s);
+
+// A symmetric (or diagonal) S with exactly two negative eigenvalues is a magnetometer's
+// calibration after a 180° turn R of the device axes: with S = V diag(s) Vᵀ, R = V diag(sign s) Vᵀ
+// is a proper rotation commuting with S, and S A = |S| (R A) with |S| = V diag(|s|) Vᵀ. The same
+// motion and measurements (the same Φ), with the device matrix turned by R and a calibration near
+// I: the start of `r` with A' = R A, or nullopt when S is not of that kind or A was held. (One or
+// three negative eigenvalues make det S < 0, a mirror image: no rotation gives that.)
+std::optional<InitialGuess> turned_device_start(const FitResult& r);
 
 FitResult fit_choosing_calibration(const ForwardModel& model, const Eigen::Matrix3Xd& h_measured_nT,
                                    const InitialGuess& initial, const FitOptions& options = {});
