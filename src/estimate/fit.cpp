@@ -576,6 +576,9 @@ FitResult fit_choosing_calibration(const ForwardModel& model, const Eigen::Matri
   FitResult r0 = fit(model, h_measured_nT, initial, none);
   FitOptions symmetric = options;
   symmetric.calibration = Calibration::kSymmetric;
+  // The refit may take 5× the cap (docs/estimation.md §6: on real data hundreds of small steps
+  // along a flat valley; SUCHAI-3 15:20-15:50 needed 463).
+  symmetric.max_iterations = 5 * std::min(options.max_iterations, std::numeric_limits<int>::max() / 5);
   const double n_eff = 3.0 * r0.weights.sum();
   const int unknowns = r0.num_free + num_free_linear_terms(symmetric);
   const auto keep_none = [&](const std::string& why) {
