@@ -576,9 +576,6 @@ FitResult fit_choosing_calibration(const ForwardModel& model, const Eigen::Matri
   FitResult r0 = fit(model, h_measured_nT, initial, none);
   FitOptions symmetric = options;
   symmetric.calibration = Calibration::kSymmetric;
-  // The refit may take 5× the cap (docs/estimation.md §6: on real data hundreds of small steps
-  // along a flat valley; SUCHAI-3 15:20-15:50 needed 463).
-  symmetric.max_iterations = 5 * std::min(options.max_iterations, std::numeric_limits<int>::max() / 5);
   const double n_eff = 3.0 * r0.weights.sum();
   const int unknowns = r0.num_free + num_free_linear_terms(symmetric);
   const auto keep_none = [&](const std::string& why) {
@@ -629,6 +626,16 @@ FitResult fit_choosing_calibration(const ForwardModel& model, const Eigen::Matri
       r1 = fit(model, h_measured_nT, start, symmetric);
       if (const std::optional<InitialGuess> turned = turned_device_start(r1)) {
         r1 = fit(model, h_measured_nT, *turned, symmetric);
+      }
+      // A refit stopped by the cap on its way to a plausible S below the none minimum goes on
+      // for 4× the cap (docs/estimation.md §6: on real data hundreds of small steps along a flat
+      // valley; SUCHAI-3 15:20-15:50 needed 463). Not at an implausible S: at a wrong minimum
+      // S absorbs part of any misfit, and that crawl would be for nothing.
+      if (!r1.converged && r1.phi_nT2 < r0.phi_nT2 && implausible_calibration(r1.calibration.matrix).empty()) {
+        FitOptions longer = symmetric;
+        longer.max_iterations = 4 * std::min(options.max_iterations, std::numeric_limits<int>::max() / 4);
+        longer.coarse_tolerance_factor = 1.0;
+        r1 = fit(model, h_measured_nT, InitialGuess{r1.initial_state, r1.parameters}, longer);
       }
     } catch (const NumericalError& error) {
       failure = fmt::format("the symmetric refit failed ({})", error.what());

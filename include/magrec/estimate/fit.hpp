@@ -177,12 +177,12 @@ FitResult fit(const MeasurementModel& model, const Eigen::Matrix3Xd& h_measured_
 // = none; when 3N ≥ 10 (free parameters + linear terms of symmetric) it eliminates a symmetric S
 // at that minimum (no refit) and, when 3N ln(Φ_none/Φ_symmetric) > 6 ln(3N) (the Bayesian
 // information criterion; with a robust loss 3N is 3 Σ w_n), refits with symmetric from there and
-// keeps that fit (up to 5 × max_iterations) if it converged and its S is plausible (implausible_calibration).
-// `calibration.chosen_by` says which and why; the rule's figures are in `calibration` (phi_symmetric_nT2: at the none
-// minimum). A magnetometer's calibration is a small correction: the eigenvalues of S's symmetric part within [0.5, 1.5]
-// (no reflection, no axis gain off by a factor of 2). Outside, a fit is not describing a sensor but compensating a
-// wrong motion (measured: a wrong minimum of trust case (a) reached the noise with S11 = −0.97). Returns the
-// plain-language reason when not plausible, else "".
+// keeps that fit (given 4 × max_iterations more when it stops at the cap on its way to a plausible S) if it converged
+// and its S is plausible (implausible_calibration). `calibration.chosen_by` says which and why; the rule's figures are
+// in `calibration` (phi_symmetric_nT2: at the none minimum). A magnetometer's calibration is a small correction: the
+// eigenvalues of S's symmetric part within [0.5, 1.5] (no reflection, no axis gain off by a factor of 2). Outside, a
+// fit is not describing a sensor but compensating a wrong motion (measured: a wrong minimum of trust case (a) reached
+// the noise with S11 = −0.97). Returns the plain-language reason when not plausible, else "".
 std::string implausible_calibration(const Eigen::Matrix3d& s);
 
 // A symmetric (or diagonal) S with exactly two negative eigenvalues is a magnetometer's
