@@ -49,9 +49,14 @@ set_tests_properties(realdata.suchai3_15h48_30min_after_exit_blind PROPERTIES LA
 # (docs/estimation.md §4) the first round reaches 432.1 nT, good (ratio 1.49: near the verdict's
 # bound, so the residuals are at the noise but only just), the gyro within 0.17 deg/s RMS. One
 # search round: this tests the search, not the escalation. ~2 min on one core.
+# Since session 20 (the device axes turned back, the calibration rule's refit given 5x the
+# iterations) the search also ends within delta chi2 4.9 of the best at p1 = -0.021 against
+# -8e-5 (443 sigma): the same sigma 432.2 nT and gyro agreement, but the dipole across this steady
+# spin is not determined, and the fit says so (suspect, exit 4, "the data do not single out one
+# solution"). The test requires that verdict with the motion's checks (sigma, noise ratio, gyro).
 add_test(NAME realdata.suchai3_15h00_30min_step_rejection_blind
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_LIST_DIR}/run_realdata_window.py
-                 --magrec $<TARGET_FILE:magrec_cli> --threads 1 --expect-step-rejection
+                 --magrec $<TARGET_FILE:magrec_cli> --threads 1 --expect-step-rejection --expect-verdict suspect
                  --work ${CMAKE_CURRENT_BINARY_DIR}/realdata/suchai3_15h00_30min_step_rejection_blind --
                  --from 2023-09-04T15:00:00Z --to 2023-09-04T15:30:00Z --torque-axis 2 --bias-eclipse
                  --bias-eclipse-relax 1800 --bias-drift --search-rounds 1)
