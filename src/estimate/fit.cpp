@@ -618,9 +618,7 @@ FitResult fit_choosing_calibration(const ForwardModel& model, const Eigen::Matri
   FitResult r1;
   std::string failure = "the symmetric refit did not converge, from the none minimum nor from the start";
   bool found = false;
-  const auto accepted = [](const FitResult& r) {
-    return r.converged && implausible_calibration(r.calibration.matrix).empty();
-  };
+  const auto plausible = [](const FitResult& r) { return implausible_calibration(r.calibration.matrix).empty(); };
   for (const InitialGuess& start : {InitialGuess{r0.initial_state, r0.parameters}, initial}) {
     try {
       r1 = fit(model, h_measured_nT, start, symmetric);
@@ -631,7 +629,7 @@ FitResult fit_choosing_calibration(const ForwardModel& model, const Eigen::Matri
       // for 4× the cap (docs/estimation.md §6: on real data hundreds of small steps along a flat
       // valley; SUCHAI-3 15:20-15:50 needed 463). Not at an implausible S: at a wrong minimum
       // S absorbs part of any misfit, and that crawl would be for nothing.
-      if (!r1.converged && r1.phi_nT2 < r0.phi_nT2 && implausible_calibration(r1.calibration.matrix).empty()) {
+      if (!r1.converged && r1.phi_nT2 < r0.phi_nT2 && plausible(r1)) {
         FitOptions longer = symmetric;
         longer.max_iterations = 4 * std::min(options.max_iterations, std::numeric_limits<int>::max() / 4);
         longer.coarse_tolerance_factor = 1.0;
@@ -641,7 +639,7 @@ FitResult fit_choosing_calibration(const ForwardModel& model, const Eigen::Matri
       failure = fmt::format("the symmetric refit failed ({})", error.what());
       continue;
     }
-    if (accepted(r1)) {
+    if (r1.converged && plausible(r1)) {
       found = true;
       break;
     }
