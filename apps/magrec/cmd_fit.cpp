@@ -23,7 +23,8 @@ struct FitArgs {
   std::string tle, measurements, config, initial, out = "magrec-out", fix, from, to, robust, aem, frame = "TEME",
                                                   calibration;
   std::string columns, units, time_format, name;  // measurements dialect; TLE object name
-  std::string bias_regressors, bias_eclipse_relax;
+  std::optional<std::string> bias_regressors;
+  std::string bias_eclipse_relax;
   std::string inertia_kg_m2;                                     // I1 or I1,I2,I3
   std::vector<std::string> priors;                               // --prior, each NAME=VALUE:SIGMA[,...]
   std::string gyro, gyro_columns, gyro_units, gyro_time_format;  // the gyro check's file and dialect
@@ -201,8 +202,7 @@ void run_fit(const FitArgs& a) {
   if (!a.calibration.empty())
     config.calibration = parse_calibration_choice(a.calibration, InputLocation{"", 0, "--calibration"});
   if (a.bias_drift) options.bias_drift = true;
-  if (!a.bias_regressors.empty())
-    config.bias.columns = parse_bias_regressor_columns(a.bias_regressors, "--bias-regressors");
+  if (a.bias_regressors) config.bias.columns = parse_bias_regressor_columns(*a.bias_regressors, "--bias-regressors");
   if (a.bias_eclipse) config.bias.eclipse = true;
   if (!a.bias_eclipse_relax.empty())
     config.bias.eclipse_relax_s = parse_relaxation_times(a.bias_eclipse_relax, "--bias-eclipse-relax");
@@ -398,7 +398,8 @@ void setup_fit(CLI::App& app) {
   cmd->add_flag("--bias-drift", a->bias_drift, "Also estimate a linear drift of the bias [nT/s]");
   cmd->add_option(
       "--bias-regressors", a->bias_regressors,
-      "Columns of the measurements file the bias follows linearly: 'sun2,sun3' (nT per unit of each, per axis)");
+      "Columns of the measurements file the bias follows linearly: 'sun2,sun3' (nT per unit of each, per axis); "
+      "'none' for none, whatever the configuration file lists");
   cmd->add_flag("--bias-eclipse", a->bias_eclipse,
                 "Also fit a bias step in the Earth's shadow (eclipse indicator from the orbit and the Sun)");
   cmd->add_option("--bias-eclipse-relax", a->bias_eclipse_relax,

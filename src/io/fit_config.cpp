@@ -55,6 +55,9 @@ OpsMode parse_opsmode(const std::string& name, const InputLocation& where) {
 
 std::vector<std::string> parse_bias_regressor_columns(std::string_view text, std::string_view source) {
   std::vector<std::string> names;
+  if (trim(text) == "none") return names;  // clears a configuration file's list from the command line
+  if (trim(text).empty())
+    throw InputError(InputLocation{"", 0, std::string(source)}, "no column named (give 'none' for none)");
   for (const std::string& item : split_trimmed(text, ',')) {
     if (item.empty())
       throw InputError(InputLocation{"", 0, std::string(source)}, fmt::format("empty column name in '{}'", text));
@@ -249,6 +252,10 @@ FitConfig parse_fit_config(const std::string& toml_text, const std::string& sour
         if (!v) tv::fail(source, node, key, "must be true or false");
         c.options.bias_drift = *v;
       } else if (key == "bias.regressors") {
+        if (const toml::array* list = node.as_array(); list != nullptr && list->empty()) {
+          c.bias.columns.clear();
+          continue;
+        }
         try {
           c.bias.columns =
               parse_bias_regressor_columns(list_text(source, node, key, false), source + " [bias.regressors]");

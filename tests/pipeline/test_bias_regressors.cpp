@@ -185,6 +185,8 @@ TEST(SessionBiasRegressors, Refusals) {
   EXPECT_THROW(parse_bias_regressor_columns("sun2,,sun3", "--bias-regressors"), InputError);
   EXPECT_THROW(parse_bias_regressor_columns("sun2,sun2", "--bias-regressors"), InputError);
   EXPECT_EQ(parse_bias_regressor_columns(" sun2 , sun3 ", "x"), (std::vector<std::string>{"sun2", "sun3"}));
+  EXPECT_TRUE(parse_bias_regressor_columns(" none ", "--bias-regressors").empty());  // clears FIT.toml's list
+  EXPECT_THROW(parse_bias_regressor_columns("", "--bias-regressors"), InputError);
   EXPECT_THROW(parse_relaxation_times("600,abc", "--bias-eclipse-relax"), InputError);
   EXPECT_THROW(parse_relaxation_times("0.5", "--bias-eclipse-relax"), InputError);
   EXPECT_EQ(parse_relaxation_times("600, 1800", "x"), (std::vector<double>{600.0, 1800.0}));
@@ -198,6 +200,7 @@ TEST(SessionBiasRegressors, Refusals) {
             std::vector<double>{900.0});
   EXPECT_THROW(parse_fit_config("[bias]\neclipse_relax_s = -5\n", "F.toml"), InputError);
   EXPECT_THROW(parse_fit_config("[bias]\nregressors = [\"\", \"sun2\"]\n", "F.toml"), InputError);
+  EXPECT_TRUE(parse_fit_config("[bias]\nregressors = []\n", "F.toml").bias.columns.empty());
   EXPECT_THROW(parse_fit_config("[bias]\nregressor = \"sun3\"\n", "F.toml"), InputError);
 }
 
