@@ -3,6 +3,7 @@
 
 Usage:  magrec_plot.py DIR [--out-prefix P] [--dump-series FILE.json] [--dump-texts FILE.json]
         magrec_plot.py --decimate-json IN.json OUT.json      (the display decimation alone, for tests)
+        magrec_plot.py --wait-for-request                    (for `magrec fit`: see wait_for_request)
 
 Reads DIR/report.json and DIR/motion.csv (the formats of docs/design.md section 4), and
 DIR/gyro-check.csv when report.json has "gyro_check", and writes P + "fit.png", P + "fit.pdf" and
@@ -1297,5 +1298,35 @@ def main(argv):
     return 0
 
 
+def wait_for_request():
+    """--wait-for-request: `magrec fit` starts the script while it fits. numpy, matplotlib (with
+    the PDF backend, ~0.09 s of fontTools) and the font load now, off the figures' critical
+    path; then one line on stdin, a JSON list of the arguments main() would have had, makes the
+    script draw. End of input without one means there is nothing to draw (exit 0)."""
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        from matplotlib import font_manager
+        from matplotlib.figure import Figure  # noqa: F401  (main() imports it again, from the cache)
+        from matplotlib.backends import backend_agg, backend_pdf  # noqa: F401
+        font_manager.get_font(font_manager.findfont("DejaVu Sans"))
+    except ImportError:
+        pass  # main() says so when it is asked to draw
+    line = sys.stdin.readline()
+    if not line.strip():
+        return 0
+    try:
+        argv = json.loads(line)
+        if not isinstance(argv, list) or not all(isinstance(a, str) for a in argv):
+            raise ValueError("not a list of strings")
+    except ValueError as e:
+        print("magrec_plot: error: the request on stdin is not a JSON list of arguments: %s" % e, file=sys.stderr)
+        return EXIT_BAD_INPUT
+    TIMER.last = (time.process_time(), time.perf_counter())
+    return main(argv)
+
+
 if __name__ == "__main__":
+    if sys.argv[1:] == ["--wait-for-request"]:
+        sys.exit(wait_for_request())
     sys.exit(main(sys.argv[1:]))

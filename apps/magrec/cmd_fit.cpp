@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <optional>
 
 #include <unistd.h>
 
@@ -278,6 +279,8 @@ void run_fit(const FitArgs& a) {
       last = stage;
     };
   }
+  std::optional<PlotWarmStart> figures;  // python3 and matplotlib load while the fit runs
+  if (!a.no_plot) figures.emplace();
   const SessionFit fit = fit_session(session, fit_options);
   for (const std::string& note : fit.notes) info("  " + note + "\n");
   const Reconstruction& rec = fit.reconstruction;
@@ -302,7 +305,7 @@ void run_fit(const FitArgs& a) {
   if (a.no_plot) remove_stale_figures(a.out);
   if (!a.no_plot) {
     std::string message;
-    if (render_figures(a.out, &message)) info(fmt::format("  figures: {}/fit.png, fit.pdf, correlation.png\n", a.out));
+    if (figures->render(a.out, &message)) info(fmt::format("  figures: {}/fit.png, fit.pdf, correlation.png\n", a.out));
     else fmt::print(stderr, "magrec: note: {}\n", message);
   }
   info(fmt::format("  wrote {}/report.json and motion.csv\n", a.out));

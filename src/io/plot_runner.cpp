@@ -3,15 +3,21 @@
 // <source>/python) and saying how to get the figures when python3 or matplotlib is missing.
 #include "magrec/io/plot_runner.hpp"
 
+#include <fcntl.h>
+#include <pthread.h>
+#include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
+
+#include <nlohmann/json.hpp>
 
 #include <array>
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <system_error>
 #include <vector>
@@ -39,57 +45,115 @@ struct ProcessResult {
   std::string error;   // why it could not be started
 };
 
-// Runs argv[0] (an absolute path) with the given arguments, no shell involved, and collects its
-// merged standard output and error.
-ProcessResult run_process(const std::vector<std::string>& args) {
-  ProcessResult result;
-  int pipe_fds[2];
-  if (pipe(pipe_fds) != 0) {
-    result.error = std::string("pipe: ") + std::strerror(errno);
-    return result;
+// A started child: its pid, the read end of its merged stdout and stderr, and (when asked for)
+// the write end of its stdin. The parent's ends are close-on-exec.
+struct Child {
+  pid_t pid = -1;
+  int output_fd = -1;
+  int input_fd = -1;
+};
+
+// Starts argv[0] (an absolute path) with the given arguments, no shell involved; its stdin is a
+// pipe from the parent when `with_input` is set, /dev/null otherwise.
+std::optional<Child> spawn_process(const std::vector<std::string>& args, bool with_input, std::string* error) {
+  int output_fds[2];
+  int input_fds[2] = {-1, -1};
+  if (pipe2(output_fds, O_CLOEXEC) != 0 || (with_input && pipe2(input_fds, O_CLOEXEC) != 0)) {
+    *error = std::string("pipe: ") + std::strerror(errno);
+    return std::nullopt;
   }
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addclose(&actions, pipe_fds[0]);
-  posix_spawn_file_actions_adddup2(&actions, pipe_fds[1], STDOUT_FILENO);
-  posix_spawn_file_actions_adddup2(&actions, pipe_fds[1], STDERR_FILENO);
-  posix_spawn_file_actions_addclose(&actions, pipe_fds[1]);
-  posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", 0, 0);
+  posix_spawn_file_actions_adddup2(&actions, output_fds[1], STDOUT_FILENO);
+  posix_spawn_file_actions_adddup2(&actions, output_fds[1], STDERR_FILENO);
+  if (with_input) posix_spawn_file_actions_adddup2(&actions, input_fds[0], STDIN_FILENO);
+  else posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
 
   std::vector<char*> argv;
   argv.reserve(args.size() + 1);
   for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
   argv.push_back(nullptr);
 
-  pid_t pid = 0;
-  const int rc = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ);
+  Child child;
+  const int rc = posix_spawn(&child.pid, argv[0], &actions, nullptr, argv.data(), environ);
   posix_spawn_file_actions_destroy(&actions);
-  close(pipe_fds[1]);
+  close(output_fds[1]);
+  if (with_input) close(input_fds[0]);
   if (rc != 0) {
-    close(pipe_fds[0]);
-    result.error = args[0] + ": " + std::strerror(rc);
-    return result;
+    close(output_fds[0]);
+    if (with_input) close(input_fds[1]);
+    *error = args[0] + ": " + std::strerror(rc);
+    return std::nullopt;
   }
+  child.output_fd = output_fds[0];
+  child.input_fd = with_input ? input_fds[1] : -1;
+  return child;
+}
+
+// Closes the child's stdin (if still open), collects its output until it closes it, and waits.
+ProcessResult finish_process(Child& child) {
+  ProcessResult result;
   result.started = true;
+  if (child.input_fd >= 0) close(child.input_fd);
+  child.input_fd = -1;
   std::array<char, 4096> buffer{};
   for (;;) {
-    const ssize_t n = read(pipe_fds[0], buffer.data(), buffer.size());
+    const ssize_t n = read(child.output_fd, buffer.data(), buffer.size());
     if (n > 0) {
       result.output.append(buffer.data(), static_cast<std::size_t>(n));
     } else if (n == 0 || errno != EINTR) {
       break;
     }
   }
-  close(pipe_fds[0]);
+  close(child.output_fd);
+  child.output_fd = -1;
   int status = 0;
-  while (waitpid(pid, &status, 0) < 0) {
+  while (waitpid(child.pid, &status, 0) < 0) {
     if (errno != EINTR) {
       result.error = std::string("waitpid: ") + std::strerror(errno);
       return result;
     }
   }
+  child.pid = -1;
   if (WIFEXITED(status)) result.exit_code = WEXITSTATUS(status);
   return result;
+}
+
+// Writes all of `text` to a pipe whose reader may have ended: with SIGPIPE held back in this
+// thread (a dead reader is then EPIPE, and the pending signal is taken off again).
+bool write_to_pipe(int fd, const std::string& text) {
+  sigset_t pipe_signal, previous;
+  sigemptyset(&pipe_signal);
+  sigaddset(&pipe_signal, SIGPIPE);
+  pthread_sigmask(SIG_BLOCK, &pipe_signal, &previous);
+  bool ok = true;
+  for (std::size_t done = 0; done < text.size();) {
+    const ssize_t n = write(fd, text.data() + done, text.size() - done);
+    if (n >= 0) {
+      done += static_cast<std::size_t>(n);
+    } else if (errno != EINTR) {
+      ok = false;
+      break;
+    }
+  }
+  if (!ok && errno == EPIPE) {
+    const timespec no_wait{0, 0};
+    sigtimedwait(&pipe_signal, nullptr, &no_wait);
+  }
+  pthread_sigmask(SIG_SETMASK, &previous, nullptr);
+  return ok;
+}
+
+// Runs argv[0] with the given arguments and collects its merged standard output and error.
+ProcessResult run_process(const std::vector<std::string>& args) {
+  std::string error;
+  std::optional<Child> child = spawn_process(args, false, &error);
+  if (!child) {
+    ProcessResult result;
+    result.error = error;
+    return result;
+  }
+  return finish_process(*child);
 }
 
 bool is_executable(const char* path) { return access(path, X_OK) == 0; }
@@ -129,23 +193,12 @@ bool matplotlib_available() {
   return r.started && r.exit_code == 0;
 }
 
-PlotRun run_plot_script(const std::string& result_dir, const std::string& out_prefix,
-                        const std::string& dump_series_json) {
-  PlotRun run;
-  if (!is_executable(kPlotPython)) {
-    run.message =
-        std::string("figures not drawn: ") + kPlotPython +
-        " not found; install python3 and matplotlib (`apt-get install python3-matplotlib`), then run `magrec plot " +
-        result_dir + "`";
-    return run;
-  }
-  const std::string script = plot_script_path();
-  if (script.empty()) {
-    run.message = std::string("figures not drawn: ") + kScriptName +
-                  " not found (set MAGREC_PYTHON_DIR to the folder holding it, or install magrec)";
-    return run;
-  }
-  std::vector<std::string> args = {kPlotPython, script, result_dir};
+namespace {
+
+// The arguments after the script's path for a result directory.
+std::vector<std::string> plot_arguments(const std::string& result_dir, const std::string& out_prefix,
+                                        const std::string& dump_series_json) {
+  std::vector<std::string> args = {result_dir};
   if (!out_prefix.empty()) {
     args.push_back("--out-prefix");
     args.push_back(out_prefix);
@@ -154,7 +207,12 @@ PlotRun run_plot_script(const std::string& result_dir, const std::string& out_pr
     args.push_back("--dump-series");
     args.push_back(dump_series_json);
   }
-  const ProcessResult r = run_process(args);
+  return args;
+}
+
+// What a finished run of the script on `result_dir` means for the user.
+PlotRun plot_run_from(const ProcessResult& r, const std::string& result_dir, const std::string& script) {
+  PlotRun run;
   run.output = r.output;
   run.exit_code = r.exit_code;
   if (!r.started) {
@@ -177,6 +235,64 @@ PlotRun run_plot_script(const std::string& result_dir, const std::string& out_pr
   return run;
 }
 
+// Why the script cannot be run at all, or an empty string.
+std::string plot_unavailable(const std::string& result_dir, const std::string& script) {
+  if (!is_executable(kPlotPython))
+    return std::string("figures not drawn: ") + kPlotPython +
+           " not found; install python3 and matplotlib (`apt-get install python3-matplotlib`), then run `magrec plot " +
+           result_dir + "`";
+  if (script.empty())
+    return std::string("figures not drawn: ") + kScriptName +
+           " not found (set MAGREC_PYTHON_DIR to the folder holding it, or install magrec)";
+  return {};
+}
+
+}  // namespace
+
+PlotRun run_plot_script(const std::string& result_dir, const std::string& out_prefix,
+                        const std::string& dump_series_json) {
+  const std::string script = plot_script_path();
+  if (std::string why = plot_unavailable(result_dir, script); !why.empty()) {
+    PlotRun run;
+    run.message = std::move(why);
+    return run;
+  }
+  std::vector<std::string> args = {kPlotPython, script};
+  for (std::string& a : plot_arguments(result_dir, out_prefix, dump_series_json)) args.push_back(std::move(a));
+  return plot_run_from(run_process(args), result_dir, script);
+}
+
+PlotWarmStart::PlotWarmStart() : script_(plot_script_path()) {
+  if (!plot_unavailable("", script_).empty()) return;
+  std::string error;
+  if (std::optional<Child> child = spawn_process({kPlotPython, script_, "--wait-for-request"}, true, &error)) {
+    pid_ = child->pid;
+    output_fd_ = child->output_fd;
+    request_fd_ = child->input_fd;
+  }  // else render() runs the script the usual way and reports why it cannot
+}
+
+PlotWarmStart::~PlotWarmStart() {
+  if (pid_ < 0) return;
+  Child child{pid_, output_fd_, request_fd_};
+  finish_process(child);  // end of its stdin without a request: the script leaves with nothing drawn
+}
+
+bool PlotWarmStart::render(const std::string& out_dir, std::string* message) {
+  PlotRun run;
+  if (pid_ < 0) {
+    run = run_plot_script(out_dir);
+  } else {
+    Child child{pid_, output_fd_, request_fd_};
+    pid_ = -1;
+    // One line of JSON: the arguments the script would have had on its command line.
+    write_to_pipe(child.input_fd, nlohmann::json(plot_arguments(out_dir, "", "")).dump() + "\n");
+    run = plot_run_from(finish_process(child), out_dir, script_);
+  }
+  if (message != nullptr) *message = run.message;
+  return run.ok;
+}
+
 PlotRun run_trends_script(const std::string& sessions_csv, const std::string& png_path) {
   PlotRun run;
   const std::string script = plot_script_path();
@@ -195,12 +311,6 @@ PlotRun run_trends_script(const std::string& sessions_csv, const std::string& pn
                   (r.started ? " exited with code " + std::to_string(r.exit_code) : ": " + r.error) +
                   "): " + trim_trailing(r.output);
   return run;
-}
-
-bool render_figures(const std::string& out_dir, std::string* message) {
-  const PlotRun run = run_plot_script(out_dir);
-  if (message != nullptr) *message = run.message;
-  return run.ok;
 }
 
 }  // namespace magrec

@@ -10,12 +10,16 @@
 // reports without these keys still plot. The display decimation keeps, in every pixel column and
 // unbroken run, the first, last, smallest and largest sample, checked against a brute force
 // here, on the script's decimation alone and on a 5000-row figure; both CSV readers agree bit for
-// bit; a 200 000-row session is drawn (its time is measured by scripts/bench-figures.py).
+// bit; a 200 000-row session is drawn (its time is measured by scripts/bench-figures.py). The
+// warm start of `magrec fit` (the script loaded while the fit runs) draws fit.png byte for byte
+// as a fresh run, leaves quietly when unused, and a script that ended early is a message, not
+// SIGPIPE.
 // Skipped (GTEST_SKIP) only when /usr/bin/python3 cannot import matplotlib.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -25,6 +29,7 @@
 #include <random>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -225,6 +230,37 @@ TEST_F(PlotTest, CommandLinePlotWithOutputPrefix) {
   EXPECT_FALSE(fs::exists(dir_ / "fit.png"));
 }
 
+// `magrec fit`'s warm start draws the same fit.png, byte for byte, as the script run afresh; an
+// unused warm start leaves nothing behind; a request the script cannot read is exit 2.
+TEST_F(PlotTest, WarmStartDrawsTheSameFiguresAndLeavesQuietlyWhenUnused) {
+  const PlotRun cold = run_plot_script(dir_.string());
+  ASSERT_TRUE(cold.ok) << cold.message;
+  const std::string cold_png = slurp(dir_ / "fit.png");
+  const std::string cold_correlation = slurp(dir_ / "correlation.png");
+  for (const char* name : {"fit.png", "fit.pdf", "correlation.png"}) fs::remove(dir_ / name);
+  { PlotWarmStart unused; }  // destroyed before any request: the script leaves, nothing drawn
+  EXPECT_FALSE(fs::exists(dir_ / "fit.png"));
+
+  PlotWarmStart warm;
+  std::string message;
+  ASSERT_TRUE(warm.render(dir_.string(), &message)) << message;
+  EXPECT_NE(message.find("fit.png"), std::string::npos) << message;  // the files written, as the cold run lists
+  EXPECT_EQ(slurp(dir_ / "fit.png"), cold_png);
+  EXPECT_EQ(slurp(dir_ / "correlation.png"), cold_correlation);
+  EXPECT_EQ(slurp(dir_ / "fit.pdf").substr(0, 5), "%PDF-");
+
+  // The script's side of the protocol: anything but a JSON list of strings is refused.
+  const fs::path log = dir_ / "request-log.txt";
+  const int status = std::system(fmt::format("echo '{{\"dir\": 1}}' | {} '{}' --wait-for-request > '{}' 2>&1",
+                                             kPlotPython, plot_script_path(), log.string())
+                                     .c_str());
+  EXPECT_EQ(WEXITSTATUS(status), 2);
+  EXPECT_NE(slurp(log).find("not a JSON list of arguments"), std::string::npos) << slurp(log);
+  EXPECT_EQ(WEXITSTATUS(std::system(
+                fmt::format("{} '{}' --wait-for-request < /dev/null", kPlotPython, plot_script_path()).c_str())),
+            0);
+}
+
 TEST_F(PlotTest, MalformedInputIsExitCode2WithFileAndLine) {
   // Row 10 of the data (line 11 of the file) gets a bad psi.
   std::string csv = slurp(dir_ / "motion.csv");
@@ -277,7 +313,8 @@ TEST_F(PlotTest, MissingMatplotlibSaysHowToGetTheFigure) {
   const std::string saved = old != nullptr ? old : "";
   setenv("PYTHONPATH", fake.c_str(), 1);
   std::string message;
-  const bool ok = render_figures(dir_.string(), &message);
+  PlotWarmStart figures;  // imports matplotlib while waiting, fails, still takes the request
+  const bool ok = figures.render(dir_.string(), &message);
   const bool available = matplotlib_available();
   // `magrec plot` says the same and exits 3, as a missing tool rather than an internal error.
   const fs::path err = dir_ / "plot-stderr.txt";
@@ -308,6 +345,22 @@ TEST(PlotScript, LookupOrderHonoursMagrecPythonDir) {
   setenv("MAGREC_PYTHON_DIR", dir.c_str(), 1);
   EXPECT_EQ(plot_script_path(), (dir / "magrec_plot.py").string());
   unsetenv("MAGREC_PYTHON_DIR");
+  fs::remove_all(dir);
+}
+
+// A warm-started script that ended before its request (here one that exits at once with 3):
+// the request meets a closed pipe, which must be an error message, not SIGPIPE killing magrec.
+TEST(PlotScript, WarmStartWhoseScriptEndedEarlyIsReportedNotFatal) {
+  const fs::path dir = fresh_directory();
+  write_text(dir / "magrec_plot.py", "import sys\nprint('gone early')\nsys.exit(3)\n");
+  setenv("MAGREC_PYTHON_DIR", dir.c_str(), 1);
+  PlotWarmStart warm;
+  unsetenv("MAGREC_PYTHON_DIR");
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));  // python starts and ends in ~30 ms
+  std::string message;
+  EXPECT_FALSE(warm.render(dir.string(), &message));
+  EXPECT_NE(message.find("exited with code 3"), std::string::npos) << message;
+  EXPECT_NE(message.find("gone early"), std::string::npos) << message;
   fs::remove_all(dir);
 }
 

@@ -4,7 +4,7 @@
 //
 // The script reads DIR/report.json and DIR/motion.csv (docs/design.md §4) and writes the figures next
 // to them (or under an output prefix). Figures are optional: when python3 or matplotlib is missing,
-// render_figures() returns false with a message saying how to get them, and the caller (`magrec
+// PlotWarmStart::render() returns false with a message saying how to get them, and the caller (`magrec
 // fit`) still succeeds. The script is looked up, first found wins, in:
 //   1. $MAGREC_PYTHON_DIR/magrec_plot.py                          (environment override)
 //   2. <directory of the running executable>/../share/magrec/python/magrec_plot.py  (installed)
@@ -35,15 +35,34 @@ struct PlotRun {
 PlotRun run_plot_script(const std::string& result_dir, const std::string& out_prefix = "",
                         const std::string& dump_series_json = "");
 
-// For `magrec fit`: draws the figures of `out_dir`. Returns true when they were written; false
-// with `*message` (if non-null) saying why not and how to get them (`apt-get install
-// python3-matplotlib`, then `magrec plot DIR`). On success `*message` lists the files written.
-bool render_figures(const std::string& out_dir, std::string* message);
+// For `magrec fit`: the script started before its result exists, so that python3, numpy and
+// matplotlib load (~0.4 s of the ~1.4 s the figures of the bundled example take) while the fit
+// runs. The script waits for one line on its stdin (the arguments as a JSON list) and draws;
+// end of input without a request makes it leave. Without python3 or the script nothing is
+// started, and render() runs the script the usual way (for its message).
+class PlotWarmStart {
+ public:
+  PlotWarmStart();
+  ~PlotWarmStart();  // an unused script is sent end of input and waited for (at most its imports)
+  PlotWarmStart(const PlotWarmStart&) = delete;
+  PlotWarmStart& operator=(const PlotWarmStart&) = delete;
+
+  // Draws the figures of `out_dir` (once). Returns true when they were written; false with
+  // `*message` (if non-null) saying why not and how to get them (`apt-get install
+  // python3-matplotlib`, then `magrec plot DIR`). On success `*message` lists the files written.
+  bool render(const std::string& out_dir, std::string* message);
+
+ private:
+  std::string script_;
+  int pid_ = -1;  // the waiting script's process, -1 when none
+  int output_fd_ = -1;
+  int request_fd_ = -1;
+};
 
 // Draws trends.png of a `magrec batch` summary (sessions.csv) with the same script.
 PlotRun run_trends_script(const std::string& sessions_csv, const std::string& png_path);
 
-// True when /usr/bin/python3 exists and can import matplotlib (the check render_figures() makes).
+// True when /usr/bin/python3 exists and can import matplotlib.
 bool matplotlib_available();
 
 }  // namespace magrec
