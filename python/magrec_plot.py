@@ -973,9 +973,56 @@ def save_correlation(Figure, FigureCanvasAgg, series, path):
     return drawn_texts(cfig)
 
 
+def _install_fast_pdf_markers():
+    """matplotlib's PDF renderer writes each marker of a curve through its generic, per-value
+    output() (about 15 us a marker: 0.1-0.2 s of the bundled example's fit.pdf, the longest
+    path of the figures). This draw_markers writes the same operators, a gsave, one "1 0 0 1 dx
+    dy cm /Marker Do" per marker inside the page and a grestore, formatted in one pass. The
+    offsets are differences of positions rounded to 1e-4 pt, so they do not accumulate
+    rounding. Where the renderer's internals are not those of matplotlib 3.6 (Debian 12), or a
+    path has curves, matplotlib's own method draws."""
+    from matplotlib.backends import backend_pdf
+    from matplotlib.path import Path
+    renderer = getattr(backend_pdf, "RendererPdf", None)
+    if renderer is None or getattr(renderer, "_magrec_fast_markers", False):
+        return
+    needed = (hasattr(renderer, "check_gc"), hasattr(backend_pdf, "PdfFile")
+              and hasattr(backend_pdf.PdfFile, "markerObject"), hasattr(backend_pdf, "pdfRepr"),
+              hasattr(backend_pdf, "Op") and hasattr(backend_pdf.Op, "use_xobject"))
+    if not all(needed):
+        return
+    original = renderer.draw_markers
+    op, pdf_repr = backend_pdf.Op, backend_pdf.pdfRepr
+    line_codes = (Path.MOVETO, Path.LINETO)
+
+    def draw_markers(self, gc, marker_path, marker_trans, path, trans, rgbFace=None):
+        uses = len(path)
+        if (len(marker_path) * uses < len(marker_path) + uses + 5
+                or (path.codes is not None and not np.isin(path.codes, line_codes).all())):
+            return original(self, gc, marker_path, marker_trans, path, trans, rgbFace)
+        self.check_gc(gc, rgbFace)
+        marker = self.file.markerObject(marker_path, marker_trans, gc.fill(rgbFace), gc.stroke(),
+                                        self.gc._linewidth, gc.get_joinstyle(), gc.get_capstyle())
+        xy = np.asarray(trans.transform(path.vertices), dtype=float)
+        width, height = self.file.width * 72, self.file.height * 72
+        with np.errstate(invalid="ignore"):
+            inside = (np.isfinite(xy).all(axis=1) & (xy[:, 0] >= 0) & (xy[:, 0] <= width)
+                      & (xy[:, 1] >= 0) & (xy[:, 1] <= height))
+        offsets = np.diff(np.round(xy[inside], 4), axis=0, prepend=np.zeros((1, 2)))
+        tail = b" %s %s %s\n" % (pdf_repr(op.concat_matrix), pdf_repr(marker), pdf_repr(op.use_xobject))
+        self.file.output(op.gsave)
+        self.file.write(b"".join(b"1 0 0 1 %.4f %.4f%s" % (dx, dy, tail) for dx, dy in offsets.tolist()))
+        self.file.output(op.grestore)
+
+    renderer.draw_markers = draw_markers
+    renderer._magrec_fast_markers = True
+
+
 def save_pdf(fig, pdf_path):
     """fit.pdf, all vector: the curves are already decimated, and rasterising them measured
     slower (matplotlib renders a full-page buffer for each rasterised curve)."""
+    if not os.environ.get("MAGREC_PLOT_MPL_MARKERS"):  # set: matplotlib's own PDF markers, for comparison
+        _install_fast_pdf_markers()
     save_atomically(fig, pdf_path, "pdf", metadata={"Creator": "magrec_plot.py"})
     TIMER.mark("fit.pdf")
     return True

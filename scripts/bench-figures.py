@@ -5,6 +5,7 @@ for docs/performance.md (issue 18 item 4), not a test: nothing is asserted.
 Usage:
   scripts/bench-figures.py [--rows N ...] [--dir RESULT_DIR ...] [--repeat R] [--script PATH]
                            [--work DIR] [--no-fork]
+  scripts/bench-figures.py --magrec BIN [--magrec OTHER_BIN ...] [--repeat R]
 
 --rows N   makes a synthetic result of N rows (motion.csv at 0.1 s steps with tumbling angles
            that wrap, rates, a dipole angle, 20 000-nT field components and 300-nT Gaussian
@@ -14,6 +15,11 @@ Usage:
            written with --no-plot); the figures are written under --work, DIR is not modified.
 --script   another version of the script (e.g. `git show REV:python/magrec_plot.py > old.py`)
 --no-fork  sets MAGREC_PLOT_NO_FORK=1 (fit.pdf drawn after fit.png in the same process).
+--magrec BIN (repeatable) instead times the figures inside `BIN fit`, blind, on the bundled
+           example (examples/aist-2013-05-16), R runs interleaved across the binaries: the
+           command's wall time and the figures' share of it, from the later of report.json and
+           motion.csv written to the command's end (since the warm start, python3 and matplotlib
+           load while the fit runs, so that share is what the user waits for the figures).
 
 For every input the script runs R times (default 3); the table gives the wall time and the CPU
 time (user + system of the script and of its forked PDF writer), minimum and median, the peak
@@ -97,6 +103,33 @@ def run_once(script, result_dir, out_prefix, env, timing=False):
     return wall, cpu, proc.stderr
 
 
+def time_fit_figures(binaries, repeat, work):
+    example = os.path.join(HERE, "..", "examples", "aist-2013-05-16", "session")
+    results = {b: ([], []) for b in binaries}
+    load_before = os.getloadavg()
+    for _ in range(repeat):
+        for b in binaries:
+            out = os.path.join(work, "fit-out")
+            subprocess.run(["rm", "-rf", out], check=True)
+            start = time.time()
+            proc = subprocess.run([b, "fit", "--tle", os.path.join(example, "satellite.tle"), "--measurements",
+                                   os.path.join(example, "measurements.csv"), "--out", out, "--quiet"],
+                                  stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            end = time.time()
+            if proc.returncode != 0 or not os.path.exists(os.path.join(out, "fit.png")):
+                sys.exit("bench-figures: %s fit exited with %d:\n%s" % (b, proc.returncode, proc.stdout))
+            written = max(os.stat(os.path.join(out, f)).st_mtime for f in ("report.json", "motion.csv"))
+            results[b][0].append(end - start)
+            results[b][1].append(end - written)
+    load_after = os.getloadavg()
+    print("%-40s %17s %26s" % ("magrec fit on the bundled example", "wall min / med", "figures min / med (all)"))
+    for b, (walls, figures) in results.items():
+        print("%-40s %7.2f / %5.2f s %7.2f / %5.2f s (%s)" % (
+            b, min(walls), statistics.median(walls), min(figures), statistics.median(figures),
+            " ".join("%.2f" % f for f in figures)))
+    print("load average %.1f %.1f %.1f -> %.1f %.1f %.1f" % (*load_before, *load_after))
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--rows", type=int, action="append", default=None)
@@ -105,8 +138,11 @@ def main():
     parser.add_argument("--script", default=DEFAULT_SCRIPT)
     parser.add_argument("--work", default=None)
     parser.add_argument("--no-fork", action="store_true")
+    parser.add_argument("--magrec", action="append", default=[])
     args = parser.parse_args()
     work = args.work or tempfile.mkdtemp(prefix="bench-figures-")
+    if args.magrec:
+        return time_fit_figures([os.path.abspath(b) for b in args.magrec], args.repeat, work)
     env = dict(os.environ)
     if args.no_fork:
         env["MAGREC_PLOT_NO_FORK"] = "1"
