@@ -1001,8 +1001,11 @@ def _install_fast_pdf_markers():
                 or (path.codes is not None and not np.isin(path.codes, line_codes).all())):
             return original(self, gc, marker_path, marker_trans, path, trans, rgbFace)
         self.check_gc(gc, rgbFace)
-        marker = self.file.markerObject(marker_path, marker_trans, gc.fill(rgbFace), gc.stroke(),
-                                        self.gc._linewidth, gc.get_joinstyle(), gc.get_capstyle())
+        try:
+            marker = self.file.markerObject(marker_path, marker_trans, gc.fill(rgbFace), gc.stroke(),
+                                            self.gc._linewidth, gc.get_joinstyle(), gc.get_capstyle())
+        except (AttributeError, TypeError):  # another matplotlib: only graphics state written so far
+            return original(self, gc, marker_path, marker_trans, path, trans, rgbFace)
         xy = np.asarray(trans.transform(path.vertices), dtype=float)
         width, height = self.file.width * 72, self.file.height * 72
         with np.errstate(invalid="ignore"):
