@@ -285,9 +285,19 @@ bool PlotWarmStart::render(const std::string& out_dir, std::string* message) {
   } else {
     Child child{pid_, output_fd_, request_fd_};
     pid_ = -1;
-    // One line of JSON: the arguments the script would have had on its command line.
-    write_to_pipe(child.input_fd, nlohmann::json(plot_arguments(out_dir, "", "")).dump() + "\n");
-    run = plot_run_from(finish_process(child), out_dir, script_);
+    // One line of JSON: the arguments the script would have had on its command line. A path
+    // that is not UTF-8 cannot be JSON: the waiting script is let go and a fresh one draws.
+    std::string request;
+    try {
+      request = nlohmann::json(plot_arguments(out_dir, "", "")).dump() + "\n";
+    } catch (const nlohmann::json::exception&) {
+      finish_process(child);
+      run = run_plot_script(out_dir);
+    }
+    if (!request.empty()) {
+      write_to_pipe(child.input_fd, request);
+      run = plot_run_from(finish_process(child), out_dir, script_);
+    }
   }
   if (message != nullptr) *message = run.message;
   return run.ok;

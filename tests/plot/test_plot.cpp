@@ -249,6 +249,14 @@ TEST_F(PlotTest, WarmStartDrawsTheSameFiguresAndLeavesQuietlyWhenUnused) {
   EXPECT_EQ(slurp(dir_ / "correlation.png"), cold_correlation);
   EXPECT_EQ(slurp(dir_ / "fit.pdf").substr(0, 5), "%PDF-");
 
+  // A directory whose name is not UTF-8 (cannot be sent as JSON) is drawn by a fresh script.
+  const fs::path latin1 = dir_ / "r\xe9sultat";
+  fs::create_directory(latin1);
+  for (const char* name : {"report.json", "motion.csv"}) fs::copy_file(dir_ / name, latin1 / name);
+  PlotWarmStart for_latin1;
+  ASSERT_TRUE(for_latin1.render(latin1.string(), &message)) << message;
+  EXPECT_EQ(slurp(latin1 / "fit.png"), cold_png);
+
   // The script's side of the protocol: anything but a JSON list of strings is refused.
   const fs::path log = dir_ / "request-log.txt";
   const int status = std::system(fmt::format("echo '{{\"dir\": 1}}' | {} '{}' --wait-for-request > '{}' 2>&1",
