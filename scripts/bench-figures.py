@@ -31,6 +31,7 @@ import argparse
 import json
 import os
 import resource
+import shutil
 import statistics
 import subprocess
 import sys
@@ -110,7 +111,7 @@ def time_fit_figures(binaries, repeat, work):
     for _ in range(repeat):
         for b in binaries:
             out = os.path.join(work, "fit-out")
-            subprocess.run(["rm", "-rf", out], check=True)
+            shutil.rmtree(out, ignore_errors=True)
             start = time.time()
             proc = subprocess.run([b, "fit", "--tle", os.path.join(example, "satellite.tle"), "--measurements",
                                    os.path.join(example, "measurements.csv"), "--out", out, "--quiet"],
