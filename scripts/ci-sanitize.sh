@@ -7,7 +7,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${SANITIZE_BUILD:-build-asan}
 JOBS=${JOBS:-$(nproc)}
-# The whole suite runs, 14 of the 18 recovery sessions included: ~12 min of tests on 2 cores, most of
+# The whole suite runs, 11 of the 18 recovery sessions included: ~6 min of tests on 2 cores, most of
 # it the global searches, 10-20x slower under ASan + UBSan than in Release (docs/validation.md).
 # The trust cases (tests/trust: blind fits through the CLI, 2-3 min of CPU each in Release,
 # 20-40 min each sanitized) and the real-data window (tests/realdata, ~2 min) are left out: they run the same library code as the recovery sessions,
@@ -27,8 +27,12 @@ JOBS=${JOBS:-$(nproc)}
 # Since session 20 (CI at 42-45 min), also the known failure iss_0p01dps_12h_other_axis: 216 s
 # sanitized (15 s in Release), the costliest test left here, whose 12-h search runs the same code
 # as iss_0p01dps_12h_30s, which stays.
+# Since session 22 (the stop's CI at 40.7 min), also the three costliest recovery sessions left:
+# iss_1p9dps_5h_creep, iss_60dps_1000nT and aist_15dps_10nT (88, 75, 73 s sanitized; 5.1-5.4 s
+# in Release, where they run). The eleven that stay run the same search, fit and integrator code,
+# gaps, torque, the 12-h session and the 30-deg/s one among them.
 # MAGREC_SANITIZE_EXCLUDE=<ctest regex> replaces that exclusion (empty: run everything).
-EXCLUDE=${MAGREC_SANITIZE_EXCLUDE-^(trust\.|realdata\.|BatchMpi\.|Batch\.(ChainStartsFromThePreviousGoodSession|CommandWritesTheSummaryAndExitsByTheWorstSession|JointFitOfTheExampleMissionRecoversTheTruth|JointFitOfSessionsThatDisagreeIsSuspect|SessionsAreFittedAsMagrecFitFitsThem)|FitCli\.OutputsAreByteIdenticalWhateverTheNumberOfThreads|Sessions/Recovery\..*/(sso_45dps_1s|sso_100dps_0p2s_10min|aist_seedlike|iss_0p01dps_12h_other_axis)( |$))}
+EXCLUDE=${MAGREC_SANITIZE_EXCLUDE-^(trust\.|realdata\.|BatchMpi\.|Batch\.(ChainStartsFromThePreviousGoodSession|CommandWritesTheSummaryAndExitsByTheWorstSession|JointFitOfTheExampleMissionRecoversTheTruth|JointFitOfSessionsThatDisagreeIsSuspect|SessionsAreFittedAsMagrecFitFitsThem)|FitCli\.OutputsAreByteIdenticalWhateverTheNumberOfThreads|Sessions/Recovery\..*/(sso_45dps_1s|sso_100dps_0p2s_10min|aist_seedlike|iss_0p01dps_12h_other_axis|iss_1p9dps_5h_creep|iss_60dps_1000nT|aist_15dps_10nT)( |$))}
 
 start=$(date +%s)
 SANITIZE_BUILD="$BUILD" JOBS="$JOBS" bash scripts/sanitized-build.sh
