@@ -55,6 +55,36 @@ TEST(SessionEnvironment, InterpolationMatchesDirectEvaluationLowOrbit) {
   std::printf("300-km polar 6 h: max |dr| = %.3g m, max |dh| = %.3g nT per component\n", dr, dh);
 }
 
+// At the nodes the interpolant is the node value (the SGP4 + IGRF evaluation) exactly, whichever
+// side it is approached from: x at the node and 1e-12 node steps before it, where the other
+// interval's weights apply. Over the whole grid, the margin's intervals (whose 8 nodes are not
+// centred on them) included, and far below the 1-m / 0.01-nT bound of the tests above, which a
+// wrongly placed node window would pass inside the session.
+TEST(SessionEnvironment, InterpolantTakesTheNodeValuesFromBothSides) {
+  const std::vector<Tle> sets = read_tle_file(std::string(MAGREC_TEST_DATA_DIR) + "/environment/aist-synthetic.tle");
+  const SessionEnvironment env(Sgp4(sets.front()), IgrfModel::igrf14(), UtcInstant::parse("2013-05-16T20:25:29Z"),
+                               3600.0);
+  const double step = env.node_step_s();
+  double max_dr_m = 0.0, max_dh_nT = 0.0;
+  int nodes = 0;
+  for (double t_node = -3.0 * step; t_node <= 3600.0 + 3.0 * step + 1e-9; t_node += step, ++nodes) {
+    const EnvironmentSample direct = env.evaluate_direct(t_node);
+    for (double t : {t_node, t_node - 1e-12 * step}) {
+      if (t < -3.0 * step) continue;
+      Eigen::Vector3d r, h;
+      env.evaluate(t, r, h);
+      for (int k = 0; k < 3; ++k) {
+        max_dr_m = std::max(max_dr_m, std::abs(r[k] - direct.r_teme_km[k]) * 1e3);
+        max_dh_nT = std::max(max_dh_nT, std::abs(h[k] - direct.h_teme_nT[k]));
+      }
+    }
+  }
+  EXPECT_EQ(nodes, 3600 / 20 + 1 + 6);
+  EXPECT_LE(max_dr_m, 1e-6);  // the 2e-11-s offset moves r by 1.5e-7 m, h by 1e-9 nT
+  EXPECT_LE(max_dh_nT, 1e-6);
+  std::printf("at the nodes: max |dr| = %.3g m, max |dh| = %.3g nT per component\n", max_dr_m, max_dh_nT);
+}
+
 TEST(SessionEnvironment, RejectsBadSpanAndOutsideEvaluation) {
   const std::vector<Tle> sets = read_tle_file(std::string(MAGREC_TEST_DATA_DIR) + "/environment/aist-synthetic.tle");
   const UtcInstant t1 = UtcInstant::parse("2013-05-16T20:25:29Z");
