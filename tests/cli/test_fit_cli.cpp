@@ -151,14 +151,16 @@ TEST_F(FitCli, InitialStateBeforeTheIntervalIsCarriedForward) {
 }
 
 // The same inputs and seed give byte-identical outputs whatever the number of threads (issue 7):
-// the whole pipeline, global search included, on the example's first 35 minutes.
+// the whole pipeline, global search included, on the example's first 35 minutes. Its good verdict
+// on so few samples is confirmed by further rounds (reconstruct.cpp, needs_confirmation), all
+// eight by default (25 s per fit); three rounds run the escalation as well, at 3/8 of the cost.
 TEST_F(FitCli, OutputsAreByteIdenticalWhateverTheNumberOfThreads) {
   std::string report[2], motion[2];
   for (int k = 0; k < 2; ++k) {
     const fs::path out = path("threads" + std::to_string(k + 1));
-    const auto r =
-        run("fit --no-plot --quiet --seed 7 --threads " + std::to_string(k + 1) + " --to 2013-05-16T21:00:00Z --tle " +
-            kSession + "/satellite.tle --measurements " + kSession + "/measurements.csv --out " + out.string());
+    const auto r = run("fit --no-plot --quiet --seed 7 --search-rounds 3 --threads " + std::to_string(k + 1) +
+                       " --to 2013-05-16T21:00:00Z --tle " + kSession + "/satellite.tle --measurements " + kSession +
+                       "/measurements.csv --out " + out.string());
     ASSERT_LE(r.exit_code, 1) << r.out << r.err;
     report[k] = magrec::test::slurp(out / "report.json");
     motion[k] = magrec::test::slurp(out / "motion.csv");

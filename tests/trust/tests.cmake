@@ -2,7 +2,8 @@
 # simulate`, fitted blind and from the truth through the command line, and classified found /
 # flagged / silent miss by run_trust_case.py (a silent miss fails). At most three search rounds:
 # the CubeSat at 20 deg/s stays suspect through all eight default rounds (426 s on a loaded
-# machine), and three say the same. One CTest test per case, label
+# machine), and three say the same (since session 22 it runs two, its expect.toml: CI's time). One
+# CTest test per case, label
 # `trust`: `ctest -L trust`. No gtest sources here, so tests/CMakeLists.txt builds no test_trust.
 file(GLOB MAGREC_TRUST_CASES LIST_DIRECTORIES true CONFIGURE_DEPENDS ${MAGREC_TEST_DATA_DIR}/trust/*)
 foreach(case_dir IN LISTS MAGREC_TRUST_CASES)
