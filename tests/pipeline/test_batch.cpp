@@ -1,7 +1,7 @@
 // magrec batch (pipeline/batch.hpp, io/batch_manifest.hpp, apps/magrec/cmd_batch.cpp): manifests
 // in both forms, every session fitted as `magrec fit` fits it (byte-identical report.json), the
 // same summary for any number of threads, resumption, failures recorded without stopping the
-// others, an interrupted batch, --chain, and the command's exit codes.
+// others, an interrupted batch, --chain, each session's figures, and the command's exit codes.
 #include <gtest/gtest.h>
 
 #include <fmt/format.h>
@@ -13,6 +13,7 @@
 #include "common/cli_runner.hpp"
 #include "magrec/core/error.hpp"
 #include "magrec/io/batch_manifest.hpp"
+#include "magrec/io/plot_runner.hpp"
 #include "magrec/pipeline/batch.hpp"
 
 namespace magrec {
@@ -164,6 +165,32 @@ TEST_F(Batch, ThreadsDoNotChangeTheResultsAndAFailureStopsNothing) {
   for (const char* id : {"a", "b", "c"})
     EXPECT_EQ(test::slurp(path(std::string("one/") + id + "/report.json")),
               test::slurp(path(std::string("two/") + id + "/report.json")));
+}
+
+// Each session's figures are drawn into its directory, two sessions at a time, and they are the
+// figures a fresh run of the script draws from the published result.
+TEST_F(Batch, EachSessionsFiguresAreDrawnBesideItsResult) {
+  if (!matplotlib_available()) GTEST_SKIP() << "/usr/bin/python3 cannot import matplotlib";
+  std::string two_windows = example_manifest_toml();
+  two_windows = two_windows.substr(0, two_windows.find("[[session]]\nid = \"b\""));  // a, from the truth
+  two_windows += "[[session]]\nid = \"c\"\nmeasurements = \"" + kExample + "/measurements.csv\"\ntle = \"" + kExample +
+                 "/satellite.tle\"\nfrom = 2013-05-16T21:40:00Z\nto = 2013-05-16T22:00:00Z\ninitial = \"" + kExample +
+                 "/truth.json\"\n";
+  BatchOptions o = options("out", 2);
+  o.figures = true;
+  const std::vector<BatchSessionResult> results = run_batch(manifest(two_windows), o);
+  ASSERT_EQ(results.size(), 2u);
+  for (const BatchSessionResult& r : results) {
+    EXPECT_EQ(r.exit_code, 0) << r.id << ": " << r.error;
+    EXPECT_EQ(r.error, "") << r.id;
+    const fs::path dir = path("out/" + r.id);
+    EXPECT_EQ(test::slurp(dir / "fit.png").substr(1, 3), "PNG") << r.id;
+    EXPECT_EQ(test::slurp(dir / "fit.pdf").substr(0, 5), "%PDF-") << r.id;
+    const PlotRun fresh = run_plot_script(dir.string(), path("fresh-" + r.id + "-").string());
+    ASSERT_TRUE(fresh.ok) << fresh.message;
+    EXPECT_EQ(test::slurp(dir / "fit.png"), test::slurp(path("fresh-" + r.id + "-fit.png"))) << r.id;
+    EXPECT_EQ(test::slurp(dir / "correlation.png"), test::slurp(path("fresh-" + r.id + "-correlation.png"))) << r.id;
+  }
 }
 
 TEST_F(Batch, ARerunKeepsCompleteSessionsAndRedoesChangedAndFailedOnes) {
