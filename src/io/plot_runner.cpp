@@ -20,6 +20,8 @@
 #include <optional>
 #include <string>
 #include <system_error>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 #ifndef MAGREC_SOURCE_DATA_DIR
@@ -45,13 +47,8 @@ struct ProcessResult {
   std::string error;   // why it could not be started
 };
 
-// A started child: its pid, the read end of its merged stdout and stderr, and (when asked for)
-// the write end of its stdin. The parent's ends are close-on-exec.
-struct Child {
-  pid_t pid = -1;
-  int output_fd = -1;
-  int input_fd = -1;
-};
+using Child = PlotWarmStart::Process;
+static_assert(std::is_same_v<pid_t, int>, "posix_spawn writes the pid into Process::pid");
 
 // Starts argv[0] (an absolute path) with the given arguments, no shell involved; its stdin is a
 // pipe from the parent when `with_input` is set, /dev/null otherwise.
@@ -265,26 +262,21 @@ PlotRun run_plot_script(const std::string& result_dir, const std::string& out_pr
 PlotWarmStart::PlotWarmStart() : script_(plot_script_path()) {
   if (!plot_unavailable("", script_).empty()) return;
   std::string error;
-  if (std::optional<Child> child = spawn_process({kPlotPython, script_, "--wait-for-request"}, true, &error)) {
-    pid_ = child->pid;
-    output_fd_ = child->output_fd;
-    request_fd_ = child->input_fd;
-  }  // else render() runs the script the usual way and reports why it cannot
+  if (std::optional<Child> child = spawn_process({kPlotPython, script_, "--wait-for-request"}, true, &error))
+    waiting_ = *child;  // else render() runs the script the usual way and reports why it cannot
 }
 
 PlotWarmStart::~PlotWarmStart() {
-  if (pid_ < 0) return;
-  Child child{pid_, output_fd_, request_fd_};
-  finish_process(child);  // end of its stdin without a request: the script leaves with nothing drawn
+  // End of its stdin without a request: the script leaves with nothing drawn.
+  if (waiting_.pid >= 0) finish_process(waiting_);
 }
 
 bool PlotWarmStart::render(const std::string& out_dir, std::string* message) {
   PlotRun run;
-  if (pid_ < 0) {
+  if (waiting_.pid < 0) {
     run = run_plot_script(out_dir);
   } else {
-    Child child{pid_, output_fd_, request_fd_};
-    pid_ = -1;
+    Child child = std::exchange(waiting_, Child{});
     // One line of JSON: the arguments the script would have had on its command line. A path
     // that is not UTF-8 cannot be JSON: the waiting script is let go and a fresh one draws.
     std::string request;

@@ -42,6 +42,14 @@ PlotRun run_plot_script(const std::string& result_dir, const std::string& out_pr
 // started, and render() runs the script the usual way (for its message).
 class PlotWarmStart {
  public:
+  // A started child process: its pid (-1: none), the read end of its merged stdout and stderr, and
+  // the write end of its stdin (-1 when its stdin is /dev/null). The parent's ends are close-on-exec.
+  struct Process {
+    int pid = -1;
+    int output_fd = -1;
+    int input_fd = -1;
+  };
+
   PlotWarmStart();
   ~PlotWarmStart();  // an unused script is sent end of input and waited for (at most its imports)
   PlotWarmStart(const PlotWarmStart&) = delete;
@@ -54,9 +62,7 @@ class PlotWarmStart {
 
  private:
   std::string script_;
-  int pid_ = -1;  // the waiting script's process, -1 when none
-  int output_fd_ = -1;
-  int request_fd_ = -1;
+  Process waiting_;  // the script waiting for its request (pid -1 when none)
 };
 
 // Draws trends.png of a `magrec batch` summary (sessions.csv) with the same script.
