@@ -22,19 +22,21 @@ namespace {
 namespace fs = std::filesystem;
 const std::string kExample = std::string(MAGREC_SOURCE_DATA_DIR) + "/../examples/aist-2013-05-16/session";
 
-// Three windows of the bundled example: two started from the truth (fast), one searched.
-std::string example_manifest_toml(const std::string& broken_measurements = "") {
-  std::string m;
-  const auto session = [&](const char* id, const char* from, const char* to, bool truth, const std::string& csv = "") {
-    m += std::string("[[session]]\nid = \"") + id + "\"\nmeasurements = \"" +
+// One [[session]] of the bundled example's window [from, to], from its truth when `truth` is set.
+std::string example_session_toml(const char* id, const char* from, const char* to, bool truth,
+                                 const std::string& csv = "") {
+  return std::string("[[session]]\nid = \"") + id + "\"\nmeasurements = \"" +
          (csv.empty() ? kExample + "/measurements.csv" : csv) + "\"\ntle = \"" + kExample + "/satellite.tle\"\n" +
          "from = " + from + "\nto = " + to + "\n" + (truth ? "initial = \"" + kExample + "/truth.json\"\n" : "");
-  };
-  session("a", "2013-05-16T20:25:00Z", "2013-05-16T20:45:00Z", true);
-  session("b", "2013-05-16T21:00:00Z", "2013-05-16T21:20:00Z", false);
-  session("c", "2013-05-16T21:40:00Z", "2013-05-16T22:00:00Z", true);
+}
+
+// Three windows of the bundled example: two started from the truth (fast), one searched.
+std::string example_manifest_toml(const std::string& broken_measurements = "") {
+  std::string m = example_session_toml("a", "2013-05-16T20:25:00Z", "2013-05-16T20:45:00Z", true) +
+                  example_session_toml("b", "2013-05-16T21:00:00Z", "2013-05-16T21:20:00Z", false) +
+                  example_session_toml("c", "2013-05-16T21:40:00Z", "2013-05-16T22:00:00Z", true);
   if (!broken_measurements.empty())
-    session("d", "2013-05-16T22:00:00Z", "2013-05-16T22:20:00Z", true, broken_measurements);
+    m += example_session_toml("d", "2013-05-16T22:00:00Z", "2013-05-16T22:20:00Z", true, broken_measurements);
   return m;
 }
 
@@ -171,11 +173,8 @@ TEST_F(Batch, ThreadsDoNotChangeTheResultsAndAFailureStopsNothing) {
 // figures a fresh run of the script draws from the published result.
 TEST_F(Batch, EachSessionsFiguresAreDrawnBesideItsResult) {
   if (!matplotlib_available()) GTEST_SKIP() << "/usr/bin/python3 cannot import matplotlib";
-  std::string two_windows = example_manifest_toml();
-  two_windows = two_windows.substr(0, two_windows.find("[[session]]\nid = \"b\""));  // a, from the truth
-  two_windows += "[[session]]\nid = \"c\"\nmeasurements = \"" + kExample + "/measurements.csv\"\ntle = \"" + kExample +
-                 "/satellite.tle\"\nfrom = 2013-05-16T21:40:00Z\nto = 2013-05-16T22:00:00Z\ninitial = \"" + kExample +
-                 "/truth.json\"\n";
+  const std::string two_windows = example_session_toml("a", "2013-05-16T20:25:00Z", "2013-05-16T20:45:00Z", true) +
+                                  example_session_toml("c", "2013-05-16T21:40:00Z", "2013-05-16T22:00:00Z", true);
   BatchOptions o = options("out", 2);
   o.figures = true;
   const std::vector<BatchSessionResult> results = run_batch(manifest(two_windows), o);
